@@ -1,0 +1,1 @@
+"""PyBullet table-tennis world, simulated camera and arm, and the Gymnasium hitting environments."""

@@ -1,0 +1,66 @@
+"""The interface every trajectory predictor offers, so the environment can swap them.
+
+A predictor is fed camera frames one at a time with :meth:`TrajectoryPredictor.update` and asked for the
+predicted bounce and hit-plane state with :meth:`TrajectoryPredictor.predict`. Times are on the caller's
+clock (seconds), positions in the world frame (metres): origin at the centre of the table surface, z up,
+x towards the robot's end (x = +1.37 m), y across.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class BouncePrediction:
+    """Predicted table contact: time [s], ball-centre position [m], velocity just before/after [m/s]."""
+
+    t: float
+    pos: np.ndarray
+    vel_in: np.ndarray
+    vel_out: np.ndarray
+
+
+@dataclass(frozen=True)
+class HitPrediction:
+    """Predicted crossing of the hit plane x = hit_plane_x: time [s], position [m], velocity [m/s]."""
+
+    t: float
+    pos: np.ndarray
+    vel: np.ndarray
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """A predictor's answer.
+
+    ``ready`` is False until enough frames have arrived (then ``bounce`` and ``hit`` are None and ``reason``
+    says why). ``bounce`` is None when no table contact is ahead (already bounced, or the ball misses the
+    table); ``hit`` is None when the ball is not predicted to reach the hit plane (``reason`` says so).
+    ``params`` are the model parameters used (names depend on the method).
+    """
+
+    ready: bool
+    bounce: BouncePrediction | None = None
+    hit: HitPrediction | None = None
+    params: dict[str, float] = field(default_factory=dict)
+    reason: str = ""
+
+
+@runtime_checkable
+class TrajectoryPredictor(Protocol):
+    """update(t, xyz) / predict() / reset(): the one interface of all predictors."""
+
+    hit_plane_x: float
+
+    def reset(self) -> None:
+        """Forget the current ball; the next update starts a new trajectory."""
+
+    def update(self, t: float, xyz: np.ndarray) -> None:
+        """Feed one frame: time [s] (strictly increasing) and position (3,) [m]; NaN/inf = dropped frame."""
+
+    def predict(self) -> Prediction:
+        """Predict the bounce and the hit-plane state from the frames so far."""
