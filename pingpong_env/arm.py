@@ -1,0 +1,352 @@
+"""The simulated arm: a KR 6 R900-class 6-axis arm on a linear rail with a paddle (``robots/kr6_rail.urdf``).
+
+Two views of the same robot, kept consistent by a test:
+
+* :class:`Kinematics` -- the serial chain read from the URDF, with forward kinematics, the geometric Jacobian
+  and a damped-least-squares inverse kinematics for a paddle *position + face normal* (5 constraints, 7 joints),
+  in numpy (no simulator state is touched, so planning never disturbs the physics).
+* :class:`Arm` -- the same URDF loaded into a PyBullet client, with collisions switched off (the ball-paddle
+  contact is computed exactly by :mod:`pingpong_env.paddle`), joint-state reset, motor commands and the paddle
+  link's measured pose and velocity.
+
+World frame (see the project README): origin at the centre of the table surface, z up, x towards the robot's
+end (x = +1.37 m). The rail runs along y behind the end line; the arm faces -x (towards the table).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+URDF_NAME = "kr6_rail.urdf"
+PADDLE_LINK = "paddle"
+
+
+def default_urdf_path() -> str:
+    """Absolute path of the packaged arm URDF."""
+    return str(resources.files("pingpong_env") / "robots" / URDF_NAME)
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Where the arm stands and how its motors track.
+
+    base_pos: world position [m] of the rail's centre (rail top); must be behind the end line (x > 1.37).
+    base_yaw: yaw [rad] of the robot's base frame; pi makes the arm's forward (+x) face the table (-x).
+    position_gain, velocity_gain: PyBullet POSITION_CONTROL gains (dimensionless error-reduction factors).
+    urdf: path of the URDF (default: the packaged KR 6 class arm on a rail).
+    """
+
+    base_pos: tuple[float, float, float] = (2.35, 0.0, -0.36)
+    base_yaw: float = float(np.pi)
+    position_gain: float = 0.6
+    velocity_gain: float = 1.0
+    urdf: str = ""
+
+    def __post_init__(self) -> None:
+        if not (len(self.base_pos) == 3 and np.all(np.isfinite(self.base_pos))):
+            raise ValueError(f"base_pos must be 3 finite numbers, got {self.base_pos!r}")
+        if self.base_pos[0] <= 1.37:
+            raise ValueError(f"base_pos x must be behind the robot's end line (x > 1.37 m), got {self.base_pos[0]}")
+        for name in ("position_gain", "velocity_gain"):
+            v = getattr(self, name)
+            if not (0.0 < v <= 1.0):
+                raise ValueError(f"{name} must be in (0, 1], got {v}")
+
+    @property
+    def urdf_path(self) -> str:
+        return self.urdf or default_urdf_path()
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    # URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    x, y, z = axis
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1.0 - c
+    return np.array(
+        [
+            [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+            [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+            [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One joint of the chain: name, type ('revolute' | 'prismatic' | 'fixed'), origin and axis in the parent."""
+
+    name: str
+    kind: str
+    xyz: np.ndarray
+    rot: np.ndarray
+    axis: np.ndarray
+    lower: float = 0.0
+    upper: float = 0.0
+    velocity: float = 0.0
+    effort: float = 0.0
+
+
+def read_chain(urdf_path: str, tip: str = PADDLE_LINK) -> list[JointSpec]:
+    """The joints from the URDF's root link to ``tip``, root first."""
+    root = ET.parse(urdf_path).getroot()
+    by_child: dict[str, ET.Element] = {j.find("child").get("link"): j for j in root.findall("joint")}
+    chain: list[JointSpec] = []
+    link = tip
+    while link in by_child:
+        j = by_child[link]
+        org = j.find("origin")
+        xyz = np.array([float(v) for v in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()])
+        rpy = np.array([float(v) for v in (org.get("rpy", "0 0 0") if org is not None else "0 0 0").split()])
+        ax = j.find("axis")
+        axis = np.array([float(v) for v in (ax.get("xyz") if ax is not None else "1 0 0").split()])
+        lim = j.find("limit")
+        kw: dict[str, float] = {}
+        if lim is not None:
+            kw = {k: float(lim.get(k, 0.0)) for k in ("lower", "upper", "velocity", "effort")}
+        chain.append(JointSpec(j.get("name"), j.get("type"), xyz, _rpy_matrix(rpy), axis / np.linalg.norm(axis), **kw))
+        link = j.find("parent").get("link")
+    return chain[::-1]
+
+
+@dataclass
+class IKResult:
+    """Inverse-kinematics answer: joints [rad, m], residual position error [m] and normal error [rad]."""
+
+    q: np.ndarray
+    pos_error: float
+    normal_error: float
+    iterations: int
+
+    @property
+    def ok(self) -> bool:
+        return self.pos_error < 2e-3 and self.normal_error < 2e-2
+
+
+@dataclass
+class Kinematics:
+    """Numpy forward/inverse kinematics of the rail + 6-axis arm, paddle centre as the tool point.
+
+    Joint vector q = (rail [m], A1..A6 [rad]). The tool frame's z axis is the paddle's face normal.
+    """
+
+    config: ArmConfig = field(default_factory=ArmConfig)
+
+    def __post_init__(self) -> None:
+        chain = read_chain(self.config.urdf_path)
+        self.joints = [j for j in chain if j.kind != "fixed"]
+        self._chain = chain
+        self.names = [j.name for j in self.joints]
+        self.lower = np.array([j.lower for j in self.joints])
+        self.upper = np.array([j.upper for j in self.joints])
+        self.vel_limit = np.array([j.velocity for j in self.joints])
+        self.effort = np.array([j.effort for j in self.joints])
+        self.prismatic = np.array([j.kind == "prismatic" for j in self.joints])
+        yaw = self.config.base_yaw
+        self.base_rot = _axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
+        self.base_pos = np.asarray(self.config.base_pos, dtype=float)
+        # a comfortable ready pose: upper arm raised 60 deg, forearm level, wrist pointing forward
+        self.home = np.clip(np.array([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0]), self.lower, self.upper)
+
+    @property
+    def n(self) -> int:
+        return len(self.joints)
+
+    def frames(self, q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray, np.ndarray]:
+        """Joint axes and origins in the world for ``q``, and the tool position and rotation."""
+        R = self.base_rot.copy()
+        p = self.base_pos.copy()
+        axes, origins = [], []
+        k = 0
+        for j in self._chain:
+            p = p + R @ j.xyz
+            R = R @ j.rot
+            if j.kind == "fixed":
+                continue
+            a = R @ j.axis
+            axes.append(a)
+            origins.append(p.copy())
+            if j.kind == "prismatic":
+                p = p + a * q[k]
+            else:
+                R = R @ _axis_angle(j.axis, q[k])
+            k += 1
+        return axes, origins, p, R
+
+    def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Paddle centre [m] and rotation matrix (column 2 = face normal) in the world frame."""
+        _, _, p, R = self.frames(np.asarray(q, dtype=float))
+        return p, R
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Geometric Jacobian (6 x n): rows 0-2 linear velocity of the paddle centre, 3-5 angular velocity."""
+        return self._jac_fk(np.asarray(q, dtype=float))[0]
+
+    def _jac_fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        axes, origins, p, R = self.frames(q)
+        A = np.array(axes)
+        O = np.array(origins)
+        J = np.zeros((6, self.n))
+        rev = ~self.prismatic
+        J[:3, self.prismatic] = A[self.prismatic].T
+        J[:3, rev] = np.cross(A[rev], p - O[rev]).T
+        J[3:, rev] = A[rev].T
+        return J, p, R
+
+    def ik(
+        self,
+        pos: np.ndarray,
+        normal: np.ndarray,
+        q_seed: np.ndarray | None = None,
+        max_iter: int = 40,
+        tol: float = 1e-5,
+    ) -> IKResult:
+        """Joints that put the paddle centre at ``pos`` [m] with face normal ``normal`` (5 constraints).
+
+        Damped least squares with joint-limit clamping; the free rotation about the normal and the redundancy
+        are resolved towards the seed (default: the ready pose) while far from the target, so the answer is
+        deterministic. Converges to ``tol`` (m and rad) in a few iterations inside the workspace.
+        """
+        pos = np.asarray(pos, dtype=float)
+        n_t = np.asarray(normal, dtype=float)
+        n_t = n_t / np.linalg.norm(n_t)
+        q = (self.home if q_seed is None else np.asarray(q_seed, dtype=float)).copy()
+        q_ref = q.copy()
+        it = 0
+        ep, en = np.inf, np.inf
+        eye6 = np.eye(6)
+        for it in range(1, max_iter + 1):
+            J, p, R = self._jac_fk(q)
+            n = R[:, 2]
+            e_p = pos - p
+            e_w = np.cross(n, n_t)  # rotation axis turning n towards n_t, |e_w| = sin(angle)
+            ep = float(np.linalg.norm(e_p))
+            en = float(np.arccos(np.clip(n @ n_t, -1.0, 1.0)))
+            if ep < tol and en < tol:
+                break
+            # only the two rotation components perpendicular to the normal are constrained
+            P = np.eye(3) - np.outer(n, n)
+            A = np.vstack([J[:3], P @ J[3:]])
+            s = np.linalg.norm(e_w)
+            e = np.concatenate([e_p, e_w * (en / s) if s > 1e-12 else np.zeros(3)])
+            err = ep + 0.2 * en
+            lam2 = min(1e-2, (0.5 * err) ** 2) + 1e-8
+            AAt_inv = np.linalg.inv(A @ A.T + lam2 * eye6)
+            dq = A.T @ (AAt_inv @ e)
+            if err > 1e-3:  # far away: also drift towards the seed posture in the null space
+                dq += (q_ref - q - A.T @ (AAt_inv @ (A @ (q_ref - q)))) * 0.2
+            step = np.max(np.abs(dq))
+            if step > 0.5:
+                dq *= 0.5 / step
+            q = np.clip(q + dq, self.lower, self.upper)
+        return IKResult(q=q, pos_error=ep, normal_error=en, iterations=it)
+
+
+class _ClientById:
+    """Adapter: call ``pybullet`` functions with a fixed ``physicsClientId``."""
+
+    def __init__(self, cid: int) -> None:
+        import pybullet
+
+        self._pb = pybullet
+        self._cid = cid
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self._pb, name)
+        if callable(attr):
+            return lambda *a, **kw: attr(*a, physicsClientId=self._cid, **kw)
+        return attr
+
+
+def as_client(client: Any) -> Any:
+    """A BulletClient-like object for a BulletClient or a raw physics client id."""
+    return client if hasattr(client, "loadURDF") else _ClientById(int(client))
+
+
+class Arm:
+    """The arm in a PyBullet client: reset, motor commands, and the paddle's measured state.
+
+    Collisions of every arm link are disabled: the only interaction with the ball is the exact swept contact of
+    :mod:`pingpong_env.paddle`, computed from the paddle link's pose and velocity reported here.
+    """
+
+    def __init__(self, client: Any, config: ArmConfig | None = None, kinematics: Kinematics | None = None) -> None:
+        self.config = config or ArmConfig()
+        self.kin = kinematics or Kinematics(self.config)
+        self.p = as_client(client)
+        import pybullet
+
+        quat = pybullet.getQuaternionFromEuler([0.0, 0.0, self.config.base_yaw])
+        self.body = self.p.loadURDF(
+            self.config.urdf_path,
+            basePosition=list(self.config.base_pos),
+            baseOrientation=quat,
+            useFixedBase=True,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        )
+        names = {}
+        for i in range(self.p.getNumJoints(self.body)):
+            info = self.p.getJointInfo(self.body, i)
+            names[info[1].decode()] = i
+            if info[12].decode() == PADDLE_LINK:
+                self.paddle_link = i
+        self.joint_ids = [names[n] for n in self.kin.names]
+        for link in range(-1, self.p.getNumJoints(self.body)):
+            self.p.setCollisionFilterGroupMask(self.body, link, 0, 0)
+            self.p.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0)
+        # release the default velocity motors so commanded motors are the only actuation
+        self.p.setJointMotorControlArray(
+            self.body, self.joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self.joint_ids)
+        )
+        self._pb = pybullet
+        self.reset(self.kin.home)
+
+    def reset(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Teleport the joints to ``q`` [rad, m] with velocities ``qd`` (default 0)."""
+        qd = np.zeros(self.kin.n) if qd is None else qd
+        for jid, qi, vi in zip(self.joint_ids, q, qd):
+            self.p.resetJointState(self.body, jid, float(qi), float(vi))
+
+    def command(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Position+velocity motor targets for the next physics step, force-limited by the URDF efforts."""
+        self.p.setJointMotorControlArray(
+            self.body,
+            self.joint_ids,
+            self._pb.POSITION_CONTROL,
+            targetPositions=[float(v) for v in q],
+            targetVelocities=[float(v) for v in qd],
+            forces=self.kin.effort.tolist(),
+            positionGains=[self.config.position_gain] * self.kin.n,
+            velocityGains=[self.config.velocity_gain] * self.kin.n,
+        )
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Measured joint positions, velocities and applied motor torques/forces."""
+        st = self.p.getJointStates(self.body, self.joint_ids)
+        return (
+            np.array([s[0] for s in st]),
+            np.array([s[1] for s in st]),
+            np.array([s[3] for s in st]),
+        )
+
+    def paddle_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Paddle centre [m], rotation matrix (z = face normal), linear [m/s] and angular [rad/s] velocity."""
+        ls = self.p.getLinkState(self.body, self.paddle_link, computeLinkVelocity=1, computeForwardKinematics=1)
+        R = np.array(self._pb.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+        return np.array(ls[4]), R, np.array(ls[6]), np.array(ls[7])

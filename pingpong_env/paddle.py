@@ -1,0 +1,166 @@
+"""Paddle geometry and the exact ball-paddle contact: a swept sphere against a disc, in the paddle's frame.
+
+The blade is a disc of radius ``radius`` (ITTF-size: 0.150 m across) and half-thickness ``half_thickness``,
+centred on the paddle frame's origin with its face normal along the frame's z axis. The ball (radius r) touches
+a face when its centre is at normal distance h = r + half_thickness from the blade plane and within ``radius``
+of the blade axis (rim contacts are not modelled: a ball that only grazes the rim passes).
+
+Per physics step the ball centre and the paddle pose are known at the step's start and end. In the paddle's
+own frame the ball's relative position is interpolated linearly between the two, and the first crossing of the
+slab |z| = h inside the disc is solved in closed form. A crossing is found however far the ball moves relative
+to the paddle in one step, so the test cannot tunnel at any speed (it is exact for a paddle translating at
+constant velocity and a ball in straight flight over the step; with rotation it errs by O(w dt)^2).
+
+At contact the ball's velocity relative to the moving face point is reflected with the rubber's speed-dependent
+restitution and high friction (:func:`pingpong_env.bounce.rebound`, spin-aware), and the ball continues from the
+contact point for the rest of the step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pingpong_env.bounce import SHELL_INERTIA, ReboundParams, rebound, surface_point_velocity
+
+
+@dataclass(frozen=True)
+class PaddleConfig:
+    """Blade and rubber.
+
+    radius: blade radius [m] (ITTF-size blade 0.150 m across); half_thickness: blade + rubber [m].
+    restitution_slow, restitution_fast: normal restitution of the rubber at normal impact speeds <= speed_slow
+    and >= speed_fast [m/s], linear in between (physics.md: about 0.7-0.9 depending on speed).
+    friction: Coulomb friction coefficient ball-rubber (physics.md: 0.4-1.0 and more).
+    """
+
+    radius: float = 0.075
+    half_thickness: float = 0.003
+    restitution_slow: float = 0.90
+    restitution_fast: float = 0.75
+    speed_slow: float = 2.0
+    speed_fast: float = 20.0
+    friction: float = 0.8
+
+    def __post_init__(self) -> None:
+        if not (0.05 <= self.radius <= 0.10):
+            raise ValueError(f"paddle radius must be in [0.05, 0.10] m, got {self.radius}")
+        if not (0.0 < self.half_thickness <= 0.01):
+            raise ValueError(f"paddle half_thickness must be in (0, 0.01] m, got {self.half_thickness}")
+        for name in ("restitution_slow", "restitution_fast"):
+            v = getattr(self, name)
+            if not (0.0 <= v <= 1.0):
+                raise ValueError(f"{name} must be in [0, 1], got {v}")
+        if not (0.0 <= self.speed_slow < self.speed_fast):
+            raise ValueError(f"need 0 <= speed_slow < speed_fast, got {self.speed_slow}, {self.speed_fast}")
+        if not (0.0 <= self.friction <= 5.0):
+            raise ValueError(f"friction must be in [0, 5], got {self.friction}")
+
+    def restitution(self, normal_speed: float) -> float:
+        """Rubber restitution for a normal impact speed [m/s] (relative to the paddle)."""
+        f = np.clip((abs(normal_speed) - self.speed_slow) / (self.speed_fast - self.speed_slow), 0.0, 1.0)
+        return float(self.restitution_slow + f * (self.restitution_fast - self.restitution_slow))
+
+    def rebound_params(self, normal_speed: float) -> ReboundParams:
+        return ReboundParams(restitution=self.restitution(normal_speed), friction=self.friction, inertia=SHELL_INERTIA)
+
+
+@dataclass(frozen=True)
+class PaddleContact:
+    """One ball-paddle impact: time [s], ball centre [m], velocities [m/s], spins [rad/s], face normal, side."""
+
+    t: float
+    pos: np.ndarray
+    vel_in: np.ndarray
+    vel_out: np.ndarray
+    spin_in: np.ndarray
+    spin_out: np.ndarray
+    normal: np.ndarray
+    paddle_vel: np.ndarray
+    face: int  # +1 front face (normal side), -1 back face
+
+
+def swept_contact(
+    p0: np.ndarray,
+    p1: np.ndarray,
+    c0: np.ndarray,
+    R0: np.ndarray,
+    c1: np.ndarray,
+    R1: np.ndarray,
+    h: float,
+    radius: float,
+) -> tuple[float, int] | None:
+    """First fraction s in [0, 1] of the step at which the ball centre reaches the blade's slab |z| = h.
+
+    p0, p1: ball centre at the step's start and end; (c0, R0), (c1, R1): paddle centre and rotation (z = face
+    normal) at the start and end. Returns (s, face) or None. A ball that starts inside the slab over the disc
+    and is moving deeper counts as touching at s = 0.
+    """
+    r0 = R0.T @ (p0 - c0)
+    r1 = R1.T @ (p1 - c1)
+    z0, z1 = r0[2], r1[2]
+    for face in (1, -1):
+        a, b = face * z0, face * z1
+        if a >= h and b < h:  # crossing into the slab from this face's side
+            s = (a - h) / (a - b)
+        elif 0.0 <= a < h and b < a:  # started inside the slab on this side, moving in
+            s = 0.0
+        else:
+            continue
+        rs = r0 + s * (r1 - r0)
+        if rs[0] * rs[0] + rs[1] * rs[1] <= radius * radius:
+            return float(s), face
+    return None
+
+
+def disc_distance(p: np.ndarray, c: np.ndarray, R: np.ndarray, radius: float) -> float:
+    """Distance [m] from point p (ball centre) to the blade disc (a flat disc of the given radius)."""
+    r = R.T @ (p - c)
+    rho = float(np.hypot(r[0], r[1]))
+    return float(np.hypot(max(rho - radius, 0.0), r[2]))
+
+
+def apply_contact(
+    s: float,
+    face: int,
+    t0: float,
+    dt: float,
+    p0: np.ndarray,
+    v0: np.ndarray,
+    p1: np.ndarray,
+    v1: np.ndarray,
+    spin: np.ndarray,
+    c_s: np.ndarray,
+    R_s: np.ndarray,
+    v_lin: np.ndarray,
+    w_ang: np.ndarray,
+    config: PaddleConfig,
+    ball_radius: float,
+    gravity: float = 9.81,
+) -> tuple[PaddleContact, np.ndarray, np.ndarray, np.ndarray]:
+    """Rebound the ball at fraction s of the step; return the contact and the ball's (pos, vel, spin) at step end.
+
+    c_s, R_s: paddle centre and rotation at the contact; v_lin, w_ang: paddle centre velocity and angular
+    velocity. The ball then flies ballistically (gravity only) for the remaining (1 - s) dt.
+    """
+    n = face * R_s[:, 2]
+    pc = p0 + s * (p1 - p0)
+    vc = v0 + s * (v1 - v0)
+    # keep the contact point exactly on the face (s = 0 starts can be slightly inside)
+    r = R_s.T @ (pc - c_s)
+    h = ball_radius + config.half_thickness
+    pc = pc + (h - face * r[2]) * n
+    point = pc - ball_radius * n
+    u = surface_point_velocity(v_lin, w_ang, c_s, point)
+    vn = float((vc - u) @ n)
+    v_out, w_out = rebound(vc, spin, n, config.rebound_params(vn), ball_radius, surface_vel=u)
+    rest = (1.0 - s) * dt
+    g = np.array([0.0, 0.0, -gravity])
+    p_end = pc + v_out * rest + 0.5 * g * rest * rest
+    v_end = v_out + g * rest
+    contact = PaddleContact(
+        t=t0 + s * dt, pos=pc, vel_in=vc, vel_out=v_out, spin_in=np.asarray(spin, float).copy(), spin_out=w_out,
+        normal=n, paddle_vel=u, face=face,
+    )
+    return contact, p_end, v_end, w_out

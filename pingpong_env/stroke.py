@@ -1,0 +1,242 @@
+"""Stroke controller: a paddle command -> a joint trajectory within the arm's limits (IK + quintic time law).
+
+A :class:`PaddleCommand` asks for the ball centre to meet the paddle at ``pos`` at time ``t`` with the paddle's
+face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke` turns it into a
+:class:`StrokePlan`:
+
+1. inverse kinematics for the contact pose: paddle centre at ``pos - (r_ball + h/2) normal`` (the ball touches
+   the face), face normal ``normal`` (:meth:`pingpong_env.arm.Kinematics.ik`);
+2. joint velocity at contact from the Jacobian pseudo-inverse, qd_c = J^+ (speed * normal, 0);
+3. a swing: a quintic from rest at the start pose to (q_c, qd_c, zero acceleration) at ``t`` (it winds up by
+   itself when the paddle must arrive fast), then a follow-through quintic to rest over ``follow_through`` s;
+4. the joint position and velocity limits are checked along both quintics. If they are exceeded the paddle
+   speed is reduced (reason ``speed``); if even a zero-speed arrival is too fast the swing is stretched and the
+   paddle arrives late (reason ``late``); an unreachable pose is replaced by the closest reachable one (reason
+   ``ik``); a contact time too soon after the start is delayed (reason ``time``). ``StrokePlan.clipped`` and
+   ``StrokePlan.reasons`` say what was changed; the environment puts them in ``info``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pingpong_env.arm import Kinematics
+
+BALL_RADIUS = 0.02
+
+
+@dataclass(frozen=True)
+class PaddleCommand:
+    """Contact time t [s], ball-centre contact point pos [m], face normal (unit), paddle speed along it [m/s]."""
+
+    t: float
+    pos: np.ndarray
+    normal: np.ndarray
+    speed: float
+
+    def __post_init__(self) -> None:
+        pos = np.asarray(self.pos, dtype=float)
+        n = np.asarray(self.normal, dtype=float)
+        if pos.shape != (3,) or n.shape != (3,):
+            raise ValueError(f"PaddleCommand pos and normal must have shape (3,), got {pos.shape} and {n.shape}")
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(n)) and np.isfinite(self.t) and np.isfinite(self.speed)):
+            raise ValueError("PaddleCommand fields must be finite")
+        nn = np.linalg.norm(n)
+        if nn < 1e-9:
+            raise ValueError("PaddleCommand normal must be non-zero")
+        object.__setattr__(self, "pos", pos)
+        object.__setattr__(self, "normal", n / nn)
+
+
+@dataclass(frozen=True)
+class StrokeConfig:
+    """Time-law settings.
+
+    follow_through: duration [s] of the deceleration after contact.
+    min_swing: shortest swing [s] from the start pose to contact (the arm's reaction time included).
+    blade_half_thickness: half the blade + rubber thickness [m] (ball centre sits r_ball + this off the blade).
+    limit_margin: fraction of each joint velocity limit the planner may use.
+    samples: points per quintic at which limits are checked.
+    """
+
+    follow_through: float = 0.15
+    min_swing: float = 0.10
+    blade_half_thickness: float = 0.003
+    limit_margin: float = 0.98
+    samples: int = 41
+
+    def __post_init__(self) -> None:
+        if not (0.02 <= self.follow_through <= 1.0):
+            raise ValueError(f"follow_through must be in [0.02, 1] s, got {self.follow_through}")
+        if not (0.02 <= self.min_swing <= 1.0):
+            raise ValueError(f"min_swing must be in [0.02, 1] s, got {self.min_swing}")
+        if not (0.0 < self.limit_margin <= 1.0):
+            raise ValueError(f"limit_margin must be in (0, 1], got {self.limit_margin}")
+
+
+def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
+    """Coefficients c[0..5] (rows) of p(s) = sum c_k s^k, s in [0, T], meeting position/velocity/acceleration."""
+    p0, v0, a0, p1, v1, a1 = (np.asarray(x, dtype=float) for x in (p0, v0, a0, p1, v1, a1))
+    T2, T3, T4, T5 = T * T, T**3, T**4, T**5
+    c0, c1, c2 = p0, v0, 0.5 * a0
+    d = p1 - (c0 + c1 * T + c2 * T2)
+    dv = v1 - (c1 + 2 * c2 * T)
+    da = a1 - 2 * c2
+    c3 = (10 * d - 4 * dv * T + 0.5 * da * T2) / T3
+    c4 = (-15 * d + 7 * dv * T - da * T2) / T4
+    c5 = (6 * d - 3 * dv * T + 0.5 * da * T2) / T5
+    return np.array([c0, c1, c2, c3, c4, c5])
+
+
+def quintic_eval(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position and velocity of a quintic at local times s (shape (m,)) -> arrays (m, n)."""
+    s = np.asarray(s, dtype=float)[:, None]
+    P = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
+    V = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
+    return P, V
+
+
+@dataclass
+class StrokePlan:
+    """Joint trajectory: rest at q0 until t0, swing to contact at t_c, follow-through to rest at t_f."""
+
+    t0: float
+    t_c: float
+    t_f: float
+    q0: np.ndarray
+    q_c: np.ndarray
+    qd_c: np.ndarray
+    q_f: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    command: PaddleCommand
+    speed: float  # planned paddle speed along the normal [m/s]
+    contact_pos: np.ndarray  # planned ball-centre contact point [m]
+    ik_error_m: float
+    reasons: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._c1 = quintic_coeffs(self.q0, 0, 0, self.q_c, self.qd_c, 0, self.t_c - self.t0)
+        self._c2 = quintic_coeffs(self.q_c, self.qd_c, 0, self.q_f, 0, 0, self.t_f - self.t_c)
+
+    @property
+    def clipped(self) -> bool:
+        """True if the command could not be executed as asked."""
+        return bool(self.reasons)
+
+    def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Reference joint positions and velocities at time(s) t; shape (n,) for a scalar t, else (m, n)."""
+        scalar = np.ndim(t) == 0
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = np.empty((t.size, self.q0.size))
+        qd = np.zeros_like(q)
+        pre = t <= self.t0
+        q[pre] = self.q0
+        m1 = (t > self.t0) & (t <= self.t_c)
+        if m1.any():
+            q[m1], qd[m1] = quintic_eval(self._c1, t[m1] - self.t0)
+        m2 = (t > self.t_c) & (t < self.t_f)
+        if m2.any():
+            q[m2], qd[m2] = quintic_eval(self._c2, t[m2] - self.t_c)
+        post = t >= self.t_f
+        q[post] = self.q_f
+        np.clip(q, self.lower, self.upper, out=q)
+        return (q[0], qd[0]) if scalar else (q, qd)
+
+
+def _peak_ratios(c: np.ndarray, T: float, vmax: np.ndarray, lower, upper, samples: int) -> tuple[float, bool]:
+    s = np.linspace(0.0, T, samples)
+    P, V = quintic_eval(c, s)
+    over_pos = bool(np.any(P < lower - 1e-9) or np.any(P > upper + 1e-9))
+    return float(np.max(np.abs(V) / vmax)), over_pos
+
+
+def plan_stroke(
+    kin: Kinematics,
+    cmd: PaddleCommand,
+    t_start: float,
+    q_start: np.ndarray | None = None,
+    config: StrokeConfig | None = None,
+    ball_radius: float = BALL_RADIUS,
+) -> StrokePlan:
+    """Plan the swing for ``cmd`` starting at rest at ``q_start`` (default: ready pose) at time ``t_start`` [s]."""
+    cfg = config or StrokeConfig()
+    q0 = kin.home.copy() if q_start is None else np.asarray(q_start, dtype=float)
+    reasons: list[str] = []
+    t_c = float(cmd.t)
+    if t_c < t_start + cfg.min_swing:
+        t_c = t_start + cfg.min_swing
+        reasons.append("time")
+    n = cmd.normal
+    offset = ball_radius + cfg.blade_half_thickness
+    ik = kin.ik(cmd.pos - offset * n, n, q_seed=q0)
+    if not ik.ok:
+        reasons.append("ik")
+    q_c = ik.q
+    p_c, R_c = kin.fk(q_c)
+    n_c = R_c[:, 2]
+    contact_pos = p_c + offset * n_c
+    J = kin.jacobian(q_c)
+    qd_unit = np.linalg.pinv(J) @ np.concatenate([n_c, np.zeros(3)])  # joint velocity per 1 m/s along normal
+    vmax = kin.vel_limit * cfg.limit_margin
+    speed = max(float(cmd.speed), 0.0)
+    T1 = t_c - t_start
+    Tf = cfg.follow_through
+
+    def segments(k: float, T: float):
+        qd_c = qd_unit * speed * k
+        q_f = q_c + 0.5 * Tf * qd_c
+        c1 = quintic_coeffs(q0, 0, 0, q_c, qd_c, 0, T)
+        c2 = quintic_coeffs(q_c, qd_c, 0, q_f, 0, 0, Tf)
+        r1, o1 = _peak_ratios(c1, T, vmax, kin.lower, kin.upper, cfg.samples)
+        r2, o2 = _peak_ratios(c2, Tf, vmax, kin.lower, kin.upper, cfg.samples)
+        return qd_c, q_f, max(r1, r2), o1 or o2
+
+    k = 1.0
+    qd_c, q_f, ratio, over = segments(1.0, T1)
+    if ratio > 1.0 and speed > 0.0:
+        # reduce the contact speed: find the largest feasible fraction by bisection
+        lo, hi = 0.0, 1.0
+        _, _, r0, _ = segments(0.0, T1)
+        if r0 <= 1.0:
+            for _ in range(12):
+                mid = 0.5 * (lo + hi)
+                if segments(mid, T1)[2] <= 1.0:
+                    lo = mid
+                else:
+                    hi = mid
+            k = lo
+            reasons.append("speed")
+        else:
+            k = 0.0
+            reasons.append("speed")
+        qd_c, q_f, ratio, over = segments(k, T1)
+    if ratio > 1.0:
+        # even the move alone is too fast: stretch the swing, the paddle arrives late
+        for _ in range(30):
+            T1 *= 1.1
+            qd_c, q_f, ratio, over = segments(k, T1)
+            if ratio <= 1.0:
+                break
+        t_c = t_start + T1
+        reasons.append("late")
+    if over:
+        reasons.append("joint_limit")
+    return StrokePlan(
+        t0=float(t_start),
+        t_c=float(t_c),
+        t_f=float(t_c + Tf),
+        q0=q0,
+        q_c=q_c,
+        qd_c=qd_c,
+        q_f=np.clip(q_f, kin.lower, kin.upper),
+        lower=kin.lower,
+        upper=kin.upper,
+        command=cmd,
+        speed=speed * k,
+        contact_pos=contact_pos,
+        ik_error_m=float(ik.pos_error),
+        reasons=reasons,
+    )
