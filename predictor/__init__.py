@@ -3,4 +3,64 @@
 Pure numpy / scipy / filterpy / torch: this package never imports the simulator, so it runs on a real robot
 fed by any vision system that gives timestamped 3-D ball positions in the world frame (origin at the centre of
 the table surface, z up, x towards the robot; metres, seconds).
+
+Entry points: :func:`make_predictor` (update/predict/reset predictors: "adaptive", "fixed", "poly"),
+:func:`predictor.batch.predict_batch` (many states at once), :func:`predictor.model.load_model`.
 """
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+from .flight import BALL_RADIUS, FlightParams, ModelParams
+from .interface import BouncePrediction, HitPrediction, Prediction, TrajectoryPredictor
+
+# Hit plane: where the robot hits the ball, 0.23 m behind the robot's end line x = +1.37 [m].
+DEFAULT_HIT_PLANE_X = 1.6
+# Virtual plane (section 2.2): the measurement plane where the parameters are identified and the maps queried,
+# on the opponent's half before the net [m]. The model file records the plane it was trained for.
+VIRTUAL_PLANE_X = -0.3
+METHODS = ("adaptive", "fixed", "poly")
+
+__all__ = [
+    "BALL_RADIUS", "DEFAULT_HIT_PLANE_X", "VIRTUAL_PLANE_X", "METHODS", "make_predictor", "FlightParams",
+    "ModelParams", "Prediction", "BouncePrediction", "HitPrediction", "TrajectoryPredictor",
+]
+
+
+def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+                   model: "str | Path | Any | None" = None, **config: Any) -> TrajectoryPredictor:
+    """Build a predictor.
+
+    method: "adaptive" (the paper), "fixed" (the paper without adapting), "poly" (the baseline [14]).
+    hit_plane_x: x of the hit plane [m], in (0, 4]. model: a model file, a loaded
+    :class:`predictor.model.PredictorModel`, or None for the packaged default. config: keyword settings
+    passed on: ``filter`` (FilterConfig or dict), ``adapt`` (AdaptConfig or dict), ``poly`` (PolyConfig or
+    dict), ``min_frames`` (int).
+    """
+    from .kalman import FilterConfig
+    from .model import PredictorModel, load_model
+    from .predictors import AdaptConfig, ModelPredictor, PolyConfig, PolyPredictor
+
+    if method not in METHODS:
+        raise ValueError(f"unknown predictor method {method!r}; accepted: {', '.join(METHODS)}")
+    unknown = set(config) - {"filter", "adapt", "poly", "min_frames"}
+    if unknown:
+        raise ValueError(f"unknown predictor settings {sorted(unknown)}; accepted: filter, adapt, poly, min_frames")
+    m = model if isinstance(model, PredictorModel) else load_model(model)
+
+    def _cfg(key: str, cls: type) -> Any:
+        v = config.get(key)
+        return cls(**v) if isinstance(v, dict) else v
+
+    kw = {"min_frames": int(config["min_frames"])} if "min_frames" in config else {}
+    if method == "poly":
+        return PolyPredictor(m, hit_plane_x, _cfg("poly", PolyConfig), **kw)
+    adaptive = method == "adaptive"
+    if adaptive and not m.adaptive and model is None:
+        warnings.warn("the packaged default model has no trained maps yet: running with fixed parameters",
+                      RuntimeWarning, stacklevel=2)
+        adaptive = False
+    return ModelPredictor(m, adaptive, hit_plane_x, _cfg("filter", FilterConfig), _cfg("adapt", AdaptConfig), **kw)

@@ -1,0 +1,206 @@
+"""State estimation (section 5.1): a per-axis 2-state Kalman filter on the flight model, driven by timestamps.
+
+For each axis the state is (s, v) with v in m/s. Over a frame interval dt the transition is the discrete
+model (13)-(18) rebuilt for that dt:
+
+    [s]      [1  (p'-1)/p] [s]   [ q (p'-1-p dt)/p^2 ]
+    [v]  <-  [0     p'   ] [v] + [   q (p'-1)/p      ] + W,      p' = e^{p dt}          (21)-(22)
+
+which is eqs (21)-(22) written with v in m/s instead of displacement per frame (the two are the same
+state up to the scaling v_d = v (p'-1)/p + ..., see :func:`predictor.flight.to_discrete_velocity`). The
+observation is s_meas = s + R (23). x and y use (p_x, q = 0), z uses (p_z, q_z).
+
+The filter is written as plain float math (no numpy, no filterpy objects on the hot path: profiling showed
+filterpy's KalmanFilter objects cost ~20x more per frame); :mod:`predictor.identify` uses filterpy's
+KalmanFilter and RTS smoother for the offline identification with the same transition.
+
+Bounce handling: when the prior estimate reaches the table (eq 24) before the new frame and the contact
+point lies over the table, the filter weighs the "bounced" hypothesis (flight to t_col, rebound (20), flight
+with the after-bounce parameters) against the "not bounced" one by the frame's innovation and keeps the
+better; after a bounce it uses (p_x2, p_z2, q_z2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, ModelParams, collision_time_scalar
+
+
+@dataclass
+class FilterConfig:
+    """Noise and gating settings of :class:`BallFilter`.
+
+    meas_sigma: camera position noise (1 sigma) per axis [m]. accel_psd: white-acceleration process noise
+    density [m^2/s^3] (model error of the flight model). init_vel_sigma: prior velocity spread [m/s].
+    gate_chi2: innovation gate on the 3-D normalised innovation squared (3 dof; 25 ~ 5 sigma).
+    max_outliers: consecutive gated frames after which the track restarts from the measurement.
+    bounce_accel_psd: extra process noise density for the frame containing a bounce [m^2/s^3].
+    """
+
+    meas_sigma: float = 0.003
+    accel_psd: float = 0.5
+    init_vel_sigma: float = 10.0
+    gate_chi2: float = 25.0
+    max_outliers: int = 4
+    bounce_accel_psd: float = 50.0
+
+    def __post_init__(self) -> None:
+        for name in ("meas_sigma", "accel_psd", "init_vel_sigma", "gate_chi2", "bounce_accel_psd"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"FilterConfig.{name} must be a finite number > 0, got {v!r}")
+        if int(self.max_outliers) < 1:
+            raise ValueError(f"FilterConfig.max_outliers must be >= 1, got {self.max_outliers!r}")
+
+
+def _axis_predict(s, v, P00, P01, P11, p, q, dt, qa):
+    """One axis of (21)-(22) over dt, plus process noise of white acceleration qa. Returns s, v, P00, P01, P11."""
+    if abs(p) < 1e-9:
+        e, phi, psi = 1.0, dt, 0.5 * dt * dt
+    else:
+        e = math.exp(p * dt)
+        phi = (e - 1.0) / p
+        psi = (phi - dt) / p
+    s2 = s + phi * v + q * psi
+    v2 = e * v + q * phi
+    # P <- F P F^T + Q, F = [[1, phi], [0, e]]
+    a00 = P00 + 2.0 * phi * P01 + phi * phi * P11
+    a01 = e * (P01 + phi * P11)
+    a11 = e * e * P11
+    dt2 = dt * dt
+    return s2, v2, a00 + qa * dt2 * dt / 3.0, a01 + qa * dt2 / 2.0, a11 + qa * dt
+
+
+class BallFilter:
+    """Per-axis Kalman filter on the flight model with timestamps, bounce detection and outlier gating."""
+
+    def __init__(self, params: ModelParams, config: FilterConfig | None = None) -> None:
+        self.config = config or FilterConfig()
+        self.set_params(params)
+        self.reset()
+
+    def set_params(self, params: ModelParams) -> None:
+        """Use new model parameters from the next frame on (online adaptation, section 5.2)."""
+        self.params = params
+        b, a = params.before, params.after
+        self._pb = (b.p_x, b.p_z, b.q_z)
+        self._pa = (a.p_x, a.p_z, a.q_z)
+
+    def reset(self) -> None:
+        self.t: float | None = None
+        self.x = [0.0] * 6  # s_x, s_y, s_z, v_x, v_y, v_z
+        self.P = [[0.0, 0.0, 0.0] for _ in range(3)]  # per axis P00, P01, P11
+        self.bounced = False
+        self.bounce_t: float | None = None
+        self.n_frames = 0  # accepted frames
+        self.n_outliers = 0
+        self.n_dropped = 0
+        self._consecutive_outliers = 0
+
+    @property
+    def initialised(self) -> bool:
+        return self.t is not None
+
+    def _init(self, t: float, z: tuple[float, float, float]) -> None:
+        r2 = self.config.meas_sigma**2
+        vv = self.config.init_vel_sigma**2
+        self.t = t
+        self.x = [z[0], z[1], z[2], 0.0, 0.0, 0.0]
+        self.P = [[r2, 0.0, vv] for _ in range(3)]
+
+    def _propagate(self, x, P, t0, t1, after: bool, qa: float):
+        px, pz, qz = self._pa if after else self._pb
+        dt = t1 - t0
+        xs, Ps = list(x), [list(pp) for pp in P]
+        for k, (p, q) in enumerate(((px, 0.0), (px, 0.0), (pz, qz))):
+            s, v, a, b, c = _axis_predict(x[k], x[k + 3], P[k][0], P[k][1], P[k][2], p, q, dt, qa)
+            xs[k], xs[k + 3] = s, v
+            Ps[k] = [a, b, c]
+        return xs, Ps
+
+    def _predict_to(self, t: float):
+        """Prior at time t; returns (x, P, bounced_now, t_col) choosing the bounce hypothesis if applicable."""
+        cfg = self.config
+        x, P = self._propagate(self.x, self.P, self.t, t, self.bounced, cfg.accel_psd)
+        if self.bounced:
+            return x, P, False, None, None
+        px, pz, qz = self._pb
+        tc = collision_time_scalar(self.x[2], self.x[5], pz, qz, BALL_RADIUS)
+        if not (tc == tc) or self.t + tc > t:
+            return x, P, False, None, None
+        # contact before this frame: propagate to the contact, rebound (20), fly on with the after-bounce model
+        xc, Pc = self._propagate(self.x, self.P, self.t, self.t + tc, False, cfg.accel_psd)
+        if abs(xc[0]) > TABLE_HALF_LENGTH or abs(xc[1]) > TABLE_HALF_WIDTH:
+            return x, P, False, None, None  # misses the table: falls on
+        ex, ez = self.params.eta_x, self.params.eta_z
+        xc[3] *= ex
+        xc[4] *= ex
+        xc[5] *= ez
+        Pc = [[Pc[0][0], Pc[0][1] * ex, Pc[0][2] * ex * ex], [Pc[1][0], Pc[1][1] * ex, Pc[1][2] * ex * ex],
+              [Pc[2][0], Pc[2][1] * ez, Pc[2][2] * ez * ez]]
+        xb, Pb = self._propagate(xc, Pc, self.t + tc, t, True, cfg.accel_psd + cfg.bounce_accel_psd)
+        return x, P, True, (xb, Pb), self.t + tc
+
+    @staticmethod
+    def _nis(x, P, z, r2):
+        d = 0.0
+        for k in range(3):
+            nu = z[k] - x[k]
+            d += nu * nu / (P[k][0] + r2)
+        return d
+
+    def update(self, t: float, z: tuple[float, float, float]) -> bool:
+        """Fold in one measurement at time t [s]. Returns False if the frame was gated as an outlier.
+
+        The caller guarantees t > self.t and finite z (see :class:`predictor.predictors.ModelPredictor`).
+        """
+        if self.t is None:
+            self._init(t, z)
+            self.n_frames = 1
+            return True
+        cfg = self.config
+        r2 = cfg.meas_sigma**2
+        x, P, can_bounce, alt, tc = self._predict_to(t)
+        nis = self._nis(x, P, z, r2)
+        bounced_now = False
+        if can_bounce:
+            nis_b = self._nis(alt[0], alt[1], z, r2)
+            if nis_b < nis or x[2] < BALL_RADIUS - 3.0 * math.sqrt(P[2][0] + r2):
+                x, P, nis, bounced_now = alt[0], alt[1], nis_b, True
+        if self.n_frames >= 3 and nis > cfg.gate_chi2:
+            self.n_outliers += 1
+            self._consecutive_outliers += 1
+            if self._consecutive_outliers >= cfg.max_outliers:
+                # the track is lost: restart position from this frame, keep the velocity estimate loosely
+                self.x, self.t = list(x), t
+                vv = cfg.init_vel_sigma**2
+                self.P = [[r2, 0.0, vv] for _ in range(3)]
+                self.x[0], self.x[1], self.x[2] = z
+                self._consecutive_outliers = 0
+                if bounced_now:
+                    self.bounced, self.bounce_t = True, tc
+            else:
+                self.x, self.P, self.t = x, P, t  # coast on the prior
+                if bounced_now:
+                    self.bounced, self.bounce_t = True, tc
+            return False
+        self._consecutive_outliers = 0
+        for k in range(3):  # (23): H = [1 0]
+            P00, P01, P11 = P[k]
+            S = P00 + r2
+            k0, k1 = P00 / S, P01 / S
+            nu = z[k] - x[k]
+            x[k] += k0 * nu
+            x[k + 3] += k1 * nu
+            P[k] = [(1.0 - k0) * P00, (1.0 - k0) * P01, P11 - k1 * P01]
+        self.x, self.P, self.t = x, P, t
+        if bounced_now:
+            self.bounced, self.bounce_t = True, tc
+        self.n_frames += 1
+        return True
+
+    def state(self) -> tuple[float, list[float], list[float]]:
+        """(t, position [m], velocity [m/s]) of the current estimate."""
+        return self.t, self.x[:3], self.x[3:]
