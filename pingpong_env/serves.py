@@ -1,0 +1,173 @@
+"""Serves from the ball launcher: an exact serve (:class:`Serve`) or seeded distributions (:class:`ServeSampler`).
+
+A sampled serve starts behind the opponent's end line (x < -1.37) and is aimed at the robot's half. It is
+legal when it touches nothing before its first table contact, that contact is on the robot's half
+(0 < x <= 1.37), and the ball then leaves the table (its next contact is the floor, or none within 3 s):
+it crosses the net and bounces once. Illegal draws are rejected and resampled; ``acceptance_rate`` reports
+the fraction kept.
+
+Presets (speeds m/s, elevations deg, spins rad/s; the spin axis is relative to the horizontal direction d of
+the launch: topspin about z x d, backspin about -(z x d), sidespin about +-z):
+
+- ``paper``: speed 4.37-8.32, elevation 3.24-20.92 (the paper's ranges), random spin up to 20 rad/s.
+- ``topspin``: speed 4-9, elevation 3-25, topspin 100-600.
+- ``backspin``: speed 3.5-8, elevation -5-15, backspin 100-600.
+- ``sidespin``: speed 4-8, elevation 3-20, sidespin 100-600 either way.
+- ``mixed``: speed 3.5-9, elevation -5-25, spin 0-600 about a uniformly random axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pingpong_env.scene import BALL_RADIUS, FLOOR_Z, OPPONENT_END_X, ROBOT_END_X
+
+POS_RANGE = ((-4.0, 4.0), (-3.0, 3.0), (FLOOR_Z + BALL_RADIUS, 3.0))
+MAX_SPEED = 40.0  # m/s
+MAX_SPIN = 1000.0  # rad/s
+
+
+@dataclass
+class Serve:
+    """An exact serve: ball-centre position [m], velocity [m/s] and spin [rad/s] at t = 0 (world frame).
+
+    Validated: each component finite; x in [-4, 4], y in [-3, 3], z in (floor + r, 3] m; |vel| <= 40 m/s;
+    |spin| <= 1000 rad/s. Otherwise ValueError naming the field and the range."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    spin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        for name in ("pos", "vel", "spin"):
+            arr = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if arr.shape != (3,):
+                raise ValueError(f"serve {name} must have 3 components (x, y, z), got {np.shape(getattr(self, name))}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"serve {name} must be finite, got {arr.tolist()}")
+            setattr(self, name, arr)
+        for i, (axis, (lo, hi)) in enumerate(zip("xyz", POS_RANGE)):
+            if not (lo <= self.pos[i] <= hi) or (i == 2 and self.pos[i] == lo):
+                raise ValueError(f"serve pos {axis} = {self.pos[i]} m out of range [{lo:.2f}, {hi:.2f}] m")
+        speed = float(np.linalg.norm(self.vel))
+        if speed > MAX_SPEED:
+            raise ValueError(f"serve speed |vel| = {speed:.3f} m/s out of range [0, {MAX_SPEED}] m/s")
+        spin = float(np.linalg.norm(self.spin))
+        if spin > MAX_SPIN:
+            raise ValueError(f"serve spin |spin| = {spin:.3f} rad/s out of range [0, {MAX_SPIN}] rad/s")
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {"pos": self.pos.tolist(), "vel": self.vel.tolist(), "spin": self.spin.tolist()}
+
+
+@dataclass(frozen=True)
+class ServePreset:
+    """A serve distribution: uniform speed [m/s], elevation [deg], spin magnitude [rad/s] and spin kind
+    ('random', 'top', 'back', 'side'); launch x behind the end line [m], height above the table [m], lateral y
+    [m], and the aim point's x range on the robot's half and |y| bound [m]."""
+
+    speed: tuple[float, float]
+    elevation_deg: tuple[float, float]
+    spin: tuple[float, float]
+    spin_kind: str
+    launch_x: tuple[float, float] = (OPPONENT_END_X - 0.30, OPPONENT_END_X - 0.05)
+    launch_z: tuple[float, float] = (0.10, 0.45)
+    launch_y: tuple[float, float] = (-0.35, 0.35)
+    aim_x: tuple[float, float] = (0.25, 1.25)
+    aim_y: float = 0.6
+
+
+PRESET_TABLE: dict[str, ServePreset] = {
+    "paper": ServePreset((4.37, 8.32), (3.24, 20.92), (0.0, 20.0), "random"),
+    "topspin": ServePreset((4.0, 9.0), (3.0, 25.0), (100.0, 600.0), "top"),
+    "backspin": ServePreset((3.5, 8.0), (-5.0, 15.0), (100.0, 600.0), "back"),
+    "sidespin": ServePreset((4.0, 8.0), (3.0, 20.0), (100.0, 600.0), "side"),
+    "mixed": ServePreset((3.5, 9.0), (-5.0, 25.0), (0.0, 600.0), "random"),
+}
+PRESETS: tuple[str, ...] = tuple(PRESET_TABLE)
+
+
+def is_legal(events: list, ) -> bool:
+    """True if the contact list (from a flight launched behind the opponent's end) is a legal serve."""
+    if not events:
+        return False
+    first = events[0]
+    if first.kind != "table" or not (0.0 < first.pos[0] <= ROBOT_END_X):
+        return False
+    return len(events) == 1 or events[1].kind == "floor"
+
+
+class ServeSampler:
+    """Seeded legal serves of a preset: ``ServeSampler('paper', np.random.default_rng(0)).sample()``.
+
+    Legality is checked by flying each draw with the world's flight integrator (``config``: a
+    :class:`~pingpong_env.world.WorldConfig`, default physics). ``acceptance_rate`` = accepted / drawn."""
+
+    def __init__(self, preset: str, rng: np.random.Generator, config=None, max_tries: int = 1000) -> None:
+        from pingpong_env.world import FlightIntegrator, WorldConfig
+
+        if preset not in PRESET_TABLE:
+            raise ValueError(f"unknown serve preset {preset!r}; accepted: {list(PRESETS)}")
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError("rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed))")
+        self.preset = preset
+        self.spec = PRESET_TABLE[preset]
+        self.rng = rng
+        self.flight = FlightIntegrator(config or WorldConfig())
+        self.max_tries = max_tries
+        self.drawn = 0
+        self.accepted = 0
+
+    @property
+    def acceptance_rate(self) -> float:
+        """Fraction of draws that were legal (nan before the first draw)."""
+        return self.accepted / self.drawn if self.drawn else float("nan")
+
+    def draw(self) -> Serve:
+        """One serve from the preset's distribution, not checked for legality."""
+        p, rng = self.spec, self.rng
+        x0 = rng.uniform(*p.launch_x)
+        y0 = rng.uniform(*p.launch_y)
+        z0 = rng.uniform(*p.launch_z)
+        ax = rng.uniform(*p.aim_x)
+        ay = rng.uniform(-p.aim_y, p.aim_y)
+        speed = rng.uniform(*p.speed)
+        elev = math.radians(rng.uniform(*p.elevation_deg))
+        az = math.atan2(ay - y0, ax - x0)
+        d = np.array([math.cos(az), math.sin(az), 0.0])
+        vel = speed * np.array([math.cos(elev) * d[0], math.cos(elev) * d[1], math.sin(elev)])
+        mag = rng.uniform(*p.spin)
+        u = rng.normal(size=3)
+        sign = 1.0 if rng.random() < 0.5 else -1.0
+        if p.spin_kind == "random":
+            axis = u / np.linalg.norm(u)
+        elif p.spin_kind == "top":
+            axis = np.cross([0.0, 0.0, 1.0], d)
+        elif p.spin_kind == "back":
+            axis = -np.cross([0.0, 0.0, 1.0], d)
+        else:
+            axis = np.array([0.0, 0.0, sign])
+        return Serve(np.array([x0, y0, z0]), vel, mag * axis)
+
+    def check(self, serve: Serve) -> bool:
+        """Fly ``serve`` and tell whether it is legal (see the module docstring)."""
+        s0 = (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
+        _, _, events, _ = self.flight.run(s0, 0.0, 3.0, ("second_bounce", "net"))
+        return is_legal(events)
+
+    def sample(self) -> Serve:
+        """The next legal serve (draws and rejects until one is legal; RuntimeError after max_tries)."""
+        for _ in range(self.max_tries):
+            s = self.draw()
+            self.drawn += 1
+            if self.check(s):
+                self.accepted += 1
+                return s
+        raise RuntimeError(f"no legal serve of preset {self.preset!r} in {self.max_tries} draws")
+
+    def sample_many(self, n: int) -> list[Serve]:
+        """n legal serves."""
+        return [self.sample() for _ in range(n)]

@@ -1,0 +1,645 @@
+"""The ball world: a ball flying over the ITTF table, with aerodynamics, spin-aware bounces and contact events.
+
+Free flight is carried by our own fixed-step RK4 integrator of the aerodynamic ODE (:mod:`pingpong_env.aero`)
+at the physics step ``dt`` (1 kHz by default), with exact event location against the analytic table, net and
+floor geometry (:data:`pingpong_env.scene.CONTACT_BOXES`): the contact instant inside a step is found by a
+root search on re-integrated sub-steps, the rebound impulse (:func:`pingpong_env.bounce.rebound`) is applied
+there, and the step is finished from the contact. PyBullet (one client per world) keeps the scene, the ball
+body's pose (synced), contacts with other bodies (the arm's paddle, through ``on_step``) and rendering.
+Why: PyBullet's own contact restitution depends on the step and vanishes for slow balls, and a Python
+round-trip per step to apply aerodynamic forces costs ~7x the bare stepping rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from pingpong_env.aero import AeroParams
+from pingpong_env.bounce import FLOOR_REBOUND, NET_REBOUND, TABLE_REBOUND, ReboundParams, rebound_scalar
+from pingpong_env.scene import (
+    FLOOR_Z,
+    HALF_WIDTH,
+    NET_HALF_SPAN,
+    NET_HEIGHT,
+    NET_THICKNESS,
+    ROBOT_END_X,
+    TABLE_Z,
+    build_scene,
+    create_ball,
+    table_side,
+)
+
+CONTACT_KINDS = ("table", "net", "floor", "paddle")
+STOP_MODES = ("second_bounce", "floor", "duration")
+
+
+def _vec3(a: Any, name: str) -> np.ndarray:
+    arr = np.asarray(a, dtype=float).reshape(-1)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have 3 components, got shape {np.shape(a)}")
+    return arr
+
+
+@dataclass
+class BallState:
+    """Ball centre position [m], velocity [m/s] and spin (angular velocity) [rad/s], world frame, (3,) each."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    spin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        self.pos = _vec3(self.pos, "pos")
+        self.vel = _vec3(self.vel, "vel")
+        self.spin = _vec3(self.spin, "spin")
+
+    def as_tuple(self) -> tuple[float, ...]:
+        """(x, y, z, vx, vy, vz, wx, wy, wz) as plain floats."""
+        return tuple(float(v) for v in (*self.pos, *self.vel, *self.spin))
+
+    @classmethod
+    def from_tuple(cls, s: Sequence[float]) -> "BallState":
+        return cls(np.array(s[0:3], float), np.array(s[3:6], float), np.array(s[6:9], float))
+
+    def copy(self) -> "BallState":
+        return BallState(self.pos.copy(), self.vel.copy(), self.spin.copy())
+
+
+@dataclass
+class ContactEvent:
+    """A contact: ``kind`` in table/net/floor/paddle, time [s], ball-centre position [m] at contact,
+    velocity [m/s] and spin [rad/s] just before and after. ``point``: the contact point on the surface;
+    ``normal``: surface normal; ``side``: 'robot'/'opponent' half for table contacts, else None."""
+
+    kind: str
+    t: float
+    pos: np.ndarray
+    vel_in: np.ndarray
+    vel_out: np.ndarray
+    spin_in: np.ndarray
+    spin_out: np.ndarray
+    point: np.ndarray | None = None
+    normal: np.ndarray | None = None
+    side: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "kind": self.kind,
+            "t": float(self.t),
+            "pos": np.asarray(self.pos, float).tolist(),
+            "vel_in": np.asarray(self.vel_in, float).tolist(),
+            "vel_out": np.asarray(self.vel_out, float).tolist(),
+            "spin_in": np.asarray(self.spin_in, float).tolist(),
+            "spin_out": np.asarray(self.spin_out, float).tolist(),
+        }
+        if self.point is not None:
+            d["point"] = np.asarray(self.point, float).tolist()
+        if self.normal is not None:
+            d["normal"] = np.asarray(self.normal, float).tolist()
+        if self.side is not None:
+            d["side"] = self.side
+        return d
+
+
+@dataclass
+class Trajectory:
+    """Sampled flight: times (N,) [s], pos/vel/spin (N, 3), and the contact events in time order.
+
+    Samples lie on the physics grid t0 + k dt; a flight that stops at a contact ends with a sample at the
+    contact time holding the state just after it. ``stop_reason`` says why the flight ended.
+    """
+
+    t: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    spin: np.ndarray
+    events: list[ContactEvent] = field(default_factory=list)
+    stop_reason: str = ""
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    def state(self, i: int) -> BallState:
+        """Sample i as a :class:`BallState`."""
+        return BallState(self.pos[i].copy(), self.vel[i].copy(), self.spin[i].copy())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "t": self.t.tolist(),
+            "pos": self.pos.tolist(),
+            "vel": self.vel.tolist(),
+            "spin": self.spin.tolist(),
+            "events": [e.to_dict() for e in self.events],
+            "stop_reason": self.stop_reason,
+        }
+
+    def _knots(self) -> tuple[np.ndarray, ...]:
+        """Samples plus event knots, each with the velocity/spin arriving (L) and leaving (R)."""
+        t, p, v, w = self.t, self.pos, self.vel, self.spin
+        if not self.events:
+            return t, p, v, v, w, w
+        et = np.array([e.t for e in self.events])
+        keep = np.ones(len(t), bool)
+        for te in et:  # a sample at an event instant (the final one of a stopped flight) is the event knot
+            keep &= np.abs(t - te) > 1e-12
+        T = np.concatenate([t[keep], et])
+        P = np.concatenate([p[keep], np.array([e.pos for e in self.events])])
+        VL = np.concatenate([v[keep], np.array([e.vel_in for e in self.events])])
+        VR = np.concatenate([v[keep], np.array([e.vel_out for e in self.events])])
+        WL = np.concatenate([w[keep], np.array([e.spin_in for e in self.events])])
+        WR = np.concatenate([w[keep], np.array([e.spin_out for e in self.events])])
+        order = np.argsort(T, kind="stable")
+        return T[order], P[order], VL[order], VR[order], WL[order], WR[order]
+
+    def at(self, times: Iterable[float] | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pos, vel, spin) at ``times`` [s] by cubic Hermite interpolation between samples (exact at the
+        samples, continuous in position across contacts, velocity switching at the contact instant).
+        Times must lie within [t[0], t[-1]]."""
+        q = np.atleast_1d(np.asarray(times, dtype=float))
+        if len(self.t) < 2:
+            raise ValueError("Trajectory.at needs at least two samples")
+        lo, hi = float(self.t[0]), float(self.t[-1])
+        if not np.all(np.isfinite(q)) or q.min() < lo - 1e-12 or q.max() > hi + 1e-12:
+            raise ValueError(f"Trajectory.at: times must be finite and within [{lo}, {hi}] s")
+        T, P, VL, VR, WL, WR = self._knots()
+        i = np.clip(np.searchsorted(T, q, side="right") - 1, 0, len(T) - 2)
+        h = T[i + 1] - T[i]
+        hs = np.where(h > 0, h, 1.0)
+        s = np.clip((q - T[i]) / hs, 0.0, 1.0)[:, None]
+        hh = h[:, None]
+        p0, p1, v0, v1 = P[i], P[i + 1], VR[i], VL[i + 1]
+        h00 = 2 * s**3 - 3 * s**2 + 1
+        h10 = s**3 - 2 * s**2 + s
+        h01 = -2 * s**3 + 3 * s**2
+        h11 = s**3 - s**2
+        pos = h00 * p0 + h10 * hh * v0 + h01 * p1 + h11 * hh * v1
+        d00 = 6 * s**2 - 6 * s
+        d10 = 3 * s**2 - 4 * s + 1
+        d01 = -6 * s**2 + 6 * s
+        d11 = 3 * s**2 - 2 * s
+        vel = (d00 * p0 + d01 * p1) / np.where(hh > 0, hh, 1.0) + d10 * v0 + d11 * v1
+        spin = (1 - s) * WR[i] + s * WL[i + 1]
+        return pos, vel, spin
+
+    def resample(self, rate: float) -> "Trajectory":
+        """The same flight sampled at ``rate`` [Hz] from t[0] (the final sample kept); events unchanged."""
+        if not (math.isfinite(rate) and 0 < rate <= 1e6):
+            raise ValueError(f"rate must be in (0, 1e6] Hz, got {rate}")
+        t0, t1 = float(self.t[0]), float(self.t[-1])
+        n = int(math.floor((t1 - t0) * rate + 1e-9))
+        times = t0 + np.arange(n + 1) / rate
+        if t1 - times[-1] > 1e-9:
+            times = np.append(times, t1)
+        pos, vel, spin = self.at(times)
+        return Trajectory(times, pos, vel, spin, list(self.events), self.stop_reason)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Ball-world settings: physics step ``dt`` [s] (1 kHz default), aerodynamics, rebound parameters of
+    table/net/floor, ``max_duration`` [s] cap of a flight, ``rest_speed`` [m/s]: a ball meeting a surface
+    slower than this (normal speed) is at rest and the flight ends (stop_reason 'rest')."""
+
+    dt: float = 0.001
+    aero: AeroParams = AeroParams()
+    table_rebound: ReboundParams = TABLE_REBOUND
+    net_rebound: ReboundParams = NET_REBOUND
+    floor_rebound: ReboundParams = FLOOR_REBOUND
+    max_duration: float = 3.0
+    rest_speed: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.dt) and 1e-5 <= self.dt <= 1e-3):
+            raise ValueError(f"WorldConfig.dt must be in [1e-5, 1e-3] s (1 kHz or faster), got {self.dt}")
+        if not (math.isfinite(self.max_duration) and 0 < self.max_duration <= 60):
+            raise ValueError(f"WorldConfig.max_duration must be in (0, 60] s, got {self.max_duration}")
+
+
+# ------------------------------------------------------------------------------------------------------
+# The flight integrator (no PyBullet): plain-float RK4 with exact contact location.
+
+_State = tuple  # (x, y, z, vx, vy, vz, wx, wy, wz)
+
+
+class FlightIntegrator:
+    """Fixed-step RK4 of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), with
+    contacts against the table block, the net plate and the floor located to ~1e-12 s inside each step."""
+
+    def __init__(self, config: WorldConfig = WorldConfig()) -> None:
+        self.config = config
+        a = config.aero
+        self.kd = a.k_d
+        self.km = a.k_m
+        self.g = a.g_eff
+        self.c = a.spin_decay
+        self.r = a.radius
+        self.dt = config.dt
+        self._decay_half = math.exp(-self.c * self.dt / 2)
+        self._decay_full = self._decay_half**2
+        self.params = {"table": config.table_rebound, "net": config.net_rebound, "floor": config.floor_rebound}
+        r = self.r
+        # Pre-check bounds (ball centre): cheap rejection before exact distance tests.
+        self._tbl_x = ROBOT_END_X + r
+        self._tbl_y = HALF_WIDTH + r
+        self._tbl_z = TABLE_Z + r
+        self._net_x = NET_THICKNESS / 2 + r
+        self._net_y = NET_HALF_SPAN + r
+        self._net_z = TABLE_Z + NET_HEIGHT + r
+        self._floor_z = FLOOR_Z + r
+
+    # -- one RK4 step ---------------------------------------------------------------------------------
+    def rk4(self, s: _State, h: float) -> _State:
+        """One RK4 step of size h [s] (no contacts)."""
+        x, y, z, vx, vy, vz, wx, wy, wz = s
+        kd, km, g = self.kd, self.km, self.g
+        if h == self.dt:
+            dh, df = self._decay_half, self._decay_full
+        else:
+            dh = math.exp(-self.c * h / 2)
+            df = dh * dh
+        mx, my, mz = wx * dh, wy * dh, wz * dh
+        ex, ey, ez = wx * df, wy * df, wz * df
+        hh = 0.5 * h
+        # stage 1
+        sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+        a1x = -kd * sp * vx + km * (wy * vz - wz * vy)
+        a1y = -kd * sp * vy + km * (wz * vx - wx * vz)
+        a1z = -kd * sp * vz + km * (wx * vy - wy * vx) - g
+        # stage 2
+        v2x = vx + hh * a1x
+        v2y = vy + hh * a1y
+        v2z = vz + hh * a1z
+        sp = math.sqrt(v2x * v2x + v2y * v2y + v2z * v2z)
+        a2x = -kd * sp * v2x + km * (my * v2z - mz * v2y)
+        a2y = -kd * sp * v2y + km * (mz * v2x - mx * v2z)
+        a2z = -kd * sp * v2z + km * (mx * v2y - my * v2x) - g
+        # stage 3
+        v3x = vx + hh * a2x
+        v3y = vy + hh * a2y
+        v3z = vz + hh * a2z
+        sp = math.sqrt(v3x * v3x + v3y * v3y + v3z * v3z)
+        a3x = -kd * sp * v3x + km * (my * v3z - mz * v3y)
+        a3y = -kd * sp * v3y + km * (mz * v3x - mx * v3z)
+        a3z = -kd * sp * v3z + km * (mx * v3y - my * v3x) - g
+        # stage 4
+        v4x = vx + h * a3x
+        v4y = vy + h * a3y
+        v4z = vz + h * a3z
+        sp = math.sqrt(v4x * v4x + v4y * v4y + v4z * v4z)
+        a4x = -kd * sp * v4x + km * (ey * v4z - ez * v4y)
+        a4y = -kd * sp * v4y + km * (ez * v4x - ex * v4z)
+        a4z = -kd * sp * v4z + km * (ex * v4y - ey * v4x) - g
+        h6 = h / 6.0
+        return (
+            x + h6 * (vx + 2.0 * (v2x + v3x) + v4x),
+            y + h6 * (vy + 2.0 * (v2y + v3y) + v4y),
+            z + h6 * (vz + 2.0 * (v2z + v3z) + v4z),
+            vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x),
+            vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y),
+            vz + h6 * (a1z + 2.0 * (a2z + a3z) + a4z),
+            ex,
+            ey,
+            ez,
+        )
+
+    # -- contact geometry -------------------------------------------------------------------------------
+    def _gap(self, kind: str, s: _State) -> tuple[float, float, float, float]:
+        """Signed gap [m] between the ball surface and ``kind``'s surface, and the unit normal there."""
+        x, y, z = s[0], s[1], s[2]
+        if kind == "floor":
+            return z - FLOOR_Z - self.r, 0.0, 0.0, 1.0
+        if kind == "table":
+            lo = (-ROBOT_END_X, -HALF_WIDTH, FLOOR_Z)
+            hi = (ROBOT_END_X, HALF_WIDTH, TABLE_Z)
+        else:
+            lo = (-NET_THICKNESS / 2, -NET_HALF_SPAN, TABLE_Z)
+            hi = (NET_THICKNESS / 2, NET_HALF_SPAN, TABLE_Z + NET_HEIGHT)
+        dx = x - min(max(x, lo[0]), hi[0])
+        dy = y - min(max(y, lo[1]), hi[1])
+        dz = z - min(max(z, lo[2]), hi[2])
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if d == 0.0:  # centre inside the box (should not happen at dt <= 1 ms below ~40 m/s)
+            return -self.r, 0.0, 0.0, 1.0
+        return d - self.r, dx / d, dy / d, dz / d
+
+    def _candidates(self, s: _State) -> list[str]:
+        x, y, z = s[0], s[1], s[2]
+        out = []
+        if z < self._tbl_z and abs(x) < self._tbl_x and abs(y) < self._tbl_y:
+            out.append("table")
+        if z < self._net_z and abs(x) < self._net_x and abs(y) < self._net_y:
+            out.append("net")
+        if z < self._floor_z:
+            out.append("floor")
+        return out
+
+    def _locate(self, kind: str, s0: _State, h: float) -> float:
+        """Time tau in [0, h] where the gap to ``kind`` closes (Illinois regula falsi on RK4 sub-steps)."""
+        a, fa = 0.0, self._gap(kind, s0)[0]
+        if fa <= 0.0:
+            return 0.0
+        b = h
+        fb = self._gap(kind, self.rk4(s0, b))[0]
+        side = 0
+        for _ in range(60):
+            if fb == fa:
+                break
+            c = b - fb * (b - a) / (fb - fa)
+            if not (a < c < b):
+                c = 0.5 * (a + b)
+            fc = self._gap(kind, self.rk4(s0, c))[0]
+            if abs(fc) < 1e-13 or (b - a) < 1e-13:
+                return c
+            if fc > 0.0:  # root in (c, b)
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+            else:
+                b, fb = c, fc
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+        return b
+
+    def advance(self, s: _State, t: float, h: float) -> tuple[_State, list[ContactEvent], bool]:
+        """Advance the state by h [s] from time t, resolving every contact inside the step.
+
+        Returns (state, events, at_rest)."""
+        events: list[ContactEvent] = []
+        new = self.rk4(s, h)
+        cands = self._candidates(new)
+        if not cands:
+            return new, events, False
+        tau_done = 0.0
+        for _ in range(8):  # at most a few contacts per step
+            best = None
+            for kind in cands:
+                if self._gap(kind, new)[0] >= 0.0:
+                    continue
+                if self._gap(kind, s)[0] < -1e-9:  # already in contact at the start: leaving
+                    continue
+                tau = self._locate(kind, s, h - tau_done)
+                if best is None or tau < best[0]:
+                    best = (tau, kind)
+            if best is None:
+                return new, events, False
+            tau, kind = best
+            sc = self.rk4(s, tau) if tau > 0.0 else s
+            _, nx, ny, nz = self._gap(kind, sc)
+            vn = sc[3] * nx + sc[4] * ny + sc[5] * nz
+            if vn >= 0.0:  # grazing / leaving: no impulse
+                return new, events, False
+            if -vn < self.config.rest_speed:
+                return sc, events, True
+            rp = self.params[kind]
+            out = rebound_scalar(*sc[3:9], nx, ny, nz, rp.restitution, rp.friction, rp.inertia, self.r)
+            sa = (sc[0], sc[1], sc[2], *out)
+            tc = t + tau_done + tau
+            pos = np.array(sc[0:3])
+            normal = np.array([nx, ny, nz])
+            events.append(
+                ContactEvent(
+                    kind=kind, t=tc, pos=pos, vel_in=np.array(sc[3:6]), vel_out=np.array(out[0:3]),
+                    spin_in=np.array(sc[6:9]), spin_out=np.array(out[3:6]), point=pos - self.r * normal,
+                    normal=normal, side=table_side(sc[0]) if kind == "table" else None,
+                )
+            )
+            tau_done += tau
+            s = sa
+            rest = h - tau_done
+            new = self.rk4(s, rest) if rest > 1e-15 else s
+            cands = self._candidates(new)
+            if not cands:
+                return new, events, False
+        return new, events, False
+
+    def run(
+        self, state: _State, t0: float, t_end: float, stop_on: Sequence[str] = ("floor",)
+    ) -> tuple[list[float], list[_State], list[ContactEvent], str]:
+        """Integrate from t0 to t_end [s] on the grid t0 + k dt, stopping at the first contact whose kind is in
+        ``stop_on`` ('second_bounce': the second table-or-floor contact). Returns (times, states, events,
+        stop_reason) with the initial sample included."""
+        dt = self.dt
+        n_full = int(math.floor((t_end - t0) / dt + 1e-9))
+        ts = [t0]
+        ss = [state]
+        events: list[ContactEvent] = []
+        stop_kinds = set(stop_on)
+        second = "second_bounce" in stop_kinds
+        bounces = 0
+        s = state
+        advance = self.advance
+        rk4 = self.rk4
+        cand = self._candidates
+        k = 0
+        while True:
+            t = t0 + k * dt
+            if k < n_full:
+                h = dt
+            else:
+                h = t_end - t
+                if h <= 1e-12:
+                    return ts, ss, events, "duration"
+            nxt = rk4(s, h)
+            x, y, z = nxt[0], nxt[1], nxt[2]
+            if z < self._tbl_z or z < self._floor_z or (abs(x) < self._net_x and z < self._net_z):
+                if cand(nxt):
+                    nxt, evs, rest = advance(s, t, h)
+                    if rest:
+                        ts.append(t + h)
+                        ss.append(nxt)
+                        return ts, ss, events, "rest"
+                    for e in evs:
+                        events.append(e)
+                        if e.kind in ("table", "floor"):
+                            bounces += 1
+                        if e.kind in stop_kinds or (second and bounces >= 2 and e.kind in ("table", "floor")):
+                            ts.append(e.t)
+                            ss.append((*(float(v) for v in e.pos), *(float(v) for v in e.vel_out),
+                                       *(float(v) for v in e.spin_out)))
+                            return ts, ss, events, e.kind if e.kind in stop_kinds else "second_bounce"
+            k += 1
+            s = nxt
+            ts.append(t0 + k * dt if k <= n_full else t_end)
+            ss.append(s)
+
+
+def _to_trajectory(ts: list[float], ss: list[_State], events: list[ContactEvent], reason: str) -> Trajectory:
+    arr = np.array(ss, dtype=float).reshape(-1, 9)
+    return Trajectory(np.array(ts, dtype=float), arr[:, 0:3].copy(), arr[:, 3:6].copy(), arr[:, 6:9].copy(),
+                      events, reason)
+
+
+OnStep = Callable[[float, BallState, BallState, float], Any]
+
+
+class BallWorld:
+    """One ball world: its own PyBullet client (DIRECT, or GUI with ``gui=True``) holding the table, net,
+    floor and ball, plus the flight integrator. Use as a context manager or call :meth:`close`.
+
+    Attributes: ``client`` (:class:`~pingpong_env.client.PyBulletClient`, load other bodies into it),
+    ``ball_id``, ``scene_ids`` (floor, table, net, post_left, post_right), ``config``, ``flight``.
+    """
+
+    def __init__(self, config: WorldConfig = WorldConfig(), gui: bool = False) -> None:
+        from pingpong_env.client import PyBulletClient
+
+        self.config = config
+        self.flight = FlightIntegrator(config)
+        self.client = PyBulletClient(gui=gui)
+        self.client.setTimeStep(config.dt)
+        self.client.setGravity(0, 0, -config.aero.g)
+        self.scene_ids = build_scene(self.client)
+        self.ball_id = create_ball(self.client, (0.0, 0.0, 0.5), config.aero.radius, config.aero.mass)
+        # The ball's table/net/floor contacts are ours: PyBullet must not resolve them a second time.
+        for bid in self.scene_ids.values():
+            self.client.setCollisionFilterPair(self.ball_id, bid, -1, -1, 0)
+
+    # -- PyBullet sync -----------------------------------------------------------------------------------
+    def set_ball(self, state: BallState) -> None:
+        """Put the PyBullet ball body at ``state`` (pose and velocities)."""
+        self.client.resetBasePositionAndOrientation(self.ball_id, state.pos.tolist(), [0, 0, 0, 1])
+        self.client.resetBaseVelocity(self.ball_id, state.vel.tolist(), state.spin.tolist())
+
+    def get_ball(self) -> BallState:
+        """The PyBullet ball body's state."""
+        pos, _ = self.client.getBasePositionAndOrientation(self.ball_id)
+        vel, spin = self.client.getBaseVelocity(self.ball_id)
+        return BallState(np.array(pos), np.array(vel), np.array(spin))
+
+    # -- flights -----------------------------------------------------------------------------------------
+    def fly(
+        self,
+        state: BallState,
+        t0: float = 0.0,
+        t_end: float | None = None,
+        stop_on: Sequence[str] = ("floor",),
+        on_step: OnStep | None = None,
+    ) -> tuple[Trajectory, BallState]:
+        """Fly the ball from ``state`` at time t0 to t_end [s] (default t0 + config.max_duration), handling table,
+        net and floor contacts; stop at the first contact of a kind in ``stop_on`` (also 'second_bounce').
+
+        Without ``on_step`` the flight is integrated without touching PyBullet (fast path) and the ball body
+        is synced at the end. With ``on_step`` the world advances in lock-step at dt: each step integrates the
+        ball, calls ``client.stepSimulation()`` (so motors of other bodies advance), syncs the ball body and
+        then calls ``on_step(t, state_before, state_after, dt)``. It may return None (no change), a
+        :class:`BallState` (replaces the ball's state at the end of that step) or a tuple
+        ``(BallState, ContactEvent)``: the event (e.g. kind 'paddle') is recorded and counts for ``stop_on``.
+        Returns the trajectory and the final state.
+        """
+        if not isinstance(state, BallState):
+            state = BallState(state.pos, state.vel, state.spin)
+        s0 = state.as_tuple()
+        if not all(math.isfinite(v) for v in s0):
+            raise ValueError("fly: state must be finite (pos, vel, spin)")
+        if t_end is None:
+            t_end = t0 + self.config.max_duration
+        if not (math.isfinite(t0) and math.isfinite(t_end) and t_end >= t0):
+            raise ValueError(f"fly: need finite t0 <= t_end, got t0={t0}, t_end={t_end}")
+        bad = set(stop_on) - set(CONTACT_KINDS) - {"second_bounce"}
+        if bad:
+            raise ValueError(f"fly: unknown stop_on {sorted(bad)}; accepted: {list(CONTACT_KINDS) + ['second_bounce']}")
+        if on_step is None:
+            ts, ss, events, reason = self.flight.run(s0, t0, t_end, stop_on)
+        else:
+            ts, ss, events, reason = self._lockstep(s0, t0, t_end, stop_on, on_step)
+        traj = _to_trajectory(ts, ss, events, reason)
+        final = traj.state(len(traj) - 1)
+        self.set_ball(final)
+        return traj, final
+
+    def _lockstep(self, s0: _State, t0: float, t_end: float, stop_on: Sequence[str], on_step: OnStep):
+        dt = self.config.dt
+        stop_kinds = set(stop_on)
+        second = "second_bounce" in stop_kinds
+        bounces = 0
+        n_full = int(math.floor((t_end - t0) / dt + 1e-9))
+        ts, ss, events = [t0], [s0], []
+        s = s0
+        k = 0
+        step = self.client.stepSimulation
+        while True:
+            t = t0 + k * dt
+            h = dt if k < n_full else t_end - t
+            if h <= 1e-12:
+                return ts, ss, events, "duration"
+            before = BallState.from_tuple(s)
+            new, evs, rest = self.flight.advance(s, t, h)
+            step()
+            after = BallState.from_tuple(new)
+            self.set_ball(after)
+            k += 1
+            tn = t0 + k * dt if k <= n_full else t_end
+            res = on_step(tn, before, after, h)
+            if res is not None:
+                ev = None
+                if isinstance(res, tuple):
+                    res, ev = res
+                new = res.as_tuple() if isinstance(res, BallState) else BallState(res.pos, res.vel, res.spin).as_tuple()
+                self.set_ball(BallState.from_tuple(new))
+                if ev is not None:
+                    evs = list(evs) + [ev]
+            s = new
+            ts.append(tn)
+            ss.append(s)
+            if rest:
+                return ts, ss, events + list(evs), "rest"
+            for e in evs:
+                events.append(e)
+                if e.kind in ("table", "floor"):
+                    bounces += 1
+                if e.kind in stop_kinds:
+                    return ts, ss, events, e.kind
+                if second and bounces >= 2 and e.kind in ("table", "floor"):
+                    return ts, ss, events, "second_bounce"
+
+    def simulate(
+        self, serve: Any, duration: float | None = None, stop: str = "second_bounce", rate: float | None = None
+    ) -> Trajectory:
+        """Simulate one serve (a :class:`~pingpong_env.serves.Serve` or anything with pos/vel/spin) from t = 0.
+
+        ``stop``: 'second_bounce' (second table-or-floor contact), 'floor', or 'duration' (run the whole
+        ``duration``). ``duration`` [s] caps the flight (default config.max_duration). ``rate`` [Hz]
+        resamples the output (default: the physics rate)."""
+        from pingpong_env.serves import Serve
+
+        if stop not in STOP_MODES:
+            raise ValueError(f"unknown stop {stop!r}; accepted: {list(STOP_MODES)}")
+        if duration is None:
+            duration = self.config.max_duration
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and 0 < duration <= 60):
+            raise ValueError(f"duration must be in (0, 60] s, got {duration}")
+        if rate is not None and not (math.isfinite(rate) and 0 < rate <= 1e6):
+            raise ValueError(f"rate must be in (0, 1e6] Hz, got {rate}")
+        if not isinstance(serve, Serve):
+            serve = Serve(serve.pos, serve.vel, serve.spin)
+        stop_on: tuple[str, ...] = {"second_bounce": ("second_bounce",), "floor": ("floor",), "duration": ()}[stop]
+        traj, _ = self.fly(BallState(serve.pos, serve.vel, serve.spin), 0.0, float(duration), stop_on)
+        if rate is not None:
+            traj = traj.resample(rate)
+        return traj
+
+    def step_bare(self, n: int) -> None:
+        """Step PyBullet n times without the ball integrator (benchmark of the bare scene)."""
+        step = self.client.stepSimulation
+        for _ in range(n):
+            step()
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        self.client.close()
+
+    def __enter__(self) -> "BallWorld":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
