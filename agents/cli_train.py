@@ -1,0 +1,145 @@
+"""Subcommands ``train``, ``evaluate`` and ``ablate`` (registered through :func:`register`, see agents.cli)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Callable
+
+from agents.config import ALGOS
+
+
+def _train(args: argparse.Namespace):
+    from agents.cli import CommandResult
+    from agents.config import TrainConfig, load_hyperparams, parse_overrides, validate_hyperparams
+    from agents.training import train
+
+    if args.timesteps is not None and args.episodes is not None:
+        raise ValueError("give either --timesteps or --episodes, not both")
+    if args.resume:
+        res = train(resume=args.resume, extra_episodes=args.episodes, extra_timesteps=args.timesteps)
+    else:
+        hp = load_hyperparams(args.algo, args.env, args.config)
+        over = parse_overrides(args.hp)
+        hp.update(over)
+        hp = validate_hyperparams(args.algo, hp, where=f"{args.algo}[{args.env}] with --hp overrides")
+        n_envs = args.n_envs if args.n_envs is not None else int(hp.get("n_envs", 1))
+        out = args.out or f"runs/{args.algo}_{(args.obs or args.env).replace('/', '_')}_s{args.seed}"
+        cfg = TrainConfig(env_id=args.env, algo=args.algo, obs_mode=args.obs, serve=args.serve, seed=args.seed,
+                          n_envs=n_envs, timesteps=args.timesteps, episodes=args.episodes, out=out,
+                          hyperparams=hp, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
+                          checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
+                          torch_threads=args.torch_threads, gym_packages=list(args.gym_packages or []))
+        res = train(cfg, overwrite=args.overwrite)
+    d = res.to_dict()
+    t = res.timing
+    lines = [f"run {res.run_dir}: {res.num_timesteps} steps, {res.episodes} episodes, "
+             + ("INTERRUPTED: checkpoint saved; continue with --resume " + str(res.run_dir) if res.interrupted
+                else "finished")]
+    if res.last_eval:
+        e = res.last_eval
+        if e.get("return_rate") not in (None, ""):
+            lines.append(f"last evaluation: return rate {100 * float(e['return_rate']):.1f} % "
+                         f"(95 % CI {100 * float(e['return_rate_lo']):.1f}-{100 * float(e['return_rate_hi']):.1f})")
+        else:
+            lines.append(f"last evaluation: mean reward {float(e['mean_reward']):.3f}")
+    if t.get("total_s"):
+        tot = t["total_s"]
+        lines.append("time: " + ", ".join(f"{k[:-2]} {t[k]:.1f} s ({100 * t[k] / tot:.0f} %)" for k in
+                                          ("env_s", "learner_update_s", "eval_s", "checkpoint_s", "other_s")
+                                          if k in t) + f" of {tot:.1f} s")
+    return CommandResult(data=d, text="\n".join(lines), exit_code=130 if res.interrupted else 0)
+
+
+def _evaluate(args: argparse.Namespace):
+    from agents.cli import CommandResult
+    from agents.evaluation import evaluate, format_summary
+
+    csv_path = args.csv
+    if csv_path is None and args.policy == "model" and args.target and Path(args.target).is_dir():
+        csv_path = Path(args.target) / f"eval_{args.serve or 'default'}_s{args.seed}_n{args.episodes}.csv"
+    summary, _ = evaluate(args.target, policy=args.policy, env_id=args.env, obs_mode=args.obs, serve=args.serve,
+                          episodes=args.episodes, seed=args.seed, csv_path=csv_path, video=args.video,
+                          which=args.which)
+    return CommandResult(data=summary, text=format_summary(summary))
+
+
+def _ablate(args: argparse.Namespace):
+    from agents.ablation import MODE_ENV_IDS, AblationConfig, run_ablation
+    from agents.cli import CommandResult
+    from agents.config import parse_overrides
+
+    modes = tuple(m.strip() for m in args.modes.split(",") if m.strip())
+    for m in modes:
+        if m not in MODE_ENV_IDS:
+            raise ValueError(f"--modes: unknown observation mode {m!r}; accepted {', '.join(MODE_ENV_IDS)}")
+    if args.seed_list:
+        try:
+            seeds = tuple(int(s) for s in args.seed_list.split(","))
+        except ValueError:
+            raise ValueError(f"--seed-list must be comma-separated integers, got {args.seed_list!r}") from None
+    else:
+        if not 1 <= args.seeds <= 100:
+            raise ValueError(f"--seeds must be in 1..100, got {args.seeds}")
+        seeds = tuple(range(args.seeds))
+    cfg = AblationConfig(modes=modes, seeds=seeds, algo=args.algo, episodes=args.episodes, serve=args.serve,
+                         eval_episodes=args.eval_episodes, eval_seed=args.seed, jobs=args.jobs, out=args.out,
+                         curve_points=args.curve_points, curve_eval_episodes=args.curve_eval_episodes,
+                         hyperparams_file=args.config, overrides=parse_overrides(args.hp))
+    rep = run_ablation(cfg, progress=not args.json)
+    text = Path(rep["table"]).read_text() + f"\nfolder: {rep['folder']}\nplots: {', '.join(rep['plots'])}"
+    return CommandResult(data=rep, text=text)
+
+
+def register(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """Add ``train``, ``evaluate`` and ``ablate``."""
+    p = add("train", _train, "train a hitting policy with SAC/TD3/PPO (hyperparameters from agents/configs/ALGO.yaml)")
+    p.add_argument("--env", default="PingPong-v0", help="registered Gymnasium id (default PingPong-v0)")
+    p.add_argument("--obs", default=None, help="observation mode passed as obs_mode= (default: the env's own)")
+    p.add_argument("--serve", default=None, help="serve preset passed as serve= (paper/topspin/backspin/sidespin/mixed)")
+    p.add_argument("--algo", default="sac", choices=ALGOS, help="algorithm (default sac)")
+    p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: the YAML's n_timesteps)")
+    p.add_argument("--episodes", type=int, default=None, help="stop after this many training episodes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the model and the training envs (default 0)")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel envs, subprocesses when > 1 (default: YAML or 1)")
+    p.add_argument("--out", default=None, help="run folder (default runs/ALGO_OBS_sSEED)")
+    p.add_argument("--config", default=None, help="hyperparameter YAML (default agents/configs/ALGO.yaml)")
+    p.add_argument("--hp", action="append", metavar="KEY=VALUE", help="override one hyperparameter (repeatable)")
+    p.add_argument("--eval-every", type=int, default=None, help="evaluate every N env steps (default budget/10)")
+    p.add_argument("--eval-episodes", type=int, default=100, help="seeded episodes per periodic evaluation (default 100)")
+    p.add_argument("--checkpoint-every", type=int, default=None, help="checkpoint every N env steps (default budget/5)")
+    p.add_argument("--resume", default=None, metavar="RUN", help="continue RUN (step count, replay buffer); "
+                   "--episodes/--timesteps then add to its budget")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--torch-threads", type=int, default=1, help="torch threads of the learner (default 1)")
+    p.add_argument("--gym-packages", nargs="*", default=None, help="extra modules to import to register env ids")
+
+    p = add("evaluate", _evaluate, "evaluate a trained policy (or the scripted controller) on seeded episodes")
+    p.add_argument("target", nargs="?", default=None, metavar="RUN_OR_MODEL", help="run folder or model .zip")
+    p.add_argument("--policy", default="model", choices=("model", "scripted"), help="what to evaluate (default model)")
+    p.add_argument("--env", default=None, help="env id (default: the run's, else PingPong-v0)")
+    p.add_argument("--obs", default=None, help="observation mode (default: the run's)")
+    p.add_argument("--serve", default=None, help="serve preset (default: the run's / the env's)")
+    p.add_argument("--episodes", type=int, default=200, help="number of episodes (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED+i (default 0)")
+    p.add_argument("--csv", default=None, help="per-episode CSV (default RUN/eval_SERVE_sSEED_nEPISODES.csv for a run)")
+    p.add_argument("--video", default=None, metavar="FILE", help="write the first episodes as a video (.gif/.mp4)")
+    p.add_argument("--which", default="best", choices=("best", "final"), help="model of a run folder (default best)")
+
+    p = add("ablate", _ablate, "train and evaluate every observation mode over several seeds; table and plots")
+    p.add_argument("--modes", default=",".join(("adaptive", "fixed", "poly", "oracle", "raw")),
+                   help="comma-separated observation modes (default all five)")
+    p.add_argument("--seeds", type=int, default=3, help="number of seeds 0..N-1 (default 3)")
+    p.add_argument("--seed-list", default=None, help="explicit comma-separated training seeds")
+    p.add_argument("--algo", default="sac", choices=ALGOS)
+    p.add_argument("--episodes", type=int, default=2000, help="training episodes per run (default 2000)")
+    p.add_argument("--serve", default="paper", help="serve preset (default paper)")
+    p.add_argument("--eval-episodes", type=int, default=200, help="final evaluation episodes per run (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="first evaluation seed (default 0)")
+    p.add_argument("--curve-points", type=int, default=10, help="periodic evaluations per run (default 10)")
+    p.add_argument("--curve-eval-episodes", type=int, default=100, help="episodes per periodic evaluation")
+    p.add_argument("--jobs", type=int, default=2, help="parallel training processes (default 2)")
+    p.add_argument("--out", default=None, help="results folder (default results/ablation_ALGO_Nep_Kseeds_SERVE)")
+    p.add_argument("--config", default=None, help="hyperparameter YAML (default agents/configs/ALGO.yaml)")
+    p.add_argument("--hp", action="append", metavar="KEY=VALUE", help="override one hyperparameter (repeatable)")

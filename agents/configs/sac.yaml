@@ -1,0 +1,35 @@
+# SAC hyperparameters, rl-baselines3-zoo layout: one key per environment id.
+# The pingpong envs are one-step episodes (a contextual bandit): gamma = 0 makes the critic learn E[reward | s, a]
+# directly, and several gradient steps per sample buy sample efficiency (the env, not the learner, is the cost).
+PingPong-v0: &pingpong
+  n_timesteps: 3000
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 100000
+  learning_starts: 200
+  batch_size: 256
+  gamma: 0.0
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 2
+  ent_coef: auto
+  policy_kwargs:
+    net_arch: [256, 256]
+PingPongFixed-v0: *pingpong
+PingPongPoly-v0: *pingpong
+PingPongOracle-v0: *pingpong
+PingPongRaw-v0: *pingpong
+
+# Generic control benchmark: used by the harness's own tests (rl-zoo's tuned values, shorter budget).
+Pendulum-v1:
+  n_timesteps: 20000
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  learning_starts: 100
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs:
+    net_arch: [64, 64]

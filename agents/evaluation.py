@@ -1,0 +1,321 @@
+"""Seeded evaluation of a hitting policy: return rate with a Wilson interval, hit rate, landing error, outcomes.
+
+Episode ``i`` of an evaluation with base seed ``s`` is reset with ``seed = s + i``, so the same seeds give the
+same episodes whatever the policy, and the same policy gives the same results. Works on any registered
+Gymnasium id; the pingpong fields (``info["outcome"]``, ``info["hit"]``, ``info["landing_error_m"]``) are used
+when the environment reports them.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+#: The outcomes a pingpong episode ends with (``info["outcome"]``).
+OUTCOMES: tuple[str, ...] = ("return", "net", "out", "miss", "double_bounce")
+#: Numeric ``info`` keys copied into the per-episode records when present (besides the named fields).
+_EXTRA_INFO_PREFIXES = ("pred_", "hit_point_", "prediction_")
+
+
+class Policy(Protocol):
+    """Maps one observation to one action (deterministically, for evaluation)."""
+
+    def __call__(self, obs: Any) -> np.ndarray: ...
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion (95 % for the default z). ``(nan, nan)`` when n = 0."""
+    if n < 0 or successes < 0 or successes > n:
+        raise ValueError(f"need 0 <= successes <= n, got successes={successes}, n={n}")
+    if n == 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass
+class EvalResult:
+    """Summary of a seeded evaluation plus one record per episode."""
+
+    env_id: str
+    episodes: int
+    seed: int
+    records: list[dict[str, Any]] = field(default_factory=list)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    policy: str = ""
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON summary: ``episodes, return_rate, return_rate_ci95, hit_rate, landing_error_*, outcomes``."""
+        n = len(self.records)
+        rewards = np.array([r["reward"] for r in self.records], dtype=float)
+        out: dict[str, Any] = {
+            "env_id": self.env_id,
+            "policy": self.policy,
+            "episodes": n,
+            "seed": self.seed,
+            "env_kwargs": self.env_kwargs,
+            "mean_reward": float(rewards.mean()) if n else math.nan,
+            "std_reward": float(rewards.std()) if n else math.nan,
+            "mean_length": float(np.mean([r["length"] for r in self.records])) if n else math.nan,
+        }
+        outcomes = [r.get("outcome") for r in self.records]
+        if n and all(o is not None for o in outcomes):
+            k = sum(o == "return" for o in outcomes)
+            counts = {name: 0 for name in OUTCOMES}
+            for o in outcomes:
+                counts[o] = counts.get(o, 0) + 1
+            out["return_rate"] = k / n
+            out["returns"] = k
+            out["return_rate_ci95"] = list(wilson_interval(k, n))
+            out["outcomes"] = counts
+        else:
+            out.update(return_rate=None, returns=None, return_rate_ci95=None, outcomes={})
+        hits = [r.get("hit") for r in self.records]
+        out["hit_rate"] = float(np.mean([bool(h) for h in hits])) if n and all(h is not None for h in hits) else None
+        le = np.array([r.get("landing_error_m", math.nan) for r in self.records], dtype=float)
+        le = le[np.isfinite(le)]
+        out["landing_error_n"] = int(le.size)
+        out["landing_error_mean_m"] = float(le.mean()) if le.size else None
+        out["landing_error_median_m"] = float(np.median(le)) if le.size else None
+        out["landing_error_p90_m"] = float(np.percentile(le, 90)) if le.size else None
+        out["landing_error_max_m"] = float(le.max()) if le.size else None
+        # Landing error of returned balls only (the figure published systems quote).
+        ret = np.array([r.get("landing_error_m", math.nan) for r in self.records if r.get("outcome") == "return"],
+                       dtype=float)
+        ret = ret[np.isfinite(ret)]
+        out["landing_error_returned_mean_m"] = float(ret.mean()) if ret.size else None
+        extra_keys = sorted({k for r in self.records for k in r if k.startswith(_EXTRA_INFO_PREFIXES)})
+        for key in extra_keys:
+            v = np.array([r.get(key, math.nan) for r in self.records], dtype=float)
+            v = v[np.isfinite(v)]
+            out[f"{key}_mean"] = float(v.mean()) if v.size else None
+        return out
+
+    def write_csv(self, path: str | Path) -> Path:
+        """One row per episode: ``episode, seed, reward, length, outcome, hit, landing_error_m, ...``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        keys: list[str] = []
+        for r in self.records:
+            keys.extend(k for k in r if k not in keys)
+        with path.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+            w.writeheader()
+            for r in self.records:
+                w.writerow({k: r.get(k, "") for k in keys})
+        return path
+
+
+def _record_from_info(info: dict[str, Any]) -> dict[str, Any]:
+    rec: dict[str, Any] = {}
+    if "outcome" in info:
+        rec["outcome"] = str(info["outcome"])
+    if "hit" in info:
+        rec["hit"] = bool(info["hit"])
+    if "landing_error_m" in info:
+        v = info["landing_error_m"]
+        rec["landing_error_m"] = float(v) if v is not None else math.nan
+    for k, v in info.items():
+        if k.startswith(_EXTRA_INFO_PREFIXES) and isinstance(v, (int, float, np.floating, np.integer)) \
+                and not isinstance(v, bool):
+            rec[k] = float(v)
+    return rec
+
+
+def run_episodes(
+    policy: Policy,
+    env_id: str,
+    episodes: int,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    env: Any | None = None,
+    video: str | Path | None = None,
+    video_episodes: int = 5,
+    policy_name: str = "",
+    on_reset: Callable[[Any], None] | None = None,
+) -> EvalResult:
+    """Run ``episodes`` seeded episodes (episode i reset with ``seed + i``) and collect one record each.
+
+    ``env`` may be passed to reuse an environment (it must have been made from ``env_id``/``env_kwargs``);
+    otherwise one is made and closed here. ``video`` writes the first ``video_episodes`` episodes with
+    ``render_mode="rgb_array"`` (``.gif`` or, with imageio-ffmpeg, ``.mp4``). ``on_reset(env)`` is called after
+    every reset (a scripted controller that reads the environment uses it).
+    """
+    import gymnasium as gym
+
+    if episodes < 1 or episodes > 1_000_000:
+        raise ValueError(f"episodes must be in 1..1000000, got {episodes}")
+    if not 0 <= seed < 2**31:
+        raise ValueError(f"seed must be in 0..2**31-1, got {seed}")
+    env_kwargs = dict(env_kwargs or {})
+    own = env is None
+    frames: list[np.ndarray] = []
+    if own:
+        kw = dict(env_kwargs)
+        if video is not None:
+            kw["render_mode"] = "rgb_array"
+        env = gym.make(env_id, **kw)
+    result = EvalResult(env_id=env_id, episodes=episodes, seed=seed, env_kwargs=env_kwargs, policy=policy_name)
+    try:
+        for i in range(episodes):
+            obs, info = env.reset(seed=seed + i)
+            if on_reset is not None:
+                on_reset(env)
+            total, length, done = 0.0, 0, False
+            last_info: dict[str, Any] = dict(info)
+            while not done:
+                action = policy(obs)
+                obs, reward, terminated, truncated, last_info = env.step(action)
+                total += float(reward)
+                length += 1
+                done = bool(terminated or truncated)
+                if video is not None and i < video_episodes:
+                    frame = env.render()
+                    if isinstance(frame, (list, tuple)):
+                        frames.extend(np.asarray(f) for f in frame)
+                    elif frame is not None:
+                        frames.append(np.asarray(frame))
+            rec = {"episode": i, "seed": seed + i, "reward": total, "length": length}
+            rec.update(_record_from_info(last_info))
+            result.records.append(rec)
+    finally:
+        if own:
+            env.close()
+    if video is not None:
+        _write_video(video, frames)
+    return result
+
+
+def _write_video(path: str | Path, frames: list[np.ndarray], fps: int = 30) -> None:
+    import imageio.v2 as imageio
+
+    if not frames:
+        raise ValueError("the environment returned no frames from render(); cannot write a video")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
+    else:
+        try:
+            imageio.mimsave(path, frames, fps=fps)
+        except Exception as exc:  # imageio-ffmpeg missing, or unknown container
+            raise ValueError(f"cannot write video {path.name} ({exc}); use a .gif file name") from None
+
+
+# ------------------------------------------------------------------------------------- high-level evaluation
+
+#: Default env id when neither a run nor ``--env`` names one.
+DEFAULT_ENV_ID = "PingPong-v0"
+
+
+def scripted_policy(env: Any) -> Policy:
+    """The hand-written controller of :mod:`pingpong_env.scripted` as a :class:`Policy` for ``env``."""
+    try:
+        from pingpong_env import scripted
+    except ModuleNotFoundError as exc:
+        raise ValueError(f"the scripted controller needs pingpong_env.scripted, which is missing ({exc})") from None
+    return scripted.make_policy(env)
+
+
+def evaluate(
+    run_or_model: str | Path | None = None,
+    policy: str = "model",
+    env_id: str | None = None,
+    obs_mode: str | None = None,
+    serve: str | None = None,
+    episodes: int = 200,
+    seed: int = 0,
+    csv_path: str | Path | None = None,
+    video: str | Path | None = None,
+    which: str = "best",
+    env_kwargs: dict[str, Any] | None = None,
+) -> tuple[dict[str, Any], EvalResult]:
+    """Evaluate a run folder / model zip (``policy="model"``) or the scripted controller on seeded episodes.
+
+    Env id, obs mode and serve preset default to the run's own (for a model) or :data:`DEFAULT_ENV_ID`.
+    Returns the JSON summary (with ``csv`` = the per-episode file when written) and the full result.
+    """
+    import gymnasium as gym
+
+    from agents.models import ModelPolicy, load_model, resolve_model
+    from agents.training import import_gym_packages
+
+    if policy not in ("model", "scripted"):
+        raise ValueError(f"policy must be 'model' or 'scripted', got {policy!r}")
+    kw: dict[str, Any] = {}
+    name = policy
+    model = None
+    if policy == "model":
+        if run_or_model is None:
+            raise ValueError("evaluate needs RUN_OR_MODEL (a run folder or a model .zip) unless --policy scripted")
+        res = resolve_model(run_or_model, which=which)
+        env_id = env_id or res.env_id or DEFAULT_ENV_ID
+        kw.update(res.env_kwargs)
+        obs_mode = obs_mode if obs_mode is not None else res.obs_mode
+        serve = serve if serve is not None else res.serve
+        name = str(res.model_path)
+    else:
+        env_id = env_id or DEFAULT_ENV_ID
+    kw.update(env_kwargs or {})
+    if obs_mode is not None:
+        kw["obs_mode"] = obs_mode
+    if serve is not None:
+        kw["serve"] = serve
+    import_gym_packages()
+    if env_id not in gym.registry and ":" not in env_id:
+        raise ValueError(f"unknown environment id {env_id!r}; registered pingpong ids: "
+                         f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}")
+    make_kw = dict(kw)
+    if video is not None:
+        make_kw["render_mode"] = "rgb_array"
+    env = gym.make(env_id, **make_kw)
+    try:
+        if policy == "model":
+            model = load_model(res.model_path, algo=res.algo)
+            if model.observation_space.shape != env.observation_space.shape:
+                raise ValueError(f"model {res.model_path} expects observations of shape "
+                                 f"{model.observation_space.shape}, env {env_id} {kw} gives "
+                                 f"{env.observation_space.shape} (wrong --obs?)")
+            pol: Policy = ModelPolicy(model)
+        else:
+            pol = scripted_policy(env)
+        result = run_episodes(pol, env_id, episodes, seed=seed, env_kwargs=kw, env=env, video=video,
+                              policy_name=name)
+    finally:
+        env.close()
+    summary = result.summary()
+    if csv_path is not None:
+        summary["csv"] = str(result.write_csv(csv_path))
+    if video is not None:
+        summary["video"] = str(video)
+    return summary, result
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """A few human-readable lines for an evaluation summary."""
+    lines = [f"policy {s.get('policy')} on {s['env_id']} {s.get('env_kwargs') or ''}: "
+             f"{s['episodes']} episodes from seed {s['seed']}"]
+    if s.get("return_rate") is not None:
+        lo, hi = s["return_rate_ci95"]
+        lines.append(f"  return rate   {100 * s['return_rate']:.1f} %  (95 % CI {100 * lo:.1f}-{100 * hi:.1f} %)")
+    if s.get("hit_rate") is not None:
+        lines.append(f"  hit rate      {100 * s['hit_rate']:.1f} %")
+    if s.get("landing_error_mean_m") is not None:
+        lines.append(f"  landing error mean {100 * s['landing_error_mean_m']:.1f} cm, median "
+                     f"{100 * s['landing_error_median_m']:.1f} cm, p90 {100 * s['landing_error_p90_m']:.1f} cm "
+                     f"(n={s['landing_error_n']})")
+    if s.get("outcomes"):
+        lines.append("  outcomes      " + ", ".join(f"{k} {v}" for k, v in s["outcomes"].items()))
+    lines.append(f"  mean reward   {s['mean_reward']:.4f}")
+    if s.get("csv"):
+        lines.append(f"  per-episode CSV: {s['csv']}")
+    return "\n".join(lines)
