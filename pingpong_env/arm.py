@@ -38,11 +38,15 @@ class ArmConfig:
     base_pos: world position [m] of the rail's centre (rail top); must be behind the end line (x > 1.37).
     base_yaw: yaw [rad] of the robot's base frame; pi makes the arm's forward (+x) face the table (-x).
     position_gain, velocity_gain: PyBullet POSITION_CONTROL gains (dimensionless error-reduction factors).
+    ready_pos, ready_pitch: the ready pose's paddle centre [m] and face pitch [rad] (face towards -x, opened
+    upward by the pitch); every stroke starts from rest there.
     urdf: path of the URDF (default: the packaged KR 6 class arm on a rail).
     """
 
-    base_pos: tuple[float, float, float] = (2.35, 0.0, -0.36)
+    base_pos: tuple[float, float, float] = (2.45, 0.0, -0.36)
     base_yaw: float = float(np.pi)
+    ready_pos: tuple[float, float, float] = (1.65, 0.0, 0.15)
+    ready_pitch: float = float(np.radians(20.0))
     position_gain: float = 0.6
     velocity_gain: float = 1.0
     urdf: str = ""
@@ -161,8 +165,26 @@ class Kinematics:
         yaw = self.config.base_yaw
         self.base_rot = _axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
         self.base_pos = np.asarray(self.config.base_pos, dtype=float)
-        # a comfortable ready pose: upper arm raised 60 deg, forearm level, wrist pointing forward
+        # the ready pose: IK from a folded posture to the configured paddle pose
         self.home = np.clip(np.array([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0]), self.lower, self.upper)
+        pitch = self.config.ready_pitch
+        ready = self.ik(np.asarray(self.config.ready_pos, float),
+                        np.array([-np.cos(pitch), 0.0, np.sin(pitch)]), max_iter=80)
+        if not ready.ok:
+            raise ValueError(f"ArmConfig.ready_pos {self.config.ready_pos} is not reachable from base {self.config.base_pos}")
+        self.home = ready.q
+
+    def joint_velocity(self, q: np.ndarray, v_lin: np.ndarray) -> np.ndarray:
+        """Joint velocities giving the paddle centre velocity ``v_lin`` [m/s] with no tilt of the face normal.
+
+        The rotation about the normal is left free; among the solutions the one with the smallest
+        velocity-limit-weighted norm sum (qd_i / qd_max_i)^2 is taken (weighted pseudo-inverse).
+        """
+        J, _, R = self._jac_fk(np.asarray(q, dtype=float))
+        n = R[:, 2]
+        P = np.eye(3) - np.outer(n, n)
+        A = np.vstack([J[:3], P @ J[3:]]) * self.vel_limit
+        return self.vel_limit * (np.linalg.pinv(A, rcond=1e-6) @ np.concatenate([v_lin, np.zeros(3)]))
 
     @property
     def n(self) -> int:
@@ -231,6 +253,7 @@ class Kinematics:
         it = 0
         ep, en = np.inf, np.inf
         eye6 = np.eye(6)
+        W = self.vel_limit**2 / np.max(self.vel_limit**2)
         for it in range(1, max_iter + 1):
             J, p, R = self._jac_fk(q)
             n = R[:, 2]
@@ -247,10 +270,12 @@ class Kinematics:
             e = np.concatenate([e_p, e_w * (en / s) if s > 1e-12 else np.zeros(3)])
             err = ep + 0.2 * en
             lam2 = min(1e-2, (0.5 * err) ** 2) + 1e-8
-            AAt_inv = np.linalg.inv(A @ A.T + lam2 * eye6)
-            dq = A.T @ (AAt_inv @ e)
+            # weighted DLS: joints share the motion in proportion to their speed (W = diag(qd_max^2))
+            AW = A * W
+            AAt_inv = np.linalg.inv(AW @ A.T + lam2 * eye6)
+            dq = AW.T @ (AAt_inv @ e)
             if err > 1e-3:  # far away: also drift towards the seed posture in the null space
-                dq += (q_ref - q - A.T @ (AAt_inv @ (A @ (q_ref - q)))) * 0.2
+                dq += (q_ref - q - AW.T @ (AAt_inv @ (A @ (q_ref - q)))) * 0.2
             step = np.max(np.abs(dq))
             if step > 0.5:
                 dq *= 0.5 / step

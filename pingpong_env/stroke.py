@@ -6,7 +6,7 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
 
 1. inverse kinematics for the contact pose: paddle centre at ``pos - (r_ball + h/2) normal`` (the ball touches
    the face), face normal ``normal`` (:meth:`pingpong_env.arm.Kinematics.ik`);
-2. joint velocity at contact from the Jacobian pseudo-inverse, qd_c = J^+ (speed * normal, 0);
+2. joint velocity at contact from the limit-weighted Jacobian pseudo-inverse (:meth:`Kinematics.joint_velocity`);
 3. a swing: a quintic from rest at the start pose to (q_c, qd_c, zero acceleration) at ``t`` (it winds up by
    itself when the paddle must arrive fast), then a follow-through quintic to rest over ``follow_through`` s;
 4. the joint position and velocity limits are checked along both quintics. If they are exceeded the paddle
@@ -78,7 +78,8 @@ class StrokeConfig:
 
 def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
     """Coefficients c[0..5] (rows) of p(s) = sum c_k s^k, s in [0, T], meeting position/velocity/acceleration."""
-    p0, v0, a0, p1, v1, a1 = (np.asarray(x, dtype=float) for x in (p0, v0, a0, p1, v1, a1))
+    p1 = np.asarray(p1, dtype=float)
+    p0, v0, a0, v1, a1 = (np.broadcast_to(np.asarray(x, dtype=float), p1.shape) for x in (p0, v0, a0, v1, a1))
     T2, T3, T4, T5 = T * T, T**3, T**4, T**5
     c0, c1, c2 = p0, v0, 0.5 * a0
     d = p1 - (c0 + c1 * T + c2 * T2)
@@ -178,8 +179,7 @@ def plan_stroke(
     p_c, R_c = kin.fk(q_c)
     n_c = R_c[:, 2]
     contact_pos = p_c + offset * n_c
-    J = kin.jacobian(q_c)
-    qd_unit = np.linalg.pinv(J) @ np.concatenate([n_c, np.zeros(3)])  # joint velocity per 1 m/s along normal
+    qd_unit = kin.joint_velocity(q_c, n_c)  # joint velocity per 1 m/s along the normal
     vmax = kin.vel_limit * cfg.limit_margin
     speed = max(float(cmd.speed), 0.0)
     T1 = t_c - t_start

@@ -13,7 +13,8 @@
     A1->A2 400 mm up, 25 mm forward; A2->A3 455 mm; A3->A4 35 mm offset; A3->wrist 420 mm; wrist->flange 80 mm.
   The datasheet gives no motor torques: the efforts below are estimates sized from the link masses (about 52 kg
   arm) so that gravity plus a 30 rad/s^2 swing fits, with wrist values of the order of the rated wrist moments.
-  Rail: a KL-class linear unit, +-0.80 m travel, 2.0 m/s, 1500 N (estimates).
+  Rail: a belt-driven linear axis, +-0.80 m travel, 3.0 m/s, 2000 N (estimates; table-tennis robots use such fast
+  linear axes for lateral reach).
   Paddle: ITTF-size blade, 0.150 m across (disc radius 0.075 m), 6 mm thick with rubber, 0.10 m in front of the
   flange; its face normal is the flange axis.  The frame "paddle" is at the centre of the blade, z = face normal.
 -->
@@ -36,7 +37,7 @@
   <joint name="rail" type="prismatic">
     <parent link="rail"/><child link="carriage"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-0.80" upper="0.80" velocity="2.0" effort="1500"/>
+    <limit lower="-0.80" upper="0.80" velocity="3.0" effort="2000"/>
     <dynamics damping="0.0" friction="0.0"/>
   </joint>
 

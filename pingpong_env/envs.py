@@ -1,0 +1,296 @@
+"""Gymnasium hitting environments: robot (:mod:`pingpong_env.arm`), task (:mod:`pingpong_env.task`) and
+observation (:mod:`pingpong_env.observations`) kept apart; the concrete environments only pick a mode.
+
+## Description
+A serve is drawn from a preset; the simulated stereo camera observes the ball; at the decision time (the first
+frame at or beyond the virtual plane x = -0.3 m) the agent sees one observation and answers with one paddle
+command. The KR 6-class arm on its rail then swings, the ball is hit (or not) and flies to the end of the
+rally. One step per episode.
+
+## Observation space
+``Box(-10, 10, (10,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``) and ``oracle``:
+the predicted (or true) bounce point and time and the hit-plane state; ``Box(-10, 10, (5 K,))`` in ``raw``
+mode: the last K camera frames. Layouts and physical scaling: :mod:`pingpong_env.observations`.
+
+## Action space
+``Box(-1, 1, (6,))``: contact time, contact y, contact z (relative to the predicted hit in predictor modes, to a
+fixed nominal point in raw mode), face pitch, face yaw, paddle speed. Out-of-bounds values are clipped
+(``info["action_clipped"]``); NaN/inf or a wrong shape raise ValueError. Commands the arm cannot execute are
+clipped by the stroke planner (``info["stroke_clipped"]``, ``info["stroke_clip_reasons"]``).
+
+## Rewards
+See :mod:`pingpong_env.task`: return 1.0 + hit 0.2 + landing shaping up to 0.5 - miss-distance shaping up to
+0.3. Each term is in ``info["reward_terms"]``.
+
+## Episode end
+Always after the one step (``terminated=True``) with ``info["outcome"]`` in
+return / net / out / miss / double_bounce, ``info["hit"]`` and ``info["landing_error_m"]`` (NaN without a
+landing after a hit). Stepping again before ``reset`` raises RuntimeError.
+
+## Arguments
+``obs_mode`` ('adaptive'), ``serve`` (preset, 'paper'), ``render_mode`` (None, 'rgb_array', 'human'),
+``raw_frames`` (K = 8), ``predictor_model`` (a model file for the predictor, default packaged),
+``config`` (a :class:`~pingpong_env.task.TaskConfig`; ``serve`` overrides its preset).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from pingpong_env.observations import (
+    OBS_MODES,
+    PREDICTOR_MODES,
+    ActionScale,
+    HitEstimate,
+    action_space,
+    action_to_command,
+    check_action,
+    estimate_obs,
+    observation_space,
+    raw_obs,
+)
+from pingpong_env.stroke import PaddleCommand
+from pingpong_env.task import Episode, HittingTask, StrokeResult, TaskConfig
+
+
+class PingPongEnv(gym.Env):
+    """One-step table-tennis stroke environment (see the module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+
+    def __init__(
+        self,
+        obs_mode: str = "adaptive",
+        serve: str | None = None,
+        render_mode: str | None = None,
+        raw_frames: int = 8,
+        predictor_model: Any = None,
+        config: TaskConfig | None = None,
+        action_scale: ActionScale | None = None,
+        render_size: tuple[int, int] = (320, 240),
+    ) -> None:
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; accepted: {', '.join(OBS_MODES)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; accepted: None, 'rgb_array', 'human'")
+        if not (isinstance(raw_frames, (int, np.integer)) and 1 <= raw_frames <= 64):
+            raise ValueError(f"raw_frames must be an integer in [1, 64], got {raw_frames!r}")
+        cfg = config or TaskConfig()
+        if serve is not None:
+            cfg = dataclasses.replace(cfg, serve=serve)
+        self.obs_mode = obs_mode
+        self.render_mode = render_mode
+        self.raw_frames = int(raw_frames)
+        self.scale = action_scale or ActionScale()
+        self.observation_space = observation_space(obs_mode, self.raw_frames)
+        self.action_space = action_space()
+        self.task = HittingTask(cfg, gui=render_mode == "human")
+        self.config = cfg
+        self.predictor = None
+        if obs_mode in PREDICTOR_MODES:
+            from predictor import make_predictor
+
+            self.predictor = make_predictor(obs_mode, hit_plane_x=cfg.hit_plane_x, model=predictor_model)
+        self.render_size = render_size
+        self.frames: list[np.ndarray] = []
+        self._episode: Episode | None = None
+        self._estimate: HitEstimate | None = None
+        self._obs: np.ndarray | None = None
+        self._done = True
+        self._last: StrokeResult | None = None
+        self._closed = False
+
+    # -- gymnasium API ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if self._closed:
+            raise RuntimeError("reset() on a closed environment")
+        serve = None if options is None else options.get("serve")
+        rng = np.random.default_rng(self.np_random.integers(0, 2**63 - 1))
+        ep = self.task.new_episode(rng, serve)
+        self._episode = ep
+        self._estimate = self._observe_estimate(ep)
+        if self.obs_mode == "raw":
+            self._obs = raw_obs(ep.seen_t, ep.seen_pos, ep.t_d, self.raw_frames)
+        else:
+            self._obs = estimate_obs(self._estimate, ep.t_d)
+        self._done = False
+        self._last = None
+        self.frames = []
+        info = {"decision_time": ep.t_d, "frames_seen": ep.n_seen, "serve_draws": ep.serve_draws,
+                "serve": ep.serve.to_dict()}
+        if self.render_mode is not None:
+            self._render_episode(until=ep.t_d)
+        return self._obs.copy(), info
+
+    def step(self, action):
+        if self._done or self._episode is None:
+            raise RuntimeError("step() called on a finished episode: the episode ended, call reset() first")
+        a, a_clipped = check_action(action)
+        ep = self._episode
+        est = None if self.obs_mode == "raw" else self._estimate
+        t_c, pos, normal, speed = action_to_command(a, est, ep.t_d, self.config.hit_plane_x, self.scale)
+        res = self.task.run_stroke(ep, PaddleCommand(t_c, pos, normal, speed))
+        reward, terms = self.task.reward(res)
+        self._done = True
+        self._last = res
+        tr = ep.truth
+        info: dict[str, Any] = {
+            "outcome": res.outcome,
+            "hit": bool(res.hit),
+            "landing_error_m": float(res.landing_error_m),
+            "landing": None if res.landing is None else res.landing.tolist(),
+            "reward_terms": terms,
+            "closest_m": res.closest_m,
+            "action_clipped": a_clipped,
+            "stroke_clipped": res.plan.clipped,
+            "stroke_clip_reasons": list(res.plan.reasons),
+            "decision_time": ep.t_d,
+            "contact_time_planned": res.plan.t_c,
+            "paddle_speed_planned": res.plan.speed,
+            "contact_time": None if res.contact is None else float(res.contact.t),
+            "ball_speed_out": None if res.contact is None else float(np.linalg.norm(res.contact.vel_out)),
+            "tracking_error_m": res.tracking_error_m,
+            "physics_steps": res.physics_steps,
+            "prediction_error_m": _hit_error(self._estimate, tr),
+        }
+        if self.render_mode is not None:
+            self._render_episode(since=ep.t_d)
+        return self._obs.copy(), reward, True, False, info
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self.frames[-1] if self.frames else self._snapshot()
+        return None
+
+    def close(self) -> None:
+        if not self._closed:
+            self.task.close()
+            self._closed = True
+
+    # -- helpers ----------------------------------------------------------------------------------------
+    def _observe_estimate(self, ep: Episode) -> HitEstimate:
+        if self.obs_mode == "oracle":
+            return ep.truth
+        if self.predictor is None:
+            return HitEstimate(None, None, None, None, None)
+        p = self.predictor
+        p.reset()
+        for t, xyz in zip(ep.seen_t, ep.seen_pos):
+            p.update(float(t), xyz)
+        pr = p.predict()
+        if not pr.ready:
+            return HitEstimate(None, None, None, None, None)
+        b, h = pr.bounce, pr.hit
+        return HitEstimate(
+            bounce_pos=None if b is None else np.asarray(b.pos, float),
+            bounce_t=None if b is None else float(b.t),
+            hit_pos=None if h is None else np.asarray(h.pos, float),
+            hit_vel=None if h is None else np.asarray(h.vel, float),
+            hit_t=None if h is None else float(h.t),
+        )
+
+    @property
+    def estimate(self) -> HitEstimate | None:
+        """What the observation encodes about the ball (None-able fields), for controllers and diagnostics."""
+        return self._estimate
+
+    @property
+    def last_result(self) -> StrokeResult | None:
+        return self._last
+
+    def _snapshot(self) -> np.ndarray:
+        cl = self.task.world.client
+        w, h = self.render_size
+        view = cl.computeViewMatrix(cameraEyePosition=[0.6, -2.6, 1.1], cameraTargetPosition=[0.6, 0.0, 0.0],
+                                    cameraUpVector=[0, 0, 1])
+        proj = cl.computeProjectionMatrixFOV(fov=50, aspect=w / h, nearVal=0.05, farVal=10.0)
+        img = cl.getCameraImage(w, h, view, proj, renderer=cl.ER_TINY_RENDERER)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))
+        return rgba[:, :, :3].copy()
+
+    def _render_episode(self, until: float | None = None, since: float | None = None) -> None:
+        """Replay the episode's ball and arm at render_fps into ``self.frames`` (or the GUI)."""
+        ep = self._episode
+        assert ep is not None
+        fps = self.metadata["render_fps"]
+        world, arm = self.task.world, self.task.arm
+        segs = []
+        if until is not None:
+            segs.append((ep.traj_in, float(ep.traj_in.t[0]), until))
+        else:
+            r = self._last
+            assert r is not None
+            segs.append((ep.traj_in, since, r.window[0]))
+            segs.append((r.traj_window, r.window[0], float(r.traj_window.t[-1])))
+            segs.append((r.traj_after, float(r.traj_after.t[0]), float(r.traj_after.t[-1])))
+        for traj, a, b in segs:
+            if b <= a or len(traj.t) < 2:
+                continue
+            a, b = max(a, float(traj.t[0])), min(b, float(traj.t[-1]))
+            times = np.arange(a, b, 1.0 / fps)
+            if len(times) == 0:
+                continue
+            pos, _, _ = traj.at(times)
+            for t, p in zip(times, pos):
+                world.client.resetBasePositionAndOrientation(world.ball_id, p.tolist(), [0, 0, 0, 1])
+                if self._last is not None:
+                    arm.reset(self._last.plan.at(t)[0])
+                else:
+                    arm.reset(arm.kin.home)
+                if self.render_mode == "rgb_array":
+                    self.frames.append(self._snapshot())
+                else:
+                    time.sleep(1.0 / fps)
+
+
+def _hit_error(est: HitEstimate | None, truth: HitEstimate) -> float:
+    if est is None or est.hit_pos is None or truth.hit_pos is None:
+        return math.nan
+    return float(np.linalg.norm(np.asarray(est.hit_pos) - truth.hit_pos))
+
+
+class PingPongAdaptiveEnv(PingPongEnv):
+    """``PingPong-v0``: observation from the paper's adaptive predictor."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "adaptive")
+        super().__init__(**kw)
+
+
+class PingPongFixedEnv(PingPongEnv):
+    """``PingPongFixed-v0``: observation from the predictor with fixed parameters."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "fixed")
+        super().__init__(**kw)
+
+
+class PingPongPolyEnv(PingPongEnv):
+    """``PingPongPoly-v0``: observation from the polynomial baseline predictor [14]."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "poly")
+        super().__init__(**kw)
+
+
+class PingPongOracleEnv(PingPongEnv):
+    """``PingPongOracle-v0``: the true future ball state (upper bound on prediction)."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "oracle")
+        super().__init__(**kw)
+
+
+class PingPongRawEnv(PingPongEnv):
+    """``PingPongRaw-v0``: the last K raw camera frames, no predictor."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "raw")
+        super().__init__(**kw)

@@ -1,0 +1,176 @@
+"""Observation modes and the action <-> paddle-command mapping of the hitting environments.
+
+Observation modes (``obs_mode``):
+
+* ``adaptive`` | ``fixed`` | ``poly`` -- the predictor's answer at the decision time (predictor modes);
+* ``oracle`` -- the true future of the ball (from the simulator), in the same layout;
+* ``raw`` -- the last K camera frames that arrived by the decision time, no predictor.
+
+Predictor / oracle layout (10 values, each ``(value - offset) / scale``; times relative to the decision time
+t_d):
+
+====  ==============================  =======  ======
+idx   quantity                        offset   scale
+====  ==============================  =======  ======
+0     bounce x [m]                    0.7      0.7
+1     bounce y [m]                    0        0.76
+2     bounce time - t_d [s]           0.15     0.15
+3     hit-plane y [m]                 0        0.76
+4     hit-plane z [m]                 0.15     0.3
+5     hit-plane vx [m/s]              4        3
+6     hit-plane vy [m/s]              0        2
+7     hit-plane vz [m/s]              0        3
+8     hit time - t_d [s]              0.35     0.2
+9     valid (1: a hit is predicted)   0        1
+====  ==============================  =======  ======
+
+No bounce ahead: entries 0-2 are 0; no hit predicted (valid = 0): entries 3-8 are 0.
+
+Raw layout (K x 5 values, oldest frame first): per frame (t - t_d) / 0.25 s, x / 1.5 m, y / 0.76 m,
+(z - 0.15) / 0.3 m, valid (1 if a frame fills the slot). Missing slots are zeros.
+
+All observations are clipped to [-10, 10] (the Box bounds).
+
+Action (6 values in [-1, 1]), the paddle command:
+
+====  =====================================  ======================  =========================
+idx   meaning                                predictor / oracle      raw (and no-hit fallback)
+====  =====================================  ======================  =========================
+0     contact time                           t_hit_pred + 0.05 a     t_d + 0.35 + 0.25 a  [s]
+1     contact y                              y_hit_pred + 0.20 a     0.0 + 0.75 a         [m]
+2     contact z                              z_hit_pred + 0.15 a     0.15 + 0.35 a        [m]
+3     face pitch (+ opens the face upward)   35 deg * a              same
+4     face yaw (+ turns the face to +y)      35 deg * a              same
+5     paddle speed along the normal          3 (a + 1) m/s           same
+====  =====================================  ======================  =========================
+
+The contact x is always the hit plane. In predictor modes the command is relative to the predicted hit point,
+in raw mode relative to a fixed nominal point whose range covers the whole band where legal serves cross the hit
+plane; the angle and speed channels are identical in all modes, so the comparison is between what the agent
+knows, not what it may command. The face normal is n = (-cos p cos y, sin y cos p, sin p) for pitch p, yaw y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+OBS_MODES = ("adaptive", "fixed", "poly", "oracle", "raw")
+PREDICTOR_MODES = ("adaptive", "fixed", "poly")
+OBS_BOUND = 10.0
+ACTION_DIM = 6
+
+PRED_OFFSET = np.array([0.7, 0.0, 0.15, 0.0, 0.15, 4.0, 0.0, 0.0, 0.35, 0.0])
+PRED_SCALE = np.array([0.7, 0.76, 0.15, 0.76, 0.3, 3.0, 2.0, 3.0, 0.2, 1.0])
+RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
+RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
+
+
+@dataclass(frozen=True)
+class ActionScale:
+    """Spans of the action channels (see the module docstring) [s, m, rad, m/s]."""
+
+    dt_pred: float = 0.05
+    dy_pred: float = 0.20
+    dz_pred: float = 0.15
+    t_nominal: float = 0.35
+    dt_raw: float = 0.25
+    y_nominal: float = 0.0
+    dy_raw: float = 0.75
+    z_nominal: float = 0.15
+    dz_raw: float = 0.35
+    max_angle: float = float(np.radians(35.0))
+    max_speed: float = 6.0
+
+
+@dataclass(frozen=True)
+class HitEstimate:
+    """What the observation says about the ball at the decision time t_d (all None-able)."""
+
+    bounce_pos: np.ndarray | None
+    bounce_t: float | None
+    hit_pos: np.ndarray | None
+    hit_vel: np.ndarray | None
+    hit_t: float | None
+
+
+def observation_space(mode: str, raw_frames: int) -> spaces.Box:
+    """Box of the given observation mode."""
+    if mode not in OBS_MODES:
+        raise ValueError(f"unknown obs_mode {mode!r}; accepted: {', '.join(OBS_MODES)}")
+    n = raw_frames * 5 if mode == "raw" else len(PRED_SCALE)
+    return spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, shape=(ACTION_DIM,), dtype=np.float32)
+
+
+def estimate_obs(est: HitEstimate, t_d: float) -> np.ndarray:
+    """Predictor/oracle observation vector (float32) from a hit estimate."""
+    v = np.zeros(10)
+    raw = np.zeros(10)
+    if est.bounce_pos is not None and est.bounce_t is not None:
+        raw[0:3] = (est.bounce_pos[0], est.bounce_pos[1], est.bounce_t - t_d)
+        v[0:3] = (raw[0:3] - PRED_OFFSET[0:3]) / PRED_SCALE[0:3]
+    if est.hit_pos is not None and est.hit_t is not None and est.hit_vel is not None:
+        raw[3:9] = (est.hit_pos[1], est.hit_pos[2], *est.hit_vel, est.hit_t - t_d)
+        raw[9] = 1.0
+        v[3:10] = (raw[3:10] - PRED_OFFSET[3:10]) / PRED_SCALE[3:10]
+    return np.clip(v, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+
+def raw_obs(t: np.ndarray, pos: np.ndarray, t_d: float, k: int) -> np.ndarray:
+    """Raw observation: the last k frames (times t, positions pos) that arrived by t_d."""
+    out = np.zeros((k, 5))
+    n = min(k, len(t))
+    if n:
+        tt, pp = t[-n:], pos[-n:]
+        block = np.column_stack([tt - t_d, pp, np.ones(n)])
+        out[k - n :] = (block - RAW_OFFSET) / RAW_SCALE
+    return np.clip(out.ravel(), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+
+def face_normal(pitch: float, yaw: float) -> np.ndarray:
+    """Unit face normal for pitch (+ up) and yaw (+ towards +y) [rad]; (0, 0) faces the opponent (-x)."""
+    cp = np.cos(pitch)
+    return np.array([-cp * np.cos(yaw), cp * np.sin(yaw), np.sin(pitch)])
+
+
+def normal_angles(n: np.ndarray) -> tuple[float, float]:
+    """Inverse of :func:`face_normal`: (pitch, yaw) [rad] of a unit normal."""
+    n = np.asarray(n, dtype=float) / np.linalg.norm(n)
+    return float(np.arcsin(np.clip(n[2], -1, 1))), float(np.arctan2(n[1], -n[0]))
+
+
+def check_action(action: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Validate an action: ValueError for a wrong shape or NaN/inf; returns (clipped, was_clipped)."""
+    a = np.asarray(action, dtype=float)
+    if a.shape != (ACTION_DIM,):
+        raise ValueError(f"action must have shape ({ACTION_DIM},) with values in [-1, 1], got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite (no NaN/inf), values in [-1, 1]; got {a.tolist()}")
+    c = np.clip(a, -1.0, 1.0)
+    return c, bool(np.any(c != a))
+
+
+def action_to_command(
+    a: np.ndarray, est: HitEstimate | None, t_d: float, hit_plane_x: float, scale: ActionScale
+) -> tuple[float, np.ndarray, np.ndarray, float]:
+    """(contact time [s], contact point [m], face normal, paddle speed [m/s]) for a checked action.
+
+    ``est`` with a hit: relative to the predicted hit point; ``est`` None or without a hit: the nominal point.
+    """
+    if est is not None and est.hit_pos is not None and est.hit_t is not None:
+        t = est.hit_t + scale.dt_pred * a[0]
+        y = est.hit_pos[1] + scale.dy_pred * a[1]
+        z = est.hit_pos[2] + scale.dz_pred * a[2]
+    else:
+        t = t_d + scale.t_nominal + scale.dt_raw * a[0]
+        y = scale.y_nominal + scale.dy_raw * a[1]
+        z = scale.z_nominal + scale.dz_raw * a[2]
+    n = face_normal(scale.max_angle * a[3], scale.max_angle * a[4])
+    speed = 0.5 * (a[5] + 1.0) * scale.max_speed
+    return float(t), np.array([hit_plane_x, y, z]), n, float(speed)

@@ -1,0 +1,33 @@
+"""Gymnasium ids of the hitting environments, one per observation mode (loop-registered).
+
+``PingPong-v0`` (adaptive predictor), ``PingPongFixed-v0``, ``PingPongPoly-v0``, ``PingPongOracle-v0``,
+``PingPongRaw-v0``. All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
+(``obs_mode=``, ``serve=``, ``render_mode=``, ...). Registering imports nothing heavy.
+"""
+
+from __future__ import annotations
+
+ENV_IDS: dict[str, str] = {
+    "PingPong-v0": "adaptive",
+    "PingPongFixed-v0": "fixed",
+    "PingPongPoly-v0": "poly",
+    "PingPongOracle-v0": "oracle",
+    "PingPongRaw-v0": "raw",
+}
+_CLASSES = {
+    "adaptive": "PingPongAdaptiveEnv",
+    "fixed": "PingPongFixedEnv",
+    "poly": "PingPongPolyEnv",
+    "oracle": "PingPongOracleEnv",
+    "raw": "PingPongRawEnv",
+}
+
+
+def register_envs() -> None:
+    """Register every id with gymnasium (idempotent)."""
+    from gymnasium.envs.registration import register, registry
+
+    for env_id, mode in ENV_IDS.items():
+        if env_id in registry:
+            continue
+        register(id=env_id, entry_point=f"pingpong_env.envs:{_CLASSES[mode]}")

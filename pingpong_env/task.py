@@ -1,0 +1,375 @@
+"""The hitting task: serve -> camera frames -> decision -> stroke -> return flight -> outcome and reward.
+
+One episode (:class:`HittingTask`):
+
+1. **Serve.** A serve of the preset is drawn and flown by the world's fast free flight. It is kept when it is
+   legal by :func:`pingpong_env.serves.is_legal`'s rule (first contact on the robot's half, next contact the
+   floor); the flight is cut once the ball is past the hit plane and can no longer touch the table.
+2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
+   of the first frame whose measured x is at or beyond ``decision_x`` (default: the paper's virtual plane,
+   x = -0.3 m); only frames that arrived by t_d are seen (by the predictor, or raw).
+3. **Stroke.** The paddle command is planned (:func:`pingpong_env.stroke.plan_stroke`) from rest at the ready
+   pose at t_d. Within the **stroke window** [min(t_c, t_x) - window_pre, max(t_c, t_x) + window_post]
+   (t_c: planned contact, t_x: the ball's true hit-plane crossing) the arm is simulated by PyBullet's
+   force-limited motors in lock-step with the ball at 1 kHz, with the exact swept ball-paddle contact
+   (:mod:`pingpong_env.paddle`). Outside the window the arm follows its plan kinematically and the ball flies
+   on the world's fast path: neither can touch the other there (``full_physics=True`` simulates the arm for
+   the whole swing instead; a test checks both give the same outcomes).
+4. **Outcome.** After a hit the ball flies until its first table or floor contact: on the opponent's half
+   (x < 0) it is a ``return`` (a net touch on the way is allowed); otherwise ``net`` if it touched the net or
+   fell on the robot's half, else ``out``. Without a hit: a second table contact on the robot's half is a
+   ``double_bounce``, else a ``miss``.
+
+Reward (:class:`RewardConfig`, each term in ``info["reward_terms"]``):
+``w_return * [return] + w_hit * [hit] + w_landing * exp(-(d / landing_scale)^2) [hit, landed]
+- w_miss * min(gap / miss_scale, 1) [no hit]``, with d the distance [m] from the first landing point after the
+hit (table or floor) to the target on the opponent's half, and gap the closest paddle-ball surface distance [m]
+in the stroke window. Defaults 1.0, 0.2, 0.5 (0.5 m), 0.3 (0.3 m): the reward lies in [-0.3, 1.7].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pingpong_env.arm import Arm, ArmConfig
+from pingpong_env.camera import Camera, CameraConfig, Frames
+from pingpong_env.observations import HitEstimate
+from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swept_contact
+from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
+from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal
+from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
+from pingpong_env.world import BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
+
+OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
+DEFAULT_HIT_PLANE_X = 1.6  # same as predictor.DEFAULT_HIT_PLANE_X (kept here so the task needs no predictor)
+DEFAULT_DECISION_X = -0.3  # the paper's virtual plane, predictor.VIRTUAL_PLANE_X
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the reward terms (see the module docstring); distances in m."""
+
+    w_return: float = 1.0
+    w_hit: float = 0.2
+    w_landing: float = 0.5
+    landing_scale: float = 0.5
+    w_miss: float = 0.3
+    miss_scale: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("w_return", "w_hit", "w_landing", "w_miss"):
+            if not (0.0 <= getattr(self, name) <= 100.0):
+                raise ValueError(f"RewardConfig.{name} must be in [0, 100], got {getattr(self, name)}")
+        for name in ("landing_scale", "miss_scale"):
+            if not (0.0 < getattr(self, name) <= 10.0):
+                raise ValueError(f"RewardConfig.{name} must be in (0, 10] m, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Episode settings.
+
+    serve: serve preset (pingpong_env.serves.PRESETS). hit_plane_x: x of the hit plane [m] (behind the end line,
+    in [1.4, 2.0]). decision_x: x [m] of the plane whose crossing (first camera frame at or beyond it) is the
+    decision time, in [-1.2, 1.2]. target: landing target (x, y) [m] on the opponent's half. window_pre,
+    window_post: stroke-window margins [s]. full_physics: simulate the arm's motors for the whole swing (slow
+    reference). return_duration: cap [s] of the flight after the stroke window.
+    """
+
+    serve: str = "paper"
+    hit_plane_x: float = DEFAULT_HIT_PLANE_X
+    decision_x: float = DEFAULT_DECISION_X
+    target: tuple[float, float] = (-0.8, 0.0)
+    window_pre: float = 0.03
+    window_post: float = 0.03
+    full_physics: bool = False
+    return_duration: float = 2.5
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    arm: ArmConfig = field(default_factory=ArmConfig)
+    stroke: StrokeConfig = field(default_factory=StrokeConfig)
+    paddle: PaddleConfig = field(default_factory=PaddleConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+    def __post_init__(self) -> None:
+        if self.serve not in PRESETS:
+            raise ValueError(f"unknown serve preset {self.serve!r}; accepted: {', '.join(PRESETS)}")
+        if not (1.4 <= self.hit_plane_x <= 2.0):
+            raise ValueError(f"hit_plane_x must be in [1.4, 2.0] m, got {self.hit_plane_x}")
+        if not (-1.2 <= self.decision_x <= 1.2):
+            raise ValueError(f"decision_x must be in [-1.2, 1.2] m, got {self.decision_x}")
+        tx, ty = self.target
+        if not (-ROBOT_END_X < tx < 0.0 and abs(ty) <= HALF_WIDTH):
+            raise ValueError(f"target must lie on the opponent's half (-1.37 < x < 0, |y| <= 0.7625), got {self.target}")
+        for name in ("window_pre", "window_post"):
+            if not (0.005 <= getattr(self, name) <= 0.2):
+                raise ValueError(f"{name} must be in [0.005, 0.2] s, got {getattr(self, name)}")
+        if not (0.5 <= self.return_duration <= 5.0):
+            raise ValueError(f"return_duration must be in [0.5, 5] s, got {self.return_duration}")
+
+
+@dataclass
+class Episode:
+    """One serve as the agent meets it: the true incoming flight, the frames and the decision time."""
+
+    serve: Serve
+    traj_in: Trajectory
+    frames: Frames
+    n_seen: int  # frames arrived by t_d
+    t_d: float
+    truth: HitEstimate  # the true bounce ahead and hit-plane state (oracle)
+    serve_draws: int
+
+    @property
+    def seen_t(self) -> np.ndarray:
+        return self.frames.t[: self.n_seen]
+
+    @property
+    def seen_pos(self) -> np.ndarray:
+        return self.frames.pos[: self.n_seen]
+
+
+@dataclass
+class StrokeResult:
+    """What happened after the command."""
+
+    outcome: str
+    hit: bool
+    landing: np.ndarray | None  # first table/floor contact after the hit (ball centre) [m]
+    landing_error_m: float
+    closest_m: float  # closest paddle-ball surface distance in the window [m] (0 on a hit)
+    contact: ContactEvent | None
+    plan: StrokePlan
+    window: tuple[float, float]
+    traj_window: Trajectory
+    traj_after: Trajectory
+    tracking_error_m: float  # |paddle - plan| at the planned contact time (if inside the window) [m]
+    physics_steps: int
+
+
+def _concat(a: Trajectory, b: Trajectory) -> Trajectory:
+    keep = b.t > a.t[-1] + 1e-12
+    return Trajectory(
+        np.concatenate([a.t, b.t[keep]]),
+        np.concatenate([a.pos, b.pos[keep]]),
+        np.concatenate([a.vel, b.vel[keep]]),
+        np.concatenate([a.spin, b.spin[keep]]),
+        list(a.events) + list(b.events),
+        b.stop_reason,
+    )
+
+
+def plane_crossing(traj: Trajectory, x: float) -> int | None:
+    """Index i of the first sample pair with pos[i, 0] < x <= pos[i + 1, 0], or None."""
+    xs = traj.pos[:, 0]
+    idx = np.nonzero((xs[:-1] < x) & (xs[1:] >= x))[0]
+    return int(idx[0]) if len(idx) else None
+
+
+def crossing_state(traj: Trajectory, x: float) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """(t, pos, vel) where the trajectory crosses the plane at x (Hermite-refined), or None."""
+    i = plane_crossing(traj, x)
+    if i is None:
+        return None
+    t0, t1 = float(traj.t[i]), float(traj.t[i + 1])
+    x0, x1 = traj.pos[i, 0], traj.pos[i + 1, 0]
+    t = t0 + (x - x0) / (x1 - x0) * (t1 - t0)
+    for _ in range(2):  # secant refinement on the interpolant
+        p, v, _ = traj.at(t)
+        if abs(v[0, 0]) < 1e-9:
+            break
+        t = float(np.clip(t - (p[0, 0] - x) / v[0, 0], t0, t1))
+    p, v, _ = traj.at(t)
+    return t, p[0], v[0]
+
+
+class HittingTask:
+    """Runs episodes in a :class:`~pingpong_env.world.BallWorld` with an :class:`~pingpong_env.arm.Arm`."""
+
+    def __init__(self, config: TaskConfig, gui: bool = False) -> None:
+        self.config = config
+        self.world = BallWorld(config.world, gui=gui)
+        self.arm = Arm(self.world.client, config.arm)
+        self.kin = self.arm.kin
+        self.sampler = ServeSampler(config.serve, np.random.default_rng(0), config.world)
+        self.h_slab = BALL_RADIUS + config.paddle.half_thickness
+
+    def close(self) -> None:
+        self.world.close()
+
+    # -- 1-2: serve, frames, decision -------------------------------------------------------------------
+    def _incoming(self, serve: Serve) -> Trajectory | None:
+        """The serve's flight up to beyond the hit plane, or None if the serve is not legal."""
+        w = self.world
+        s0 = BallState(serve.pos, serve.vel, serve.spin)
+        a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"))
+        if not a.events or not is_legal(a.events[:1]):
+            return None
+        tb = float(a.t[-1])
+        x_goal = self.config.hit_plane_x + 0.4
+        vx = max(float(sa.vel[0]), 0.5)
+        dur = min(1.3 * (x_goal - sa.pos[0]) / vx + 0.05, 3.0 - tb)
+        b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"))
+        traj = _concat(a, b)
+        while not b.events and sb.pos[0] <= ROBOT_END_X + BALL_RADIUS and traj.t[-1] < 3.0 - 1e-9:
+            t = float(traj.t[-1])
+            b, sb = w.fly(sb, t, min(t + 0.3, 3.0), stop_on=("table", "net", "floor"))
+            traj = _concat(traj, b)
+        if not is_legal(traj.events):
+            return None
+        return traj
+
+    def new_episode(self, rng: np.random.Generator, serve: Serve | None = None) -> Episode:
+        """Draw a legal serve (or use ``serve``), observe it and find the decision time."""
+        self.sampler.rng = rng
+        draws = 0
+        traj = None
+        while traj is None:
+            if serve is None:
+                s = self.sampler.draw()
+            else:
+                s = serve
+            draws += 1
+            traj = self._incoming(s)
+            if traj is None and serve is not None:
+                raise ValueError("the given serve is not legal (it must bounce once on the robot's half)")
+            if draws > 1000:
+                raise RuntimeError(f"no legal serve of preset {self.config.serve!r} in 1000 draws")
+        frames = Camera(self.config.camera, rng).observe(traj)
+        cross = np.nonzero(frames.pos[:, 0] >= self.config.decision_x)[0]
+        if len(cross) == 0:  # cannot happen for a legal serve; keep the episode well defined
+            t_d = float(frames.arrival[-1])
+        else:
+            t_d = float(frames.arrival[cross[0]])
+        n_seen = int(np.searchsorted(frames.arrival, t_d, side="right"))
+        truth = self._truth(traj, t_d)
+        return Episode(s, traj, frames, n_seen, t_d, truth, draws)
+
+    def _truth(self, traj: Trajectory, t_d: float) -> HitEstimate:
+        bounce = next((e for e in traj.events if e.kind == "table" and e.t > t_d), None)
+        cs = crossing_state(traj, self.config.hit_plane_x)
+        return HitEstimate(
+            bounce_pos=None if bounce is None else bounce.pos.copy(),
+            bounce_t=None if bounce is None else float(bounce.t),
+            hit_pos=None if cs is None else cs[1],
+            hit_vel=None if cs is None else cs[2],
+            hit_t=None if cs is None else cs[0],
+        )
+
+    # -- 3-4: stroke and outcome ------------------------------------------------------------------------
+    def run_stroke(self, ep: Episode, cmd: PaddleCommand) -> StrokeResult:
+        """Plan and execute the stroke, fly the ball to its end and classify the outcome."""
+        cfg = self.config
+        dt = cfg.world.dt
+        plan = plan_stroke(self.kin, cmd, ep.t_d, self.kin.home, cfg.stroke, BALL_RADIUS)
+        t_x = ep.truth.hit_t if ep.truth.hit_t is not None else plan.t_c
+        traj = ep.traj_in
+        if cfg.full_physics:
+            w0, w1 = ep.t_d, max(plan.t_f, t_x + cfg.window_post)
+        else:
+            w0 = max(min(plan.t_c, t_x) - cfg.window_pre, ep.t_d)
+            w1 = max(plan.t_c, t_x) + cfg.window_post
+        k = int(np.searchsorted(traj.t, w0, side="right")) - 1
+        k = max(k, 0)
+        w0 = float(traj.t[k])
+        state = traj.state(k)
+        prior_table = [e for e in traj.events if e.t <= w0 + 1e-12 and e.kind == "table"]
+
+        arm = self.arm
+        q, qd = plan.at(w0)
+        arm.reset(q, qd)
+        q1, qd1 = plan.at(w0 + dt)
+        arm.command(q1, qd1)
+        prev = arm.paddle_state()
+        pc = cfg.paddle
+        h_slab = self.h_slab
+        st: dict[str, Any] = {"hit": None, "closest": math.inf, "steps": 0, "track": math.nan}
+
+        def on_step(tn: float, before: BallState, after: BallState, h: float):
+            nonlocal prev
+            cur = arm.paddle_state()
+            st["steps"] += 1
+            c0, R0, v0, w0_ = prev
+            c1, R1, v1, w1_ = cur
+            prev = cur
+            if abs(tn - plan.t_c) < 0.5 * h:
+                pp, _ = self.kin.fk(plan.at(plan.t_c)[0])
+                st["track"] = float(np.linalg.norm(c1 - pp))
+            qn, qdn = plan.at(tn + h)
+            arm.command(qn, qdn)
+            if st["hit"] is not None:
+                return None
+            st["closest"] = min(st["closest"], disc_distance(after.pos, c1, R1, pc.radius) - BALL_RADIUS)
+            res = swept_contact(before.pos, after.pos, c0, R0, c1, R1, h_slab, pc.radius)
+            if res is None:
+                return None
+            s, face = res
+            c_s = c0 + s * (c1 - c0)
+            R_s = R0 if s < 0.5 else R1
+            contact, p_end, v_end, w_end = apply_contact(
+                s, face, tn - h, h, before.pos, before.vel, after.pos, after.vel, after.spin,
+                c_s, R_s, v0 + s * (v1 - v0), w0_ + s * (w1_ - w0_), pc, BALL_RADIUS, cfg.world.aero.g_eff,
+            )
+            ev = ContactEvent("paddle", contact.t, contact.pos, contact.vel_in, contact.vel_out,
+                              contact.spin_in, contact.spin_out, point=contact.pos - BALL_RADIUS * contact.normal,
+                              normal=contact.normal)
+            st["hit"] = ev
+            st["closest"] = 0.0
+            return BallState(p_end, v_end, w_end), ev
+
+        tw, final = self.world.fly(state, w0, w1, stop_on=("floor", "paddle"), on_step=on_step)
+        hit_ev: ContactEvent | None = st["hit"]
+        t_end = float(tw.t[-1])
+        after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor"))
+        window_events = [e for e in tw.events if e.kind != "paddle"]
+        landing = None
+        landing_err = math.nan
+        if hit_ev is not None:
+            post = [e for e in tw.events if e.t > hit_ev.t and e.kind in ("table", "floor")] + [
+                e for e in after.events if e.kind in ("table", "floor")
+            ]
+            nets = [e for e in tw.events if e.t > hit_ev.t and e.kind == "net"] + [
+                e for e in after.events if e.kind == "net"
+            ]
+            land = post[0] if post else None
+            if land is not None:
+                landing = land.pos.copy()
+                landing_err = float(np.hypot(landing[0] - cfg.target[0], landing[1] - cfg.target[1]))
+            if land is not None and land.kind == "table" and land.pos[0] < 0.0:
+                outcome = "return"
+            elif nets or (land is not None and land.kind == "table"):
+                outcome = "net"
+            else:
+                outcome = "out"
+        else:
+            tables = prior_table + [e for e in window_events if e.kind == "table"] + [
+                e for e in after.events if e.kind == "table"
+            ]
+            outcome = "double_bounce" if len(tables) >= 2 else "miss"
+        closest = st["closest"]
+        if not math.isfinite(closest):
+            closest = disc_distance(final.pos, *arm.paddle_state()[:2], pc.radius) - BALL_RADIUS
+        return StrokeResult(
+            outcome=outcome, hit=hit_ev is not None, landing=landing, landing_error_m=landing_err,
+            closest_m=float(max(closest, 0.0)), contact=hit_ev, plan=plan, window=(w0, t_end), traj_window=tw,
+            traj_after=after, tracking_error_m=st["track"], physics_steps=st["steps"],
+        )
+
+    def reward(self, r: StrokeResult) -> tuple[float, dict[str, float]]:
+        """Total reward and its terms (see the module docstring)."""
+        c = self.config.reward
+        terms = {
+            "return": c.w_return * float(r.outcome == "return"),
+            "hit": c.w_hit * float(r.hit),
+            "landing": 0.0,
+            "miss_distance": 0.0,
+        }
+        if r.hit and math.isfinite(r.landing_error_m):
+            terms["landing"] = c.w_landing * math.exp(-((r.landing_error_m / c.landing_scale) ** 2))
+        if not r.hit:
+            terms["miss_distance"] = -c.w_miss * min(r.closest_m / c.miss_scale, 1.0)
+        return float(sum(terms.values())), terms
