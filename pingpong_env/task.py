@@ -39,7 +39,7 @@ from pingpong_env.arm import Arm, ArmConfig
 from pingpong_env.camera import Camera, CameraConfig, Frames
 from pingpong_env.observations import HitEstimate
 from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swept_contact
-from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
+from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
 from pingpong_env.world import BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
@@ -202,22 +202,48 @@ class HittingTask:
         self.world.close()
 
     # -- 1-2: serve, frames, decision -------------------------------------------------------------------
+    def _surely_illegal(self, serve: Serve) -> bool:
+        """Cheap pre-check: True only if a coarse (10 ms RK4, no contacts) flight shows the serve cannot be legal.
+
+        It rejects serves whose first descent to table height lands clearly off the robot's half, or that pass
+        the net plane clearly below the net top; margins (3 cm) far exceed the coarse integrator's error, so no
+        legal serve is rejected (a test checks this against the exact flight).
+        """
+        fl = self.world.flight
+        s = (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
+        r, m, h = BALL_RADIUS, 0.03, 0.01
+        for _ in range(300):
+            n = fl.rk4(s, h)
+            if s[0] < 0.0 <= n[0]:  # crossing the net plane
+                z_net = s[2] + (n[2] - s[2]) * (0.0 - s[0]) / (n[0] - s[0])
+                if z_net < NET_HEIGHT + r - m and z_net > r:
+                    return True
+            if n[2] <= r and n[5] < 0.0:  # reached table height going down
+                f = (s[2] - r) / (s[2] - n[2]) if s[2] != n[2] else 1.0
+                x = s[0] + f * (n[0] - s[0])
+                y = s[1] + f * (n[1] - s[1])
+                return x < 0.0 - m or x > ROBOT_END_X + m or abs(y) > HALF_WIDTH + m
+            s = n
+        return False
+
     def _incoming(self, serve: Serve) -> Trajectory | None:
         """The serve's flight up to beyond the hit plane, or None if the serve is not legal."""
+        if self._surely_illegal(serve):
+            return None
         w = self.world
         s0 = BallState(serve.pos, serve.vel, serve.spin)
         a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"))
         if not a.events or not is_legal(a.events[:1]):
             return None
         tb = float(a.t[-1])
-        x_goal = self.config.hit_plane_x + 0.4
+        x_goal = max(self.config.hit_plane_x, ROBOT_END_X + BALL_RADIUS) + 0.08
         vx = max(float(sa.vel[0]), 0.5)
-        dur = min(1.3 * (x_goal - sa.pos[0]) / vx + 0.05, 3.0 - tb)
+        dur = min(1.2 * (x_goal - sa.pos[0]) / vx + 0.02, 3.0 - tb)
         b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"))
         traj = _concat(a, b)
-        while not b.events and sb.pos[0] <= ROBOT_END_X + BALL_RADIUS and traj.t[-1] < 3.0 - 1e-9:
+        while not b.events and sb.pos[0] <= x_goal and traj.t[-1] < 3.0 - 1e-9:
             t = float(traj.t[-1])
-            b, sb = w.fly(sb, t, min(t + 0.3, 3.0), stop_on=("table", "net", "floor"))
+            b, sb = w.fly(sb, t, min(t + 0.1, 3.0), stop_on=("table", "net", "floor"))
             traj = _concat(traj, b)
         if not is_legal(traj.events):
             return None
