@@ -39,7 +39,7 @@ def load_model(path: str | Path, algo: str | None = None, env: Any | None = None
     cls = algo_class(algo)
     try:
         return cls.load(path, env=env, device=device)
-    except (zipfile.BadZipFile, EOFError, KeyError, RuntimeError, OSError, json.JSONDecodeError) as exc:
+    except Exception as exc:  # BadZipFile, EOFError, AssertionError, RuntimeError from torch.load, ...
         raise ValueError(f"checkpoint {path} is corrupt or unreadable ({type(exc).__name__}: {exc})") from None
 
 

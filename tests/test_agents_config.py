@@ -1,0 +1,85 @@
+"""Hyperparameter files and overrides: bad configs give errors that name the key."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from agents.config import ALGOS, CONFIG_DIR, TrainConfig, load_hyperparams, parse_overrides, validate_hyperparams
+
+PINGPONG_IDS = ("PingPong-v0", "PingPongFixed-v0", "PingPongPoly-v0", "PingPongOracle-v0", "PingPongRaw-v0")
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_shipped_files_have_every_pingpong_id_and_validate(algo):
+    doc = yaml.safe_load((CONFIG_DIR / f"{algo}.yaml").read_text())
+    for env_id in PINGPONG_IDS:
+        hp = load_hyperparams(algo, env_id)
+        assert hp["n_timesteps"] >= 1 and hp["policy"] == "MlpPolicy"
+        assert set(hp) == set(doc[env_id])
+
+
+def test_unknown_algo_is_named():
+    with pytest.raises(ValueError, match=r"unknown algorithm 'a2c'.*sac, td3, ppo"):
+        load_hyperparams("a2c", "PingPong-v0")
+
+
+def test_missing_env_key_is_named(tmp_path):
+    f = tmp_path / "sac.yaml"
+    f.write_text("Other-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n")
+    with pytest.raises(ValueError, match=r"missing key 'PingPong-v0'.*present: Other-v0"):
+        load_hyperparams("sac", "PingPong-v0", f)
+
+
+def test_missing_required_key_is_named():
+    with pytest.raises(ValueError, match=r"missing key 'n_timesteps'"):
+        validate_hyperparams("sac", {"policy": "MlpPolicy"})
+
+
+@pytest.mark.parametrize("key,value,msg", [
+    ("batch_size", "big", r"key 'batch_size' must be an int"),
+    ("batch_size", 25.5, r"key 'batch_size' must be an int"),
+    ("learning_rate", "fast", r"key 'learning_rate' must be a number or 'lin_<number>'"),
+    ("gamma", True, r"key 'gamma' must be a number"),
+    ("policy_kwargs", [64, 64], r"key 'policy_kwargs' must be a mapping"),
+    ("train_freq", [1, "week"], r"key 'train_freq'"),
+    ("n_timesteps", "many", r"key 'n_timesteps' must be int or float"),
+    ("noise_type", "pink", r"key 'noise_type' must be one of normal, ornstein-uhlenbeck"),
+])
+def test_wrong_type_is_named(key, value, msg):
+    hp = {"n_timesteps": 100, "policy": "MlpPolicy", key: value}
+    with pytest.raises(ValueError, match=msg):
+        validate_hyperparams("td3", hp)
+
+
+def test_unknown_key_is_named_with_accepted_list():
+    with pytest.raises(ValueError, match=r"unknown key 'n_epochs' for SAC; accepted: .*batch_size"):
+        validate_hyperparams("sac", {"n_timesteps": 100, "policy": "MlpPolicy", "n_epochs": 3})
+    # the same key is fine for PPO
+    validate_hyperparams("ppo", {"n_timesteps": 100, "policy": "MlpPolicy", "n_epochs": 3})
+
+
+def test_bad_yaml_file_is_reported(tmp_path):
+    f = tmp_path / "sac.yaml"
+    f.write_text("PingPong-v0: [unclosed\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_hyperparams("sac", "PingPong-v0", f)
+
+
+def test_overrides_parse_yaml_values():
+    got = parse_overrides(["learning_rate=1e-3", "batch_size=64", "policy_kwargs={net_arch: [32, 32]}",
+                           "use_sde=true", "ent_coef=auto"])
+    assert got == {"learning_rate": 1e-3, "batch_size": 64, "policy_kwargs": {"net_arch": [32, 32]},
+                   "use_sde": True, "ent_coef": "auto"}
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        parse_overrides(["batch_size"])
+
+
+def test_train_config_ranges():
+    hp = {"n_timesteps": 100, "policy": "MlpPolicy"}
+    with pytest.raises(ValueError, match=r"n_envs must be in 1..64"):
+        TrainConfig(env_id="X-v0", n_envs=0, hyperparams=hp).validate()
+    with pytest.raises(ValueError, match=r"episodes must be >= 1"):
+        TrainConfig(env_id="X-v0", episodes=0, hyperparams=hp).validate()
+    with pytest.raises(ValueError, match=r"unknown key\(s\) bogus"):
+        TrainConfig.from_dict({"env_id": "X-v0", "bogus": 1})

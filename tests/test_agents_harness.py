@@ -1,0 +1,198 @@
+"""Training harness mechanics on a tiny one-step env and Pendulum: files, resume, Ctrl-C, corrupt checkpoints,
+seeded evaluation."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+from agents.cli import main as cli_main
+from agents.config import TrainConfig, load_hyperparams
+from agents.evaluation import run_episodes, wilson_interval
+from agents.models import ModelPolicy, load_model
+from agents.training import train
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class OneStepTarget(gym.Env):
+    """Contextual bandit: observe a target in [-1, 1]^2, answer with a point; returned if within 0.25."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._target = np.zeros(2, np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._target = self.np_random.uniform(-1, 1, 2).astype(np.float32)
+        return self._target.copy(), {}
+
+    def step(self, action):
+        err = float(np.linalg.norm(np.clip(action, -1, 1) - self._target))
+        outcome = "return" if err < 0.25 else ("out" if err < 1.5 else "miss")
+        info = {"outcome": outcome, "hit": outcome != "miss", "landing_error_m": err if outcome != "miss" else np.nan}
+        return self._target.copy(), -err, True, False, info
+
+
+ENV_ID = "AgentsTestOneStep-v0"
+if ENV_ID not in gym.registry:
+    gym.register(ENV_ID, entry_point=OneStepTarget, max_episode_steps=1)
+
+HP = {"n_timesteps": 300, "policy": "MlpPolicy", "learning_starts": 50, "batch_size": 64, "gamma": 0.0,
+      "train_freq": 1, "gradient_steps": 1, "policy_kwargs": {"net_arch": [32, 32]}}
+
+
+def _cfg(tmp_path: Path, **kw) -> TrainConfig:
+    base = dict(env_id=ENV_ID, algo="sac", seed=3, out=str(tmp_path / "run"), hyperparams=dict(HP),
+                eval_episodes=20, progress=False)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def test_train_writes_its_files_and_resume_continues_steps_and_replay_buffer(tmp_path):
+    cfg = _cfg(tmp_path, eval_every=100, checkpoint_every=150)
+    res = train(cfg)
+    run = Path(res.run_dir)
+    assert res.finished and not res.interrupted and res.num_timesteps == 300 and res.episodes == 300
+    for name in ("config.yaml", "versions.json", "model.zip", "best_model.zip", "evaluations.csv",
+                 "train_episodes.csv", "timing.json", "state.json"):
+        assert (run / name).is_file(), name
+    assert list((run / "tb").rglob("events.out.tfevents.*")), "no TensorBoard event file"
+    assert TrainConfig.from_dict(yaml.safe_load((run / "config.yaml").read_text())) == cfg
+    v = json.loads((run / "versions.json").read_text())
+    for key in ("python", "numpy", "torch", "stable_baselines3", "gymnasium", "git_commit"):
+        assert key in v
+    evals = list(csv.DictReader((run / "evaluations.csv").open()))
+    assert [int(r["timesteps"]) for r in evals] == [0, 100, 200, 300]
+    rows = list(csv.DictReader((run / "train_episodes.csv").open()))
+    assert len(rows) == 300 and {r["outcome"] for r in rows} <= {"return", "out", "miss"}
+    t = json.loads((run / "timing.json").read_text())
+    parts = t["env_s"] + t["learner_update_s"] + t["eval_s"] + t["checkpoint_s"] + t["other_s"]
+    assert t["learner_update_s"] > 0 and abs(parts - t["total_s"]) < 1e-6 * max(1.0, t["total_s"]) + 1e-9
+    ckpts = sorted((run / "checkpoints").glob("ckpt_*.zip"))
+    assert {p.name for p in ckpts} == {"ckpt_150.zip", "ckpt_300.zip"}
+    assert (run / "checkpoints" / "ckpt_300_replay.pkl").is_file()
+
+    res2 = train(resume=run, extra_timesteps=100)
+    assert res2.finished and res2.num_timesteps == 400 and res2.episodes == 400
+    model = load_model(run / "checkpoints" / "ckpt_400.zip")
+    model.load_replay_buffer(run / "checkpoints" / "ckpt_400_replay.pkl")
+    assert model.num_timesteps == 400 and model.replay_buffer.size() == 400  # buffer carried over, not restarted
+    assert len(list(csv.DictReader((run / "train_episodes.csv").open()))) == 400
+    # a finished run is not silently overwritten
+    with pytest.raises(ValueError, match="already holds a run; use --resume"):
+        train(_cfg(tmp_path))
+
+
+def test_episode_budget_stops_exactly(tmp_path):
+    res = train(_cfg(tmp_path, episodes=120, eval_episodes=0))
+    assert res.episodes == 120 and res.num_timesteps == 120
+
+
+def test_training_learns_the_bandit(tmp_path):
+    """Independent check that the loop really learns: a random policy returns ~5 % (0.25-disc / 4 area)."""
+    hp = dict(HP, n_timesteps=800, learning_rate=3e-3)
+    res = train(_cfg(tmp_path, hyperparams=hp, eval_episodes=100, eval_every=800))
+    assert res.last_eval["return_rate"] > 0.5
+
+
+def test_corrupt_checkpoint_gives_clear_error(tmp_path):
+    res = train(_cfg(tmp_path, eval_episodes=0))
+    ck = Path(res.run_dir) / "checkpoints" / "ckpt_300.zip"
+    data = ck.read_bytes()
+    ck.write_bytes(data[: len(data) // 2])  # truncated
+    with pytest.raises(ValueError, match=r"checkpoint .*ckpt_300.zip is corrupt"):
+        train(resume=res.run_dir, extra_timesteps=10)
+    ck.write_bytes(b"not a zip at all")
+    with pytest.raises(ValueError, match=r"checkpoint .*ckpt_300.zip is corrupt"):
+        train(resume=res.run_dir, extra_timesteps=10)
+    # a zip whose parameters are garbage
+    with zipfile.ZipFile(Path(res.run_dir) / "model.zip") as src, zipfile.ZipFile(ck, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, b"garbage" if item.filename.endswith(".pth") else src.read(item))
+    with pytest.raises(ValueError, match=r"corrupt or unreadable"):
+        load_model(ck)
+
+
+def test_evaluation_is_seeded_and_scores_independently(tmp_path):
+    res = train(_cfg(tmp_path, eval_episodes=0))
+    pol = ModelPolicy(load_model(Path(res.run_dir) / "model.zip"))
+    a = run_episodes(pol, ENV_ID, 40, seed=7).records
+    b = run_episodes(pol, ENV_ID, 40, seed=7).records
+    c = run_episodes(pol, ENV_ID, 40, seed=8).records
+    assert a == b
+    assert a[1:] == [dict(r, episode=r["episode"] + 1) for r in c[:-1]]  # episode i <-> seed 7 + i
+    # the perfect answer returns every ball with zero error; an answer 0.3 off in x never does
+    perfect = run_episodes(lambda o: o, ENV_ID, 50, seed=0).summary()
+    assert perfect["return_rate"] == 1.0 and perfect["landing_error_mean_m"] < 1e-6
+    assert perfect["outcomes"] == {"return": 50, "net": 0, "out": 0, "miss": 0, "double_bounce": 0}
+    # 0.3 towards the centre in x: never clipped, so never within 0.25 of the target
+    off = run_episodes(lambda o: o - np.array([0.3 * np.sign(o[0]), 0.0], np.float32), ENV_ID, 50, seed=0).summary()
+    assert off["return_rate"] == 0.0 and off["outcomes"]["out"] == 50
+    assert off["landing_error_mean_m"] == pytest.approx(0.3, abs=1e-6)
+
+
+@pytest.mark.parametrize("k,n,lo,hi", [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605),
+                                       (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)])
+def test_wilson_interval_matches_newcombe_1998(k, n, lo, hi):
+    got = wilson_interval(k, n)
+    assert got == pytest.approx((lo, hi), abs=6e-5)
+
+
+def test_cli_evaluate_json_keys(tmp_path, capsys):
+    res = train(_cfg(tmp_path, eval_episodes=0))
+    rc = cli_main(["evaluate", str(res.run_dir), "--episodes", "25", "--seed", "5", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for key in ("episodes", "return_rate", "return_rate_ci95", "hit_rate", "landing_error_mean_m", "outcomes"):
+        assert key in out, key
+    assert out["episodes"] == 25 and sum(out["outcomes"].values()) == 25
+    rows = list(csv.DictReader(open(out["csv"])))
+    assert [int(r["seed"]) for r in rows] == list(range(5, 30))
+    assert sum(r["outcome"] == "return" for r in rows) == out["returns"]
+    rc = cli_main(["evaluate", str(tmp_path / "nothing-here"), "--json"])
+    assert rc == 2 and "neither a run folder nor a model file" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
+    run = tmp_path / "int"
+    cmd = [str(ROOT / ".venv" / "bin" / "pingpong") if (ROOT / ".venv/bin/pingpong").exists() else "pingpong",
+           "train", "--env", "Pendulum-v1", "--timesteps", "200000", "--n-envs", "2", "--out", str(run),
+           "--eval-episodes", "1", "--eval-every", "100000", "--no-progress"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.time() + 90
+    while not (run / "evaluations.csv").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    time.sleep(2.0)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err, err[-3000:]
+    state = json.loads((run / "state.json").read_text())
+    assert state["interrupted"] and not state["finished"] and state["num_timesteps"] > 0
+    n0 = state["num_timesteps"]
+    assert (run / "checkpoints" / f"ckpt_{n0}.zip").is_file()
+    assert (run / "checkpoints" / f"ckpt_{n0}_replay.pkl").is_file()
+    assert sorted(p.name for p in (run / "monitor").iterdir()) == ["env0.monitor.csv", "env1.monitor.csv"]
+    rc = subprocess.run(cmd[:2] + ["--resume", str(run), "--timesteps", "100", "--no-progress"], cwd=ROOT,
+                        capture_output=True, text=True, timeout=120)
+    assert rc.returncode == 0, rc.stderr[-2000:]
+    state = json.loads((run / "state.json").read_text())
+    assert state["finished"] and state["num_timesteps"] == n0 + 100
