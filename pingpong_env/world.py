@@ -597,10 +597,13 @@ class BallWorld:
                 events.append(e)
                 if e.kind in ("table", "floor"):
                     bounces += 1
-                if e.kind in stop_kinds:
-                    return ts, ss, events, e.kind
-                if second and bounces >= 2 and e.kind in ("table", "floor"):
-                    return ts, ss, events, "second_bounce"
+                stop_here = e.kind in stop_kinds or (second and bounces >= 2 and e.kind in ("table", "floor"))
+                if stop_here:
+                    if e.kind != "paddle" and e.t < tn:  # end at the contact, as the fast path does
+                        ts[-1] = e.t
+                        ss[-1] = (*(float(v) for v in e.pos), *(float(v) for v in e.vel_out),
+                                  *(float(v) for v in e.spin_out))
+                    return ts, ss, events, e.kind if e.kind in stop_kinds else "second_bounce"
 
     def simulate(
         self, serve: Any, duration: float | None = None, stop: str = "second_bounce", rate: float | None = None

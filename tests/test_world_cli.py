@@ -1,0 +1,59 @@
+"""``pingpong simulate`` JSON contract, plot, bad input; ``bench`` keys."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from agents.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_simulate_json_contract(tmp_path):
+    png = tmp_path / "s.png"
+    out = subprocess.run([sys.executable, "-m", "agents.cli", "simulate", "--serve", "backspin", "--seed", "2",
+                          "--json", "--plot", str(png)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert set(d["serve"]) == {"pos", "vel", "spin"}
+    tr = d["trajectory"]
+    n = len(tr["t"])
+    assert n > 100 and len(tr["pos"]) == len(tr["vel"]) == len(tr["spin"]) == n
+    assert tr["t"][1] - tr["t"][0] == pytest.approx(0.001)
+    assert d["events"][0]["kind"] == "table"
+    assert set(d["events"][0]) >= {"kind", "t", "pos", "vel_in", "vel_out", "spin_in", "spin_out"}
+    assert len(d["frames"]["t"]) == len(d["frames"]["pos"]) > 10
+    assert png.exists() and png.stat().st_size > 10_000
+
+
+def test_simulate_exact_serve_and_rate(capsys):
+    rc = main(["simulate", "--pos", "-1.5", "0", "0.3", "--vel", "5", "0", "1", "--rate", "100", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 0 and d["serve"]["vel"] == [5.0, 0.0, 1.0]
+    assert d["trajectory"]["t"][1] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("argv,msg", [
+    (["--serve", "lob"], "unknown serve preset"),
+    (["--duration", "-1"], "--duration"),
+    (["--pos", "-1.5", "0", "nan", "--vel", "5", "0", "1"], "finite"),
+    (["--pos", "-1.5", "0", "0.3", "--vel", "99", "0", "1"], "speed"),
+    (["--pos", "-1.5", "0", "0.3"], "--vel"),
+    (["--rate", "0"], "--rate"),
+])
+def test_simulate_bad_input(argv, msg, capsys):
+    rc = main(["simulate", *argv, "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == 2 and msg in d["error"]
+
+
+def test_bench_keys():
+    from pingpong_env.bench import bench
+
+    r = bench(quick=True)
+    for k in ("physics_steps_per_s", "bare_steps_per_s", "serves_per_s", "physics_to_bare_ratio"):
+        assert r[k] > 0
+    assert r["physics_to_bare_ratio"] == pytest.approx(r["physics_steps_per_s"] / r["bare_steps_per_s"])

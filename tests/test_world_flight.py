@@ -1,0 +1,101 @@
+"""Free flight of the ball world against an independent integration (scipy solve_ivp) and closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pingpong_env.aero import AeroParams, acceleration, buoyancy_force, drag_force, magnus_force
+from pingpong_env.world import BallState, BallWorld, WorldConfig
+
+RHO, CD, CL, R, M, G = 1.18, 0.47, 1.47, 0.02, 0.0027, 9.81
+A = math.pi * R**2
+
+
+def reference_rhs(drag: bool, magnus: bool, buoy: bool, c: float):
+    """The ODE written out here from the force laws (not from pingpong_env)."""
+
+    def f(t, y):
+        v, w = y[3:6], y[6:9]
+        sp = math.sqrt(v @ v)
+        F = np.array([0.0, 0.0, -M * G])
+        if drag:
+            F = F - 0.5 * RHO * CD * A * sp * v
+        if magnus:
+            F = F + 0.5 * RHO * CL * A * R * np.cross(w, v)
+        if buoy:
+            F = F + np.array([0.0, 0.0, RHO * 4 / 3 * math.pi * R**3 * G])
+        return np.concatenate([v, F / M, -c * w])
+
+    return f
+
+
+def high_start():
+    # Start high above the floor, away from the table, so the flight is free for 1 s.
+    return BallState([-3.0, 2.5, 6.0], [6.0, -1.0, 2.0], [50.0, 400.0, -300.0])
+
+
+@pytest.mark.parametrize(
+    "drag,magnus,buoy", [(True, False, False), (False, True, False), (True, True, True), (True, True, False)]
+)
+def test_free_flight_matches_solve_ivp(drag, magnus, buoy):
+    aero = AeroParams(drag=drag, magnus=magnus, buoyancy=buoy)
+    s0 = high_start()
+    with BallWorld(WorldConfig(aero=aero, max_duration=1.0)) as w:
+        traj, final = w.fly(s0, 0.0, 1.0, stop_on=())
+    assert traj.events == [] and abs(traj.t[-1] - 1.0) < 1e-12
+    y0 = np.concatenate([s0.pos, s0.vel, s0.spin])
+    ref = solve_ivp(reference_rhs(drag, magnus, buoy, 0.005), (0, 1.0), y0, method="DOP853", rtol=1e-12,
+                    atol=1e-13, dense_output=True)
+    for t in (0.25, 0.5, 1.0):
+        i = int(round(t / 0.001))
+        err = np.linalg.norm(traj.pos[i] - ref.sol(t)[0:3])
+        assert err < 1e-3 * 1e-3, f"position error {err} m at {t} s"  # far below the 1 mm requirement
+    assert np.linalg.norm(final.pos - ref.y[0:3, -1]) < 1e-3
+    assert np.linalg.norm(final.vel - ref.y[3:6, -1]) < 1e-3
+
+
+def test_drag_free_flight_is_a_parabola():
+    aero = AeroParams(drag=False, magnus=False, buoyancy=False)
+    s0 = high_start()
+    with BallWorld(WorldConfig(aero=aero)) as w:
+        traj, _ = w.fly(s0, 0.0, 1.0, stop_on=())
+    t = traj.t[:, None]
+    expect = s0.pos + s0.vel * t + 0.5 * np.array([0, 0, -G]) * t**2
+    assert np.max(np.linalg.norm(traj.pos - expect, axis=1)) < 1e-9
+
+
+def test_spin_survives_600_rad_s():
+    s0 = BallState([-3.0, 0.0, 3.0], [5.0, 0.0, 1.0], [0.0, 600.0, 0.0])
+    with BallWorld() as w:
+        traj, final = w.fly(s0, 0.0, 1.0, stop_on=())
+    assert final.spin[1] == pytest.approx(600.0 * math.exp(-0.005 * 1.0), rel=1e-9)
+    assert np.all(traj.spin[:, 1] > 596.0)
+
+
+def test_pybullet_ball_body_keeps_1000_rad_s():
+    """The PyBullet ball body itself: damping off and the 100 rad/s clamp lifted."""
+    with BallWorld() as w:
+        w.set_ball(BallState([0.0, 0.0, 2.0], [1.0, 0.0, 0.0], [0.0, 1000.0, 0.0]))
+        w.step_bare(500)
+        st = w.get_ball()
+    assert st.spin[1] == pytest.approx(1000.0, rel=1e-6)
+    assert st.vel[0] == pytest.approx(1.0, rel=1e-6)  # no hidden linear damping
+
+
+def test_force_laws_magnitudes_published():
+    p = AeroParams()
+    assert 0.12 < p.k_d < 0.14  # physics.md: about 0.13 1/m
+    assert 0.007 < p.k_m < 0.009  # about 0.008
+    fb = buoyancy_force(p)[2] / (p.mass * p.g)
+    # rho V g / (m g) = 1.18 * 3.35e-5 / 2.7e-3 = 1.46 % (physics.md rounds it to "about 1.2 %", 0.3 mN)
+    assert 0.010 < fb < 0.016
+    v = np.array([[5.0, 0.0, 0.0], [10.0, 0.0, 0.0]])
+    a = -drag_force(v, p)[:, 0] / p.mass
+    assert a[0] == pytest.approx(3.2, abs=0.2) and a[1] == pytest.approx(13.0, abs=0.5)
+    # Topspin (w_y > 0 flying +x) pushes down; vectorised over leading axes.
+    f = magnus_force(np.array([5.0, 0, 0]), np.array([0, 100.0, 0]), p)
+    assert f[2] < 0 and abs(f[0]) < 1e-15
+    acc = acceleration(np.zeros((4, 2, 3)), np.zeros((4, 2, 3)), p)
+    assert acc.shape == (4, 2, 3) and np.allclose(acc[..., 2], -p.g_eff)

@@ -1,0 +1,76 @@
+"""Serve presets: legal (checked here against the geometry), reproducible per seed, different across seeds."""
+
+import numpy as np
+import pytest
+
+from pingpong_env.scene import HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
+from pingpong_env.serves import PRESETS, Serve, ServeSampler
+from pingpong_env.world import BallWorld
+
+R = 0.02
+
+
+@pytest.fixture(scope="module")
+def world():
+    with BallWorld() as w:
+        yield w
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_every_preset_legal(preset, world):
+    sampler = ServeSampler(preset, np.random.default_rng(7))
+    serves = sampler.sample_many(15)
+    assert 0.02 < sampler.acceptance_rate <= 1.0
+    for s in serves:
+        assert s.pos[0] < -ROBOT_END_X  # from behind the opponent's end line
+        traj = world.simulate(s)
+        # crosses the net plane above the net, and never touches it
+        i = int(np.argmax(traj.pos[:, 0] >= 0.0))
+        assert traj.pos[i, 0] >= 0.0 and traj.pos[i, 2] > NET_HEIGHT + R - 0.01
+        kinds = [e.kind for e in traj.events]
+        assert "net" not in kinds
+        first = traj.events[0]
+        assert first.kind == "table" and 0 < first.pos[0] <= ROBOT_END_X and abs(first.pos[1]) <= HALF_WIDTH
+        assert abs(first.pos[2] - R) < 1e-9
+        assert kinds[:2] in (["table"], ["table", "floor"])  # bounces once on the table
+    if preset == "paper":
+        sp = np.array([np.linalg.norm(s.vel) for s in serves])
+        el = np.degrees([np.arcsin(s.vel[2] / np.linalg.norm(s.vel)) for s in serves])
+        assert sp.min() >= 4.37 and sp.max() <= 8.32 and el.min() >= 3.24 and el.max() <= 20.92
+    if preset in ("topspin", "backspin", "mixed", "sidespin"):
+        assert max(np.linalg.norm(s.spin) for s in serves) > 250
+
+
+def _dump(serves):
+    return np.array([np.concatenate([s.pos, s.vel, s.spin]) for s in serves])
+
+
+def test_reproducible_and_seed_dependent():
+    a = _dump(ServeSampler("mixed", np.random.default_rng(3)).sample_many(5))
+    b = _dump(ServeSampler("mixed", np.random.default_rng(3)).sample_many(5))
+    c = _dump(ServeSampler("mixed", np.random.default_rng(4)).sample_many(5))
+    assert np.array_equal(a, b)
+    assert not np.any(np.all(np.isclose(a, c), axis=1))
+
+
+def test_topspin_and_backspin_axes():
+    d = _dump(ServeSampler("topspin", np.random.default_rng(0)).sample_many(5))
+    # topspin about z x d: for a ball flying +x that is +y
+    assert np.all(d[:, 7] > 0) and np.all(d[:, 3] > 0)
+    d = _dump(ServeSampler("backspin", np.random.default_rng(0)).sample_many(5))
+    assert np.all(d[:, 7] < 0)
+
+
+def test_exact_serve_validated():
+    with pytest.raises(ValueError, match="pos"):
+        Serve([np.nan, 0, 0.3], [5, 0, 1])
+    with pytest.raises(ValueError, match=r"speed.*\[0, 40"):
+        Serve([-1.5, 0, 0.3], [50, 0, 1])
+    with pytest.raises(ValueError, match=r"spin.*1000"):
+        Serve([-1.5, 0, 0.3], [5, 0, 1], [0, 2000, 0])
+    with pytest.raises(ValueError, match=r"pos z"):
+        Serve([-1.5, 0, -0.9], [5, 0, 1])
+    with pytest.raises(ValueError, match="vel must have 3"):
+        Serve([-1.5, 0, 0.3], [5, 0])
+    with pytest.raises(ValueError, match="unknown serve preset"):
+        ServeSampler("lob", np.random.default_rng(0))
