@@ -41,7 +41,7 @@ idx   meaning                                predictor / oracle      raw (and no
 2     contact z                              z_hit_pred + 0.15 a     0.15 + 0.35 a        [m]
 3     face pitch (+ opens the face upward)   35 deg * a              same
 4     face yaw (+ turns the face to +y)      35 deg * a              same
-5     paddle speed along the normal          3 (a + 1) m/s           same
+5     paddle speed along the normal          2 (a + 1) m/s           same
 ====  =====================================  ======================  =========================
 
 The contact x is always the hit plane. In predictor modes the command is relative to the predicted hit point,
@@ -82,7 +82,7 @@ class ActionScale:
     z_nominal: float = 0.15
     dz_raw: float = 0.35
     max_angle: float = float(np.radians(35.0))
-    max_speed: float = 6.0
+    max_speed: float = 4.0
 
 
 @dataclass(frozen=True)

@@ -33,8 +33,8 @@ class ScriptedConfig:
     drag_factor multiplies the drag-free v_out to make up for air drag."""
 
     flight_time: float = 0.50
-    restitution: float = 0.85
-    drag_factor: float = 1.08
+    restitution: float = 0.90
+    drag_factor: float = 1.0
 
 
 class ScriptedController:

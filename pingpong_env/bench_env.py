@@ -1,0 +1,86 @@
+"""Environment throughput and the scripted controller's return rates, for ``pingpong bench``.
+
+``bench(quick) -> dict``:
+
+- ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
+  ``PingPong-v0`` on ``paper`` serves with the scripted controller;
+- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2``: SubprocVecEnv with 1 and 2 workers
+  (one process per worker), fixed seeded random actions, and the ratio;
+- ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
+  the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+
+def _make(env_id: str, serve: str):
+    def thunk():
+        import gymnasium as gym
+        import warnings as _w
+
+        import pingpong_env  # noqa: F401
+
+        with _w.catch_warnings():
+            _w.simplefilter("ignore", RuntimeWarning)
+            return gym.make(env_id, serve=serve)
+
+    return thunk
+
+
+def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) -> tuple[float, float]:
+    """(return rate, episodes per second) of the scripted controller over seeded episodes."""
+    from pingpong_env.scripted import ScriptedController
+
+    env = _make(env_id, serve)()
+    ctl = ScriptedController(env)
+    returns = 0
+    t0 = time.perf_counter()
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        _, _, _, _, info = env.step(ctl.act(obs))
+        returns += info["outcome"] == "return"
+    dt = time.perf_counter() - t0
+    env.close()
+    return returns / episodes, episodes / dt
+
+
+def vec_throughput(n_workers: int, episodes_per_worker: int, env_id: str = "PingPong-v0") -> float:
+    """Episodes per second of a SubprocVecEnv with ``n_workers`` processes (one-step episodes auto-reset)."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    vec = SubprocVecEnv([_make(env_id, "paper") for _ in range(n_workers)], start_method="fork")
+    vec.seed(0)
+    vec.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(3):  # warm-up
+        vec.step(rng.uniform(-0.3, 0.3, (n_workers, 6)).astype(np.float32))
+    t0 = time.perf_counter()
+    for _ in range(episodes_per_worker):
+        vec.step(rng.uniform(-0.3, 0.3, (n_workers, 6)).astype(np.float32))
+    dt = time.perf_counter() - t0
+    vec.close()
+    return n_workers * episodes_per_worker / dt
+
+
+def bench(quick: bool = False) -> dict[str, float]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        n_rate = 40 if quick else 200
+        out: dict[str, float] = {}
+        _, eps = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
+        out["stroke_episodes_per_s"] = eps
+        n_vec = 30 if quick else 100
+        v1 = vec_throughput(1, n_vec)
+        v2 = vec_throughput(2, n_vec)
+        out["vec_episodes_per_s_1"] = v1
+        out["vec_episodes_per_s_2"] = v2
+        out["vec_speedup_2"] = v2 / v1
+        for serve in ("paper", "mixed"):
+            out[f"scripted_return_rate_{serve}"], _ = scripted_return_rate("PingPong-v0", serve, n_rate)
+            out[f"scripted_return_rate_{serve}_oracle"], _ = scripted_return_rate("PingPongOracle-v0", serve, n_rate)
+    return out

@@ -1,0 +1,96 @@
+"""``pingpong render``: write a GIF (or MP4 with imageio-ffmpeg) of hitting episodes.
+
+The policy is ``scripted`` (:class:`pingpong_env.scripted.ScriptedController`) or the path of a
+stable-baselines3 model zip (loaded lazily here, so pingpong_env itself never imports the training harness).
+"""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from pingpong_env.registration import ENV_IDS
+
+
+def _load_sb3(path: Path):
+    import stable_baselines3 as sb3
+
+    errors = []
+    for name in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
+        try:
+            return getattr(sb3, name).load(str(path), device="cpu")
+        except Exception as exc:  # wrong algorithm class for this zip: try the next one
+            errors.append(f"{name}: {exc}")
+    raise ValueError(f"could not load {path} as a stable-baselines3 model (PPO/SAC/TD3/A2C/DDPG): {errors[-1]}")
+
+
+def _render(args: argparse.Namespace):
+    from agents.cli import CommandResult
+    import gymnasium as gym
+    import imageio
+
+    import pingpong_env  # noqa: F401  (registers the ids)
+    from pingpong_env.scripted import ScriptedController
+
+    if args.env not in ENV_IDS:
+        raise ValueError(f"unknown env {args.env!r}; accepted: {', '.join(ENV_IDS)}")
+    if not (1 <= args.episodes <= 100):
+        raise ValueError(f"--episodes must be in [1, 100], got {args.episodes}")
+    if not (1 <= args.fps <= 120):
+        raise ValueError(f"--fps must be in [1, 120], got {args.fps}")
+    out = Path(args.out)
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--out must end in .gif or .mp4, got {out.name!r}")
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ModuleNotFoundError:
+            raise ValueError("MP4 output needs the imageio-ffmpeg package (pip install imageio-ffmpeg); use .gif") from None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        env = gym.make(args.env, serve=args.serve, render_mode="rgb_array", render_size=(args.width, args.height))
+    try:
+        if args.policy == "scripted":
+            ctl = ScriptedController(env)
+            act: Callable[[np.ndarray], np.ndarray] = ctl.act
+        else:
+            path = Path(args.policy)
+            if not path.exists():
+                raise FileNotFoundError(path)
+            model = _load_sb3(path)
+            act = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
+        frames: list[np.ndarray] = []
+        outcomes = []
+        for i in range(args.episodes):
+            obs, _ = env.reset(seed=args.seed + i)
+            _, reward, _, _, info = env.step(act(obs))
+            frames.extend(env.unwrapped.frames)
+            outcomes.append({"outcome": info["outcome"], "reward": float(reward)})
+    finally:
+        env.close()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".gif":
+        imageio.mimsave(out, frames, duration=1000.0 / args.fps, loop=0)
+    else:
+        imageio.mimsave(out, frames, fps=args.fps)
+    data = {"path": str(out), "frames": len(frames), "episodes": outcomes}
+    text = f"wrote {out} ({len(frames)} frames): " + ", ".join(o["outcome"] for o in outcomes)
+    return CommandResult(data=data, text=text)
+
+
+def register(add: Callable[..., argparse.ArgumentParser]) -> None:
+    p = add("render", _render, "render hitting episodes to a GIF/MP4 with the scripted or a trained policy")
+    p.add_argument("--env", default="PingPong-v0", help=f"environment id ({', '.join(ENV_IDS)})")
+    p.add_argument("--serve", default="paper", help="serve preset (paper, topspin, backspin, sidespin, mixed)")
+    p.add_argument("--policy", default="scripted", help="'scripted' or the path of a stable-baselines3 model zip")
+    p.add_argument("--episodes", type=int, default=3, help="number of episodes, 1-100")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
+    p.add_argument("--fps", type=int, default=30, help="frames per second of the output, 1-120")
+    p.add_argument("--width", type=int, default=320, help="image width [px]")
+    p.add_argument("--height", type=int, default=240, help="image height [px]")
+    p.add_argument("--out", default="episodes.gif", help="output file (.gif, or .mp4 with imageio-ffmpeg)")

@@ -1,0 +1,71 @@
+"""Stroke planner: contact pose and velocity, joint limits, clipping, and tracking by PyBullet's motors."""
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from pingpong_env.arm import Arm
+from pingpong_env.stroke import PaddleCommand, plan_stroke
+
+N = np.array([-0.94, 0.0, 0.34]) / np.linalg.norm([-0.94, 0.0, 0.34])
+
+
+@pytest.fixture(scope="module")
+def arm():
+    cid = pb.connect(pb.DIRECT)
+    pb.setTimeStep(0.001, physicsClientId=cid)
+    pb.setGravity(0, 0, -9.81, physicsClientId=cid)
+    a = Arm(cid)
+    yield a
+    pb.disconnect(cid)
+
+
+def test_plan_meets_contact_pose_and_velocity_within_limits(arm):
+    kin = arm.kin
+    cmd = PaddleCommand(0.40, np.array([1.6, 0.2, 0.15]), N, 1.5)
+    plan = plan_stroke(kin, cmd, 0.0)
+    assert not plan.clipped, plan.reasons
+    q, qd = plan.at(plan.t_c)
+    p, R = kin.fk(q)
+    np.testing.assert_allclose(p + 0.023 * R[:, 2], cmd.pos, atol=1e-4)
+    v = kin.jacobian(q) @ qd
+    np.testing.assert_allclose(v[:3], 1.5 * N, atol=1e-3)  # paddle moves along its normal at the speed
+    w = v[3:]
+    np.testing.assert_allclose(w - (w @ R[:, 2]) * R[:, 2], 0.0, atol=1e-3)  # face normal does not tilt
+    ts = np.linspace(0.0, plan.t_f + 0.05, 600)
+    Q, QD = plan.at(ts)
+    assert np.all(np.abs(QD) <= kin.vel_limit + 1e-9)
+    assert np.all(Q >= kin.lower - 1e-12) and np.all(Q <= kin.upper + 1e-12)
+    np.testing.assert_allclose(QD[0], 0.0)  # starts at rest
+    np.testing.assert_allclose(QD[-1], 0.0, atol=1e-9)  # ends at rest
+
+
+def test_too_fast_command_is_clipped_and_reported(arm):
+    plan = plan_stroke(arm.kin, PaddleCommand(0.40, np.array([1.6, 0.0, 0.15]), N, 40.0), 0.0)
+    assert "speed" in plan.reasons and plan.speed < 40.0
+    _, QD = plan.at(np.linspace(0, plan.t_f, 400))
+    assert np.all(np.abs(QD) <= arm.kin.vel_limit + 1e-9)
+
+
+def test_unreachable_and_too_soon_commands_are_reported(arm):
+    far = plan_stroke(arm.kin, PaddleCommand(0.5, np.array([1.6, 2.5, 0.15]), N, 1.0), 0.0)
+    assert "ik" in far.reasons
+    soon = plan_stroke(arm.kin, PaddleCommand(0.01, np.array([1.6, 0.0, 0.15]), N, 1.0), 0.0)
+    assert "time" in soon.reasons and soon.t_c >= 0.1
+
+
+def test_motors_track_the_plan_at_1khz(arm):
+    kin = arm.kin
+    plan = plan_stroke(kin, PaddleCommand(0.35, np.array([1.6, -0.3, 0.25]), N, 3.0), 0.0)
+    t = plan.t_c - 0.05
+    arm.reset(*plan.at(t))
+    worst = 0.0
+    while t < plan.t_c + 0.03 - 1e-9:
+        arm.command(*plan.at(t + 0.001))
+        arm.p.stepSimulation()
+        t += 0.001
+        p, _, _, _ = arm.paddle_state()
+        worst = max(worst, float(np.linalg.norm(p - kin.fk(plan.at(t)[0])[0])))
+    assert worst < 0.005  # paddle within 5 mm of the plan around contact
+    _, _, tau = arm.joint_state()
+    assert np.all(np.abs(tau) <= kin.effort + 1e-6)
