@@ -37,7 +37,7 @@ MODE_ENV_IDS: dict[str, str] = {
     "raw": "PingPongRaw-v0",
 }
 #: Per-episode info keys that hold the predictor's hit-point error [m], first found is used.
-HIT_ERROR_KEYS: tuple[str, ...] = ("pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
+HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_error_m", "pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
                                    "pred_hit_pos_error_m")
 
 

@@ -223,7 +223,7 @@ def scripted_policy(env: Any) -> Policy:
         from pingpong_env import scripted
     except ModuleNotFoundError as exc:
         raise ValueError(f"the scripted controller needs pingpong_env.scripted, which is missing ({exc})") from None
-    return scripted.make_policy(env)
+    return scripted.ScriptedController(env).act
 
 
 def evaluate(

@@ -1,0 +1,97 @@
+"""The main job's result: a trained policy against the scripted controller, as a table and a figure.
+
+``python -m agents.report RUN POLICY_EVAL.json SCRIPTED_EVAL.json`` prints the comparison and writes
+``RUN/result.png`` (learning curve from ``RUN/evaluations.csv`` and the outcome mix of both controllers) and
+``RUN/result.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def _fmt_row(name: str, s: dict[str, Any]) -> str:
+    lo, hi = s["return_rate_ci95"]
+    le = s.get("landing_error_mean_m")
+    return (f"| {name} | {s['episodes']} | {100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}) | "
+            f"{100 * s['hit_rate']:.1f} | {'n/a' if le is None else f'{100 * le:.1f}'} | "
+            + " / ".join(str(s["outcomes"].get(k, 0)) for k in ("return", "net", "out", "miss", "double_bounce"))
+            + " |")
+
+
+def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str, Any]) -> str:
+    """Write RUN/result.md and RUN/result.png; returns the markdown."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = Path(run)
+    timing = json.loads((run / "timing.json").read_text()) if (run / "timing.json").is_file() else {}
+    state = json.loads((run / "state.json").read_text()) if (run / "state.json").is_file() else {}
+    lines = [f"# {run.name}: trained policy vs scripted controller", "",
+             f"Evaluation: {policy_eval['episodes']} seeded episodes from seed {policy_eval['seed']} "
+             f"on {policy_eval['env_id']} {policy_eval.get('env_kwargs') or ''}.", "",
+             "| controller | episodes | return rate [%] (95 % CI) | hit rate [%] | landing error mean [cm] | "
+             "return / net / out / miss / double bounce |", "|---|---|---|---|---|---|",
+             _fmt_row("trained policy", policy_eval), _fmt_row("scripted", scripted_eval), ""]
+    if state:
+        lines.append(f"Training: {state.get('episodes')} episodes, {state.get('num_timesteps')} steps, "
+                     f"{state.get('wall_s', 0):.0f} s wall.")
+    if timing.get("total_s"):
+        tot = timing["total_s"]
+        lines.append("Time in training: " + ", ".join(
+            f"{k[:-2].replace('_', ' ')} {timing[k]:.1f} s ({100 * timing[k] / tot:.0f} %)"
+            for k in ("env_s", "learner_update_s", "eval_s", "checkpoint_s", "other_s") if k in timing))
+    md = "\n".join(lines) + "\n"
+    (run / "result.md").write_text(md)
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    path = run / "evaluations.csv"
+    if path.is_file():
+        rows = [r for r in csv.DictReader(path.open()) if r["return_rate"] != ""]
+        ep = [float(r["episodes"]) for r in rows]
+        a1.plot(ep, [100 * float(r["return_rate"]) for r in rows], "o-", label="trained policy (periodic eval)")
+        a1.fill_between(ep, [100 * float(r["return_rate_lo"]) for r in rows],
+                        [100 * float(r["return_rate_hi"]) for r in rows], alpha=0.2)
+    a1.axhline(100 * scripted_eval["return_rate"], color="k", ls="--", label="scripted controller")
+    a1.set_xlabel("training episodes")
+    a1.set_ylabel("return rate [%]")
+    a1.set_ylim(-2, 102)
+    a1.grid(alpha=0.3)
+    a1.legend(loc="lower right")
+    keys = ("return", "net", "out", "miss", "double_bounce")
+    x = range(len(keys))
+    w = 0.38
+    a2.bar([i - w / 2 for i in x], [policy_eval["outcomes"].get(k, 0) for k in keys], w, label="trained policy")
+    a2.bar([i + w / 2 for i in x], [scripted_eval["outcomes"].get(k, 0) for k in keys], w, label="scripted")
+    a2.set_xticks(list(x), keys)
+    a2.set_ylabel(f"episodes of {policy_eval['episodes']}")
+    a2.legend()
+    fig.suptitle(f"{run.name}: return rate {100 * policy_eval['return_rate']:.1f} % vs scripted "
+                 f"{100 * scripted_eval['return_rate']:.1f} %")
+    fig.tight_layout()
+    fig.savefig(run / "result.png", dpi=120)
+    plt.close(fig)
+    return md
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="compare a trained policy with the scripted controller")
+    ap.add_argument("run")
+    ap.add_argument("policy_json")
+    ap.add_argument("scripted_json")
+    a = ap.parse_args(argv)
+    md = report(a.run, json.loads(Path(a.policy_json).read_text()), json.loads(Path(a.scripted_json).read_text()))
+    print(md)
+    print(f"figure: {Path(a.run) / 'result.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
