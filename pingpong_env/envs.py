@@ -144,7 +144,7 @@ class PingPongEnv(gym.Env):
         info: dict[str, Any] = {
             "outcome": res.outcome,
             "hit": bool(res.hit),
-            "landing_error_m": float(res.landing_error_m),
+            "landing_error_m": _f(res.landing_error_m),
             "landing": None if res.landing is None else res.landing.tolist(),
             "reward_terms": terms,
             "closest_m": res.closest_m,
@@ -156,7 +156,7 @@ class PingPongEnv(gym.Env):
             "paddle_speed_planned": res.plan.speed,
             "contact_time": None if res.contact is None else float(res.contact.t),
             "ball_speed_out": None if res.contact is None else float(np.linalg.norm(res.contact.vel_out)),
-            "tracking_error_m": res.tracking_error_m,
+            "tracking_error_m": _f(res.tracking_error_m),
             "physics_steps": res.physics_steps,
             "prediction_error_m": _hit_error(self._estimate, tr),
         }
@@ -250,9 +250,34 @@ class PingPongEnv(gym.Env):
                     time.sleep(1.0 / fps)
 
 
+class NaN(float):
+    """A float NaN that equals another NaN, so that identical episodes give equal ``info`` dicts (gymnasium's
+    determinism check compares them with ``==``). It is a ``float``: ``math.isnan`` and JSON work as usual."""
+
+    def __new__(cls, *_: object) -> "NaN":
+        return super().__new__(cls, "nan")
+
+    def __reduce__(self):
+        return (NaN, ())
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, float) and math.isnan(other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self.__eq__(other)
+
+    __hash__ = float.__hash__
+
+
+def _f(x: float) -> float:
+    """Plain float, or :class:`NaN` for a missing value."""
+    x = float(x)
+    return NaN() if math.isnan(x) else x
+
+
 def _hit_error(est: HitEstimate | None, truth: HitEstimate) -> float:
     if est is None or est.hit_pos is None or truth.hit_pos is None:
-        return math.nan
+        return NaN()
     return float(np.linalg.norm(np.asarray(est.hit_pos) - truth.hit_pos))
 
 
