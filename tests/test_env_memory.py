@@ -1,0 +1,52 @@
+"""Long runs: no memory growth, one physics client per environment, clients released on close."""
+
+import resource
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pybullet as pb
+import pytest
+
+import pingpong_env  # noqa: F401
+
+warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+@pytest.mark.slow
+def test_thousand_episodes_no_memory_or_client_growth():
+    env = gym.make("PingPongOracle-v0")
+    cid = env.unwrapped.task.world.client.id
+    rng = np.random.default_rng(0)
+    rss = []
+    for i in range(1000):
+        env.reset(seed=i)
+        env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        if i in (200, 999):
+            rss.append(_rss_mb())
+    assert env.unwrapped.task.world.client.id == cid  # the same client all along
+    n_bodies = pb.getNumBodies(physicsClientId=cid)
+    assert n_bodies == 7  # floor, table, net, 2 posts, ball, arm: nothing accumulates
+    assert rss[1] - rss[0] < 20.0, rss
+    env.close()
+    assert not pb.isConnected(physicsClientId=cid)
+
+
+def test_environments_release_their_clients():
+    ids = []
+    for _ in range(5):
+        e = gym.make("PingPongRaw-v0")
+        e.reset(seed=0)
+        e.step(np.zeros(6, np.float32))
+        ids.append(e.unwrapped.task.world.client.id)
+        e.close()
+    assert not any(pb.isConnected(physicsClientId=i) for i in ids)
+    assert len(set(ids)) == 1  # the id is freed and reused: clients do not pile up
