@@ -208,7 +208,7 @@ class PingPongEnv(gym.Env):
     def _snapshot(self) -> np.ndarray:
         cl = self.task.world.client
         w, h = self.render_size
-        view = cl.computeViewMatrix(cameraEyePosition=[0.6, -2.6, 1.1], cameraTargetPosition=[0.6, 0.0, 0.0],
+        view = cl.computeViewMatrix(cameraEyePosition=[0.9, -3.1, 1.2], cameraTargetPosition=[0.9, 0.0, 0.0],
                                     cameraUpVector=[0, 0, 1])
         proj = cl.computeProjectionMatrixFOV(fov=50, aspect=w / h, nearVal=0.05, farVal=10.0)
         img = cl.getCameraImage(w, h, view, proj, renderer=cl.ER_TINY_RENDERER)
