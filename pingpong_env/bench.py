@@ -11,7 +11,8 @@ def bench(quick: bool = False) -> dict[str, float]:
     """Measure on one core. Keys: ``physics_steps_per_s`` (the ball world with aerodynamics and contacts,
     fast path), ``lockstep_steps_per_s`` (the same with PyBullet stepped and the ball synced every step, as the
     envs run it), ``bare_steps_per_s`` (PyBullet stepping the same scene, no aerodynamics), their ratio
-    ``physics_to_bare_ratio``, and ``serves_per_s`` (sampled 'paper' serves, launch to second contact)."""
+    ``physics_to_bare_ratio``, ``serves_per_s`` (simulating sampled 'paper' serves, launch to second contact),
+    and per preset the legal serves sampled per second (draw + aim + legality flights) and acceptance rate."""
     from pingpong_env.serves import ServeSampler
     from pingpong_env.world import BallState, BallWorld
 
@@ -39,6 +40,15 @@ def bench(quick: bool = False) -> dict[str, float]:
         t = time.perf_counter()
         world.step_bare(n_bare)
         bare = n_bare / (time.perf_counter() - t)
+    sampling: dict[str, float] = {}
+    from pingpong_env.serves import PRESETS
+
+    for preset in PRESETS:
+        sampler = ServeSampler(preset, np.random.default_rng(0))
+        t = time.perf_counter()
+        sampler.sample_many(10 if quick else 100)
+        sampling[f"serve_sampling_per_s_{preset}"] = (10 if quick else 100) / (time.perf_counter() - t)
+        sampling[f"serve_acceptance_{preset}"] = sampler.acceptance_rate
     return {
         "physics_steps_per_s": physics,
         "lockstep_steps_per_s": lock,
@@ -46,4 +56,5 @@ def bench(quick: bool = False) -> dict[str, float]:
         "physics_to_bare_ratio": physics / bare,
         "serves_per_s": serves_per_s,
         "serve_steps_mean": steps / n_serves,
+        **sampling,
     }

@@ -7,13 +7,21 @@ it crosses the net and bounces once. Illegal draws are rejected and resampled; `
 the fraction kept.
 
 Presets (speeds m/s, elevations deg, spins rad/s; the spin axis is relative to the horizontal direction d of
-the launch: topspin about z x d, backspin about -(z x d), sidespin about +-z):
+the launch: topspin about z x d, backspin about -(z x d), sidespin about +-z). The launcher aims at a point
+x in [0.25, 1.25], |y| <= 0.6 on the robot's half: it turns the azimuth to correct the sideways curve (all
+presets) and, for the spin presets, solves the elevation within the given range for the aim's x (the paper
+preset keeps its uniformly drawn elevation). Launch from 5-30 cm behind the opponent's end line, 10-45 cm
+above the table, |y| <= 0.35.
 
-- ``paper``: speed 4.37-8.32, elevation 3.24-20.92 (the paper's ranges), random spin up to 20 rad/s.
-- ``topspin``: speed 4-9, elevation 3-25, topspin 100-600.
-- ``backspin``: speed 3.5-8, elevation -5-15, backspin 100-600.
-- ``sidespin``: speed 4-8, elevation 3-20, sidespin 100-600 either way.
-- ``mixed``: speed 3.5-9, elevation -5-25, spin 0-600 about a uniformly random axis.
+- ``paper``: speed 4.37-8.32, elevation 3.24-20.92 (the paper's ranges, drawn uniformly), spin 0-20, random axis.
+- ``topspin``: speed 4-9, topspin 100-600, elevation solved in -10..40.
+- ``backspin``: speed 3.5-7, backspin 50-300, elevation solved in -15..30. (With the constant C_L = 1.47 lift,
+  600 rad/s of backspin at 5 m/s lifts the ball with 2.5 g and it never comes down on the table.)
+- ``sidespin``: speed 5-8, sidespin 100-600 either way, elevation solved in -10..35.
+- ``mixed``: speed 3.5-9, spin 0-600 about a uniformly random axis, elevation solved in -15..40.
+
+Acceptance rates (seed 0, 100 legal serves each): paper 0.39, topspin 0.53, backspin 0.39, sidespin 0.47,
+mixed 0.39 (``pingpong bench`` reports them).
 """
 
 from __future__ import annotations
@@ -78,14 +86,15 @@ class ServePreset:
     launch_y: tuple[float, float] = (-0.35, 0.35)
     aim_x: tuple[float, float] = (0.25, 1.25)
     aim_y: float = 0.6
+    aim_elevation: bool = False
 
 
 PRESET_TABLE: dict[str, ServePreset] = {
     "paper": ServePreset((4.37, 8.32), (3.24, 20.92), (0.0, 20.0), "random"),
-    "topspin": ServePreset((4.0, 9.0), (3.0, 25.0), (100.0, 600.0), "top"),
-    "backspin": ServePreset((3.5, 8.0), (-5.0, 15.0), (100.0, 600.0), "back"),
-    "sidespin": ServePreset((4.0, 8.0), (3.0, 20.0), (100.0, 600.0), "side"),
-    "mixed": ServePreset((3.5, 9.0), (-5.0, 25.0), (0.0, 600.0), "random"),
+    "topspin": ServePreset((4.0, 9.0), (-10.0, 40.0), (100.0, 600.0), "top", aim_elevation=True),
+    "backspin": ServePreset((3.5, 7.0), (-15.0, 30.0), (50.0, 300.0), "back", aim_elevation=True),
+    "sidespin": ServePreset((5.0, 8.0), (-10.0, 35.0), (100.0, 600.0), "side", aim_elevation=True),
+    "mixed": ServePreset((3.5, 9.0), (-15.0, 40.0), (0.0, 600.0), "random", aim_elevation=True),
 }
 PRESETS: tuple[str, ...] = tuple(PRESET_TABLE)
 
@@ -126,6 +135,50 @@ class ServeSampler:
         """Fraction of draws that were legal (nan before the first draw)."""
         return self.accepted / self.drawn if self.drawn else float("nan")
 
+    def _landing(self, pos: np.ndarray, vel: np.ndarray, spin: np.ndarray) -> tuple[float, float]:
+        """Where the ball centre first comes down to table height z = r, ignoring every contact (x, y) [m].
+        For aiming only: RK4 at 4 ms (position error ~1e-7 m), linear interpolation of the crossing."""
+        fl = self.flight
+        s = (*pos.tolist(), *vel.tolist(), *spin.tolist())
+        r = fl.r
+        h = 0.004
+        for _ in range(int(2.0 / h)):
+            n = fl.rk4(s, h)
+            if n[2] <= r and n[5] < 0:
+                f = (s[2] - r) / (s[2] - n[2]) if s[2] != n[2] else 1.0
+                return s[0] + f * (n[0] - s[0]), s[1] + f * (n[1] - s[1])
+            s = n
+        return s[0], s[1]
+
+    def _solve_elevation(self, pos: np.ndarray, launch, az: float, ax: float) -> float:
+        """Elevation [rad] in the preset's range whose landing x is ``ax`` (Illinois regula falsi, 5 mm);
+        the nearer end of the range if none lands there."""
+        lo, hi = (math.radians(v) for v in self.spec.elevation_deg)
+        flo = self._landing(pos, *launch(lo, az))[0] - ax
+        if flo >= 0:
+            return lo
+        fhi = self._landing(pos, *launch(hi, az))[0] - ax
+        if fhi <= 0:
+            return hi
+        side = 0
+        mid = 0.5 * (lo + hi)
+        for _ in range(10):
+            mid = hi - fhi * (hi - lo) / (fhi - flo)
+            fm = self._landing(pos, *launch(mid, az))[0] - ax
+            if abs(fm) < 0.005:
+                break
+            if fm < 0:
+                lo, flo = mid, fm
+                if side == -1:
+                    fhi *= 0.5
+                side = -1
+            else:
+                hi, fhi = mid, fm
+                if side == 1:
+                    flo *= 0.5
+                side = 1
+        return mid
+
     def draw(self) -> Serve:
         """One serve from the preset's distribution, not checked for legality."""
         p, rng = self.spec, self.rng
@@ -136,26 +189,44 @@ class ServeSampler:
         ay = rng.uniform(-p.aim_y, p.aim_y)
         speed = rng.uniform(*p.speed)
         elev = math.radians(rng.uniform(*p.elevation_deg))
-        az = math.atan2(ay - y0, ax - x0)
-        d = np.array([math.cos(az), math.sin(az), 0.0])
-        vel = speed * np.array([math.cos(elev) * d[0], math.cos(elev) * d[1], math.sin(elev)])
         mag = rng.uniform(*p.spin)
         u = rng.normal(size=3)
         sign = 1.0 if rng.random() < 0.5 else -1.0
-        if p.spin_kind == "random":
-            axis = u / np.linalg.norm(u)
-        elif p.spin_kind == "top":
-            axis = np.cross([0.0, 0.0, 1.0], d)
-        elif p.spin_kind == "back":
-            axis = -np.cross([0.0, 0.0, 1.0], d)
-        else:
-            axis = np.array([0.0, 0.0, sign])
-        return Serve(np.array([x0, y0, z0]), vel, mag * axis)
+        pos = np.array([x0, y0, z0])
+        az = math.atan2(ay - y0, ax - x0)
+
+        def launch(el: float, azi: float) -> tuple[np.ndarray, np.ndarray]:
+            d = np.array([math.cos(azi), math.sin(azi), 0.0])
+            vel = speed * np.array([math.cos(el) * d[0], math.cos(el) * d[1], math.sin(el)])
+            if p.spin_kind == "random":
+                axis = u / np.linalg.norm(u)
+            elif p.spin_kind == "top":
+                axis = np.cross([0.0, 0.0, 1.0], d)
+            elif p.spin_kind == "back":
+                axis = -np.cross([0.0, 0.0, 1.0], d)
+            else:
+                axis = np.array([0.0, 0.0, sign])
+            return vel, mag * axis
+
+        vel, spin = launch(elev, az)
+        # The launcher aims at (ax, ay): the azimuth corrects the sideways curve of spin (all presets); with
+        # ``aim_elevation`` the elevation is solved in the preset's range for the aim's x.
+        for _ in range(3):
+            if p.aim_elevation:
+                elev = self._solve_elevation(pos, launch, az, ax)
+            vel, spin = launch(elev, az)
+            lx, ly = self._landing(pos, vel, spin)
+            turn = math.atan2(ay - y0, ax - x0) - math.atan2(ly - y0, lx - x0)
+            if abs(turn) < 1e-3:
+                break
+            az += max(-0.5, min(0.5, turn))
+        vel, spin = launch(elev, az)
+        return Serve(pos, vel, spin)
 
     def check(self, serve: Serve) -> bool:
         """Fly ``serve`` and tell whether it is legal (see the module docstring)."""
         s0 = (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
-        _, _, events, _ = self.flight.run(s0, 0.0, 3.0, ("second_bounce", "net"))
+        _, _, events, _ = self.flight.run(s0, 0.0, 3.0, ("second_bounce", "net", "floor"))
         return is_legal(events)
 
     def sample(self) -> Serve:
