@@ -3,7 +3,8 @@
 ``bench(quick) -> dict``:
 
 - ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
-  ``PingPong-v0`` on ``paper`` serves with the scripted controller;
+  ``PingPong-v0`` on ``paper`` serves with the scripted controller (``stroke_episodes_per_cpu_s``: the same per
+  CPU second of this process, less sensitive to other load on the machine);
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2``: SubprocVecEnv with 1 and 2 workers
   (one process per worker), fixed seeded random actions, and the ratio;
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
@@ -32,21 +33,23 @@ def _make(env_id: str, serve: str):
     return thunk
 
 
-def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) -> tuple[float, float]:
-    """(return rate, episodes per second) of the scripted controller over seeded episodes."""
+def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) -> tuple[float, float, float]:
+    """(return rate, episodes per wall second, episodes per CPU second) of the scripted controller."""
     from pingpong_env.scripted import ScriptedController
 
     env = _make(env_id, serve)()
     ctl = ScriptedController(env)
     returns = 0
+    c0 = time.process_time()
     t0 = time.perf_counter()
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + i)
         _, _, _, _, info = env.step(ctl.act(obs))
         returns += info["outcome"] == "return"
     dt = time.perf_counter() - t0
+    dc = time.process_time() - c0
     env.close()
-    return returns / episodes, episodes / dt
+    return returns / episodes, episodes / dt, episodes / dc
 
 
 def vec_throughput(n_workers: int, episodes_per_worker: int, env_id: str = "PingPong-v0") -> float:
@@ -72,8 +75,9 @@ def bench(quick: bool = False) -> dict[str, float]:
         warnings.simplefilter("ignore", RuntimeWarning)
         n_rate = 40 if quick else 200
         out: dict[str, float] = {}
-        _, eps = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
+        _, eps, eps_cpu = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
         out["stroke_episodes_per_s"] = eps
+        out["stroke_episodes_per_cpu_s"] = eps_cpu
         n_vec = 30 if quick else 100
         v1 = vec_throughput(1, n_vec)
         v2 = vec_throughput(2, n_vec)
@@ -81,6 +85,6 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["vec_episodes_per_s_2"] = v2
         out["vec_speedup_2"] = v2 / v1
         for serve in ("paper", "mixed"):
-            out[f"scripted_return_rate_{serve}"], _ = scripted_return_rate("PingPong-v0", serve, n_rate)
-            out[f"scripted_return_rate_{serve}_oracle"], _ = scripted_return_rate("PingPongOracle-v0", serve, n_rate)
+            out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
+            out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]
     return out

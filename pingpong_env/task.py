@@ -306,10 +306,10 @@ class HittingTask:
         prior_table = [e for e in traj.events if e.t <= w0 + 1e-12 and e.kind == "table"]
 
         arm = self.arm
-        q, qd = plan.at(w0)
-        arm.reset(q, qd)
-        q1, qd1 = plan.at(w0 + dt)
-        arm.command(q1, qd1)
+        n_steps = int(math.ceil((w1 - w0) / dt - 1e-9)) + 2
+        Q, QD = plan.at(w0 + dt * np.arange(n_steps + 1))  # motor references on the physics grid
+        arm.reset(Q[0], QD[0])
+        arm.command(Q[1], QD[1])
         prev = arm.paddle_state()
         pc = cfg.paddle
         h_slab = self.h_slab
@@ -325,8 +325,8 @@ class HittingTask:
             if abs(tn - plan.t_c) < 0.5 * h:
                 pp, _ = self.kin.fk(plan.at(plan.t_c)[0])
                 st["track"] = float(np.linalg.norm(c1 - pp))
-            qn, qdn = plan.at(tn + h)
-            arm.command(qn, qdn)
+            k = min(st["steps"] + 1, n_steps)
+            arm.command(Q[k], QD[k])
             if st["hit"] is not None:
                 return None
             st["closest"] = min(st["closest"], disc_distance(after.pos, c1, R1, pc.radius) - BALL_RADIUS)
