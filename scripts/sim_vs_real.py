@@ -6,7 +6,9 @@ topspin/backspin sets, or for all with --fit-spin-all), fly the fitted state in 
 the recording BEFORE the first bounce: the error at 100, 200 and 300 ms after the first frame is |sim - real| at
 the recorded frame nearest each horizon (balls whose pre-bounce part is shorter are left out of that horizon).
 
-    .venv/bin/python scripts/sim_vs_real.py [--fit 0.2] [--fit-spin-all] [--json]
+    .venv/bin/python scripts/sim_vs_real.py [--fit 0.1 0.15 0.2 ...] [--fit-spin-all] [--json]
+
+It also measures the recorded bounces directly (normal COR and vx ratio, see :func:`bounce_stats`).
 """
 
 from __future__ import annotations
@@ -91,28 +93,65 @@ def evaluate(balls: list[RealBall], fit_s: float = 0.2, fit_spin_all: bool = Fal
     return out
 
 
+def bounce_stats(balls: list[RealBall], config: WorldConfig = WorldConfig()) -> dict:
+    """The recorded bounces measured directly (no simulator): quadratic fits of z(t) to the 12 frames before and
+    after the lowest frame, their crossings of z = r give vz_in and vz_out; linear fits of x(t) give vx.
+    Reports median normal COR -vz_out/vz_in and vx_out/vx_in per spin label, next to the model's e."""
+    r = config.aero.radius
+    rows: dict[str, list[tuple[float, float]]] = {}
+    for b in balls:
+        i = b.bounce_index()
+        if i is None or i < 12 or i + 13 > len(b.t):
+            continue
+        t, z, x = b.t, b.pos[:, 2], b.pos[:, 0]
+        pre, post = slice(i - 12, i), slice(i + 1, i + 13)
+        cp, cq = np.polyfit(t[pre], z[pre], 2), np.polyfit(t[post], z[post], 2)
+        rp, rq = np.roots(cp - [0, 0, r]), np.roots(cq - [0, 0, r])
+        if np.iscomplexobj(rp) and np.any(np.abs(rp.imag) > 0) or np.iscomplexobj(rq) and np.any(np.abs(rq.imag) > 0):
+            continue
+        tin = rp[np.argmin(np.abs(rp - t[i]))].real
+        tout = rq[np.argmin(np.abs(rq - t[i]))].real
+        vin, vout = np.polyval(np.polyder(cp), tin), np.polyval(np.polyder(cq), tout)
+        vx_ratio = np.polyfit(t[post], x[post], 1)[0] / np.polyfit(t[pre], x[pre], 1)[0]
+        rows.setdefault(b.spin, []).append((-vout / vin, vx_ratio))
+    out: dict = {"model_restitution": config.table_rebound.restitution, "model_friction": config.table_rebound.friction}
+    for lab, v in rows.items():
+        a = np.array(v)
+        out[f"real_cor_median_{lab}"] = float(np.median(a[:, 0]))
+        out[f"real_vx_ratio_median_{lab}"] = float(np.median(a[:, 1]))
+        out[f"n_bounces_{lab}"] = len(a)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--fit", type=float, default=0.2, help="fit window from the first frame [s] (default 0.2)")
+    ap.add_argument("--fit", type=float, nargs="+", default=[0.2],
+                    help="fit window(s) from the first frame [s] (default 0.2); several give one row each")
     ap.add_argument("--fit-spin-all", action="store_true", help="fit the spin for the no-spin sets too")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    if not (0.02 <= args.fit <= 0.5):
-        print("error: --fit must be in [0.02, 0.5] s", file=sys.stderr)
+    if not all(0.02 <= f <= 0.6 for f in args.fit):
+        print("error: --fit must be in [0.02, 0.6] s", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    res = evaluate(load_mpi(), args.fit, args.fit_spin_all)
-    res["elapsed_s"] = time.perf_counter() - t0
+    balls = load_mpi()
+    results = [evaluate(balls, f, args.fit_spin_all) for f in args.fit]
+    bounce = bounce_stats(balls)
+    elapsed = time.perf_counter() - t0
     if args.json:
-        print(json.dumps(res))
-    else:
-        print(f"{res['n_balls']} balls, initial state fitted on the frames of the first {args.fit * 1000:.0f} ms")
+        print(json.dumps({"fits": results, "bounce": bounce, "elapsed_s": elapsed}))
+        return 0
+    for res in results:
+        print(f"{res['n_balls']} balls, initial state fitted on the frames of the first {res['fit_window_s'] * 1000:.0f} ms"
+              f" (pos, vel{', spin' if args.fit_spin_all else '; spin for the topspin/backspin sets'})")
         for h in HORIZONS:
             k = f"err_{int(h * 1000)}ms"
             print(f"  {int(h * 1000)} ms: mean {res['mean_' + k] * 1000:6.2f} mm, median {res['median_' + k] * 1000:6.2f} mm"
                   f" (n={res['n_' + k]}; no spin {res['mean_' + k + '_none'] * 1000:.2f}, topspin "
                   f"{res['mean_' + k + '_topspin'] * 1000:.2f}, backspin {res['mean_' + k + '_backspin'] * 1000:.2f})")
-        print(f"  ({res['elapsed_s']:.1f} s)")
+    print("bounce, measured directly on the recordings:", ", ".join(
+        f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in bounce.items()))
+    print(f"({elapsed:.1f} s)")
     return 0
 
 
