@@ -1,0 +1,1 @@
+"""Robot descriptions (URDF) shipped with the package: ``kr6_rail.urdf``."""
