@@ -59,11 +59,15 @@ class BallState:
 
     def as_tuple(self) -> tuple[float, ...]:
         """(x, y, z, vx, vy, vz, wx, wy, wz) as plain floats."""
-        return tuple(float(v) for v in (*self.pos, *self.vel, *self.spin))
+        return tuple(np.concatenate([self.pos, self.vel, self.spin]).astype(float).tolist())
 
     @classmethod
     def from_tuple(cls, s: Sequence[float]) -> "BallState":
-        return cls(np.array(s[0:3], float), np.array(s[3:6], float), np.array(s[6:9], float))
+        """From (x, y, z, vx, vy, vz, wx, wy, wz) (no validation: the hot path of the lock-step loop)."""
+        obj = cls.__new__(cls)
+        a = np.array(s[0:9], dtype=float)
+        obj.pos, obj.vel, obj.spin = a[0:3], a[3:6], a[6:9]
+        return obj
 
     def copy(self) -> "BallState":
         return BallState(self.pos.copy(), self.vel.copy(), self.spin.copy())
@@ -503,12 +507,18 @@ class BallWorld:
         # The ball's table/net/floor contacts are ours: PyBullet must not resolve them a second time.
         for bid in self.scene_ids.values():
             self.client.setCollisionFilterPair(self.ball_id, bid, -1, -1, 0)
+        # Bound once (BulletClient builds a partial on every attribute access).
+        self._reset_pose = self.client.bc.resetBasePositionAndOrientation
+        self._reset_vel = self.client.bc.resetBaseVelocity
 
     # -- PyBullet sync -----------------------------------------------------------------------------------
     def set_ball(self, state: BallState) -> None:
         """Put the PyBullet ball body at ``state`` (pose and velocities)."""
-        self.client.resetBasePositionAndOrientation(self.ball_id, state.pos.tolist(), [0, 0, 0, 1])
-        self.client.resetBaseVelocity(self.ball_id, state.vel.tolist(), state.spin.tolist())
+        self._sync(state.as_tuple())
+
+    def _sync(self, s: _State) -> None:
+        self._reset_pose(self.ball_id, s[0:3], (0.0, 0.0, 0.0, 1.0))
+        self._reset_vel(self.ball_id, s[3:6], s[6:9])
 
     def get_ball(self) -> BallState:
         """The PyBullet ball body's state."""
@@ -566,7 +576,7 @@ class BallWorld:
         ts, ss, events = [t0], [s0], []
         s = s0
         k = 0
-        step = self.client.stepSimulation
+        step = self.client.bc.stepSimulation
         while True:
             t = t0 + k * dt
             h = dt if k < n_full else t_end - t
@@ -576,7 +586,7 @@ class BallWorld:
             new, evs, rest = self.flight.advance(s, t, h)
             step()
             after = BallState.from_tuple(new)
-            self.set_ball(after)
+            self._sync(new)
             k += 1
             tn = t0 + k * dt if k <= n_full else t_end
             res = on_step(tn, before, after, h)
@@ -585,7 +595,7 @@ class BallWorld:
                 if isinstance(res, tuple):
                     res, ev = res
                 new = res.as_tuple() if isinstance(res, BallState) else BallState(res.pos, res.vel, res.spin).as_tuple()
-                self.set_ball(BallState.from_tuple(new))
+                self._sync(new)
                 if ev is not None:
                     evs = list(evs) + [ev]
             s = new
