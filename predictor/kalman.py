@@ -40,7 +40,7 @@ class FilterConfig:
     """
 
     meas_sigma: float = 0.003
-    accel_psd: float = 0.5
+    accel_psd: float = 0.02
     init_vel_sigma: float = 10.0
     gate_chi2: float = 25.0
     max_outliers: int = 4
@@ -181,10 +181,7 @@ class BallFilter:
                 self._consecutive_outliers = 0
                 if bounced_now:
                     self.bounced, self.bounce_t = True, tc
-            else:
-                self.x, self.P, self.t = x, P, t  # coast on the prior
-                if bounced_now:
-                    self.bounced, self.bounce_t = True, tc
+            # otherwise the frame is ignored like a dropped one (the next frame's prior spans the gap)
             return False
         self._consecutive_outliers = 0
         for k in range(3):  # (23): H = [1 0]

@@ -125,9 +125,11 @@ def predict_from_state(t: float, pos, vel, params: ModelParams, hit_plane_x: flo
 @dataclass
 class AdaptConfig:
     """Online adaptation (section 5.2): at most ``max_iter`` fixed-point iterations per frame, stop when every
-    parameter moves less than ``tol`` (relative)."""
+    parameter moves less than ``tol`` (relative). Each frame starts from the previous frame's parameters, so
+    the fixed-point iteration carries on across frames; one iteration per frame (the default, for the 50 us
+    budget) tracks the fixed point as the estimate sharpens (``pingpong eval-predictor`` compares 1 and 5)."""
 
-    max_iter: int = 3
+    max_iter: int = 1
     tol: float = 1e-4
 
     def __post_init__(self) -> None:
@@ -183,8 +185,8 @@ class ModelPredictor:
         if z is None:
             self.n_dropped += 1
             return
-        self.filter.update(t, z)
-        if self.adaptive and self.filter.n_frames >= self.min_frames:
+        accepted = self.filter.update(t, z)
+        if accepted and self.adaptive and self.filter.n_frames >= self.min_frames:
             self._adapt()
 
     def _clip(self, v: list[float]) -> list[float]:
@@ -293,8 +295,9 @@ class PolyPredictor:
         if not self.bounced and len(self._t) >= 3:
             zs = [p[2] for p in self._p]
             i = int(np.argmin(zs))
-            if i < len(zs) - 1 and zs[i] < 0.15 and zs[-1] > zs[i] + self.config.bounce_rise \
-                    and zs[i - 1 if i > 0 else 0] >= zs[i]:
+            # a bounce: the lowest frame so far is near the table, the ball came down into it and rose since
+            if 2 <= i < len(zs) - 1 and zs[i] < 0.15 and zs[-1] > zs[i] + self.config.bounce_rise \
+                    and zs[i - 2] > zs[i - 1] > zs[i]:
                 self.bounced = True
                 self._seg0 = i + 1
 

@@ -71,3 +71,16 @@ def serve(rng, speed=(4.4, 8.3), angle_deg=(3.2, 20.9)):
     pos = np.array([-1.6, rng.uniform(-0.3, 0.3), rng.uniform(0.15, 0.35)])
     vel = sp * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), -np.sin(el) * 0 + np.sin(el)])
     return pos, vel
+
+
+_CACHE: dict = {}
+
+
+def world_dataset(n: int = 40, preset: str = "paper", seed: int = 7):
+    """A small dataset collected from the project's world (cached per process)."""
+    key = (n, preset, seed)
+    if key not in _CACHE:
+        from pingpong_env.dataset import collect
+
+        _CACHE[key] = collect(n, preset, seed)
+    return _CACHE[key]

@@ -1,0 +1,73 @@
+"""The adaptive predictor on held-out simulated serves (the project's world), the batch API and the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from predictor import make_predictor
+from predictor.batch import adapt_batch, predict_batch
+from predictor.commands import trajectories_from_dataset
+from predictor.evaluate import errors_at
+from predictor.model import load_model
+from predictor.predictors import predict_from_state
+from predictor_refsim import world_dataset
+
+
+@pytest.fixture(scope="module")
+def held_out():
+    return world_dataset(60, "paper", seed=424242)  # seeds never used for the shipped model's training set
+
+
+def test_adaptive_beats_fixed_on_held_out_serves(held_out):
+    a = held_out.arrays
+    fr = trajectories_from_dataset(held_out)
+    err = {}
+    for m in ("fixed", "adaptive"):
+        e = errors_at(lambda: make_predictor(m), fr, a["v_t"], a["r_pos"], a["h_pos"])
+        err[m] = np.nanmean(np.abs(e["bounce"]), axis=0), np.nanmean(np.abs(e["hit"]), axis=0)
+        assert np.isfinite(e["bounce"]).all(axis=1).mean() > 0.95
+    # bounce point x error and hit point errors: adaptive below fixed
+    assert err["adaptive"][0][0] < err["fixed"][0][0]
+    assert err["adaptive"][1].sum() < err["fixed"][1].sum()
+
+
+def test_batch_prediction_equals_the_single_state_path():
+    model = load_model()
+    rng = np.random.default_rng(0)
+    n = 50
+    pos = np.column_stack([rng.uniform(-1, -0.4, n), rng.uniform(-0.3, 0.3, n), rng.uniform(0.15, 0.35, n)])
+    vel = np.column_stack([rng.uniform(4, 8, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-0.5, 1.5, n)])
+    P = adapt_batch(pos, vel, model)
+    bp = predict_batch(pos, vel, P, 1.6)
+    from predictor.flight import ModelParams
+
+    for i in range(n):
+        pr = predict_from_state(0.0, pos[i].tolist(), vel[i].tolist(), ModelParams.from_array(P[i]), 1.6, False)
+        assert (pr.bounce is not None) == bool(bp.has_bounce[i])
+        if pr.bounce is not None:
+            np.testing.assert_allclose(pr.bounce.pos, bp.bounce_pos[i], atol=1e-9)
+            assert pr.bounce.t == pytest.approx(bp.bounce_t[i], abs=1e-9)
+        assert (pr.hit is not None) == bool(bp.has_hit[i])
+        if pr.hit is not None:
+            np.testing.assert_allclose(pr.hit.pos, bp.hit_pos[i], atol=1e-9)
+            np.testing.assert_allclose(pr.hit.vel, bp.hit_vel[i], atol=1e-9)
+
+
+def test_predict_cli_json_contract(tmp_path, held_out, capsys):
+    from agents.cli import main
+
+    r = held_out[0]
+    f = tmp_path / "ball.csv"
+    rows = "\n".join(f"{t + 100.0},{x},{y},{z}" for t, (x, y, z) in zip(r.frame_t, r.frame_pos))
+    f.write_text("t,x,y,z\n" + rows + "\n")
+    until = float(held_out.arrays["v_t"][0]) + 100.0
+    assert main(["predict", "--csv", str(f), "--until", str(until), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["ready"] is True and d["method"] == "adaptive"
+    assert set(d["bounce"]) == {"t", "pos", "vel_in", "vel_out"} and set(d["hit"]) == {"t", "pos", "vel"}
+    assert abs(d["bounce"]["t"] - (held_out.arrays["r_t"][0] + 100.0)) < 0.02  # on the input's clock
+    assert np.linalg.norm(np.array(d["bounce"]["pos"][:2]) - held_out.arrays["r_pos"][0][:2]) < 0.08
+    assert "p_x" in d["params"]
+    assert main(["predict", "--csv", str(f), "--method", "nope", "--json"]) == 2
+    assert "adaptive" in json.loads(capsys.readouterr().out)["error"]

@@ -1,0 +1,62 @@
+"""Identification (section 4) recovers known parameters from simulated flights of the model itself."""
+
+import numpy as np
+import pytest
+
+from predictor.flight import FlightParams, ModelParams, collision_time, position_z, propagate, rebound
+from predictor.identify import SmootherConfig, identify
+
+TRUE = ModelParams(FlightParams(-0.75, -0.5, -9.5), FlightParams(-0.55, -0.35, -10.0), 0.72, -0.88)
+
+
+def frames(s0, v0, fps=120.0, t_end=0.95):
+    t = np.arange(0, t_end, 1 / fps)
+    tc = collision_time(s0[2], v0[2], TRUE.before.p_z, TRUE.before.q_z)
+    pc, vin = propagate(s0, v0, TRUE.before, tc)
+    vout = rebound(vin, TRUE.eta_x, TRUE.eta_z)
+    pos = [propagate(s0, v0, TRUE.before, tt)[0] if tt < tc else propagate(pc, vout, TRUE.after, tt - tc)[0] for tt in t]
+    return t, np.array(pos), float(tc), pc
+
+
+def test_noise_free_flight_gives_back_the_eight_parameters():
+    t, pos, tc, pc = frames(np.array([-1.5, 0.1, 0.3]), np.array([6.0, -0.3, 1.2]))
+    r = identify(t, pos, -0.3, 1.6, SmootherConfig(meas_sigma=1e-4, accel_psd=1e-4, passes=3))
+    assert r.ok, r.reason
+    np.testing.assert_allclose(r.params[[0, 3, 6, 7]], TRUE.as_array()[[0, 3, 6, 7]], atol=0.01)
+    # p_z and q_z trade off on a 0.2 s segment (both bend z the same way); what must hold is that the
+    # identified z flight from the virtual plane is the true one
+    tt = np.linspace(0, r.t_r - r.t_v, 20)
+    z_id = position_z(r.S_v[2], r.V_v[2], r.params[1], r.params[2], tt)
+    s_true, v_true = propagate(np.array([-1.5, 0.1, 0.3]), np.array([6.0, -0.3, 1.2]), TRUE.before, r.t_v)
+    z_true = position_z(s_true[2], v_true[2], TRUE.before.p_z, TRUE.before.q_z, tt)
+    assert np.max(np.abs(z_id - z_true)) < 5e-4
+    assert -1.5 < r.params[1] < 0 and -11 < r.params[2] < -8.5
+    assert r.t_r == pytest.approx(tc, abs=1e-3)
+    np.testing.assert_allclose(r.S_r[:2], pc[:2], atol=1e-3)
+    assert r.resid_before_mm < 0.5 and r.resid_after_mm < 0.5
+
+
+def test_noisy_flights_recover_parameters_on_average():
+    rng = np.random.default_rng(3)
+    P = []
+    for _ in range(12):
+        s0 = np.array([-1.5, rng.uniform(-0.2, 0.2), rng.uniform(0.2, 0.35)])
+        v0 = np.array([rng.uniform(5.5, 7.0), rng.uniform(-0.4, 0.4), rng.uniform(0.8, 1.6)])
+        t, pos, _, _ = frames(s0, v0)
+        r = identify(t, pos + rng.normal(0, 0.003, pos.shape), -0.3, 1.6)
+        assert r.ok, r.reason
+        P.append(r.params)
+        assert r.resid_before_mm < 3.0
+    P = np.array(P)
+    med = np.median(P, axis=0)
+    assert med[0] == pytest.approx(TRUE.before.p_x, abs=0.08)
+    assert med[6] == pytest.approx(TRUE.eta_x, abs=0.03)
+    assert med[7] == pytest.approx(TRUE.eta_z, abs=0.03)
+    assert med[3] == pytest.approx(TRUE.after.p_x, abs=0.15)
+
+
+def test_flight_without_bounce_is_reported_not_identified():
+    t = np.arange(0, 0.2, 1 / 120)
+    pos, _ = propagate(np.array([-1.5, 0, 0.3]), np.array([6.0, 0, 1.0]), TRUE.before, t)
+    r = identify(t, pos, -0.3, 1.6)
+    assert not r.ok and "bounce" in r.reason
