@@ -389,9 +389,13 @@ class FlightIntegrator:
             for kind in cands:
                 if self._gap(kind, new)[0] >= 0.0:
                     continue
-                if self._gap(kind, s)[0] < -1e-9:  # already in contact at the start: leaving
-                    continue
-                tau = self._locate(kind, s, h - tau_done)
+                g0, nx0, ny0, nz0 = self._gap(kind, s)
+                if g0 < -1e-9:  # overlapping at the start (a state handed in that way): resolve now if approaching
+                    if s[3] * nx0 + s[4] * ny0 + s[5] * nz0 >= 0.0:
+                        continue
+                    tau = 0.0
+                else:
+                    tau = self._locate(kind, s, h - tau_done)
                 if best is None or tau < best[0]:
                     best = (tau, kind)
             if best is None:
@@ -402,8 +406,8 @@ class FlightIntegrator:
             vn = sc[3] * nx + sc[4] * ny + sc[5] * nz
             if vn >= 0.0:  # grazing / leaving: no impulse
                 return new, events, False
-            if -vn < self.config.rest_speed:
-                return sc, events, True
+            if -vn < self.config.rest_speed:  # at rest on the surface: drop the normal velocity
+                return (*sc[0:3], sc[3] - vn * nx, sc[4] - vn * ny, sc[5] - vn * nz, *sc[6:9]), events, True
             rp = self.params[kind]
             out = rebound_scalar(*sc[3:9], nx, ny, nz, rp.restitution, rp.friction, rp.inertia, self.r)
             sa = (sc[0], sc[1], sc[2], *out)

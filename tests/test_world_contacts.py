@@ -108,3 +108,27 @@ def test_bad_input_errors(world):
         from pingpong_env.world import WorldConfig
 
         WorldConfig(dt=0.004)
+
+
+def test_repeated_bounces_conserve_energy_in_vacuum_and_come_to_rest():
+    """Without air, the ball arrives at each bounce as fast as it left the last one (energy conservation) and
+    each bounce keeps the fraction e of the normal speed; the Zeno sequence ends with stop_reason 'rest'."""
+    from pingpong_env.aero import AeroParams
+    from pingpong_env.world import WorldConfig
+
+    cfg = WorldConfig(aero=AeroParams(drag=False, magnus=False, buoyancy=False))
+    with BallWorld(cfg) as w:
+        traj, final = w.fly(BallState([0.5, 0.0, 0.3], [0, 0, 0], [0, 0, 0]), 0.0, 5.0, stop_on=())
+    assert traj.stop_reason == "rest" and final.vel[2] == 0.0 and final.pos[2] == pytest.approx(R)
+    ev = traj.events
+    assert len(ev) > 20
+    for a, b in zip(ev[:-1], ev[1:]):
+        assert b.vel_in[2] == pytest.approx(-a.vel_out[2], rel=1e-6)
+        assert a.vel_out[2] == pytest.approx(-0.9 * a.vel_in[2], rel=1e-12)
+
+
+def test_state_overlapping_the_table_is_resolved():
+    with BallWorld() as w:
+        traj, _ = w.fly(BallState([0.5, 0.0, 0.015], [1.0, 0.0, -2.0], [0, 0, 0]), 0.0, 0.1, stop_on=("table",))
+    ev = traj.events[0]
+    assert ev.t == 0.0 and ev.vel_out[2] > 0
