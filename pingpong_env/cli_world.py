@@ -74,10 +74,14 @@ def plot_trajectory(traj, frames, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pingpong_env.scene import HALF_WIDTH, NET_HALF_SPAN, NET_HEIGHT, ROBOT_END_X
+    from pingpong_env.scene import FLOOR_Z, HALF_WIDTH, NET_HALF_SPAN, NET_HEIGHT, ROBOT_END_X
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 7))
+    ax1.add_patch(plt.Rectangle((-ROBOT_END_X, FLOOR_Z), 2 * ROBOT_END_X, -FLOOR_Z, color="tab:blue", alpha=0.25))
     ax1.plot([-ROBOT_END_X, ROBOT_END_X], [0, 0], color="tab:blue", lw=4, label="table")
+    x_lo = min(-ROBOT_END_X, float(traj.pos[:, 0].min())) - 0.2
+    x_hi = max(ROBOT_END_X, float(traj.pos[:, 0].max())) + 0.2
+    ax1.plot([x_lo, x_hi], [FLOOR_Z, FLOOR_Z], color="0.4", lw=2, label="floor")
     ax1.plot([0, 0], [0, NET_HEIGHT], color="k", lw=2, label="net")
     ax1.plot(traj.pos[:, 0], traj.pos[:, 2], color="tab:orange", label="ball centre")
     if len(frames):
