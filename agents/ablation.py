@@ -155,21 +155,35 @@ def run_ablation(cfg: AblationConfig, progress: bool = True) -> dict[str, Any]:
             for s in cfg.seeds for m in cfg.modes]
     results: list[dict[str, Any]] = []
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=cfg.jobs, mp_context=get_context("forkserver")) as pool:
-        futs = {pool.submit(_job, j): j for j in jobs}
-        try:
-            for i, fut in enumerate(as_completed(futs), 1):
-                j = futs[fut]
-                r = fut.result()
-                results.append(r)
-                if progress:
-                    rr = r.get("return_rate")
-                    print(f"[{i}/{len(jobs)}] {j['mode']} seed {j['seed']}: return rate "
-                          f"{'n/a' if rr is None else f'{100 * rr:.1f} %'} ({time.perf_counter() - t0:.0f} s)",
-                          flush=True)
-        except KeyboardInterrupt:
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
+    todo = [j for j in jobs if not (Path(j["run_dir"]) / "eval.json").is_file()]
+    for j in jobs:
+        if j not in todo:
+            results.append(json.loads((Path(j["run_dir"]) / "eval.json").read_text()))
+    if progress and len(todo) < len(jobs):
+        print(f"{len(jobs) - len(todo)} of {len(jobs)} runs already done in {root}", flush=True)
+    if cfg.jobs == 1 or len(todo) <= 1:  # in this process: no pool to start
+        for i, j in enumerate(todo, 1):
+            results.append(_job(j))
+            if progress:
+                print(f"[{i}/{len(todo)}] {j['mode']} seed {j['seed']} done ({time.perf_counter() - t0:.0f} s)")
+        todo = []
+    if todo:
+        with ProcessPoolExecutor(max_workers=max(1, min(cfg.jobs, len(todo))), mp_context=get_context("forkserver")) \
+                as pool:
+            futs = {pool.submit(_job, j): j for j in todo}
+            try:
+                for i, fut in enumerate(as_completed(futs), 1):
+                    j = futs[fut]
+                    r = fut.result()
+                    results.append(r)
+                    if progress:
+                        rr = r.get("return_rate")
+                        print(f"[{i}/{len(todo)}] {j['mode']} seed {j['seed']}: return rate "
+                              f"{'n/a' if rr is None else f'{100 * rr:.1f} %'} ({time.perf_counter() - t0:.0f} s)",
+                              flush=True)
+            except KeyboardInterrupt:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
     manifest["finished_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     manifest["wall_s_this_invocation"] = time.perf_counter() - t0
     manifest_path.write_text(json.dumps(manifest, indent=1))
@@ -250,13 +264,14 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     for m, d in per_mode.items():
         x, xe = d["hit_point_error_mean_m"]
         y, ye = d["return_rate"]
-        if math.isnan(x):
+        if math.isnan(x):  # no predictor (raw frames): a level to compare with
+            if not math.isnan(y):
+                ax.axhline(100 * y, ls="--", color="grey", label=f"{m} (no predictor)")
             continue
         ax.errorbar(1000 * x, 100 * y, xerr=1000 * xe, yerr=100 * ye, fmt="o", capsize=3, label=m)
         for r in results:
             if r["mode"] == m and r.get("hit_point_error_mean_m") is not None:
                 ax.plot(1000 * r["hit_point_error_mean_m"], 100 * r["return_rate"], ".", color="grey", alpha=0.5)
-    ax.set_xscale("symlog", linthresh=1.0)
     ax.set_xlabel("predictor hit-point error, mean [mm]")
     ax.set_ylabel("return rate [%]")
     ax.set_title(f"{cfg.algo.upper()}, {cfg.episodes} training episodes, serve {cfg.serve}")
@@ -285,6 +300,8 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     fig.tight_layout()
     fig.savefig(root / "learning_curves.png", dpi=120)
     plt.close(fig)
-    return {"folder": str(root), "runs": len(results), "per_mode": per_mode,
+    clean = {m: {k: (v if not isinstance(v, tuple) else [None if math.isnan(x) else x for x in v])
+                 for k, v in d.items()} for m, d in per_mode.items()}
+    return {"folder": str(root), "runs": len(results), "per_mode": clean,
             "table": str(root / "results.md"), "csv": str(root / "results.csv"),
             "plots": [str(root / "return_vs_error.png"), str(root / "learning_curves.png")]}

@@ -548,19 +548,17 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        run.timing["total_s"] += time.perf_counter() - t0
         run.timing["env_s"] += venv.env_time_s
         run.timing["env_steps"] = run.timing.get("env_steps", 0) + venv.env_steps
     try:
         if interrupted:
             run.checkpoint(model)
-            run.write_state(model, finished=False, interrupted=True)
         else:
             if cfg.eval_episodes > 0 and run.last_eval_step != model.num_timesteps:
                 run.evaluate(model)
             model.save(run_dir / "model.zip")
             run.checkpoint(model)
-            run.write_state(model, finished=True, interrupted=False)
+        run.timing["total_s"] += time.perf_counter() - t0
         t = run.timing
         t["other_s"] = max(0.0, t["total_s"] - t["env_s"] - t["learner_update_s"] - t["eval_s"] - t["checkpoint_s"])
         (run_dir / "timing.json").write_text(json.dumps(t, indent=1))
