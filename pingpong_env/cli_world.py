@@ -40,8 +40,9 @@ def _simulate(args: argparse.Namespace):
         acceptance = sampler.acceptance_rate
     stop = "duration" if args.duration is not None and args.until_duration else "second_bounce"
     with BallWorld(WorldConfig()) as world:
-        traj = world.simulate(serve, duration=args.duration, stop=stop, rate=args.rate)
-    frames = Camera(CameraConfig(), rng).observe(traj)
+        full = world.simulate(serve, duration=args.duration, stop=stop)
+    frames = Camera(CameraConfig(), rng).observe(full)  # the camera sees the physics-rate flight
+    traj = full.resample(args.rate) if args.rate is not None else full
     data = {
         "serve": serve.to_dict(),
         "preset": preset,
