@@ -28,6 +28,7 @@ HARNESS_KEYS: dict[str, tuple[type, ...]] = {
     "n_envs": (int,),
     "noise_type": (str,),
     "noise_std": (int, float),
+    "env_wrapper": (str, list, dict),
 }
 REQUIRED_KEYS: tuple[str, ...] = ("n_timesteps", "policy")
 NOISE_TYPES: tuple[str, ...] = ("normal", "ornstein-uhlenbeck")
@@ -127,6 +128,10 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
         raise ValueError(f"{where}: key 'n_envs' must be >= 1, got {out['n_envs']!r}")
     if "noise_type" in out and out["noise_type"] not in NOISE_TYPES:
         raise ValueError(f"{where}: key 'noise_type' must be one of {', '.join(NOISE_TYPES)}, got {out['noise_type']!r}")
+    if "env_wrapper" in out:
+        from agents.wrappers import parse_wrapper_spec
+
+        parse_wrapper_spec(out["env_wrapper"], where=f"{where}: key 'env_wrapper'")
     if "noise_type" in out and algo.lower() == "ppo":
         raise ValueError(f"{where}: key 'noise_type' is for off-policy algorithms (sac, td3), not ppo")
     return out
@@ -180,7 +185,9 @@ class TrainConfig:
 
     Budget: ``episodes`` (if set) stops training after that many finished episodes, otherwise ``timesteps``
     (default: the YAML file's ``n_timesteps``). ``eval_every`` is in environment steps (all envs together);
-    evaluation uses seeds ``eval_seed .. eval_seed + eval_episodes - 1``.
+    evaluation uses seeds ``eval_seed .. eval_seed + eval_episodes - 1``. For off-policy algorithms with
+    ``train_freq: 1`` the YAML's ``gradient_steps`` is per environment (multiplied by ``n_envs``), so the
+    update-to-data ratio does not change with ``n_envs``.
     """
 
     env_id: str

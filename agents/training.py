@@ -90,8 +90,9 @@ class _EnvFactory:
     """Picklable env constructor for one rank (runs inside the worker process for SubprocVecEnv)."""
 
     def __init__(self, env_id: str, env_kwargs: dict[str, Any], rank: int, seed: int, monitor_file: str | None,
-                 ignore_sigint: bool, gym_packages: tuple[str, ...]):
+                 ignore_sigint: bool, gym_packages: tuple[str, ...], wrapper: Any = None):
         self.env_id, self.env_kwargs, self.rank, self.seed = env_id, env_kwargs, rank, seed
+        self.wrapper = wrapper
         self.monitor_file, self.ignore_sigint, self.gym_packages = monitor_file, ignore_sigint, gym_packages
 
     def __call__(self):
@@ -106,7 +107,12 @@ class _EnvFactory:
         import_gym_packages(self.gym_packages)
         env = gym.make(self.env_id, **self.env_kwargs)
         env.action_space.seed(self.seed + self.rank)
-        return Monitor(env, filename=self.monitor_file, override_existing=False)
+        env = Monitor(env, filename=self.monitor_file, override_existing=False)
+        if self.wrapper is not None:
+            from agents.wrappers import apply_wrappers
+
+            env = apply_wrappers(env, self.wrapper)
+        return env
 
 
 def _make_vec_env(cfg: TrainConfig, run_dir: Path, seed: int):
@@ -115,7 +121,8 @@ def _make_vec_env(cfg: TrainConfig, run_dir: Path, seed: int):
     mon = run_dir / "monitor"
     mon.mkdir(parents=True, exist_ok=True)
     kw = cfg.make_env_kwargs()
-    fns = [_EnvFactory(cfg.env_id, kw, r, seed, str(mon / f"env{r}"), cfg.n_envs > 1, tuple(cfg.gym_packages))
+    fns = [_EnvFactory(cfg.env_id, kw, r, seed, str(mon / f"env{r}"), cfg.n_envs > 1, tuple(cfg.gym_packages),
+                       cfg.hyperparams.get("env_wrapper"))
            for r in range(cfg.n_envs)]
     if cfg.n_envs > 1:
         venv = SubprocVecEnv(fns, start_method="forkserver")
@@ -414,7 +421,7 @@ class _Linear:
 
 def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
     hp = dict(cfg.hyperparams)
-    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std"):
+    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper"):
         hp.pop(key, None)
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
         if key in hp:
@@ -431,6 +438,12 @@ def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
                 raise ValueError(f"policy_kwargs.activation_fn: unknown torch.nn activation {name!r}")
             pk["activation_fn"] = getattr(nn, name)
         hp["policy_kwargs"] = pk
+    # gradient_steps counts updates per collected transition's worth of env step: with K envs one vec step
+    # brings K transitions, so K times the updates keep the update-to-data ratio (and the learning curve per
+    # episode) independent of --n-envs.
+    if cfg.n_envs > 1 and isinstance(hp.get("gradient_steps"), int) and hp["gradient_steps"] > 0 \
+            and hp.get("train_freq", 1) == 1:
+        hp["gradient_steps"] = hp["gradient_steps"] * cfg.n_envs
     noise = cfg.hyperparams.get("noise_type")
     if noise is not None:
         from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise

@@ -4,17 +4,18 @@
 PingPong-v0: &pingpong
   n_timesteps: 3000
   policy: MlpPolicy
-  learning_rate: 1.0e-3
+  learning_rate: 2.0e-3
   buffer_size: 100000
-  learning_starts: 200
+  learning_starts: 100
   batch_size: 256
   gamma: 0.0
   tau: 0.02
   train_freq: 1
   gradient_steps: 2
-  ent_coef: auto
+  # start with little entropy: the default (auto from 1.0) keeps the 6-D stroke random for ~1000 episodes
+  ent_coef: auto_0.05
   policy_kwargs:
-    net_arch: [256, 256]
+    net_arch: [128, 128]
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong

@@ -1,0 +1,81 @@
+"""Training-side wrappers, named in a YAML file's ``env_wrapper`` key (the rl-baselines3-zoo convention)::
+
+    env_wrapper: agents.wrappers.LandingShaping                       # default arguments
+    env_wrapper:
+      - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}   # with arguments
+
+They change only what the learner is rewarded for; evaluation always scores the unwrapped environment's
+``info`` (outcome, hit, landing error).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from typing import Any
+
+import gymnasium as gym
+
+
+class LandingShaping(gym.Wrapper):
+    """Adds ``weight * exp(-(d / scale_m)^2)`` to the reward when a hit ball landed, d = ``info["landing_error_m"]``.
+
+    The environment's own landing term is broad (0.5 m); a narrower bell rewards precision near the target
+    (weight in reward units, scale_m in metres). ``info["shaping"]`` holds the added amount.
+    """
+
+    def __init__(self, env: gym.Env, weight: float = 1.0, scale_m: float = 0.15):
+        super().__init__(env)
+        if not 0.0 <= weight <= 100.0:
+            raise ValueError(f"LandingShaping weight must be in [0, 100], got {weight}")
+        if not 0.0 < scale_m <= 10.0:
+            raise ValueError(f"LandingShaping scale_m must be in (0, 10] m, got {scale_m}")
+        self.weight, self.scale_m = float(weight), float(scale_m)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        d = info.get("landing_error_m")
+        extra = 0.0
+        if info.get("hit", False) and d is not None and math.isfinite(d):
+            extra = self.weight * math.exp(-((d / self.scale_m) ** 2))
+        info = dict(info, shaping=extra)
+        return obs, float(reward) + extra, terminated, truncated, info
+
+
+def parse_wrapper_spec(spec: Any, where: str = "env_wrapper") -> list[tuple[str, dict[str, Any]]]:
+    """Normalise a zoo ``env_wrapper`` value to ``[(dotted.name, kwargs), ...]``; ValueError if malformed."""
+    if spec is None:
+        return []
+    items = spec if isinstance(spec, list) else [spec]
+    out: list[tuple[str, dict[str, Any]]] = []
+    for item in items:
+        if isinstance(item, str):
+            out.append((item, {}))
+        elif isinstance(item, dict) and len(item) == 1:
+            (name, kw), = item.items()
+            if kw is not None and not isinstance(kw, dict):
+                raise ValueError(f"{where}: arguments of {name!r} must be a mapping, got {kw!r}")
+            out.append((str(name), dict(kw or {})))
+        else:
+            raise ValueError(f"{where}: expected 'module.Class' or {{'module.Class': {{kwargs}}}}, got {item!r}")
+    for name, _ in out:
+        resolve(name, where)
+    return out
+
+
+def resolve(name: str, where: str = "env_wrapper"):
+    """Import ``module.Class``; ValueError naming it if that fails."""
+    mod, _, attr = name.rpartition(".")
+    if not mod:
+        raise ValueError(f"{where}: {name!r} is not a dotted 'module.Class' name")
+    try:
+        return getattr(importlib.import_module(mod), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"{where}: cannot import {name!r} ({exc})") from None
+
+
+def apply_wrappers(env: gym.Env, spec: Any) -> gym.Env:
+    """Wrap ``env`` with every wrapper of ``spec`` (outermost last)."""
+    for name, kw in parse_wrapper_spec(spec):
+        env = resolve(name)(env, **kw)
+    return env
