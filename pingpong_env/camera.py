@@ -66,6 +66,10 @@ class Frames:
     def to_dict(self) -> dict[str, list]:
         return {"t": self.t.tolist(), "pos": self.pos.tolist(), "arrival": self.arrival.tolist()}
 
+    def as_array(self) -> np.ndarray:
+        """(N, 4) rows (t, x, y, z)."""
+        return np.column_stack([self.t, self.pos])
+
 
 class Camera:
     """``Camera(CameraConfig(), np.random.default_rng(seed)).observe(trajectory) -> Frames``."""
