@@ -1,0 +1,39 @@
+"""Training-side reward wrappers named by the YAML ``env_wrapper`` key."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents.config import validate_hyperparams
+from agents.wrappers import LandingShaping, apply_wrappers, parse_wrapper_spec
+
+from test_agents_harness import ENV_ID  # registers the one-step test env
+
+
+def test_landing_shaping_adds_the_closed_form_bell():
+    base = gym.make(ENV_ID)
+    env = apply_wrappers(gym.make(ENV_ID), [{"agents.wrappers.LandingShaping": {"weight": 0.8, "scale_m": 0.15}}])
+    assert isinstance(env, LandingShaping)
+    for seed, offset in ((0, 0.0), (1, 0.1), (2, 0.3)):
+        o, _ = base.reset(seed=seed)
+        o2, _ = env.reset(seed=seed)
+        assert np.array_equal(o, o2)
+        a = o - np.array([offset * np.sign(o[0]), 0.0], np.float32)
+        _, r0, *_ , info0 = base.step(a)
+        _, r1, *_, info1 = env.step(a)
+        expect = 0.8 * math.exp(-((offset / 0.15) ** 2))
+        assert r1 - r0 == pytest.approx(expect, abs=1e-6) and info1["shaping"] == pytest.approx(expect, abs=1e-6)
+        assert info1["outcome"] == info0["outcome"]  # what evaluation scores is untouched
+
+
+def test_bad_wrapper_specs_are_named():
+    with pytest.raises(ValueError, match=r"key 'env_wrapper': cannot import 'agents.wrappers.Nope'"):
+        validate_hyperparams("sac", {"n_timesteps": 1, "policy": "MlpPolicy", "env_wrapper": "agents.wrappers.Nope"})
+    with pytest.raises(ValueError, match="arguments of 'agents.wrappers.LandingShaping' must be a mapping"):
+        parse_wrapper_spec([{"agents.wrappers.LandingShaping": [1, 2]}])
+    with pytest.raises(ValueError, match="scale_m must be in"):
+        apply_wrappers(gym.make(ENV_ID), {"agents.wrappers.LandingShaping": {"scale_m": 0.0}})
