@@ -132,3 +132,18 @@ def test_state_overlapping_the_table_is_resolved():
         traj, _ = w.fly(BallState([0.5, 0.0, 0.015], [1.0, 0.0, -2.0], [0, 0, 0]), 0.0, 0.1, stop_on=("table",))
     ev = traj.events[0]
     assert ev.t == 0.0 and ev.vel_out[2] > 0
+
+
+def test_lockstep_advances_other_pybullet_bodies_fast_path_does_not():
+    """on_step mode steps PyBullet once per physics step (the arm's motors advance in lock-step)."""
+    with BallWorld() as w:
+        c = w.client
+        box = c.createMultiBody(1.0, c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.05] * 3), -1, [3.0, 3.0, 1.0])
+        s0 = BallState([-1.5, 0.0, 0.3], [5.0, 0.0, 1.0], [0, 0, 0])
+        w.fly(s0, 0.0, 0.2, stop_on=())
+        assert c.getBasePositionAndOrientation(box)[0][2] == pytest.approx(1.0)
+        traj, _ = w.fly(s0, 0.0, 0.2, stop_on=(), on_step=lambda *a: None)
+        z = c.getBasePositionAndOrientation(box)[0][2]
+        n = len(traj) - 1
+        # free fall for n steps of 1 ms (PyBullet's integrator: within 1 mm of 1/2 g t^2)
+        assert n == 200 and z == pytest.approx(1.0 - 0.5 * 9.81 * (n * 0.001) ** 2, abs=1e-3)
