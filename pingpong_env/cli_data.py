@@ -94,8 +94,10 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dic
     return out
 
 
-def evaluate_real(model, hit_plane_x: float = 1.6) -> dict[str, Any]:
-    """Bounce-point errors on the real MPI balls, predicting 100 ms and 200 ms before the observed bounce."""
+def evaluate_real(model, hit_plane_x: float = 1.6) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Bounce-point errors on the real MPI balls, predicting 100 ms and 200 ms before the observed bounce
+    (the bounce time and point are read off the recording by :func:`predictor.evaluate.real_bounce`).
+    Returns ({METHOD: {"100ms": stats, "200ms": stats}}, info)."""
     from predictor.evaluate import errors_at, real_bounce, stats
 
     from pingpong_env.realdata import load_mpi
@@ -117,9 +119,7 @@ def evaluate_real(model, hit_plane_x: float = 1.6) -> dict[str, Any]:
         for lead in (0.1, 0.2):
             e = errors_at(_method_factory(m, model, hit_plane_x), frames, tb - lead, pb)
             out[m][f"{int(round(lead * 1000))}ms"] = stats(e["bounce"])
-    out["n_balls"] = len(frames)
-    out["n_total"] = len(balls)
-    return out
+    return out, {"n_balls": len(frames), "n_total": len(balls), "leads_s": [0.1, 0.2]}
 
 
 def _plots(folder: Path, raw: dict, ds, model, hpx: float) -> None:
@@ -187,7 +187,7 @@ def _eval(args: argparse.Namespace):
         t4 = collect(args.n, "paper", EVAL_SEED)
         t2 = t4
     out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None)
-    out["real"] = evaluate_real(model, float(t4.meta.get("hit_plane_x", 1.6)))
+    out["real"], out["real_info"] = evaluate_real(model, float(t4.meta.get("hit_plane_x", 1.6)))
     lines = []
     for tab in ("table2", "table4"):
         lines.append(f"{tab} ({out[tab + '_info']['n_serves']} serves)        bounce x/y mean (sd) [mm]"
@@ -199,7 +199,8 @@ def _eval(args: argparse.Namespace):
                 h = out[tab][m]["hit"]
                 s += f"   {h['mean_mm'][0]:7.2f} {h['mean_mm'][1]:7.2f}  ({h['var_mm'][0]:.2f}, {h['var_mm'][1]:.2f})"
             lines.append(s)
-    lines.append(f"real MPI balls ({out['real']['n_balls']} with a clear bounce): bounce x/y mean [mm]")
+    lines.append(f"real MPI balls ({out['real_info']['n_balls']} of {out['real_info']['n_total']} with a clear bounce): "
+                 "bounce x/y mean [mm]")
     for m in METHODS:
         r = out["real"][m]
         lines.append(f"  {m:9s} 100 ms: {r['100ms']['mean_mm'][0]:7.2f} {r['100ms']['mean_mm'][1]:7.2f}   "

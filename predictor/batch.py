@@ -84,9 +84,11 @@ def predict_batch(pos, vel, params: ModelParams | np.ndarray, hit_plane_x: float
                            np.where(has_h[:, None], ph, nan3), np.where(has_h[:, None], vh, nan3))
 
 
-def adapt_batch(pos, vel, model: PredictorModel, iters: int = 3, params: np.ndarray | None = None) -> np.ndarray:
+def adapt_batch(pos, vel, model: PredictorModel, iters: int = 1, params: np.ndarray | None = None,
+                fast: bool = True) -> np.ndarray:
     """Section 5.2 for N pre-bounce states: trace to the virtual plane, query the maps (section 4 steps 1-5),
-    ``iters`` fixed-point iterations; returns (N, 8) parameters (states that never reach the plane keep theirs)."""
+    ``iters`` fixed-point iterations from ``params`` (default: the fixed ones); returns (N, 8) parameters
+    (states that never reach the plane keep theirs). ``fast`` evaluates the maps in float32."""
     if model.maps is None:
         raise ValueError("adapt_batch needs a model with trained maps")
     pos = np.asarray(pos, dtype=float)
@@ -95,7 +97,7 @@ def adapt_batch(pos, vel, model: PredictorModel, iters: int = 3, params: np.ndar
     P = np.array(_params_array(model.fixed if params is None else params, n))
     lo = model.param_lo if model.param_lo is not None else np.full(8, -np.inf)
     hi = model.param_hi if model.param_hi is not None else np.full(8, np.inf)
-    m = model.maps
+    m = {k: (v.call32 if fast else v) for k, v in model.maps.items()}
     for _ in range(iters):
         tv = crossing_time_x(pos[:, 0], vel[:, 0], P[:, 0], model.virtual_plane_x)
         ok = np.isfinite(tv)

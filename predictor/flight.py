@@ -13,6 +13,7 @@ Every function broadcasts over numpy arrays (the batched API) and also accepts P
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -205,11 +206,15 @@ def collision_time(s_z0, v_z0, p, q, r: float = BALL_RADIUS, iters: int = 30, to
     # push right until below the contact height (at most 8 doublings)
     for _ in range(8):
         f = position_z(s0, v0, p, q, t) - r
+        if not np.any(f > 0):
+            break
         t = np.where(f > 0, 2.0 * t, t)
-    f = position_z(s0, v0, p, q, t) - r
-    t = np.where(f <= 0, t, np.nan)
-    for _ in range(iters):
+    else:
         f = position_z(s0, v0, p, q, t) - r
+    t = np.where(f <= 0, t, np.nan)
+    for k in range(iters):
+        if k:
+            f = position_z(s0, v0, p, q, t) - r
         fp = velocity_z(v0, p, q, t)
         step = np.where(fp < 0, f / np.where(fp < 0, fp, -1.0), np.nan)
         t = t - step
@@ -222,8 +227,6 @@ def collision_time(s_z0, v_z0, p, q, r: float = BALL_RADIUS, iters: int = 30, to
 
 def collision_time_scalar(s_z0: float, v_z0: float, p: float, q: float, r: float = BALL_RADIUS) -> float:
     """Scalar fast path of :func:`collision_time` (plain floats, same algorithm); NaN if no contact ahead."""
-    import math
-
     if q >= 0.0:
         return math.nan
     g = -q
@@ -233,32 +236,34 @@ def collision_time_scalar(s_z0: float, v_z0: float, p: float, q: float, r: float
     disc = v_z0 * v_z0 + 2.0 * g * h
     if disc < 0.0:
         return math.nan
-    t = max((v_z0 + math.sqrt(disc)) / g, 1e-3)
-    small = abs(p) < _P_EPS
-
-    def f_and_df(t: float) -> tuple[float, float]:
-        if small:
-            return s_z0 + v_z0 * t - 0.5 * g * t * t - r, v_z0 - g * t
-        e = math.exp(p * t)
+    t = (v_z0 + math.sqrt(disc)) / g
+    if t < 1e-3:
+        t = 1e-3
+    if abs(p) < _P_EPS:
+        return t  # drag-free: the root is exact
+    exp = math.exp
+    c = q / p
+    newton = False
+    doublings = 0
+    for _ in range(40):  # <= 8 doublings to get right of the root, then Newton (monotone, see collision_time)
+        e = exp(p * t)
         phi = (e - 1.0) / p
-        return s_z0 + v_z0 * phi + q * (phi - t) / p - r, v_z0 * e + q * phi
-
-    f, df = f_and_df(t)
-    n = 0
-    while f > 0.0 and n < 8:
-        t *= 2.0
-        f, df = f_and_df(t)
-        n += 1
-    if f > 0.0:
-        return math.nan
-    for _ in range(30):
+        f = s_z0 + v_z0 * phi + c * (phi - t) - r
+        if not newton:
+            if f > 0.0:
+                doublings += 1
+                if doublings > 8:
+                    return math.nan
+                t *= 2.0
+                continue
+            newton = True
+        df = v_z0 * e + q * phi
         if df >= 0.0:
             return math.nan
         step = f / df
         t -= step
-        if abs(step) < 1e-12:
+        if -1e-11 < step < 1e-11:
             break
-        f, df = f_and_df(t)
     return t if t > 0.0 else math.nan
 
 

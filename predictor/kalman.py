@@ -83,10 +83,24 @@ class BallFilter:
 
     def set_params(self, params: ModelParams) -> None:
         """Use new model parameters from the next frame on (online adaptation, section 5.2)."""
-        self.params = params
+        self._params_obj = params
         b, a = params.before, params.after
         self._pb = (b.p_x, b.p_z, b.q_z)
         self._pa = (a.p_x, a.p_z, a.q_z)
+        self._eta = (params.eta_x, params.eta_z)
+
+    def set_param_list(self, p: list[float]) -> None:
+        """Fast path of :meth:`set_params` from the 8 values in ModelParams.NAMES order (hot loop)."""
+        self._pb = (p[0], p[1], p[2])
+        self._pa = (p[3], p[4], p[5])
+        self._eta = (p[6], p[7])
+        self._params_obj = None
+
+    @property
+    def params(self) -> ModelParams:
+        if self._params_obj is None:
+            self._params_obj = ModelParams.from_array([*self._pb, *self._pa, *self._eta])
+        return self._params_obj
 
     def reset(self) -> None:
         self.t: float | None = None
@@ -127,6 +141,10 @@ class BallFilter:
         if self.bounced:
             return x, P, False, None, None
         px, pz, qz = self._pb
+        # cheap test first: can the ball reach the contact height before t at all? (free fall bound)
+        dt = t - self.t
+        if self.x[2] - BALL_RADIUS > max(-self.x[5], 0.0) * dt + 0.5 * (abs(qz) + 5.0) * dt * dt + 0.01:
+            return x, P, False, None, None
         tc = collision_time_scalar(self.x[2], self.x[5], pz, qz, BALL_RADIUS)
         if not (tc == tc) or self.t + tc > t:
             return x, P, False, None, None
@@ -134,7 +152,7 @@ class BallFilter:
         xc, Pc = self._propagate(self.x, self.P, self.t, self.t + tc, False, cfg.accel_psd)
         if abs(xc[0]) > TABLE_HALF_LENGTH or abs(xc[1]) > TABLE_HALF_WIDTH:
             return x, P, False, None, None  # misses the table: falls on
-        ex, ez = self.params.eta_x, self.params.eta_z
+        ex, ez = self._eta
         xc[3] *= ex
         xc[4] *= ex
         xc[5] *= ez

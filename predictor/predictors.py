@@ -90,12 +90,16 @@ def _cross_x(s0: float, v0: float, p: float, x_plane: float) -> float:
     return math.log1p(arg) / p
 
 
-def predict_from_state(t: float, pos, vel, params: ModelParams, hit_plane_x: float, bounced: bool,
+def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hit_plane_x: float, bounced: bool,
                        param_dict: dict[str, float] | None = None) -> Prediction:
     """Section 5.2: bounce time/point/velocities (24), (20) and the hit-plane state from one estimate (t, pos, vel)."""
-    b = (params.before.p_x, params.before.p_z, params.before.q_z)
-    a = (params.after.p_x, params.after.p_z, params.after.q_z)
-    pd = param_dict if param_dict is not None else params.as_dict()
+    if isinstance(params, ModelParams):
+        pl = params.as_array().tolist()
+    else:
+        pl = params  # the 8 values in ModelParams.NAMES order
+    b = (pl[0], pl[1], pl[2])
+    a = (pl[3], pl[4], pl[5])
+    pd = param_dict if param_dict is not None else dict(zip(ModelParams.NAMES, pl))
     bounce = None
     if not bounced:
         tc = collision_time_scalar(pos[2], vel[2], b[1], b[2], BALL_RADIUS)
@@ -106,7 +110,7 @@ def predict_from_state(t: float, pos, vel, params: ModelParams, hit_plane_x: flo
             return Prediction(True, None, None, pd,
                               f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
                               f"y={pc[1]:.3f} m); no hit")
-        ex, ez = params.eta_x, params.eta_z
+        ex, ez = pl[6], pl[7]
         vout = [vin[0] * ex, vin[1] * ex, vin[2] * ez]  # (20)
         bounce = BouncePrediction(t + tc, np.array(pc), np.array(vin), np.array(vout))
         t0, p0, v0 = t + tc, pc, vout
@@ -127,7 +131,7 @@ class AdaptConfig:
     """Online adaptation (section 5.2): at most ``max_iter`` fixed-point iterations per frame, stop when every
     parameter moves less than ``tol`` (relative). Each frame starts from the previous frame's parameters, so
     the fixed-point iteration carries on across frames; one iteration per frame (the default, for the 50 us
-    budget) tracks the fixed point as the estimate sharpens (``pingpong eval-predictor`` compares 1 and 5)."""
+    budget) tracks the fixed point as the estimate sharpens."""
 
     max_iter: int = 1
     tol: float = 1e-4
@@ -167,8 +171,9 @@ class ModelPredictor:
         self.reset()
 
     def reset(self) -> None:
-        self.params = self.model.fixed
-        self.filter.set_params(self.params)
+        self._pl = self.model.fixed.as_array().tolist()  # current parameters, ModelParams.NAMES order
+        self._pd = dict(zip(ModelParams.NAMES, self._pl))
+        self.filter.set_params(self.model.fixed)
         self.filter.reset()
         self._last_t: float | None = None
         self.n_dropped = 0
@@ -199,7 +204,7 @@ class ModelPredictor:
         maps = self.model.maps
         f = self.filter
         _, pos, vel = f.state()
-        cur = self.params.as_array().tolist()
+        cur = self._pl
         for it in range(self.adapt_config.max_iter):
             new = list(cur)
             if not f.bounced:
@@ -227,16 +232,22 @@ class ModelPredictor:
             cur = new
             if done:
                 break
-        self.params = ModelParams.from_array(cur)
-        f.set_params(self.params)
+        self._pl = cur
+        self._pd = dict(zip(ModelParams.NAMES, cur))
+        f.set_param_list(cur)
 
     def predict(self) -> Prediction:
         f = self.filter
         if f.n_frames < self.min_frames:
-            return Prediction(False, None, None, self.params.as_dict(),
+            return Prediction(False, None, None, dict(self._pd),
                               f"not ready: {f.n_frames} of {self.min_frames} frames")
         t, pos, vel = f.state()
-        return predict_from_state(t, pos, vel, self.params, self.hit_plane_x, f.bounced)
+        return predict_from_state(t, pos, vel, self._pl, self.hit_plane_x, f.bounced, dict(self._pd))
+
+    @property
+    def params(self) -> ModelParams:
+        """The parameters in use (adapted, or the model's fixed ones)."""
+        return ModelParams.from_array(self._pl)
 
     def state(self) -> tuple[float | None, np.ndarray, np.ndarray]:
         """Current filtered (t [s], position [m], velocity [m/s])."""

@@ -38,7 +38,8 @@ def test_batch_prediction_equals_the_single_state_path():
     n = 50
     pos = np.column_stack([rng.uniform(-1, -0.4, n), rng.uniform(-0.3, 0.3, n), rng.uniform(0.15, 0.35, n)])
     vel = np.column_stack([rng.uniform(4, 8, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-0.5, 1.5, n)])
-    P = adapt_batch(pos, vel, model)
+    P = adapt_batch(pos, vel, model, iters=3, fast=False)
+    np.testing.assert_allclose(adapt_batch(pos, vel, model, iters=3, fast=True), P, rtol=1e-4, atol=1e-5)
     bp = predict_batch(pos, vel, P, 1.6)
     from predictor.flight import ModelParams
 

@@ -1,0 +1,47 @@
+"""The data/training/evaluation commands end to end on a tiny world dataset: collect, fit-predictor, eval-predictor."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agents.cli import main
+from predictor.model import load_model
+
+
+@pytest.mark.slow
+def test_collect_fit_eval_round_trip(tmp_path, capsys):
+    data = tmp_path / "d.npz"
+    assert main(["collect", "--n", "40", "--serve", "paper", "--seed", "5", "--out", str(data), "--json"]) == 0
+    c = json.loads(capsys.readouterr().out)
+    assert c["n"] == 40 and c["with_bounce"] == 40
+    model = tmp_path / "m.npz"
+    assert main(["fit-predictor", "--data", str(data), "--out", str(model), "--epochs", "60", "--json"]) == 0
+    f = json.loads(capsys.readouterr().out)
+    assert f["n_used"] >= 30 and f["resid_before_mm"]["median"] < 5.0
+    m = load_model(model)
+    assert m.adaptive and -1.5 < m.fixed.before.p_x < -0.2 and 0.5 < m.fixed.eta_x < 1.0
+    assert main(["eval-predictor", "--data", str(data), "--model", str(model), "--plots", str(tmp_path / "p"), "--json"]) == 0
+    e = json.loads(capsys.readouterr().out)
+    for tab, kinds in (("table2", ("bounce", "hit")), ("table4", ("bounce",))):
+        for meth in ("poly", "fixed", "adaptive"):
+            for k in kinds:
+                assert len(e[tab][meth][k]["mean_mm"]) == 2 and len(e[tab][meth][k]["var_mm"]) == 2
+                assert all(np.isfinite(e[tab][meth][k]["mean_mm"]))
+    for meth in ("poly", "fixed", "adaptive"):
+        for lead in ("100ms", "200ms"):
+            mm = e["real"][meth][lead]["mean_mm"]
+            assert len(mm) == 2 and all(0 <= v < 200 for v in mm)
+    assert {p.name for p in (tmp_path / "p").iterdir()} >= {"fig5_table2_errors.png", "fig6_successive.png",
+                                                         "fig7_table4_bounce_errors.png"}
+
+
+def test_bad_arguments_name_the_range(tmp_path, capsys):
+    assert main(["collect", "--n", "0", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
+    assert "[1, 100000]" in json.loads(capsys.readouterr().out)["error"]
+    assert main(["collect", "--n", "3", "--serve", "lob", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
+    assert "mixed" in json.loads(capsys.readouterr().out)["error"]
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"junk")
+    assert main(["fit-predictor", "--data", str(bad), "--out", str(tmp_path / "m.npz"), "--json"]) == 2
+    assert "not a readable dataset" in json.loads(capsys.readouterr().out)["error"]
