@@ -233,47 +233,26 @@ class WorldConfig:
 _State = tuple  # (x, y, z, vx, vy, vz, wx, wy, wz)
 
 
-class FlightIntegrator:
-    """Fixed-step RK4 of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), with
-    contacts against the table block, the net plate and the floor located to ~1e-12 s inside each step."""
+def _make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[[tuple, float], tuple]:
+    """One RK4 step of dv/dt = -k_d |v| v + k_m (w x v) - g z_hat with w(t) = w0 e^{-c t} (exact), for a
+    state tuple (x, y, z, vx, vy, vz, wx, wy, wz) and step h [s]. The constants live in the closure (the hot
+    path of every flight: plain floats, no attribute look-ups)."""
+    sqrt, exp = math.sqrt, math.exp
+    decay_half = exp(-c * dt / 2)
+    decay_full = decay_half * decay_half
 
-    def __init__(self, config: WorldConfig = WorldConfig()) -> None:
-        self.config = config
-        a = config.aero
-        self.kd = a.k_d
-        self.km = a.k_m
-        self.g = a.g_eff
-        self.c = a.spin_decay
-        self.r = a.radius
-        self.dt = config.dt
-        self._decay_half = math.exp(-self.c * self.dt / 2)
-        self._decay_full = self._decay_half**2
-        self.params = {"table": config.table_rebound, "net": config.net_rebound, "floor": config.floor_rebound}
-        r = self.r
-        # Pre-check bounds (ball centre): cheap rejection before exact distance tests.
-        self._tbl_x = ROBOT_END_X + r
-        self._tbl_y = HALF_WIDTH + r
-        self._tbl_z = TABLE_Z + r
-        self._net_x = NET_THICKNESS / 2 + r
-        self._net_y = NET_HALF_SPAN + r
-        self._net_z = TABLE_Z + NET_HEIGHT + r
-        self._floor_z = FLOOR_Z + r
-
-    # -- one RK4 step ---------------------------------------------------------------------------------
-    def rk4(self, s: _State, h: float) -> _State:
-        """One RK4 step of size h [s] (no contacts)."""
+    def rk4(s: tuple, h: float) -> tuple:
         x, y, z, vx, vy, vz, wx, wy, wz = s
-        kd, km, g = self.kd, self.km, self.g
-        if h == self.dt:
-            dh, df = self._decay_half, self._decay_full
+        if h == dt:
+            dh, df = decay_half, decay_full
         else:
-            dh = math.exp(-self.c * h / 2)
+            dh = exp(-c * h / 2)
             df = dh * dh
         mx, my, mz = wx * dh, wy * dh, wz * dh
         ex, ey, ez = wx * df, wy * df, wz * df
         hh = 0.5 * h
         # stage 1
-        sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+        sp = sqrt(vx * vx + vy * vy + vz * vz)
         a1x = -kd * sp * vx + km * (wy * vz - wz * vy)
         a1y = -kd * sp * vy + km * (wz * vx - wx * vz)
         a1z = -kd * sp * vz + km * (wx * vy - wy * vx) - g
@@ -281,7 +260,7 @@ class FlightIntegrator:
         v2x = vx + hh * a1x
         v2y = vy + hh * a1y
         v2z = vz + hh * a1z
-        sp = math.sqrt(v2x * v2x + v2y * v2y + v2z * v2z)
+        sp = sqrt(v2x * v2x + v2y * v2y + v2z * v2z)
         a2x = -kd * sp * v2x + km * (my * v2z - mz * v2y)
         a2y = -kd * sp * v2y + km * (mz * v2x - mx * v2z)
         a2z = -kd * sp * v2z + km * (mx * v2y - my * v2x) - g
@@ -289,7 +268,7 @@ class FlightIntegrator:
         v3x = vx + hh * a2x
         v3y = vy + hh * a2y
         v3z = vz + hh * a2z
-        sp = math.sqrt(v3x * v3x + v3y * v3y + v3z * v3z)
+        sp = sqrt(v3x * v3x + v3y * v3y + v3z * v3z)
         a3x = -kd * sp * v3x + km * (my * v3z - mz * v3y)
         a3y = -kd * sp * v3y + km * (mz * v3x - mx * v3z)
         a3z = -kd * sp * v3z + km * (mx * v3y - my * v3x) - g
@@ -297,7 +276,7 @@ class FlightIntegrator:
         v4x = vx + h * a3x
         v4y = vy + h * a3y
         v4z = vz + h * a3z
-        sp = math.sqrt(v4x * v4x + v4y * v4y + v4z * v4z)
+        sp = sqrt(v4x * v4x + v4y * v4y + v4z * v4z)
         a4x = -kd * sp * v4x + km * (ey * v4z - ez * v4y)
         a4y = -kd * sp * v4y + km * (ez * v4x - ex * v4z)
         a4z = -kd * sp * v4z + km * (ex * v4y - ey * v4x) - g
@@ -313,6 +292,39 @@ class FlightIntegrator:
             ey,
             ez,
         )
+
+    return rk4
+
+
+class FlightIntegrator:
+    """Fixed-step RK4 of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), with
+    contacts against the table block, the net plate and the floor located to ~1e-12 s inside each step."""
+
+    def __init__(self, config: WorldConfig = WorldConfig()) -> None:
+        self.config = config
+        a = config.aero
+        self.kd = a.k_d
+        self.km = a.k_m
+        self.g = a.g_eff
+        self.c = a.spin_decay
+        self.r = a.radius
+        self.dt = config.dt
+        self._rk4 = _make_rk4(self.kd, self.km, self.g, self.c, self.dt)
+        self.params = {"table": config.table_rebound, "net": config.net_rebound, "floor": config.floor_rebound}
+        r = self.r
+        # Pre-check bounds (ball centre): cheap rejection before exact distance tests.
+        self._tbl_x = ROBOT_END_X + r
+        self._tbl_y = HALF_WIDTH + r
+        self._tbl_z = TABLE_Z + r
+        self._net_x = NET_THICKNESS / 2 + r
+        self._net_y = NET_HALF_SPAN + r
+        self._net_z = TABLE_Z + NET_HEIGHT + r
+        self._floor_z = FLOOR_Z + r
+
+    # -- one RK4 step ---------------------------------------------------------------------------------
+    def rk4(self, s: _State, h: float) -> _State:
+        """One RK4 step of size h [s] (no contacts)."""
+        return self._rk4(s, h)
 
     # -- contact geometry -------------------------------------------------------------------------------
     def _gap(self, kind: str, s: _State) -> tuple[float, float, float, float]:
@@ -446,8 +458,9 @@ class FlightIntegrator:
         bounces = 0
         s = state
         advance = self.advance
-        rk4 = self.rk4
+        rk4 = self._rk4
         cand = self._candidates
+        tbl_z, floor_z, net_x, net_z = self._tbl_z, self._floor_z, self._net_x, self._net_z
         k = 0
         while True:
             t = t0 + k * dt
@@ -459,7 +472,7 @@ class FlightIntegrator:
                     return ts, ss, events, "duration"
             nxt = rk4(s, h)
             x, y, z = nxt[0], nxt[1], nxt[2]
-            if z < self._tbl_z or z < self._floor_z or (abs(x) < self._net_x and z < self._net_z):
+            if z < tbl_z or z < floor_z or (-net_x < x < net_x and z < net_z):
                 if cand(nxt):
                     nxt, evs, rest = advance(s, t, h)
                     if rest:
