@@ -8,6 +8,14 @@ the recorded frame nearest each horizon (balls whose pre-bounce part is shorter 
 
     .venv/bin/python scripts/sim_vs_real.py [--fit 0.1 0.15 0.2 ...] [--fit-spin-all] [--json]
 
+With the default 0.2 s window the 100 and 200 ms horizons lie inside / at the end of the fitted frames (they
+measure how well the flight model reproduces a real flight) and 300 ms is a 100 ms extrapolation; with
+``--fit 0.1 0.15`` the 200 ms horizon is an extrapolation too. Fitted frames: the recorded frames with
+t <= window, all before the first bounce; unweighted least squares on the 3-D positions (scipy
+least_squares, finite-difference Jacobian), starting from a per-axis quadratic fit with zero spin. The
+physical constants are the defaults (MPI-IS C_D 0.47, C_L 1.47, rho 1.18, spin decay 0.005); nothing else
+is fitted.
+
 It also measures the recorded bounces directly (normal COR and vx ratio, see :func:`bounce_stats`).
 """
 
