@@ -45,8 +45,19 @@ class FilterConfig:
     gate_chi2: float = 25.0
     max_outliers: int = 4
     bounce_accel_psd: float = 50.0
+    z_accel_sigma: float = 0.0
+    z_accel_psd: float = 0.01
+
+    # z_accel_sigma [m/s^2] > 0 turns on an extension beyond the paper: the z axis carries a third state, a
+    # constant offset b of q_z (unmodelled vertical acceleration, mostly Magnus from unknown spin), with prior
+    # spread z_accel_sigma and random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. With the
+    # default 0 the offset stays exactly 0 and the filter is the paper's (21)-(23).
 
     def __post_init__(self) -> None:
+        for name in ("z_accel_sigma", "z_accel_psd"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"FilterConfig.{name} must be a finite number >= 0, got {v!r}")
         for name in ("meas_sigma", "accel_psd", "init_vel_sigma", "gate_chi2", "bounce_accel_psd"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -73,11 +84,33 @@ def _axis_predict(s, v, P00, P01, P11, p, q, dt, qa):
     return s2, v2, a00 + qa * dt2 * dt / 3.0, a01 + qa * dt2 / 2.0, a11 + qa * dt
 
 
+def _z_predict(s, v, b, P, p, q, dt, qa, qb):
+    """The z axis with the offset state b: (s, v, b) over dt, F = [[1, phi, psi], [0, e, phi], [0, 0, 1]].
+    P is [P00, P01, P02, P11, P12, P22]. Returns s, v, P (b is constant)."""
+    if abs(p) < 1e-9:
+        e, phi, psi = 1.0, dt, 0.5 * dt * dt
+    else:
+        e = math.exp(p * dt)
+        phi = (e - 1.0) / p
+        psi = (phi - dt) / p
+    a, c01, c02, d, f, g = P
+    r00 = a + phi * c01 + psi * c02
+    r01 = c01 + phi * d + psi * f
+    r02 = c02 + phi * f + psi * g
+    r11 = e * d + phi * f
+    r12 = e * f + phi * g
+    dt2 = dt * dt
+    return (s + phi * v + psi * (q + b), e * v + phi * (q + b),
+            [r00 + phi * r01 + psi * r02 + qa * dt2 * dt / 3.0, e * r01 + phi * r02 + qa * dt2 / 2.0, r02,
+             e * r11 + phi * r12 + qa * dt, r12, g + qb * dt])
+
+
 class BallFilter:
     """Per-axis Kalman filter on the flight model with timestamps, bounce detection and outlier gating."""
 
     def __init__(self, params: ModelParams, config: FilterConfig | None = None) -> None:
         self.config = config or FilterConfig()
+        self._qb = self.config.z_accel_psd if self.config.z_accel_sigma > 0 else 0.0  # offset off: stays 0
         self.set_params(params)
         self.reset()
 
@@ -104,8 +137,9 @@ class BallFilter:
 
     def reset(self) -> None:
         self.t: float | None = None
-        self.x = [0.0] * 6  # s_x, s_y, s_z, v_x, v_y, v_z
-        self.P = [[0.0, 0.0, 0.0] for _ in range(3)]  # per axis P00, P01, P11
+        self.x = [0.0] * 7  # s_x, s_y, s_z, v_x, v_y, v_z, b (offset of q_z, extension; 0 in the paper's filter)
+        # x, y: [P00, P01, P11]; z: [P00, P01, P02, P11, P12, P22] (state s, v, b)
+        self.P = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0] * 6]
         self.bounced = False
         self.bounce_t: float | None = None
         self.n_frames = 0  # accepted frames
@@ -121,17 +155,23 @@ class BallFilter:
         r2 = self.config.meas_sigma**2
         vv = self.config.init_vel_sigma**2
         self.t = t
-        self.x = [z[0], z[1], z[2], 0.0, 0.0, 0.0]
-        self.P = [[r2, 0.0, vv] for _ in range(3)]
+        self.x = [z[0], z[1], z[2], 0.0, 0.0, 0.0, 0.0]
+        self.P = self._fresh_P()
+
+    def _fresh_P(self) -> list[list[float]]:
+        r2 = self.config.meas_sigma**2
+        vv = self.config.init_vel_sigma**2
+        return [[r2, 0.0, vv], [r2, 0.0, vv], [r2, 0.0, 0.0, vv, 0.0, self.config.z_accel_sigma**2]]
 
     def _propagate(self, x, P, t0, t1, after: bool, qa: float):
         px, pz, qz = self._pa if after else self._pb
         dt = t1 - t0
         xs, Ps = list(x), [list(pp) for pp in P]
-        for k, (p, q) in enumerate(((px, 0.0), (px, 0.0), (pz, qz))):
-            s, v, a, b, c = _axis_predict(x[k], x[k + 3], P[k][0], P[k][1], P[k][2], p, q, dt, qa)
+        for k in (0, 1):
+            s, v, a, b, c = _axis_predict(x[k], x[k + 3], P[k][0], P[k][1], P[k][2], px, 0.0, dt, qa)
             xs[k], xs[k + 3] = s, v
             Ps[k] = [a, b, c]
+        xs[2], xs[5], Ps[2] = _z_predict(x[2], x[5], x[6], P[2], pz, qz, dt, qa, self._qb)
         return xs, Ps
 
     def _predict_to(self, t: float):
@@ -156,8 +196,11 @@ class BallFilter:
         xc[3] *= ex
         xc[4] *= ex
         xc[5] *= ez
+        z = Pc[2]
+        # the offset restarts at the bounce (the spin, and so the Magnus force, changes there)
+        xc[6] = 0.0
         Pc = [[Pc[0][0], Pc[0][1] * ex, Pc[0][2] * ex * ex], [Pc[1][0], Pc[1][1] * ex, Pc[1][2] * ex * ex],
-              [Pc[2][0], Pc[2][1] * ez, Pc[2][2] * ez * ez]]
+              [z[0], z[1] * ez, 0.0, z[3] * ez * ez, 0.0, cfg.z_accel_sigma**2]]
         xb, Pb = self._propagate(xc, Pc, self.t + tc, t, True, cfg.accel_psd + cfg.bounce_accel_psd)
         return x, P, True, (xb, Pb), self.t + tc
 
@@ -193,16 +236,16 @@ class BallFilter:
             if self._consecutive_outliers >= cfg.max_outliers:
                 # the track is lost: restart position from this frame, keep the velocity estimate loosely
                 self.x, self.t = list(x), t
-                vv = cfg.init_vel_sigma**2
-                self.P = [[r2, 0.0, vv] for _ in range(3)]
+                self.P = self._fresh_P()
                 self.x[0], self.x[1], self.x[2] = z
+                self.x[6] = 0.0
                 self._consecutive_outliers = 0
                 if bounced_now:
                     self.bounced, self.bounce_t = True, tc
             # otherwise the frame is ignored like a dropped one (the next frame's prior spans the gap)
             return False
         self._consecutive_outliers = 0
-        for k in range(3):  # (23): H = [1 0]
+        for k in (0, 1):  # (23): H = [1 0]
             P00, P01, P11 = P[k]
             S = P00 + r2
             k0, k1 = P00 / S, P01 / S
@@ -210,6 +253,14 @@ class BallFilter:
             x[k] += k0 * nu
             x[k + 3] += k1 * nu
             P[k] = [(1.0 - k0) * P00, (1.0 - k0) * P01, P11 - k1 * P01]
+        a, c01, c02, d, f, g = P[2]  # z: H = [1 0 0]
+        S = a + r2
+        k0, k1, k2 = a / S, c01 / S, c02 / S
+        nu = z[2] - x[2]
+        x[2] += k0 * nu
+        x[5] += k1 * nu
+        x[6] += k2 * nu
+        P[2] = [a - k0 * a, c01 - k0 * c01, c02 - k0 * c02, d - k1 * c01, f - k1 * c02, g - k2 * c02]
         self.x, self.P, self.t = x, P, t
         if bounced_now:
             self.bounced, self.bounce_t = True, tc
@@ -218,4 +269,9 @@ class BallFilter:
 
     def state(self) -> tuple[float, list[float], list[float]]:
         """(t, position [m], velocity [m/s]) of the current estimate."""
-        return self.t, self.x[:3], self.x[3:]
+        return self.t, self.x[:3], self.x[3:6]
+
+    @property
+    def qz_offset(self) -> float:
+        """Estimated offset of q_z [m/s^2] (the extension's third z state; 0 for the paper's filter)."""
+        return self.x[6]

@@ -242,7 +242,12 @@ class ModelPredictor:
             return Prediction(False, None, None, dict(self._pd),
                               f"not ready: {f.n_frames} of {self.min_frames} frames")
         t, pos, vel = f.state()
-        return predict_from_state(t, pos, vel, self._pl, self.hit_plane_x, f.bounced, dict(self._pd))
+        pl = self._pl
+        b = f.x[6]
+        if b != 0.0:  # the filter's q_z offset (extension, FilterConfig.z_accel_sigma > 0)
+            pl = list(pl)
+            pl[5 if f.bounced else 2] += b
+        return predict_from_state(t, pos, vel, pl, self.hit_plane_x, f.bounced, dict(self._pd))
 
     @property
     def params(self) -> ModelParams:

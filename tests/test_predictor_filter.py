@@ -28,7 +28,7 @@ def run(t, noise, rng, upto):
     errs = []
     for k, tt in enumerate(t[:upto]):
         f.update(float(tt), tuple(P[k] + rng.normal(0, noise, 3)))
-        errs.append(np.linalg.norm(np.array(f.x[3:]) - V[k]))
+        errs.append(np.linalg.norm(np.array(f.x[3:6]) - V[k]))
     return f, np.array(errs)
 
 
@@ -68,5 +68,19 @@ def test_bounce_is_detected_and_after_bounce_parameters_used():
         f.update(float(tt), tuple(P[k] + rng.normal(0, 0.002, 3)))
     assert f.bounced
     assert abs(f.bounce_t - tc) < 0.004
-    assert np.linalg.norm(np.array(f.x[3:]) - V[-1]) < 0.1
+    assert np.linalg.norm(np.array(f.x[3:6]) - V[-1]) < 0.1
     assert f.n_outliers == 0
+
+
+def test_optional_qz_offset_state_recovers_an_unmodelled_vertical_acceleration():
+    # extension beyond the paper: the filter's model has q_z wrong by +0.8 m/s^2; the offset state finds it
+    wrong = ModelParams(FlightParams(-0.7, -0.4, -9.7 + 0.8), TRUE.after, TRUE.eta_x, TRUE.eta_z)
+    t = np.arange(0, 0.3, 1 / 240)
+    P, _, tc = flight(t)
+    m = t < tc - 0.01
+    rng = np.random.default_rng(4)
+    for sigma, expect in ((0.0, 0.0), (1.0, -0.8)):
+        f = BallFilter(wrong, FilterConfig(meas_sigma=0.001, z_accel_sigma=sigma))
+        for k in np.nonzero(m)[0]:
+            f.update(float(t[k]), tuple(P[k] + rng.normal(0, 0.001, 3)))
+        assert abs(f.qz_offset - expect) < (1e-12 if sigma == 0 else 0.25)
