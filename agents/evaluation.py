@@ -278,6 +278,10 @@ def evaluate(
     if video is not None:
         make_kw["render_mode"] = "rgb_array"
     env = gym.make(env_id, **make_kw)
+    if policy == "model" and res.env_wrapper is not None:
+        from agents.wrappers import apply_wrappers
+
+        env = apply_wrappers(env, res.env_wrapper)  # e.g. a residual policy acts through its wrapper
     try:
         if policy == "model":
             model = load_model(res.model_path, algo=res.algo)

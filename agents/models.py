@@ -65,6 +65,7 @@ class ResolvedModel:
     serve: str | None
     env_kwargs: dict[str, Any]
     run_dir: Path | None
+    env_wrapper: Any = None
 
 
 def resolve_model(run_or_model: str | Path, which: str = "best") -> ResolvedModel:
@@ -107,4 +108,5 @@ def resolve_model(run_or_model: str | Path, which: str = "best") -> ResolvedMode
         serve=cfg.get("serve"),
         env_kwargs=dict(cfg.get("env_kwargs") or {}),
         run_dir=run_dir,
+        env_wrapper=(cfg.get("hyperparams") or {}).get("env_wrapper"),
     )

@@ -194,7 +194,7 @@ def _callbacks_module():
                 done = run.episodes if run.cfg.episodes else self.model.num_timesteps
                 self._bar = tqdm(total=total, initial=done, unit="ep" if run.cfg.episodes else "step",
                                  desc=f"train {run.cfg.algo} {run.cfg.env_id}", dynamic_ncols=True,
-                                 file=sys.stderr, leave=False)
+                                 file=sys.stderr, leave=False, disable=None)  # no bar when not a terminal
 
         def _on_rollout_start(self) -> None:
             # The policy has just been updated (or not yet at all): the place for evaluation and checkpoints.
@@ -321,6 +321,10 @@ class _Run:
         if self._eval_env is None:
             import_gym_packages(self.cfg.gym_packages)
             self._eval_env = gym.make(self.cfg.env_id, **self.cfg.make_env_kwargs())
+            if self.cfg.hyperparams.get("env_wrapper") is not None:
+                from agents.wrappers import apply_wrappers
+
+                self._eval_env = apply_wrappers(self._eval_env, self.cfg.hyperparams["env_wrapper"])
         res = run_episodes(ModelPolicy(model), self.cfg.env_id, self.cfg.eval_episodes, seed=self.cfg.eval_seed,
                            env_kwargs=self.cfg.make_env_kwargs(), env=self._eval_env)
         s = res.summary()

@@ -15,6 +15,7 @@ import math
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 
 class LandingShaping(gym.Wrapper):
@@ -79,3 +80,34 @@ def apply_wrappers(env: gym.Env, spec: Any) -> gym.Env:
     for name, kw in parse_wrapper_spec(spec):
         env = resolve(name)(env, **kw)
     return env
+
+
+class ResidualScripted(gym.Wrapper):
+    """Residual policy learning (Silver et al. 2018): the agent's action is a correction to the scripted controller.
+
+    The environment receives ``clip(scripted(obs) + scale * a, -1, 1)``, so a zero action is the scripted
+    stroke and learning starts from the controller's return rate instead of from a random stroke. The
+    controller reads only the observation (in ``raw`` mode it runs its own predictor on the frames, so do not use
+    this wrapper to compare observation modes). ``scale`` in action units, (0, 2].
+    """
+
+    def __init__(self, env: gym.Env, scale: float = 0.3):
+        super().__init__(env)
+        if not 0.0 < scale <= 2.0:
+            raise ValueError(f"ResidualScripted scale must be in (0, 2], got {scale}")
+        from pingpong_env.scripted import ScriptedController
+
+        self.scale = float(scale)
+        self.controller = ScriptedController(env)
+        self._base_action = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._base_action = np.asarray(self.controller.act(obs), dtype=np.float64)
+        return obs, info
+
+    def step(self, action):
+        if self._base_action is None:
+            raise RuntimeError("ResidualScripted.step() before reset()")
+        a = np.clip(self._base_action + self.scale * np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return self.env.step(a.astype(np.float32))
