@@ -257,6 +257,17 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
         lines.append(f"| {m} | {cfg.env_ids[m]} | {d['seeds']} | {pct(d['return_rate'])} | {pct(d['hit_rate'])} | "
                      f"{cm(d['landing_error_mean_m'])} | {cm(d['hit_point_error_mean_m'], 1000.0)} | "
                      f"{d['train_wall_s'][0]:.0f} |")
+    # the exact hyperparameters each mode was trained with (from the runs' config.yaml)
+    import yaml
+
+    used: dict[str, Any] = {}
+    for m in per_mode:
+        seed = next(r["seed"] for r in results if r["mode"] == m)
+        cfg_path = root / "runs" / f"{m}_s{seed}" / "config.yaml"
+        if cfg_path.is_file():
+            used[cfg.env_ids[m]] = (yaml.safe_load(cfg_path.read_text()) or {}).get("hyperparams")
+    (root / "hyperparams.yaml").write_text(yaml.safe_dump(used, sort_keys=False))
+    lines += ["", f"Hyperparameters: hyperparams.yaml ({cfg.algo}); command and versions: manifest.json."]
     (root / "results.md").write_text("\n".join(lines) + "\n")
 
     # return rate against the predictor's hit-point error
