@@ -179,11 +179,16 @@ def run_episodes(
                 length += 1
                 done = bool(terminated or truncated)
                 if video is not None and i < video_episodes:
-                    frame = env.render()
-                    if isinstance(frame, (list, tuple)):
-                        frames.extend(np.asarray(f) for f in frame)
-                    elif frame is not None:
-                        frames.append(np.asarray(frame))
+                    # pingpong envs replay the whole episode into ``frames``; others give one frame per step
+                    replay = getattr(env.unwrapped, "frames", None)
+                    if done and isinstance(replay, list) and replay:
+                        frames.extend(np.asarray(f) for f in replay)
+                    elif not isinstance(replay, list):
+                        frame = env.render()
+                        if isinstance(frame, (list, tuple)):
+                            frames.extend(np.asarray(f) for f in frame)
+                        elif frame is not None:
+                            frames.append(np.asarray(frame))
             rec = {"episode": i, "seed": seed + i, "reward": total, "length": length}
             rec.update(_record_from_info(last_info))
             result.records.append(rec)
