@@ -48,14 +48,20 @@ def _crossing(traj, x_plane: float, t_from: float) -> tuple[float, np.ndarray, n
 
 def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = None, virtual_plane_x: float | None = None,
             hit_plane_x: float | None = None, true_rate: float = 240.0,
-            progress: Callable[[int], None] | None = None) -> Dataset:
-    """Simulate ``n`` legal serves of ``preset`` in the world and record them (seeded by ``seed``)."""
+            progress: Callable[[int], None] | None = None, spin_scale: float = 1.0) -> Dataset:
+    """Simulate ``n`` legal serves of ``preset`` in the world and record them (seeded by ``seed``).
+
+    ``spin_scale`` multiplies each sampled spin (0: spinless serves, for diagnostics); a scaled serve that is
+    no longer legal is redrawn.
+    """
     from predictor import DEFAULT_HIT_PLANE_X, VIRTUAL_PLANE_X
 
     from pingpong_env.camera import Camera, CameraConfig
     from pingpong_env.serves import PRESETS, ServeSampler
     from pingpong_env.world import BallWorld
 
+    if not (math.isfinite(spin_scale) and 0.0 <= spin_scale <= 10.0):
+        raise ValueError(f"spin_scale must be in [0, 10], got {spin_scale}")
     if not (isinstance(n, int) and 1 <= n <= 100_000):
         raise ValueError(f"n must be an integer in [1, 100000], got {n!r}")
     if preset not in PRESETS:
@@ -75,6 +81,13 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
     try:
         for i in range(n):
             serve = sampler.sample()
+            if spin_scale != 1.0:
+                from pingpong_env.serves import Serve
+
+                serve = Serve(serve.pos, serve.vel, serve.spin * spin_scale)
+                while not sampler.check(serve):
+                    s2 = sampler.sample()
+                    serve = Serve(s2.pos, s2.vel, s2.spin * spin_scale)
             traj = world.simulate(serve, stop="floor")
             frames = camera.observe(traj)
             tr = traj.resample(true_rate)
@@ -129,7 +142,7 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
     meta = {"seed": seed, "preset": preset, "n": n, "virtual_plane_x": vpx, "hit_plane_x": hpx, "true_rate": true_rate,
             "camera": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cam_cfg).items()},
             "world_dt": world.config.dt if hasattr(world, "config") else None,
-            "acceptance_rate": sampler.acceptance_rate}
+            "acceptance_rate": sampler.acceptance_rate, "spin_scale": spin_scale}
     return Dataset(arrays, meta)
 
 

@@ -72,9 +72,11 @@ def successive(make: Callable[[], Any], t: np.ndarray, pos: np.ndarray, t_stop: 
     return out
 
 
-def real_bounce(t: np.ndarray, pos: np.ndarray, k: int, n_fit: int = 6) -> tuple[float, np.ndarray] | None:
+def real_bounce(t: np.ndarray, pos: np.ndarray, k: int, n_fit: int = 6,
+                z_contact: float = 0.02) -> tuple[float, np.ndarray] | None:
     """Bounce time and point of a real recording around its lowest frame k: intersect quadratic fits of the
-    n_fit frames before and after the contact (z) and take x, y from the pre-contact fit (x, y linear)."""
+    n_fit frames before and after the contact (z) and take x, y from the pre-contact fits (x quadratic, y
+    linear). None when there are too few frames or the fits meet more than 15 mm from ``z_contact`` [m]."""
     if k < n_fit or k + n_fit >= len(t):
         return None
     a = slice(k - n_fit, k)  # the lowest frame may lie on either side; leave it out
@@ -90,4 +92,7 @@ def real_bounce(t: np.ndarray, pos: np.ndarray, k: int, n_fit: int = 6) -> tuple
     tc = float(roots[np.argmin(np.abs(roots - t[k]))])
     cx = np.polyfit(ta, pos[a, 0], 2)
     cy = np.polyfit(ta, pos[a, 1], 1)
-    return tc, np.array([np.polyval(cx, tc), np.polyval(cy, tc), np.polyval(ca, tc)])
+    p = np.array([np.polyval(cx, tc), np.polyval(cy, tc), np.polyval(ca, tc)])
+    if abs(p[2] - z_contact) > 0.015:
+        return None  # not a clean table contact (the fits meet far from the ball-centre contact height)
+    return tc, p

@@ -27,6 +27,7 @@ from scipy.optimize import least_squares
 
 from .flight import (
     BALL_RADIUS,
+    PAPER_TABLE1,
     FlightParams,
     ModelParams,
     _phi,
@@ -38,9 +39,9 @@ from .flight import (
 )
 
 NAN3 = np.full(3, np.nan)
-# Prior of the identification (smoother model and the weak prior of the fit): drag ~ k_d |v| at 5-6 m/s,
-# q_z = -g (1 - buoyancy / weight) = -9.81 * (1 - 0.012) (physics.md), paper-like rebound.
-IDENT_PRIOR = ModelParams(FlightParams(-0.7, -0.5, -9.69), FlightParams(-0.5, -0.3, -9.69), 0.75, -0.9)
+# Prior of the identification (smoother model and centre of the weak prior of the fit): the paper's Table 1.
+# (A physics-based prior, q_z = -9.69, p ~ -k_d|v|, gave the same bounce errors and worse hit errors.)
+IDENT_PRIOR = PAPER_TABLE1
 
 
 @dataclass
