@@ -21,7 +21,7 @@ from .flight import (
     over_table,
     propagate,
 )
-from .model import PredictorModel
+from .model import PredictorModel, stack_maps
 
 
 @dataclass
@@ -97,6 +97,23 @@ def adapt_batch(pos, vel, model: PredictorModel, iters: int = 1, params: np.ndar
     P = np.array(_params_array(model.fixed if params is None else params, n))
     lo = model.param_lo if model.param_lo is not None else np.full(8, -np.inf)
     hi = model.param_hi if model.param_hi is not None else np.full(8, np.inf)
+    st = stack_maps(model.maps)
+    if st is not None:  # Jacobi steps with the three maps stacked into one MLP (see stack_maps)
+        dt_ = np.float32 if fast else np.float64
+        W0, b0, W1, b1 = (a.astype(dt_) for a in st)
+        for _ in range(iters):
+            fb = (P[:, 0], P[:, 1], P[:, 2])
+            tv = crossing_time_x(pos[:, 0], vel[:, 0], P[:, 0], model.virtual_plane_x)
+            sv, vv = propagate(pos, vel, fb, np.nan_to_num(tv))
+            tc = collision_time(sv[:, 2], vv[:, 2], P[:, 1], P[:, 2], BALL_RADIUS)
+            _, vin = propagate(sv, vv, fb, np.nan_to_num(tc))
+            vout = vin * np.stack([P[:, 6], P[:, 6], P[:, 7]], axis=1)
+            X = np.concatenate([sv[:, 1:3], vv, vin, vout], axis=1).astype(dt_)
+            out = (np.tanh(X @ W0 + b0) @ W1 + b1).astype(np.float64)
+            out = np.clip(out, lo, hi)
+            ok = np.isfinite(tv) & np.isfinite(tc)
+            P[ok] = out[ok]
+        return P
     m = {k: (v.call32 if fast else v) for k, v in model.maps.items()}
     for _ in range(iters):
         tv = crossing_time_x(pos[:, 0], vel[:, 0], P[:, 0], model.virtual_plane_x)

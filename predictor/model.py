@@ -92,6 +92,32 @@ class MLPMap:
         return h.astype(np.float64)
 
 
+def stack_maps(maps: dict[str, MLPMap]) -> tuple[np.ndarray, ...] | None:
+    """The three one-hidden-layer maps as one block-diagonal MLP: input (s_y, s_z at v, V_v, V_r-, V_r+) (11,)
+    -> the 8 parameters in ModelParams.NAMES order; (W0 (11, H), b0, W1 (H, 8), b1). None if a map is deeper.
+
+    Used by the online adaptation to evaluate all of section 4's steps 1, 3, 5 in one pass (a Jacobi step of
+    the fixed-point iteration: V_r- and V_r+ come from the previous iterate's parameters)."""
+    if any(len(m.weights) != 2 for m in maps.values()):
+        return None
+    order = (("flight", 0, (0, 1, 2)), ("bounce", 8, (6, 7)), ("after", 11, (3, 4, 5)))
+    ins = {"flight": (0, 5), "bounce": (5, 8), "after": (8, 11)}
+    H = sum(m._fw[0].shape[1] for m in maps.values())
+    W0, b0 = np.zeros((11, H)), np.zeros(H)
+    W1, b1 = np.zeros((H, 8)), np.zeros(8)
+    h = 0
+    for name, _, outs in order:
+        m = maps[name]
+        a, b = ins[name]
+        k = m._fw[0].shape[1]
+        W0[a:b, h:h + k] = m._fw[0]
+        b0[h:h + k] = m._fb[0]
+        W1[h:h + k, list(outs)] = m._fw[1]
+        b1[list(outs)] = m._fb[1]
+        h += k
+    return W0, b0, W1, b1
+
+
 @dataclass
 class PredictorModel:
     """Everything a predictor needs: fixed parameters, the three maps (None: non-adaptive model), [14] constants."""

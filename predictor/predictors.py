@@ -31,7 +31,7 @@ from .flight import (
 )
 from .interface import BouncePrediction, HitPrediction, Prediction
 from .kalman import BallFilter, FilterConfig
-from .model import PredictorModel
+from .model import PredictorModel, stack_maps
 
 
 def _check_frame(t: float, xyz, last_t: float | None) -> tuple[float, tuple[float, float, float] | None]:
@@ -168,6 +168,11 @@ class ModelPredictor:
             self._lo, self._hi = model.param_lo.tolist(), model.param_hi.tolist()
         else:
             self._lo, self._hi = None, None
+        self._stack = stack_maps(model.maps) if model.maps is not None else None
+        if self._stack is not None and self._lo is not None:
+            self._lo_a, self._hi_a = np.array(self._lo), np.array(self._hi)
+        else:
+            self._lo_a, self._hi_a = np.full(8, -np.inf), np.full(8, np.inf)
         self.reset()
 
     def reset(self) -> None:
@@ -205,9 +210,27 @@ class ModelPredictor:
         f = self.filter
         _, pos, vel = f.state()
         cur = self._pl
+        st = self._stack
         for it in range(self.adapt_config.max_iter):
             new = list(cur)
-            if not f.bounced:
+            if not f.bounced and st is not None:
+                # one Jacobi step of steps 1-5: trace to the virtual plane and to the bounce with the current
+                # parameters, then all three maps at once (block-diagonal stack, one numpy pass)
+                tv = _cross_x(pos[0], vel[0], cur[0], self.virtual_plane_x)
+                if not tv == tv:
+                    break
+                fb = (cur[0], cur[1], cur[2])
+                sv, vv = _prop(pos, vel, fb, tv)
+                tc = collision_time_scalar(sv[2], vv[2], cur[1], cur[2], BALL_RADIUS)
+                if tc == tc:
+                    _, vin = _prop(sv, vv, fb, tc)
+                    vout = [vin[0] * cur[6], vin[1] * cur[6], vin[2] * cur[7]]  # (20)
+                    x = np.array([sv[1], sv[2], vv[0], vv[1], vv[2], vin[0], vin[1], vin[2], vout[0], vout[1], vout[2]])
+                    out = np.tanh(x @ st[0] + st[1]) @ st[2] + st[3]
+                    new = np.minimum(np.maximum(out, self._lo_a), self._hi_a).tolist()
+                else:
+                    new[0:3] = self._clip(maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist() + cur[3:])[:3]
+            elif not f.bounced:
                 tv = _cross_x(pos[0], vel[0], cur[0], self.virtual_plane_x)
                 if not tv == tv:
                     break
