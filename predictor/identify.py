@@ -132,11 +132,12 @@ def fit_flight(t0: float, s0: np.ndarray, v0: np.ndarray, t: np.ndarray, pos: np
     return FlightParams(float(rx.x[0]), float(rz.x[0]), float(rz.x[1])), float(np.sqrt(np.mean(res**2)))
 
 
-def split_at_bounce(t: np.ndarray, pos: np.ndarray, table_z: float = 0.15) -> int | None:
-    """Index of the first frame after the table bounce (z minimum with z rising after it), or None."""
+def split_at_bounce(t: np.ndarray, pos: np.ndarray, table_z: float = 0.08) -> int | None:
+    """Index of the first frame after the table bounce (a z minimum below ``table_z`` [m], reached descending
+    over two frames and left rising over two), or None."""
     z = pos[:, 2]
-    for i in range(1, len(z) - 2):
-        if z[i] < table_z and z[i] <= z[i - 1] and z[i + 1] > z[i] and z[i + 2] > z[i]:
+    for i in range(2, len(z) - 2):
+        if z[i] < table_z and z[i - 2] > z[i - 1] >= z[i] and z[i + 1] > z[i] and z[i + 2] > z[i]:
             # the contact lies between i and its neighbour: decide the side by the slopes
             before = z[i - 1] - z[i]
             after = z[i + 1] - z[i]
