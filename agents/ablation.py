@@ -137,6 +137,8 @@ def run_ablation(cfg: AblationConfig, progress: bool = True) -> dict[str, Any]:
     cfg.validate()
     root = cfg.folder()
     (root / "runs").mkdir(parents=True, exist_ok=True)
+    # the per-run folders (models, replay buffers, TensorBoard) are big: keep them out of git
+    (root / ".gitignore").write_text("runs/\n")
     manifest_path = root / "manifest.json"
     if manifest_path.is_file():
         old = json.loads(manifest_path.read_text()).get("config", {})

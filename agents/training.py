@@ -364,10 +364,11 @@ class _Run:
         if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
             model.save_replay_buffer(ck / f"ckpt_{n}_replay.pkl")
         self.last_ckpt_step = n
-        # keep the three newest checkpoints
-        for old in sorted(_checkpoints(self.dir))[:-3]:
-            old_step, old_path = old
+        # keep the three newest checkpoints, and the replay buffer of the newest only (all --resume needs)
+        kept = sorted(_checkpoints(self.dir))
+        for old_step, old_path in kept[:-3]:
             old_path.unlink(missing_ok=True)
+        for old_step, _ in kept[:-1]:
             (ck / f"ckpt_{old_step}_replay.pkl").unlink(missing_ok=True)
         self.timing["checkpoint_s"] += time.perf_counter() - t0
         self.write_state(model, finished=False, interrupted=False)

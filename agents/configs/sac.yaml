@@ -16,6 +16,10 @@ PingPong-v0: &pingpong
   ent_coef: auto_0.05
   policy_kwargs:
     net_arch: [128, 128]
+  # a narrow bell around the landing target on top of the env's broad (0.5 m) landing term: returned balls land
+  # nearer the target (evaluation always scores the env's own info, never this reward)
+  env_wrapper:
+    - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong
