@@ -18,8 +18,10 @@ from typing import Any
 def _fmt_row(name: str, s: dict[str, Any]) -> str:
     lo, hi = s["return_rate_ci95"]
     le = s.get("landing_error_mean_m")
+    lr = s.get("landing_error_returned_mean_m")
     return (f"| {name} | {s['episodes']} | {100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}) | "
             f"{100 * s['hit_rate']:.1f} | {'n/a' if le is None else f'{100 * le:.1f}'} | "
+            f"{'n/a' if lr is None else f'{100 * lr:.1f}'} | "
             + " / ".join(str(s["outcomes"].get(k, 0)) for k in ("return", "net", "out", "miss", "double_bounce"))
             + " |")
 
@@ -37,8 +39,9 @@ def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str
     lines = [f"# {run.name}: trained policy vs scripted controller", "",
              f"Evaluation: {policy_eval['episodes']} seeded episodes from seed {policy_eval['seed']} "
              f"on {policy_eval['env_id']} {policy_eval.get('env_kwargs') or ''}.", "",
-             "| controller | episodes | return rate [%] (95 % CI) | hit rate [%] | landing error mean [cm] | "
-             "return / net / out / miss / double bounce |", "|---|---|---|---|---|---|",
+             "| controller | episodes | return rate [%] (95 % CI) | hit rate [%] | landing error mean, all hits [cm] | "
+             "landing error mean, returned [cm] | return / net / out / miss / double bounce |",
+             "|---|---|---|---|---|---|---|",
              _fmt_row("trained policy", policy_eval), _fmt_row("scripted", scripted_eval), ""]
     if state:
         lines.append(f"Training: {state.get('episodes')} episodes, {state.get('num_timesteps')} steps, "
@@ -59,7 +62,7 @@ def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str
         a1.plot(ep, [100 * float(r["return_rate"]) for r in rows], "o-", label="trained policy (periodic eval)")
         a1.fill_between(ep, [100 * float(r["return_rate_lo"]) for r in rows],
                         [100 * float(r["return_rate_hi"]) for r in rows], alpha=0.2)
-    a1.axhline(100 * scripted_eval["return_rate"], color="k", ls="--", label="scripted controller")
+    a1.axhline(100 * scripted_eval["return_rate"], color="k", ls="--", label=f"scripted controller ({scripted_eval['episodes']} eval episodes)")
     a1.set_xlabel("training episodes")
     a1.set_ylabel("return rate [%]")
     a1.set_ylim(-2, 102)

@@ -261,8 +261,13 @@ class TrainResult:
 
 
 def _score(summary: dict[str, Any]) -> float:
+    """Best-model criterion: return rate, ties broken by the returned balls' landing error (1 m = 1 point of
+    return rate, far below one episode of a 100-episode evaluation); mean reward for envs without outcomes."""
     rr = summary.get("return_rate")
-    return float(rr) if rr is not None else float(summary["mean_reward"])
+    if rr is None:
+        return float(summary["mean_reward"])
+    le = summary.get("landing_error_returned_mean_m")
+    return float(rr) - 0.01 * (float(le) if le is not None else 1.0)
 
 
 class _Run:

@@ -2,11 +2,11 @@
 # The main job (README command 1): set up, train the default hitting policy (SAC, adaptive-predictor
 # observations, paper serves) for a few minutes on 2 cores, evaluate it and the scripted controller on the same
 # 200 seeded episodes, and print and plot the comparison (RUN/result.md, RUN/result.png).
-# Environment: RUN (default runs/main_sac_adaptive), EPISODES (default 2000), N_ENVS (default 2),
+# Environment: RUN (default runs/main_sac_adaptive), EPISODES (default 5000), N_ENVS (default 2),
 # EVAL_EPISODES (default 200).
 source "$(dirname "${BASH_SOURCE[0]}")/_venv.sh"
 RUN="${RUN:-runs/main_sac_adaptive}"
-EPISODES="${EPISODES:-2000}"
+EPISODES="${EPISODES:-5000}"
 N_ENVS="${N_ENVS:-2}"
 EVAL_EPISODES="${EVAL_EPISODES:-200}"
 export PYTHONWARNINGS="${PYTHONWARNINGS:-ignore::RuntimeWarning}"
