@@ -93,6 +93,12 @@ class EvalResult:
                        dtype=float)
         ret = ret[np.isfinite(ret)]
         out["landing_error_returned_mean_m"] = float(ret.mean()) if ret.size else None
+        flags = sorted({k for r in self.records for k, v in r.items() if isinstance(v, bool) and k != "hit"})
+        for key in flags:
+            out[f"{key}_rate"] = float(np.mean([bool(r.get(key, False)) for r in self.records]))
+            fails = [r for r in self.records if r.get("outcome") not in (None, "return")]
+            if fails:
+                out[f"{key}_rate_among_failures"] = float(np.mean([bool(r.get(key, False)) for r in fails]))
         extra_keys = sorted({k for r in self.records for k in r if k.startswith(_EXTRA_INFO_PREFIXES)})
         for key in extra_keys:
             v = np.array([r.get(key, math.nan) for r in self.records], dtype=float)
@@ -128,6 +134,8 @@ def _record_from_info(info: dict[str, Any]) -> dict[str, Any]:
         if k.startswith(_EXTRA_INFO_PREFIXES) and isinstance(v, (int, float, np.floating, np.integer)) \
                 and not isinstance(v, bool):
             rec[k] = float(v)
+        elif k not in rec and isinstance(v, (bool, np.bool_)):  # flags such as stroke_clipped
+            rec[k] = bool(v)
     return rec
 
 

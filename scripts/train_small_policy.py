@@ -46,11 +46,11 @@ def main() -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(Path(res.run_dir) / "best_model.zip", out)
         meta = {"env_id": ENV_ID, "algo": "sac", "obs_mode": None, "serve": "paper", "seed": args.seed,
-                "episodes": args.episodes, "best_eval_return_rate": res.best_score,
+                "episodes": args.episodes, "best_eval_score": res.best_score,
                 "made_by": "scripts/train_small_policy.py --episodes %d --seed %d" % (args.episodes, args.seed),
                 "hyperparams": hp}
         out.with_suffix(".yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
-    print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB), best periodic-eval score {res.best_score}")
+    print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB), best periodic-eval score {res.best_score:.4f} (return rate minus 0.01 x landing error [m])")
     return 0
 
 
