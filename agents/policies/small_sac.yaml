@@ -4,7 +4,7 @@ obs_mode: null
 serve: paper
 seed: 0
 episodes: 1000
-best_eval_return_rate: 0.89
+best_eval_score: 0.8174491161114525
 made_by: scripts/train_small_policy.py --episodes 1000 --seed 0
 hyperparams:
   n_timesteps: 3000
@@ -22,3 +22,7 @@ hyperparams:
     net_arch:
     - 64
     - 64
+  env_wrapper:
+  - agents.wrappers.LandingShaping:
+      weight: 1.0
+      scale_m: 0.15
