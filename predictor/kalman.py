@@ -47,6 +47,14 @@ class FilterConfig:
     bounce_accel_psd: float = 50.0
     z_accel_sigma: float = 0.0
     z_accel_psd: float = 0.01
+    speed_drag: bool = True
+
+    # speed_drag: before the bounce the filter scales p_x and p_z by |v|/v_ref, where v_ref [m/s] is the speed
+    # at which the parameters hold (the virtual-plane speed the maps were queried at, or the training median
+    # for fixed parameters; :meth:`BallFilter.set_drag_ref`). Physically p ~ -k_d |v| (eqs 3-4, 8): the frames
+    # before the virtual plane are faster than the v -> r segment the parameters were identified on, and a
+    # constant p there biases the velocity estimate at the plane (measured: ~12 mm of bounce-x error on
+    # noise-free frames). False: the paper's constant-p filter.
 
     # z_accel_sigma [m/s^2] > 0 turns on an extension beyond the paper: the z axis carries a third state, a
     # constant offset b of q_z (unmodelled vertical acceleration, mostly Magnus from unknown spin), with prior
@@ -111,6 +119,7 @@ class BallFilter:
     def __init__(self, params: ModelParams, config: FilterConfig | None = None) -> None:
         self.config = config or FilterConfig()
         self._qb = self.config.z_accel_psd if self.config.z_accel_sigma > 0 else 0.0  # offset off: stays 0
+        self._inv_vref = 0.0
         self.set_params(params)
         self.reset()
 
@@ -121,6 +130,10 @@ class BallFilter:
         self._pb = (b.p_x, b.p_z, b.q_z)
         self._pa = (a.p_x, a.p_z, a.q_z)
         self._eta = (params.eta_x, params.eta_z)
+
+    def set_drag_ref(self, speed: float) -> None:
+        """Speed [m/s] at which the before-bounce p_x, p_z hold (see ``FilterConfig.speed_drag``); <= 0: off."""
+        self._inv_vref = 1.0 / speed if (self.config.speed_drag and speed > 0.0) else 0.0
 
     def set_param_list(self, p: list[float]) -> None:
         """Fast path of :meth:`set_params` from the 8 values in ModelParams.NAMES order (hot loop)."""
@@ -165,6 +178,11 @@ class BallFilter:
 
     def _propagate(self, x, P, t0, t1, after: bool, qa: float):
         px, pz, qz = self._pa if after else self._pb
+        if not after and self._inv_vref:  # p ~ -k_d |v| (FilterConfig.speed_drag)
+            sc = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]) * self._inv_vref
+            if sc > 0.0:
+                sc = 0.5 if sc < 0.5 else (2.0 if sc > 2.0 else sc)  # an early, poor velocity estimate
+                px, pz = px * sc, pz * sc
         dt = t1 - t0
         xs, Ps = list(x), [list(pp) for pp in P]
         for k in (0, 1):

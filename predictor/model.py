@@ -136,6 +136,12 @@ class PredictorModel:
     def adaptive(self) -> bool:
         return self.maps is not None
 
+    @property
+    def ref_speed(self) -> float:
+        """Median ball speed at the virtual plane of the training set [m/s] (where the fixed p_x, p_z hold;
+        0 if the file does not record it: the filter then keeps p constant)."""
+        return float(self.meta.get("ref_speed", 0.0))
+
     def save(self, path: str | Path) -> Path:
         """Write the versioned model file (npz); returns the path."""
         path = Path(path)

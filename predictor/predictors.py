@@ -179,6 +179,7 @@ class ModelPredictor:
         self._pl = self.model.fixed.as_array().tolist()  # current parameters, ModelParams.NAMES order
         self._pd = dict(zip(ModelParams.NAMES, self._pl))
         self.filter.set_params(self.model.fixed)
+        self.filter.set_drag_ref(self.model.ref_speed)
         self.filter.reset()
         self._last_t: float | None = None
         self.n_dropped = 0
@@ -211,6 +212,7 @@ class ModelPredictor:
         _, pos, vel = f.state()
         cur = self._pl
         st = self._stack
+        vref = 0.0
         for it in range(self.adapt_config.max_iter):
             new = list(cur)
             if not f.bounced and st is not None:
@@ -222,6 +224,7 @@ class ModelPredictor:
                 fb = (cur[0], cur[1], cur[2])
                 sv, vv = _prop(pos, vel, fb, tv)
                 tc = collision_time_scalar(sv[2], vv[2], cur[1], cur[2], BALL_RADIUS)
+                vref = math.sqrt(vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2])  # the maps' p hold at |V_v|
                 if tc == tc:
                     _, vin = _prop(sv, vv, fb, tc)
                     vout = [vin[0] * cur[6], vin[1] * cur[6], vin[2] * cur[7]]  # (20)
@@ -235,6 +238,7 @@ class ModelPredictor:
                 if not tv == tv:
                     break
                 sv, vv = _prop(pos, vel, (cur[0], cur[1], cur[2]), tv)
+                vref = math.sqrt(vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2])
                 fl = maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist()  # step 1
                 fl = self._clip(fl + cur[3:])[:3]
                 new[0:3] = fl
@@ -258,6 +262,8 @@ class ModelPredictor:
         self._pl = cur
         self._pd = dict(zip(ModelParams.NAMES, cur))
         f.set_param_list(cur)
+        if vref > 0.0:
+            f.set_drag_ref(vref)
 
     def predict(self) -> Prediction:
         f = self.filter

@@ -187,6 +187,9 @@ def fit_model(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_pla
         "resid_after_mm": {"median": float(np.median(ra)), "p95": float(np.percentile(ra, 95))},
         "poly": poly.tolist(), "maps": stats,
     }
+    # the speed at which the fixed p_x, p_z hold: the filter scales p by |v|/ref_speed (FilterConfig.speed_drag)
+    ref_speed = float(np.median([np.linalg.norm(r.V_v) for r in ids]))
+    report["ref_speed"] = ref_speed
     model = PredictorModel(fixed, maps, poly, float(virtual_plane_x),
-                           dict(meta or {}, train=report, train_config=vars(cfg) | {"hidden": list(cfg.hidden)}), lo, hi)
+                           dict(meta or {}, ref_speed=ref_speed, train=report, train_config=vars(cfg) | {"hidden": list(cfg.hidden)}), lo, hi)
     return model, report

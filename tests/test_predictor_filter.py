@@ -84,3 +84,27 @@ def test_optional_qz_offset_state_recovers_an_unmodelled_vertical_acceleration()
         for k in np.nonzero(m)[0]:
             f.update(float(t[k]), tuple(P[k] + rng.normal(0, 0.001, 3)))
         assert abs(f.qz_offset - expect) < (1e-12 if sigma == 0 else 0.25)
+
+
+def test_speed_scaled_drag_removes_the_quadratic_drag_bias():
+    """On a quadratic-drag flight (independent solve_ivp, no spin), p = -k_d |v| holds only at one speed: with
+    FilterConfig.speed_drag and the reference speed set, the velocity estimate at the virtual plane from
+    noise-free frames is several times closer to the truth than with the paper's constant p."""
+    from predictor_refsim import G, KD, camera, simulate
+
+    t, pos, vel, _ = simulate(np.array([-1.6, 0.1, 0.25]), np.array([7.5, -0.3, 1.0]), t_end=0.6)
+    tf, pf = camera(t, pos, sigma=0.0)
+    k = int(np.searchsorted(pf[:, 0], -0.3))  # frames up to the virtual plane x = -0.3
+    v_true = np.array([np.interp(tf[k - 1], t, vel[:, j]) for j in range(3)])
+    speed = float(np.linalg.norm(v_true))
+    p = -KD * speed
+    params = ModelParams(FlightParams(p, p, -G), FlightParams(p, p, -G), 0.75, -0.9)
+    err = {}
+    for on in (False, True):
+        f = BallFilter(params, FilterConfig(speed_drag=on))
+        f.set_drag_ref(speed)
+        for tt, pp in zip(tf[:k], pf[:k]):
+            f.update(float(tt), tuple(pp))
+        err[on] = np.linalg.norm(np.array(f.x[3:6]) - v_true)
+    assert err[True] < 0.4 * err[False], err
+    assert err[True] < 0.01, err  # [m/s]
