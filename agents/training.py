@@ -320,18 +320,9 @@ class _Run:
 
     # -- periodic evaluation on a fixed seed set, best model kept
     def evaluate(self, model) -> dict[str, Any]:
-        import gymnasium as gym
-
         t0 = time.perf_counter()
-        if self._eval_env is None:
-            import_gym_packages(self.cfg.gym_packages)
-            self._eval_env = gym.make(self.cfg.env_id, **self.cfg.make_env_kwargs())
-            if self.cfg.hyperparams.get("env_wrapper") is not None:
-                from agents.wrappers import apply_wrappers
-
-                self._eval_env = apply_wrappers(self._eval_env, self.cfg.hyperparams["env_wrapper"])
         res = run_episodes(ModelPolicy(model), self.cfg.env_id, self.cfg.eval_episodes, seed=self.cfg.eval_seed,
-                           env_kwargs=self.cfg.make_env_kwargs(), env=self._eval_env)
+                           env_kwargs=self.cfg.make_env_kwargs(), env=self.eval_env())
         s = res.summary()
         n = model.num_timesteps
         self.last_eval_step = n
@@ -358,6 +349,20 @@ class _Run:
         self.last_eval = row
         self.timing["eval_s"] += time.perf_counter() - t0
         return row
+
+    def eval_env(self):
+        """The (lazily made) evaluation environment, wrapped like the training envs."""
+        if self._eval_env is None:
+            import gymnasium as gym
+
+            import_gym_packages(self.cfg.gym_packages)
+            env = gym.make(self.cfg.env_id, **self.cfg.make_env_kwargs())
+            if self.cfg.hyperparams.get("env_wrapper") is not None:
+                from agents.wrappers import apply_wrappers
+
+                env = apply_wrappers(env, self.cfg.hyperparams["env_wrapper"])
+            self._eval_env = env
+        return self._eval_env
 
     def checkpoint(self, model) -> Path:
         t0 = time.perf_counter()
@@ -538,6 +543,13 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
                          f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}")
 
     run = _Run(cfg, run_dir, state if ckpt else {})
+    # Make the evaluation env here first: bad env kwargs (obs mode, serve preset) fail with the env's own
+    # ValueError in this process instead of as a dead worker process.
+    try:
+        run.eval_env()
+    except Exception:
+        run.close()
+        raise
     start_steps = ckpt[0] if ckpt else 0
     venv = _make_vec_env(cfg, run_dir, seed=cfg.seed + start_steps)
     cls = algo_class(cfg.algo)
