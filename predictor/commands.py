@@ -100,17 +100,24 @@ def _fit(args: argparse.Namespace):
     from agents.cli import CommandResult
 
     from . import DEFAULT_HIT_PLANE_X, VIRTUAL_PLANE_X
-    from .train import TrainConfig, fit_model
+    from .train import TrainConfig, fit_identified, fit_model, identify_dataset_true
 
     from .data import load_dataset
 
     if args.epochs < 1:
         raise ValueError(f"--epochs must be >= 1, got {args.epochs}")
+    if args.targets not in ("smoother", "true"):
+        raise ValueError(f"--targets must be 'smoother' or 'true', got {args.targets!r}")
     ds = load_dataset(args.data)
     vpx = ds.meta.get("virtual_plane_x", VIRTUAL_PLANE_X)
     hpx = ds.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X)
-    model, report = fit_model(trajectories_from_dataset(ds), vpx, hpx, TrainConfig(max_epochs=args.epochs, seed=args.seed),
-                              progress=not args.json, meta={"data": str(args.data), "data_meta": ds.meta})
+    cfg = TrainConfig(max_epochs=args.epochs, seed=args.seed)
+    meta = {"data": str(args.data), "data_meta": ds.meta, "targets": args.targets}
+    if args.targets == "true":
+        ids = identify_dataset_true(ds, progress=not args.json)
+        model, report = fit_identified(ids, vpx, cfg, progress=not args.json, meta=meta)
+    else:
+        model, report = fit_model(trajectories_from_dataset(ds), vpx, hpx, cfg, progress=not args.json, meta=meta)
     model.save(args.out)
     report["out"] = str(args.out)
     fp = report["fixed_params"]
@@ -140,3 +147,6 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     f.add_argument("--out", required=True, help="model file to write (.npz)")
     f.add_argument("--epochs", type=int, default=1500, help="max training epochs per map (early stopping)")
     f.add_argument("--seed", type=int, default=0, help="seed of the split and the initial weights")
+    f.add_argument("--targets", default="smoother",
+                   help="smoother: identify from the camera frames with the Kalman smoother (the paper; default); "
+                        "true: from a simulated dataset's true states (no smoother error; measured no better)")

@@ -206,3 +206,36 @@ def identify(t: np.ndarray, pos: np.ndarray, virtual_plane_x: float, hit_plane_x
                          float(t_r), sr, vin, vout, float(t2[j] + dh) if np.isfinite(sh[0]) else math.nan,
                          sh, vh, 1000 * r1, 1000 * r2)
     return out
+
+
+def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess: ModelParams = IDENT_PRIOR) -> Identified:
+    """Identify one SIMULATED trajectory from its true states instead of smoothed camera frames.
+
+    ``events`` holds the dataset's true event states (``v_t``, ``v_pos``, ``v_vel``, ``r_t``, ``r_pos``,
+    ``r_vel_in``, ``r_vel_out``, ``h_t``, ``h_pos``, ``h_vel``; see :mod:`predictor.data`); (9)-(12) are fitted
+    to the true positions between the events exactly as :func:`identify` fits the smoothed ones, and (20) is
+    read off the true contact velocities. The paper used a Kalman smoother because a real recording has no
+    ground truth; with a simulator the targets of the maps need not carry the smoother's errors.
+    """
+    nan8 = np.full(8, np.nan)
+    ev = {k: np.asarray(v, dtype=float) for k, v in events.items()}
+    t_v, t_r, t_h = float(ev["v_t"]), float(ev["r_t"]), float(ev["h_t"])
+    if not (math.isfinite(t_v) and math.isfinite(t_r) and math.isfinite(t_h) and t_v < t_r < t_h):
+        return Identified(False, nan8, reason="missing virtual-plane, bounce or hit-plane event")
+    m1 = (true_t > t_v) & (true_t < t_r)
+    m2 = (true_t > t_r) & (true_t <= t_h)
+    if m1.sum() < 3 or m2.sum() < 3:
+        return Identified(False, nan8, reason="too few true samples between the events")
+    sr = ev["r_pos"].copy()
+    tt1 = np.concatenate([[t_v], true_t[m1], [t_r]])
+    pp1 = np.vstack([ev["v_pos"][None], true_pos[m1], sr[None]])
+    before, r1 = fit_flight(t_v, ev["v_pos"], ev["v_vel"], tt1, pp1, guess.before)
+    sr2 = sr.copy()
+    sr2[2] = BALL_RADIUS
+    tt2 = np.concatenate([[t_r], true_t[m2]])
+    pp2 = np.vstack([sr2[None], true_pos[m2]])
+    after, r2 = fit_flight(t_r, sr2, ev["r_vel_out"], tt2, pp2, guess.after)
+    vin, vout = ev["r_vel_in"], ev["r_vel_out"]
+    eta = (float(vout[0] / vin[0]), float(vout[2] / vin[2]))
+    return Identified(True, np.array([*before.as_tuple(), *after.as_tuple(), *eta]), t_v, ev["v_pos"], ev["v_vel"],
+                      t_r, sr, vin, vout, t_h, ev["h_pos"], ev["h_vel"], 1000 * r1, 1000 * r2)

@@ -16,7 +16,7 @@ from typing import Iterable
 import numpy as np
 
 from .flight import ModelParams
-from .identify import Identified, SmootherConfig, identify
+from .identify import Identified, SmootherConfig, identify, identify_true
 from .model import MAP_SPECS, MLPMap, PredictorModel
 
 
@@ -51,6 +51,17 @@ def identify_all(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_
 
         it = tqdm(items, desc="identify", unit="traj")
     return [identify(t, p, virtual_plane_x, hit_plane_x, smoother) for t, p in it]
+
+
+def identify_dataset_true(ds, progress: bool = False) -> list[Identified]:
+    """:func:`predictor.identify.identify_true` on every trajectory of a simulated dataset
+    (:class:`predictor.data.Dataset`)."""
+    it = range(len(ds))
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="identify (true states)", unit="traj")
+    return [identify_true(ds[i].true_t, ds[i].true_pos, ds[i].events) for i in it]
 
 
 def _inliers(P: np.ndarray, k: float = 6.0) -> np.ndarray:
@@ -159,8 +170,15 @@ def fit_model(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_pla
               cfg: TrainConfig | None = None, smoother: SmootherConfig | None = None, progress: bool = True,
               meta: dict | None = None) -> tuple[PredictorModel, dict]:
     """Identify, train the three maps, and assemble the model; returns (model, report)."""
-    cfg = cfg or TrainConfig()
     ids_all = identify_all(trajectories, virtual_plane_x, hit_plane_x, smoother, progress)
+    return fit_identified(ids_all, virtual_plane_x, cfg, progress, meta)
+
+
+def fit_identified(ids_all: list[Identified], virtual_plane_x: float, cfg: TrainConfig | None = None,
+                   progress: bool = True, meta: dict | None = None) -> tuple[PredictorModel, dict]:
+    """Train the maps and assemble the model from identified trajectories (:func:`identify_all` or
+    :func:`predictor.identify.identify_true`); returns (model, report)."""
+    cfg = cfg or TrainConfig()
     ok = [r for r in ids_all if r.ok and np.all(np.isfinite(r.params))]
     if len(ok) < 20:
         reasons = sorted({r.reason for r in ids_all if not r.ok})

@@ -21,6 +21,14 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     assert f["n_used"] >= 30 and f["resid_before_mm"]["median"] < 5.0
     m = load_model(model)
     assert m.adaptive and -1.5 < m.fixed.before.p_x < -0.2 and 0.5 < m.fixed.eta_x < 1.0
+    assert 4.0 < m.ref_speed < 8.0  # median speed at the virtual plane [m/s] (the filter's drag reference)
+    assert main(["fit-predictor", "--data", str(data), "--out", str(tmp_path / "mt.npz"), "--epochs", "60",
+                 "--targets", "true", "--json"]) == 0
+    ft = json.loads(capsys.readouterr().out)
+    # from the true contact velocities, eta_z is the world table's normal restitution exactly (v_n+ = -e v_n-)
+    from pingpong_env.bounce import TABLE_REBOUND
+
+    assert ft["n_used"] >= 30 and abs(ft["fixed_params"]["eta_z"] + TABLE_REBOUND.restitution) < 1e-6
     assert main(["eval-predictor", "--data", str(data), "--model", str(model), "--plots", str(tmp_path / "p"), "--json"]) == 0
     e = json.loads(capsys.readouterr().out)
     for tab, kinds in (("table2", ("bounce", "hit")), ("table4", ("bounce",))):
@@ -45,3 +53,5 @@ def test_bad_arguments_name_the_range(tmp_path, capsys):
     bad.write_bytes(b"junk")
     assert main(["fit-predictor", "--data", str(bad), "--out", str(tmp_path / "m.npz"), "--json"]) == 2
     assert "not a readable dataset" in json.loads(capsys.readouterr().out)["error"]
+    assert main(["fit-predictor", "--data", str(bad), "--out", str(tmp_path / "m.npz"), "--targets", "x", "--json"]) == 2
+    assert "'smoother' or 'true'" in json.loads(capsys.readouterr().out)["error"]

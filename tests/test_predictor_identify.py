@@ -60,3 +60,27 @@ def test_flight_without_bounce_is_reported_not_identified():
     pos, _ = propagate(np.array([-1.5, 0, 0.3]), np.array([6.0, 0, 1.0]), TRUE.before, t)
     r = identify(t, pos, -0.3, 1.6)
     assert not r.ok and "bounce" in r.reason
+
+
+def test_identify_from_true_states_reproduces_an_independent_flight():
+    """identify_true on the true states of an independent drag + Magnus flight (solve_ivp): the identified
+    before-bounce flight launched at the virtual plane lands within 2 mm of the true bounce, and eta is the
+    true velocity ratio (20)."""
+    from predictor.identify import identify_true
+    from predictor_refsim import simulate
+
+    t, pos, vel, (tb, pb, vin, vout) = simulate(np.array([-1.6, 0.1, 0.25]), np.array([6.5, -0.3, 1.2]),
+                                                spin=(0.0, 15.0, 5.0), t_end=0.8)
+    iv = int(np.searchsorted(pos[:, 0], -0.3))
+    ih = int(np.searchsorted(np.where(t > tb, pos[:, 0], -9.0), 1.6))
+    ev = {"v_t": t[iv], "v_pos": pos[iv], "v_vel": vel[iv], "r_t": tb, "r_pos": pb, "r_vel_in": vin,
+          "r_vel_out": vout, "h_t": t[ih], "h_pos": pos[ih], "h_vel": vel[ih]}
+    r = identify_true(t, pos, ev)
+    assert r.ok, r.reason
+    fp = ModelParams.from_array(r.params).before
+    tc = float(collision_time(pos[iv, 2], vel[iv, 2], fp.p_z, fp.q_z))
+    pc, _ = propagate(pos[iv], vel[iv], fp, tc)
+    assert np.linalg.norm(pc[:2] - pb[:2]) < 0.002
+    assert abs(t[iv] + tc - tb) < 0.0005
+    np.testing.assert_allclose(r.params[6:8], [vout[0] / vin[0], vout[2] / vin[2]], rtol=1e-9)
+    assert -1.2 < r.params[0] < -0.5  # p_x ~ -k_d |v| (k_d ~ 0.13 1/m, |v| ~ 6 m/s)
