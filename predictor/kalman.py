@@ -45,7 +45,7 @@ class FilterConfig:
     gate_chi2: float = 25.0
     max_outliers: int = 4
     bounce_accel_psd: float = 50.0
-    z_accel_sigma: float = 0.0
+    z_accel_sigma: float = 0.2
     z_accel_psd: float = 0.01
     speed_drag: bool = True
 
@@ -53,13 +53,18 @@ class FilterConfig:
     # at which the parameters hold (the virtual-plane speed the maps were queried at, or the training median
     # for fixed parameters; :meth:`BallFilter.set_drag_ref`). Physically p ~ -k_d |v| (eqs 3-4, 8): the frames
     # before the virtual plane are faster than the v -> r segment the parameters were identified on, and a
-    # constant p there biases the velocity estimate at the plane (measured: ~12 mm of bounce-x error on
-    # noise-free frames). False: the paper's constant-p filter.
+    # constant p there biases the velocity estimate at the plane (a 7.5 m/s drag-only flight, noise-free frames:
+    # 11 -> 1 mm/s). Measured bounce x at the virtual plane, 200 paper serves: fixed 23.4 -> 20.9 mm, adaptive
+    # 20.1 -> 20.0 mm; spin-free serves: fixed 13.2 -> 9.2 mm. False: the paper's constant-p filter.
 
     # z_accel_sigma [m/s^2] > 0 turns on an extension beyond the paper: the z axis carries a third state, a
     # constant offset b of q_z (unmodelled vertical acceleration, mostly Magnus from unknown spin), with prior
-    # spread z_accel_sigma and random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. With the
-    # default 0 the offset stays exactly 0 and the filter is the paper's (21)-(23).
+    # spread z_accel_sigma and random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. With 0 the
+    # offset stays exactly 0 and the filter is the paper's (21)-(23). Default 0.2: the Magnus acceleration
+    # k_m |w||v| of a 0-20 rad/s serve is up to ~1 m/s^2 and the identified q_z of paper serves spreads by
+    # ~0.3 m/s^2, none of it predictable from the state at the virtual plane (the maps cannot learn it);
+    # measured at the virtual plane (200 paper serves, seed 12345): adaptive bounce x 19.95 -> 18.77 mm, real
+    # MPI balls 200 ms ahead 25.9 -> 23.2 mm; on spin-free serves it costs 8.9 -> 10.0 mm.
 
     def __post_init__(self) -> None:
         for name in ("z_accel_sigma", "z_accel_psd"):
