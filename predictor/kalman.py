@@ -18,6 +18,11 @@ Bounce handling: when the prior estimate reaches the table (eq 24) before the ne
 point lies over the table, the filter weighs the "bounced" hypothesis (flight to t_col, rebound (20), flight
 with the after-bounce parameters) against the "not bounced" one by the frame's innovation and keeps the
 better; after a bounce it uses (p_x2, p_z2, q_z2).
+
+Two defaults go beyond the paper's filter, both measured at the virtual plane (see :class:`FilterConfig`):
+before the bounce p_x, p_z scale with the estimated speed (``speed_drag``), and z carries a q_z offset
+state for the unmodelled Magnus acceleration (``z_accel_sigma``). ``FilterConfig(speed_drag=False,
+z_accel_sigma=0)`` is the paper's (21)-(23).
 """
 
 from __future__ import annotations

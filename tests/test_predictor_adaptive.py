@@ -32,6 +32,20 @@ def test_adaptive_beats_fixed_on_held_out_serves(held_out):
     assert err["adaptive"][1].sum() < err["fixed"][1].sum()
 
 
+def test_default_filter_beats_the_papers_filter_at_the_virtual_plane(held_out):
+    """The two filter extensions (speed-scaled drag, q_z offset state) lower the bounce-x error of the
+    prediction at the virtual plane on held-out world serves, for both model predictors."""
+    a = held_out.arrays
+    fr = trajectories_from_dataset(held_out)
+    paper = {"speed_drag": False, "z_accel_sigma": 0.0}
+    for m in ("fixed", "adaptive"):
+        ex = {}
+        for name, fc in (("paper", paper), ("default", {})):
+            e = errors_at(lambda: make_predictor(m, filter=dict(fc)), fr, a["v_t"], a["r_pos"])
+            ex[name] = np.nanmean(np.abs(e["bounce"][:, 0]))
+        assert ex["default"] < ex["paper"], (m, ex)
+
+
 def test_batch_prediction_equals_the_single_state_path():
     model = load_model()
     rng = np.random.default_rng(0)
