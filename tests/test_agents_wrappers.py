@@ -37,3 +37,28 @@ def test_bad_wrapper_specs_are_named():
         parse_wrapper_spec([{"agents.wrappers.LandingShaping": [1, 2]}])
     with pytest.raises(ValueError, match="scale_m must be in"):
         apply_wrappers(gym.make(ENV_ID), {"agents.wrappers.LandingShaping": {"scale_m": 0.0}})
+
+
+def test_residual_scripted_with_zero_action_is_the_scripted_controller():
+    import warnings
+
+    import pingpong_env  # noqa: F401
+    from pingpong_env.scripted import ScriptedController
+
+    from agents.wrappers import ResidualScripted
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        plain = gym.make("PingPong-v0")
+        ctl = ScriptedController(plain)
+        wrapped = ResidualScripted(gym.make("PingPong-v0"), scale=0.3)
+        for seed in (0, 1, 2):
+            o, _ = plain.reset(seed=seed)
+            *_, info_a = plain.step(ctl.act(o))
+            o2, _ = wrapped.reset(seed=seed)
+            *_, info_b = wrapped.step(np.zeros(6, np.float32))
+            assert info_b["outcome"] == info_a["outcome"]
+            assert info_b["landing_error_m"] == info_a["landing_error_m"] or (
+                math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"]))
+        with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
+            ResidualScripted(gym.make("PingPong-v0"), scale=0.0)
