@@ -7,6 +7,8 @@
   CPU second of this process, less sensitive to other load on the machine);
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2``: SubprocVecEnv with 1 and 2 workers
   (one process per worker), fixed seeded random actions, and the ratio;
+- ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
+  processes against one (on shared virtual machines this is often well below 2);
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
   the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
 """
@@ -70,6 +72,30 @@ def vec_throughput(n_workers: int, episodes_per_worker: int, env_id: str = "Ping
     return n_workers * episodes_per_worker / dt
 
 
+def _busy(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def cpu_parallel_speedup(n: int = 5_000_000) -> float:
+    """Wall time of two busy loops in a row over the same two in two processes (fork)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    with ctx.Pool(2) as pool:
+        pool.map(_busy, [1000, 1000])  # start the workers before timing
+        t0 = time.perf_counter()
+        _busy(n)
+        _busy(n)
+        serial = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        pool.map(_busy, [n, n], chunksize=1)
+        parallel = time.perf_counter() - t0
+    return serial / parallel
+
+
 def bench(quick: bool = False) -> dict[str, float]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -84,6 +110,7 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["vec_episodes_per_s_1"] = v1
         out["vec_episodes_per_s_2"] = v2
         out["vec_speedup_2"] = v2 / v1
+        out["cpu_parallel_speedup_2"] = cpu_parallel_speedup()
         for serve in ("paper", "mixed"):
             out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
             out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]
