@@ -5,7 +5,7 @@
 - ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
   ``PingPong-v0`` on ``paper`` serves with the scripted controller (``stroke_episodes_per_cpu_s``: the same per
   CPU second of this process, less sensitive to other load on the machine);
-- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2``: SubprocVecEnv with 1 and 2 workers
+- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2``: best of 3 interleaved rounds of SubprocVecEnv with 1 and 2 workers
   (one process per worker), fixed seeded random actions, and the ratio;
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
   processes against one (on shared virtual machines this is often well below 2);
@@ -104,13 +104,18 @@ def bench(quick: bool = False) -> dict[str, float]:
         _, eps, eps_cpu = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
-        n_vec = 30 if quick else 100
-        v1 = vec_throughput(1, n_vec)
-        v2 = vec_throughput(2, n_vec)
+        # Best of interleaved rounds: on a shared machine the other load only ever slows a round down.
+        n_vec, rounds = (30, 1) if quick else (100, 3)
+        v1s, v2s, cpus = [], [], []
+        for _ in range(rounds):
+            v1s.append(vec_throughput(1, n_vec))
+            v2s.append(vec_throughput(2, n_vec))
+            cpus.append(cpu_parallel_speedup())
+        v1, v2 = max(v1s), max(v2s)
         out["vec_episodes_per_s_1"] = v1
         out["vec_episodes_per_s_2"] = v2
         out["vec_speedup_2"] = v2 / v1
-        out["cpu_parallel_speedup_2"] = cpu_parallel_speedup()
+        out["cpu_parallel_speedup_2"] = max(cpus)
         for serve in ("paper", "mixed"):
             out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
             out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]
