@@ -2,8 +2,9 @@
 
 Every layer contributes its subcommands through a module with a ``register(add)`` function, where
 ``add(name, func, help)`` returns the subcommand's :class:`argparse.ArgumentParser` (``--json`` already added)
-and ``func(args) -> CommandResult``. The result's ``data`` is printed as one JSON object with ``--json``; its
-``text`` is printed for people otherwise. A :class:`ValueError` (bad input) becomes ``error: ...`` on stderr
+and ``func(args)`` returns a ``(data, text)`` tuple (so the lower layers need not import this module) or a
+:class:`CommandResult`. ``data`` is printed as one JSON object with ``--json``; ``text`` is printed for people
+otherwise. A :class:`ValueError` (bad input) becomes ``error: ...`` on stderr
 (or ``{"error": ...}`` with ``--json``) and exit status 2.
 """
 
@@ -71,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        result: CommandResult = args.func(args)
+        result = args.func(args)
+        if isinstance(result, tuple):
+            result = CommandResult(*result)
     except (ValueError, FileNotFoundError) as exc:
         msg = str(exc) if isinstance(exc, ValueError) else f"file not found: {exc.filename or exc}"
         if getattr(args, "json", False):

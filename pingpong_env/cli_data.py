@@ -15,7 +15,6 @@ EVAL_SEED = 12345
 
 
 def _collect(args: argparse.Namespace):
-    from agents.cli import CommandResult
 
     from pingpong_env.dataset import collect, save_dataset
     from pingpong_env.serves import PRESETS
@@ -37,7 +36,7 @@ def _collect(args: argparse.Namespace):
     data = {"out": str(args.out), "n": len(ds), "serve": args.serve, "seed": args.seed, "frames": int(len(a["frame_t"])),
             "with_bounce": int(np.isfinite(a["r_t"]).sum()), "with_hit": int(np.isfinite(a["h_t"]).sum()),
             "acceptance_rate": ds.meta["acceptance_rate"]}
-    return CommandResult(data=data, text=f"wrote {args.out}: {data['n']} serves ({args.serve}, seed {args.seed}), "
+    return data, (f"wrote {args.out}: {data['n']} serves ({args.serve}, seed {args.seed}), "
                                           f"{data['frames']} camera frames, {data['with_hit']} reach the hit plane")
 
 
@@ -173,7 +172,6 @@ def _plots(folder: Path, raw: dict, ds, model, hpx: float) -> None:
 
 
 def _eval(args: argparse.Namespace):
-    from agents.cli import CommandResult
 
     from predictor.model import load_model
 
@@ -205,7 +203,7 @@ def _eval(args: argparse.Namespace):
         r = out["real"][m]
         lines.append(f"  {m:9s} 100 ms: {r['100ms']['mean_mm'][0]:7.2f} {r['100ms']['mean_mm'][1]:7.2f}   "
                      f"200 ms: {r['200ms']['mean_mm'][0]:7.2f} {r['200ms']['mean_mm'][1]:7.2f}")
-    return CommandResult(data=out, text="\n".join(lines))
+    return out, "\n".join(lines)
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:

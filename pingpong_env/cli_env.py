@@ -29,7 +29,6 @@ def _load_sb3(path: Path):
 
 
 def _render(args: argparse.Namespace):
-    from agents.cli import CommandResult
     import gymnasium as gym
     import imageio
 
@@ -80,7 +79,7 @@ def _render(args: argparse.Namespace):
         imageio.mimsave(out, frames, fps=args.fps)
     data = {"path": str(out), "frames": len(frames), "episodes": outcomes}
     text = f"wrote {out} ({len(frames)} frames): " + ", ".join(o["outcome"] for o in outcomes)
-    return CommandResult(data=data, text=text)
+    return data, text
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:

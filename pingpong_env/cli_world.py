@@ -10,7 +10,6 @@ import numpy as np
 
 
 def _simulate(args: argparse.Namespace):
-    from agents.cli import CommandResult
     from pingpong_env.camera import Camera, CameraConfig
     from pingpong_env.serves import PRESETS, Serve, ServeSampler
     from pingpong_env.world import BallWorld, WorldConfig
@@ -65,7 +64,7 @@ def _simulate(args: argparse.Namespace):
         plot_trajectory(traj, frames, args.plot)
         data["plot"] = args.plot
         lines.append(f"plot written to {args.plot}")
-    return CommandResult(data=data, text="\n".join(lines))
+    return data, "\n".join(lines)
 
 
 def plot_trajectory(traj, frames, path: str) -> None:

@@ -53,7 +53,6 @@ def prediction_to_dict(pr, method: str) -> dict[str, Any]:
 
 
 def _predict(args: argparse.Namespace):
-    from agents.cli import CommandResult
 
     from . import METHODS, make_predictor
 
@@ -88,7 +87,7 @@ def _predict(args: argparse.Namespace):
                      f"vel=({h.vel[0]:.3f}, {h.vel[1]:.3f}, {h.vel[2]:.3f}) m/s")
         if pr.reason:
             lines.append(pr.reason)
-    return CommandResult(data=data, text="\n".join(lines))
+    return data, "\n".join(lines)
 
 
 def trajectories_from_dataset(ds) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -97,7 +96,6 @@ def trajectories_from_dataset(ds) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def _fit(args: argparse.Namespace):
-    from agents.cli import CommandResult
 
     from . import DEFAULT_HIT_PLANE_X, VIRTUAL_PLANE_X
     from .train import TrainConfig, fit_identified, fit_model, identify_dataset_true
@@ -129,7 +127,7 @@ def _fit(args: argparse.Namespace):
         text.append(f"map {name}: val rmse {np.round(s['val_rmse'], 4).tolist()} (target std "
                     f"{np.round(s['target_std'], 4).tolist()}), best epoch {s['best_epoch']}")
     text.append(f"wrote {args.out}")
-    return CommandResult(data=report, text="\n".join(text))
+    return report, "\n".join(text)
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
