@@ -84,14 +84,19 @@ class FilterConfig:
             raise ValueError(f"FilterConfig.max_outliers must be >= 1, got {self.max_outliers!r}")
 
 
+def _transition(p: float, dt: float) -> tuple[float, float, float]:
+    """Coefficients of (9)-(12) over dt: e = e^{p dt} (18), phi = (e - 1)/p, psi = (phi - dt)/p, so that
+    s' = s + phi v + psi q and v' = e v + phi q (the drag-free limits as p -> 0)."""
+    if abs(p) < 1e-9:
+        return 1.0, dt, 0.5 * dt * dt
+    e = math.exp(p * dt)
+    phi = (e - 1.0) / p
+    return e, phi, (phi - dt) / p
+
+
 def _axis_predict(s, v, P00, P01, P11, p, q, dt, qa):
     """One axis of (21)-(22) over dt, plus process noise of white acceleration qa. Returns s, v, P00, P01, P11."""
-    if abs(p) < 1e-9:
-        e, phi, psi = 1.0, dt, 0.5 * dt * dt
-    else:
-        e = math.exp(p * dt)
-        phi = (e - 1.0) / p
-        psi = (phi - dt) / p
+    e, phi, psi = _transition(p, dt)
     s2 = s + phi * v + q * psi
     v2 = e * v + q * phi
     # P <- F P F^T + Q, F = [[1, phi], [0, e]]
@@ -105,12 +110,7 @@ def _axis_predict(s, v, P00, P01, P11, p, q, dt, qa):
 def _z_predict(s, v, b, P, p, q, dt, qa, qb):
     """The z axis with the offset state b: (s, v, b) over dt, F = [[1, phi, psi], [0, e, phi], [0, 0, 1]].
     P is [P00, P01, P02, P11, P12, P22]. Returns s, v, P (b is constant)."""
-    if abs(p) < 1e-9:
-        e, phi, psi = 1.0, dt, 0.5 * dt * dt
-    else:
-        e = math.exp(p * dt)
-        phi = (e - 1.0) / p
-        psi = (phi - dt) / p
+    e, phi, psi = _transition(p, dt)
     a, c01, c02, d, f, g = P
     r00 = a + phi * c01 + psi * c02
     r01 = c01 + phi * d + psi * f
