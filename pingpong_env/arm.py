@@ -43,7 +43,7 @@ class ArmConfig:
     urdf: path of the URDF (default: the packaged KR 6 class arm on a rail).
     """
 
-    base_pos: tuple[float, float, float] = (2.30, 0.0, -0.20)
+    base_pos: tuple[float, float, float] = (2.40, 0.0, -0.30)
     base_yaw: float = float(np.pi)
     ready_pos: tuple[float, float, float] = (1.65, 0.0, 0.15)
     ready_pitch: float = float(np.radians(20.0))
