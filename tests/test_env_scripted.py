@@ -6,6 +6,7 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import pingpong_env  # noqa: F401
 from pingpong_env.scripted import ScriptedController
@@ -14,8 +15,9 @@ from pingpong_env.task import TaskConfig
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
-def test_scripted_controller_returns_most_paper_serves_with_true_state():
-    env = gym.make("PingPongOracle-v0", serve="paper")
+@pytest.mark.parametrize("env_id", ["PingPongOracle-v0", "PingPong-v0"])  # true state; adaptive predictor
+def test_scripted_controller_returns_most_paper_serves(env_id):
+    env = gym.make(env_id, serve="paper")
     ctl = ScriptedController(env)
     outcomes = []
     for seed in range(100):
