@@ -116,18 +116,25 @@ _SHAPES: dict[str, tuple[str, ...]] = {
 }
 
 
-def load_dataset(path: str | Path) -> Dataset:
-    """Load a dataset file; ValueError (naming the problem) for another format/version or wrong shapes."""
-    path = Path(path)
+def open_npz(path: Path, what: str, fmt: str):
+    """Open the .npz archive at ``path`` (no pickles): FileNotFoundError if missing, ValueError naming ``what``
+    and the expected format ``fmt`` if it is not a readable .npz archive."""
     if not path.exists():
-        raise FileNotFoundError(2, "dataset not found", str(path))
+        raise FileNotFoundError(2, f"{what} not found", str(path))
     try:
         z = np.load(path, allow_pickle=False)
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise ValueError(f"{path}: not a readable dataset file (expected a {DATASET_FORMAT} .npz): {exc}") from exc
+        raise ValueError(f"{path}: not a readable {what} file (expected a {fmt} .npz): {exc}") from exc
+    if not hasattr(z, "files"):
+        raise ValueError(f"{path}: not a {what} (.npz archive expected, got a plain array)")
+    return z
+
+
+def load_dataset(path: str | Path) -> Dataset:
+    """Load a dataset file; ValueError (naming the problem) for another format/version or wrong shapes."""
+    path = Path(path)
+    z = open_npz(path, "dataset", DATASET_FORMAT)
     with z:
-        if not hasattr(z, "files"):
-            raise ValueError(f"{path}: not a dataset (.npz archive expected)")
         for k in ("format", "version", "meta"):
             if k not in z.files:
                 raise ValueError(f"{path}: not a {DATASET_FORMAT} file: missing entry {k!r}")

@@ -13,13 +13,13 @@ predictor never needs torch at run time.
 from __future__ import annotations
 
 import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .data import open_npz
 from .flight import PAPER_TABLE1, ModelParams
 
 MODEL_FORMAT = "pingpong-predictor-model"
@@ -184,15 +184,8 @@ def load_model(path: str | Path | None = None) -> PredictorModel:
     different format or version, or arrays of the wrong shape.
     """
     path = DEFAULT_MODEL_PATH if path is None else Path(path)
-    if not path.exists():
-        raise FileNotFoundError(2, "predictor model not found", str(path))
-    try:
-        z = np.load(path, allow_pickle=False)
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise ValueError(f"{path}: not a readable predictor model file (expected a {MODEL_FORMAT} .npz): {exc}") from exc
+    z = open_npz(path, "predictor model", MODEL_FORMAT)
     with z:
-        if not hasattr(z, "files"):
-            raise ValueError(f"{path}: not a predictor model (.npz archive expected, got a plain array)")
         fmt = str(_need(z, "format", path))
         if fmt != MODEL_FORMAT:
             raise ValueError(f"{path}: format {fmt!r} is not {MODEL_FORMAT!r}")
