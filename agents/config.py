@@ -137,18 +137,24 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
     return out
 
 
+def read_yaml_mapping(path: Path, what: str, expected: str = "a mapping") -> dict[str, Any]:
+    """The YAML mapping in ``path``; ValueError naming ``what`` if missing, not YAML, or not a mapping."""
+    if not path.is_file():
+        raise ValueError(f"{what} {path} does not exist")
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{what} {path} is not valid YAML: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{what} {path}: expected {expected}")
+    return doc
+
+
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The validated hyperparameters for ``env_id`` from ``path`` (default ``agents/configs/<algo>.yaml``)."""
     algo_class(algo)  # unknown algorithm -> ValueError first
     path = Path(path) if path is not None else CONFIG_DIR / f"{algo.lower()}.yaml"
-    if not path.is_file():
-        raise ValueError(f"hyperparameter file {path} does not exist")
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"hyperparameter file {path} is not valid YAML: {exc}") from None
-    if not isinstance(doc, dict):
-        raise ValueError(f"hyperparameter file {path}: expected one mapping per environment id at the top level")
+    doc = read_yaml_mapping(path, "hyperparameter file", "one mapping per environment id at the top level")
     if env_id not in doc:
         raise ValueError(f"hyperparameter file {path}: missing key {env_id!r} (the env id); "
                          f"present: {', '.join(map(str, doc))}")

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.config import TrainConfig, algo_class
+from agents.config import TrainConfig, algo_class, read_yaml_mapping
 from agents.evaluation import run_episodes
 from agents.models import ModelPolicy, load_model
 
@@ -492,13 +492,7 @@ def load_run_config(run_dir: str | Path) -> TrainConfig:
     path = run_dir / "config.yaml"
     if not path.is_file():
         raise ValueError(f"{run_dir} is not a run folder (no config.yaml)")
-    try:
-        d = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"run config {path} is not valid YAML: {exc}") from None
-    if not isinstance(d, dict):
-        raise ValueError(f"run config {path}: expected a mapping")
-    return TrainConfig.from_dict(d)
+    return TrainConfig.from_dict(read_yaml_mapping(path, "run config"))
 
 
 def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, overwrite: bool = False,
