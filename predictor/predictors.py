@@ -59,6 +59,22 @@ def _check_frame(t: float, xyz, last_t: float | None) -> tuple[float, tuple[floa
     return t, (x, y, z)
 
 
+class _FrameInput:
+    """The frame bookkeeping every predictor shares: validation, strictly increasing time, dropped frames."""
+
+    def _reset_frames(self) -> None:
+        self._last_t: float | None = None
+        self.n_dropped = 0
+
+    def _accept(self, t: float, xyz) -> tuple[float, tuple[float, float, float] | None]:
+        """(t, xyz), or (t, None) for a dropped frame (counted); ValueError for bad time or shape."""
+        t, z = _check_frame(t, xyz, self._last_t)
+        self._last_t = t
+        if z is None:
+            self.n_dropped += 1
+        return t, z
+
+
 def _prop(pos, vel, fp: tuple[float, float, float], t: float):
     """Scalar closed-form flight (9)-(12) over t [s]; pos, vel are 3-sequences."""
     px, pz, qz = fp
@@ -143,7 +159,7 @@ class AdaptConfig:
             raise ValueError(f"AdaptConfig.tol must be > 0, got {self.tol!r}")
 
 
-class ModelPredictor:
+class ModelPredictor(_FrameInput):
     """The paper's predictor (adaptive) or its fixed-parameter variant, one ball at a time."""
 
     def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = 1.6,
@@ -181,8 +197,7 @@ class ModelPredictor:
         self.filter.set_params(self.model.fixed)
         self.filter.set_drag_ref(self.model.ref_speed)
         self.filter.reset()
-        self._last_t: float | None = None
-        self.n_dropped = 0
+        self._reset_frames()
         self.n_adapt_iters = 0
 
     @property
@@ -191,10 +206,8 @@ class ModelPredictor:
 
     def update(self, t: float, xyz) -> None:
         """Feed one frame (t [s] strictly increasing, xyz [m]; NaN/inf -> dropped frame)."""
-        t, z = _check_frame(t, xyz, self._last_t)
-        self._last_t = t
+        t, z = self._accept(t, xyz)
         if z is None:
-            self.n_dropped += 1
             return
         accepted = self.filter.update(t, z)
         if accepted and self.adaptive and self.filter.n_frames >= self.min_frames:
@@ -304,7 +317,7 @@ class PolyConfig:
             raise ValueError(f"PolyConfig.step must be in (0, 0.01] s, got {self.step}")
 
 
-class PolyPredictor:
+class PolyPredictor(_FrameInput):
     """The baseline [14]: polynomial state fit + quadratic-drag discrete model with linear rebound."""
 
     def __init__(self, model: PredictorModel, hit_plane_x: float = 1.6, config: PolyConfig | None = None,
@@ -325,15 +338,12 @@ class PolyPredictor:
         self._p: list[tuple[float, float, float]] = []
         self._seg0 = 0  # index of the first frame of the current segment (after a detected bounce)
         self.bounced = False
-        self._last_t: float | None = None
-        self.n_dropped = 0
+        self._reset_frames()
         self.n_outliers = 0
 
     def update(self, t: float, xyz) -> None:
-        t, z = _check_frame(t, xyz, self._last_t)
-        self._last_t = t
+        t, z = self._accept(t, xyz)
         if z is None:
-            self.n_dropped += 1
             return
         self._t.append(t)
         self._p.append(z)
