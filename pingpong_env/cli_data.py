@@ -9,6 +9,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from predictor.interface import DEFAULT_HIT_PLANE_X
+
 METHODS = ("poly", "fixed", "adaptive")
 EVAL_N = 200  # serves per simulated set when no --data is given
 EVAL_SEED = 12345
@@ -65,7 +67,7 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dic
 
     from predictor.flight import ModelParams
 
-    hpx = float(table4_ds.meta.get("hit_plane_x", 1.6))
+    hpx = float(table4_ds.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
     out: dict[str, Any] = {"table2": {}, "table4": {}}
     raw: dict[str, Any] = {"table2": {}, "table4": {}}
     # Table 2: fixed parameters optimised to this trajectory set (identified on it), for both [14] and ours
@@ -93,7 +95,7 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dic
     return out
 
 
-def evaluate_real(model, hit_plane_x: float = 1.6) -> tuple[dict[str, Any], dict[str, Any]]:
+def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> tuple[dict[str, Any], dict[str, Any]]:
     """Bounce-point errors on the real MPI balls, predicting 100 ms and 200 ms before the observed bounce
     (the bounce time and point are read off the recording by :func:`predictor.evaluate.real_bounce`).
     Returns ({METHOD: {"100ms": stats, "200ms": stats}}, info)."""
@@ -185,7 +187,7 @@ def _eval(args: argparse.Namespace):
         t4 = collect(args.n, "paper", EVAL_SEED)
         t2 = t4
     out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None)
-    out["real"], out["real_info"] = evaluate_real(model, float(t4.meta.get("hit_plane_x", 1.6)))
+    out["real"], out["real_info"] = evaluate_real(model, float(t4.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X)))
     lines = []
     for tab in ("table2", "table4"):
         lines.append(f"{tab} ({out[tab + '_info']['n_serves']} serves)        bounce x/y mean (sd) [mm]"

@@ -43,9 +43,9 @@ from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
 from pingpong_env.world import BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
+from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
-DEFAULT_HIT_PLANE_X = 1.6  # same as predictor.DEFAULT_HIT_PLANE_X (kept here so the task needs no predictor)
 DEFAULT_DECISION_X = -0.3  # the paper's virtual plane, predictor.VIRTUAL_PLANE_X
 
 

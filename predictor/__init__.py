@@ -15,10 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from .flight import BALL_RADIUS, FlightParams, ModelParams
-from .interface import BouncePrediction, HitPrediction, Prediction, TrajectoryPredictor
+from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction, TrajectoryPredictor
 
-# Hit plane: where the robot hits the ball, 0.23 m behind the robot's end line x = +1.37 [m].
-DEFAULT_HIT_PLANE_X = 1.6
 # Virtual plane (section 2.2): the measurement plane where the parameters are identified and the maps queried,
 # on the opponent's half before the net [m]. The model file records the plane it was trained for.
 VIRTUAL_PLANE_X = -0.3

@@ -21,6 +21,7 @@ from .flight import (
     over_table,
     propagate,
 )
+from .interface import DEFAULT_HIT_PLANE_X
 from .model import PredictorModel, stack_maps
 
 
@@ -51,7 +52,7 @@ def _params_array(params, n: int) -> np.ndarray:
     return p
 
 
-def predict_batch(pos, vel, params: ModelParams | np.ndarray, hit_plane_x: float = 1.6,
+def predict_batch(pos, vel, params: ModelParams | np.ndarray, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
                   bounced: np.ndarray | None = None) -> BatchPrediction:
     """Bounce and hit-plane prediction for N states; ``bounced`` (N,) marks states already after the bounce."""
     pos = np.asarray(pos, dtype=float)

@@ -13,6 +13,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+# Hit plane: where the robot hits the ball, x = 1.5 m, 0.13 m behind the robot's end line x = +1.37 [m]
+# (measured: the scripted stroke returns more paper serves here than at 1.6 m, where more balls have dropped
+# below table height and clip the end edge on the way back).
+DEFAULT_HIT_PLANE_X = 1.5
+
 
 @dataclass(frozen=True)
 class BouncePrediction:

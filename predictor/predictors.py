@@ -29,7 +29,7 @@ from .flight import (
     ModelParams,
     collision_time_scalar,
 )
-from .interface import BouncePrediction, HitPrediction, Prediction
+from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
 from .kalman import BallFilter, FilterConfig
 from .model import PredictorModel, stack_maps
 
@@ -162,7 +162,7 @@ class AdaptConfig:
 class ModelPredictor(_FrameInput):
     """The paper's predictor (adaptive) or its fixed-parameter variant, one ball at a time."""
 
-    def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = 1.6,
+    def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
                  filter_config: FilterConfig | None = None, adapt_config: AdaptConfig | None = None,
                  min_frames: int = 5) -> None:
         if adaptive and not model.adaptive:
@@ -320,7 +320,7 @@ class PolyConfig:
 class PolyPredictor(_FrameInput):
     """The baseline [14]: polynomial state fit + quadratic-drag discrete model with linear rebound."""
 
-    def __init__(self, model: PredictorModel, hit_plane_x: float = 1.6, config: PolyConfig | None = None,
+    def __init__(self, model: PredictorModel, hit_plane_x: float = DEFAULT_HIT_PLANE_X, config: PolyConfig | None = None,
                  min_frames: int = 5) -> None:
         hit_plane_x = float(hit_plane_x)
         if not (math.isfinite(hit_plane_x) and 0.0 < hit_plane_x <= 4.0):
