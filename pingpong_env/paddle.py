@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pingpong_env.bounce import SHELL_INERTIA, ReboundParams, rebound, surface_point_velocity
+from pingpong_env.world import ContactEvent
 
 
 @dataclass(frozen=True)
@@ -64,21 +65,6 @@ class PaddleConfig:
 
     def rebound_params(self, normal_speed: float) -> ReboundParams:
         return ReboundParams(restitution=self.restitution(normal_speed), friction=self.friction, inertia=SHELL_INERTIA)
-
-
-@dataclass(frozen=True)
-class PaddleContact:
-    """One ball-paddle impact: time [s], ball centre [m], velocities [m/s], spins [rad/s], face normal, side."""
-
-    t: float
-    pos: np.ndarray
-    vel_in: np.ndarray
-    vel_out: np.ndarray
-    spin_in: np.ndarray
-    spin_out: np.ndarray
-    normal: np.ndarray
-    paddle_vel: np.ndarray
-    face: int  # +1 front face (normal side), -1 back face
 
 
 def swept_contact(
@@ -138,8 +124,9 @@ def apply_contact(
     config: PaddleConfig,
     ball_radius: float,
     gravity: float = 9.81,
-) -> tuple[PaddleContact, np.ndarray, np.ndarray, np.ndarray]:
-    """Rebound the ball at fraction s of the step; return the contact and the ball's (pos, vel, spin) at step end.
+) -> tuple[ContactEvent, np.ndarray, np.ndarray, np.ndarray]:
+    """Rebound the ball at fraction s of the step; return the contact (a ``paddle`` ContactEvent, ``point`` on the
+    face, ``normal`` the face normal) and the ball's (pos, vel, spin) at step end.
 
     c_s, R_s: paddle centre and rotation at the contact; v_lin, w_ang: paddle centre velocity and angular
     velocity. The ball then flies ballistically (gravity only) for the remaining (1 - s) dt.
@@ -159,8 +146,6 @@ def apply_contact(
     g = np.array([0.0, 0.0, -gravity])
     p_end = pc + v_out * rest + 0.5 * g * rest * rest
     v_end = v_out + g * rest
-    contact = PaddleContact(
-        t=t0 + s * dt, pos=pc, vel_in=vc, vel_out=v_out, spin_in=np.asarray(spin, float).copy(), spin_out=w_out,
-        normal=n, paddle_vel=u, face=face,
-    )
+    contact = ContactEvent("paddle", t0 + s * dt, pc, vc, v_out, np.asarray(spin, float).copy(), w_out,
+                           point=point, normal=n)
     return contact, p_end, v_end, w_out

@@ -336,13 +336,10 @@ class HittingTask:
             s, face = res
             c_s = c0 + s * (c1 - c0)
             R_s = R0 if s < 0.5 else R1
-            contact, p_end, v_end, w_end = apply_contact(
+            ev, p_end, v_end, w_end = apply_contact(
                 s, face, tn - h, h, before.pos, before.vel, after.pos, after.vel, after.spin,
                 c_s, R_s, v0 + s * (v1 - v0), w0_ + s * (w1_ - w0_), pc, BALL_RADIUS, cfg.world.aero.g_eff,
             )
-            ev = ContactEvent("paddle", contact.t, contact.pos, contact.vel_in, contact.vel_out,
-                              contact.spin_in, contact.spin_out, point=contact.pos - BALL_RADIUS * contact.normal,
-                              normal=contact.normal)
             st["hit"] = ev
             st["closest"] = 0.0
             return BallState(p_end, v_end, w_end), ev
