@@ -51,10 +51,11 @@ def _similar_subset(ds, frac: float = 0.3) -> np.ndarray:
     return np.argsort(d)[: max(10, int(frac * len(d)))]
 
 
-def _method_factory(method: str, model, hit_plane_x: float):
+def _method_factory(method: str, model, hit_plane_x: float, filter_preset: str = "default"):
     from predictor import make_predictor
 
-    return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model)
+    kw = {"filter": filter_preset} if method != "poly" else {}
+    return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model, **kw)
 
 
 def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dict[str, Any]:
@@ -97,7 +98,8 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dic
 
 def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> tuple[dict[str, Any], dict[str, Any]]:
     """Bounce-point errors on the real MPI balls, predicting 100 ms and 200 ms before the observed bounce
-    (the bounce time and point are read off the recording by :func:`predictor.evaluate.real_bounce`).
+    (the bounce time and point are read off the recording by :func:`predictor.evaluate.real_bounce`), with the
+    ``spin`` filter preset (the launcher's balls spin; :data:`predictor.kalman.FILTER_PRESETS`).
     Returns ({METHOD: {"100ms": stats, "200ms": stats}}, info)."""
     from predictor.evaluate import errors_at, real_bounce, stats
 
@@ -118,9 +120,9 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> tuple[dict
     for m in METHODS:
         out[m] = {}
         for lead in (0.1, 0.2):
-            e = errors_at(_method_factory(m, model, hit_plane_x), frames, tb - lead, pb)
+            e = errors_at(_method_factory(m, model, hit_plane_x, "spin"), frames, tb - lead, pb)
             out[m][f"{int(round(lead * 1000))}ms"] = stats(e["bounce"])
-    return out, {"n_balls": len(frames), "n_total": len(balls), "leads_s": [0.1, 0.2]}
+    return out, {"n_balls": len(frames), "n_total": len(balls), "leads_s": [0.1, 0.2], "filter": "spin"}
 
 
 def _plots(folder: Path, raw: dict, ds, model, hpx: float) -> None:

@@ -13,7 +13,12 @@ presets) and, for the spin presets, solves the elevation within the given range 
 preset keeps its uniformly drawn elevation). Launch from 5-30 cm behind the opponent's end line, 10-45 cm
 above the table, |y| <= 0.35.
 
-- ``paper``: speed 4.37-8.32, elevation 3.24-20.92 (the paper's ranges, drawn uniformly), spin 0-20, random axis.
+- ``paper``: speed 4.37-8.32, elevation 3.24-20.92 (the paper's ranges, drawn uniformly), no spin: a launcher
+  set to no spin (the MPI launcher records such a set). The paper learns its parameters from the ball's
+  velocity alone because "the spinning velocity is hardly perceptible" (section 4), which holds only if the
+  serves' spin is small or fixed by their velocity; random spin is not predictable from the state at the
+  virtual plane (``paper_spin`` measures what it costs).
+- ``paper_spin``: ``paper`` with a random spin of 0-20 rad/s about a uniformly random axis.
 - ``topspin``: speed 4-9, topspin 100-600, elevation solved in -10..40.
 - ``backspin``: speed 3.5-7, backspin 50-300, elevation solved in -15..30. (With the constant C_L = 1.47 lift,
   600 rad/s of backspin at 5 m/s lifts the ball with 2.5 g and it never comes down on the table.)
@@ -90,7 +95,8 @@ class ServePreset:
 
 
 PRESET_TABLE: dict[str, ServePreset] = {
-    "paper": ServePreset((4.37, 8.32), (3.24, 20.92), (0.0, 20.0), "random"),
+    "paper": ServePreset((4.37, 8.32), (3.24, 20.92), (0.0, 0.0), "random"),
+    "paper_spin": ServePreset((4.37, 8.32), (3.24, 20.92), (0.0, 20.0), "random"),
     "topspin": ServePreset((4.0, 9.0), (-10.0, 40.0), (100.0, 600.0), "top", aim_elevation=True),
     "backspin": ServePreset((3.5, 7.0), (-15.0, 30.0), (50.0, 300.0), "back", aim_elevation=True),
     "sidespin": ServePreset((5.0, 8.0), (-10.0, 35.0), (100.0, 600.0), "side", aim_elevation=True),

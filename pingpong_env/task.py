@@ -6,8 +6,8 @@ One episode (:class:`HittingTask`):
    legal by :func:`pingpong_env.serves.is_legal`'s rule (first contact on the robot's half, next contact the
    floor); the flight is cut once the ball is past the hit plane and can no longer touch the table.
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
-   of the first frame whose measured x is at or beyond ``decision_x`` (default: the paper's virtual plane,
-   x = -0.3 m); only frames that arrived by t_d are seen (by the predictor, or raw).
+   of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
+   so the arm has its lead time); only frames that arrived by t_d are seen (by the predictor, or raw).
 3. **Stroke.** The paddle command is planned (:func:`pingpong_env.stroke.plan_stroke`) from rest at the ready
    pose at t_d. Within the **stroke window** [min(t_c, t_x) - window_pre, max(t_c, t_x) + window_post]
    (t_c: planned contact, t_x: the ball's true hit-plane crossing) the arm is simulated by PyBullet's
@@ -46,7 +46,7 @@ from pingpong_env.world import BallState, BallWorld, ContactEvent, Trajectory, W
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
-DEFAULT_DECISION_X = -0.3  # the paper's virtual plane, predictor.VIRTUAL_PLANE_X
+DEFAULT_DECISION_X = -0.3  # before the net (the predictor's virtual plane is the net plane x = 0)
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,8 @@ def _predict(args: argparse.Namespace):
     if args.until is not None and not math.isfinite(args.until):
         raise ValueError(f"--until must be a finite time [s], got {args.until}")
     t, pos = read_frames_csv(args.csv)
-    pred = make_predictor(args.method, hit_plane_x=args.hit_plane_x, model=args.model)
+    kw = {"filter": args.filter} if args.method != "poly" else {}
+    pred = make_predictor(args.method, hit_plane_x=args.hit_plane_x, model=args.model, **kw)
     n = 0
     for tt, pp in zip(t, pos):
         if args.until is not None and tt > args.until:
@@ -140,6 +141,9 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--model", default=None, help="model file (default: the packaged model)")
     p.add_argument("--method", default="adaptive", help=f"one of {', '.join(METHODS)} (default adaptive)")
     p.add_argument("--hit-plane-x", type=float, default=DEFAULT_HIT_PLANE_X, help="hit plane x [m], in (0, 4]")
+    p.add_argument("--filter", default="default", choices=["default", "spin"],
+                   help="Kalman filter settings: default (spin-free serves, the shipped model's conditions) or spin "
+                        "(balls with unknown spin, e.g. real launcher balls)")
     f = add("fit-predictor", _fit, "identify a recorded dataset (section 4) and train the predictor's neural maps")
     f.add_argument("--data", required=True, help="dataset file from `pingpong collect`")
     f.add_argument("--out", required=True, help="model file to write (.npz)")

@@ -42,15 +42,29 @@ NAN3 = np.full(3, np.nan)
 # Prior of the identification (smoother model and centre of the weak prior of the fit): the paper's Table 1.
 # (A physics-based prior, q_z = -9.69, p ~ -k_d|v|, gave the same bounce errors and worse hit errors.)
 IDENT_PRIOR = PAPER_TABLE1
+PRIOR_SIGMA = (0.5, 0.5, 0.5)  # spread of the weak prior on (p_x, p_z, q_z) [1/s, 1/s, m/s^2]
+# gravity less buoyancy of a 2.7 g, 40 mm ball in air of 1.18 kg/m^3 (eq 3's F_g + F_b over m) [m/s^2]
+Q_Z_BUOYANT = -9.81 * (1.0 - 1.18 * (4.0 / 3.0) * math.pi * 0.02**3 / 0.0027)
 
 
 @dataclass
 class SmootherConfig:
-    """Noise of the identification smoother: meas_sigma [m], accel_psd [m^2/s^3]; passes: smooth-identify rounds."""
+    """Noise of the identification smoother: meas_sigma [m], accel_psd [m^2/s^3]; passes: smooth-identify rounds.
+    fit_before_v [s]: how far before the virtual-plane crossing the (p_x, p_z, q_z) fit reaches back (the
+    closed form (11)-(12) runs backwards in time as well; the paper's assumption is that the parameters are
+    constant along one trajectory, section 4): 0 fits the segment v -> r only. The filter uses the parameters on
+    the frames before v too. physical_prior, prior_sigma_z: see :func:`fit_flight`.
+    Measured (bounce x at the virtual plane x = 0, 200 paper serves, seed 777, maps trained on true states):
+    v -> r with the paper's Table 1 prior 10-12 mm (a 0.15 s segment cannot separate p_z from q_z, the prior
+    decides); 0.1 s before v and the physical prior 3.8 mm, 0.15 s 3.65 mm; the whole flight before the
+    bounce 6.6 mm (smoother targets; the speed-scaled drag then has to bridge too wide a speed range)."""
 
     meas_sigma: float = 0.003
     accel_psd: float = 0.02
     passes: int = 2
+    fit_before_v: float = 0.15
+    physical_prior: bool = True
+    prior_sigma_z: tuple[float, float] = PRIOR_SIGMA[1:]
 
 
 @dataclass
@@ -110,23 +124,28 @@ def smooth_segment(t, pos, fp: FlightParams, cfg: SmootherConfig) -> tuple[np.nd
     return P, V
 
 
-PRIOR_SIGMA = (0.5, 0.5, 0.5)  # spread of the weak prior on (p_x, p_z, q_z) [1/s, 1/s, m/s^2]
-
 
 def fit_flight(t0: float, s0: np.ndarray, v0: np.ndarray, t: np.ndarray, pos: np.ndarray,
-               guess: FlightParams, sigma: float = 0.001) -> tuple[FlightParams, float]:
+               guess: FlightParams, sigma: float = 0.001, physical_prior: bool = False,
+               prior_sigma_z: tuple[float, float] = PRIOR_SIGMA[1:]) -> tuple[FlightParams, float]:
     """(9)-(12) fit: the (p_x, p_z, q_z) whose flight from (s0, v0) at t0 best matches pos(t); rms resid [m].
 
     Position residuals are scaled by ``sigma`` [m]; a weak prior (``PRIOR_SIGMA`` around ``guess``) keeps
-    (p_z, q_z) determined on short, nearly ballistic segments where (12) barely separates them.
+    (p_z, q_z) determined on short, nearly ballistic segments where (12) barely separates them. With
+    ``physical_prior`` the z prior is the drag-and-gravity ball instead of ``guess``: p_z = the fitted p_x (drag
+    acts along the velocity, eqs 3-4) and q_z = Q_Z_BUOYANT (gravity less buoyancy), so what the segment cannot
+    separate falls back on the spin-free physics rather than on another setup's constants.
     """
     dt = t - t0
     g = np.array(guess.as_tuple())
     sx = lambda p: s0[:2][None, :] + v0[:2][None, :] * _phi(p, dt)[:, None]  # noqa: E731  (11), x and y
     rx = least_squares(lambda a: np.append((sx(a[0]) - pos[:, :2]).ravel() / sigma, (a[0] - g[0]) / PRIOR_SIGMA[0]),
                        [guess.p_x], bounds=([-5.0], [1.0]))
+    if physical_prior:
+        g = np.array([g[0], float(rx.x[0]), Q_Z_BUOYANT])
+        guess = FlightParams(guess.p_x, float(rx.x[0]), Q_Z_BUOYANT)
     rz = least_squares(lambda a: np.append((position_z(s0[2], v0[2], a[0], a[1], dt) - pos[:, 2]) / sigma,  # (12)
-                                           (a - g[1:]) / np.array(PRIOR_SIGMA[1:])),
+                                           (a - g[1:]) / np.array(prior_sigma_z)),
                        [guess.p_z, guess.q_z], bounds=([-5.0, -20.0], [2.0, 0.0]))
     res = np.concatenate([rx.fun[:-1].reshape(-1, 2), rz.fun[:-2, None]], axis=1) * sigma
     return FlightParams(float(rx.x[0]), float(rz.x[0]), float(rz.x[1])), float(np.sqrt(np.mean(res**2)))
@@ -192,12 +211,13 @@ def identify(t: np.ndarray, pos: np.ndarray, virtual_plane_x: float, hit_plane_x
         dh = float(crossing_time_x(S2[j, 0], V2[j, 0], after.p_x, hit_plane_x))
         sh, vh = propagate(S2[j], V2[j], after, dh) if math.isfinite(dh) and abs(dh) < 0.1 else (NAN3, NAN3)
         # parameters: (9)-(12) on each segment, (20) at the bounce
-        m1 = t1 >= t_v - 1e-9
-        if m1.sum() < 3:
+        m1 = t1 >= t_v - cfg.fit_before_v - 1e-9
+        if (t1 >= t_v - 1e-9).sum() < 3:
             return Identified(False, nan8, reason="too few frames between the virtual plane and the bounce")
         tt = np.append(t1[m1], t_r)
         pp = np.vstack([S1[m1], sr[None, :]])
-        before, r1 = fit_flight(t_v, sv, vv, tt, pp, prior.before)
+        before, r1 = fit_flight(t_v, sv, vv, tt, pp, prior.before, physical_prior=cfg.physical_prior,
+                                prior_sigma_z=cfg.prior_sigma_z)
         sr2 = sr.copy()
         sr2[2] = BALL_RADIUS
         after, r2 = fit_flight(t_r, sr2, vout, np.append(t_r, t2), np.vstack([sr2[None, :], S2]), prior.after)
@@ -208,7 +228,8 @@ def identify(t: np.ndarray, pos: np.ndarray, virtual_plane_x: float, hit_plane_x
     return out
 
 
-def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess: ModelParams = IDENT_PRIOR) -> Identified:
+def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess: ModelParams = IDENT_PRIOR,
+                  cfg: SmootherConfig | None = None) -> Identified:
     """Identify one SIMULATED trajectory from its true states instead of smoothed camera frames.
 
     ``events`` holds the dataset's true event states (``v_t``, ``v_pos``, ``v_vel``, ``r_t``, ``r_pos``,
@@ -217,19 +238,21 @@ def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess:
     read off the true contact velocities. The paper used a Kalman smoother because a real recording has no
     ground truth; with a simulator the targets of the maps need not carry the smoother's errors.
     """
+    cfg = cfg or SmootherConfig()
     nan8 = np.full(8, np.nan)
     ev = {k: np.asarray(v, dtype=float) for k, v in events.items()}
     t_v, t_r, t_h = float(ev["v_t"]), float(ev["r_t"]), float(ev["h_t"])
     if not (math.isfinite(t_v) and math.isfinite(t_r) and math.isfinite(t_h) and t_v < t_r < t_h):
         return Identified(False, nan8, reason="missing virtual-plane, bounce or hit-plane event")
-    m1 = (true_t > t_v) & (true_t < t_r)
+    m1 = (true_t > t_v - cfg.fit_before_v) & (true_t < t_r) & (true_t != t_v)
     m2 = (true_t > t_r) & (true_t <= t_h)
-    if m1.sum() < 3 or m2.sum() < 3:
+    if ((true_t > t_v) & (true_t < t_r)).sum() < 3 or m2.sum() < 3:
         return Identified(False, nan8, reason="too few true samples between the events")
     sr = ev["r_pos"].copy()
     tt1 = np.concatenate([[t_v], true_t[m1], [t_r]])
     pp1 = np.vstack([ev["v_pos"][None], true_pos[m1], sr[None]])
-    before, r1 = fit_flight(t_v, ev["v_pos"], ev["v_vel"], tt1, pp1, guess.before)
+    before, r1 = fit_flight(t_v, ev["v_pos"], ev["v_vel"], tt1, pp1, guess.before,
+                            physical_prior=cfg.physical_prior, prior_sigma_z=cfg.prior_sigma_z)
     sr2 = sr.copy()
     sr2[2] = BALL_RADIUS
     tt2 = np.concatenate([[t_r], true_t[m2]])

@@ -45,12 +45,12 @@ class FilterConfig:
     """
 
     meas_sigma: float = 0.003
-    accel_psd: float = 0.02
+    accel_psd: float = 0.001
     init_vel_sigma: float = 10.0
     gate_chi2: float = 25.0
     max_outliers: int = 4
     bounce_accel_psd: float = 50.0
-    z_accel_sigma: float = 0.2
+    z_accel_sigma: float = 0.0
     z_accel_psd: float = 0.01
     speed_drag: bool = True
 
@@ -64,12 +64,13 @@ class FilterConfig:
 
     # z_accel_sigma [m/s^2] > 0 turns on an extension beyond the paper: the z axis carries a third state, a
     # constant offset b of q_z (unmodelled vertical acceleration, mostly Magnus from unknown spin), with prior
-    # spread z_accel_sigma and random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. With 0 the
-    # offset stays exactly 0 and the filter is the paper's (21)-(23). Default 0.2: the Magnus acceleration
-    # k_m |w||v| of a 0-20 rad/s serve is up to ~1 m/s^2 and the identified q_z of paper serves spreads by
-    # ~0.3 m/s^2, none of it predictable from the state at the virtual plane (the maps cannot learn it);
-    # measured at the virtual plane (200 paper serves, seed 12345): adaptive bounce x 19.95 -> 18.77 mm, real
-    # MPI balls 200 ms ahead 25.9 -> 23.2 mm; on spin-free serves it costs 8.9 -> 10.0 mm.
+    # spread z_accel_sigma and random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. With 0 (the
+    # default) the offset stays exactly 0 and the filter is the paper's (21)-(23). Measured at the virtual plane
+    # (200 serves, seed 12345, older model): on paper_spin serves (0-20 rad/s, random axis) 0.2 lowers the
+    # adaptive bounce-x error 19.95 -> 18.77 mm; on spin-free serves it costs 8.9 -> 10.0 mm.
+    # accel_psd: 0.001 (was 0.02): with the maps trained on true states (the shipped model) the model error is
+    # small and a stiffer filter averages more frames: adaptive bounce x at the virtual plane (paper serves,
+    # seed 777) 0.0005: 3.54, 0.001: 3.65, 0.002: 3.92, 0.005: 4.64 mm.
 
     def __post_init__(self) -> None:
         for name in ("z_accel_sigma", "z_accel_psd"):
@@ -121,6 +122,16 @@ def _z_predict(s, v, b, P, p, q, dt, qa, qb):
     return (s + phi * v + psi * (q + b), e * v + phi * (q + b),
             [r00 + phi * r01 + psi * r02 + qa * dt2 * dt / 3.0, e * r01 + phi * r02 + qa * dt2 / 2.0, r02,
              e * r11 + phi * r12 + qa * dt, r12, g + qb * dt])
+
+
+# Named filter settings. "default": tuned for the shipped model's conditions (spin-free launcher serves, the
+# paper's ranges). "spin": for balls with unknown spin (real launcher balls, the spin presets): the q_z offset
+# state on and a softer model (measured on the 67 real MPI balls, 200 ms before the bounce, adaptive bounce x:
+# default 47.3 mm, spin 23.4 mm).
+FILTER_PRESETS: dict[str, FilterConfig] = {
+    "default": FilterConfig(),
+    "spin": FilterConfig(accel_psd=0.02, z_accel_sigma=0.2),
+}
 
 
 class BallFilter:

@@ -53,7 +53,7 @@ def identify_all(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_
     return [identify(t, p, virtual_plane_x, hit_plane_x, smoother) for t, p in it]
 
 
-def identify_dataset_true(ds, progress: bool = False) -> list[Identified]:
+def identify_dataset_true(ds, progress: bool = False, smoother: SmootherConfig | None = None) -> list[Identified]:
     """:func:`predictor.identify.identify_true` on every trajectory of a simulated dataset
     (:class:`predictor.data.Dataset`)."""
     it = range(len(ds))
@@ -61,7 +61,7 @@ def identify_dataset_true(ds, progress: bool = False) -> list[Identified]:
         from tqdm import tqdm
 
         it = tqdm(it, desc="identify (true states)", unit="traj")
-    return [identify_true(ds[i].true_t, ds[i].true_pos, ds[i].events) for i in it]
+    return [identify_true(ds[i].true_t, ds[i].true_pos, ds[i].events, cfg=smoother) for i in it]
 
 
 def _inliers(P: np.ndarray, k: float = 6.0) -> np.ndarray:

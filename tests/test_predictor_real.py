@@ -20,8 +20,8 @@ def test_real_balls_bounce_point_is_predicted_to_centimetres():
     pb = np.array([r[1] for r in truth])
     # the recorded contact lies at the ball-centre height of a table contact (independent check of real_bounce)
     assert np.all(np.abs(pb[:, 2] - 0.02) < 0.01)
-    e100 = errors_at(lambda: make_predictor("adaptive"), frames, tb - 0.1, pb)["bounce"]
-    e200 = errors_at(lambda: make_predictor("adaptive"), frames, tb - 0.2, pb)["bounce"]
+    e100 = errors_at(lambda: make_predictor("adaptive", filter="spin"), frames, tb - 0.1, pb)["bounce"]
+    e200 = errors_at(lambda: make_predictor("adaptive", filter="spin"), frames, tb - 0.2, pb)["bounce"]
     m100 = np.nanmean(np.abs(e100), axis=0)
     m200 = np.nanmean(np.abs(e200), axis=0)
     assert np.isfinite(e100).all(axis=1).mean() > 0.95
