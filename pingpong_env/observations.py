@@ -81,7 +81,7 @@ class ActionScale:
     dy_raw: float = 0.75
     z_nominal: float = 0.15
     dz_raw: float = 0.35
-    max_angle: float = float(np.radians(35.0))
+    max_angle: float = float(np.radians(60.0))
     max_speed: float = 4.0
 
 

@@ -6,7 +6,8 @@ see :mod:`pingpong_env.observations`) and
 
 1. meets the ball at the predicted hit point and time (action channels 0-2 = 0);
 2. picks the outgoing velocity v_out that carries the ball from the hit point to the landing target in a
-   drag-free parabola with flight time ``flight_time`` (Miyazaki's "mirror" construction);
+   drag-free parabola with flight time ``flight_time`` (Miyazaki's "mirror" construction), longer (a lob) when
+   that parabola would not clear the table's end edge or the net;
 3. faces the paddle along n ~ v_out - v_in (an impulse along the normal turns v_in into v_out) and moves it along
    n at the speed u with (v_out - u n).n = -e (v_in - u n).n, i.e. u = (v_out.n + e v_in.n) / (1 + e), with the
    rubber's restitution e.
@@ -18,23 +19,27 @@ In raw mode there is no estimate: the controller then feeds the seen frames to i
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pingpong_env.observations import PRED_OFFSET, PRED_SCALE, normal_angles
-
-GRAVITY = 9.81
+from pingpong_env.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
 
 
 @dataclass(frozen=True)
 class ScriptedConfig:
-    """flight_time [s] from hit to landing; restitution of the rubber assumed by the mirror law;
-    drag_factor multiplies the drag-free v_out to make up for air drag."""
+    """flight_time [s] from hit to landing (the shortest; up to max_flight_time when the parabola must clear
+    the table's end edge or the net by clearance [m]); restitution of the rubber assumed by the mirror law;
+    drag: aim through a spinless flight with air drag (the world's aerodynamics) instead of the drag-free
+    parabola."""
 
     flight_time: float = 0.50
+    max_flight_time: float = 1.2
+    clearance: float = 0.03
     restitution: float = 0.90
-    drag_factor: float = 1.0
+    drag: str = "lob"
 
 
 class ScriptedController:
@@ -49,6 +54,8 @@ class ScriptedController:
         self.scale = base.scale
         self.hit_plane_x = base.config.hit_plane_x
         self._pred = None
+        aero = base.config.world.aero
+        self._kd, self._g = aero.k_d, aero.g_eff
 
     def _estimate_from_raw(self):
         if self._pred is None:
@@ -64,6 +71,65 @@ class ScriptedController:
         if not pr.ready or pr.hit is None:
             return None
         return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d
+
+    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, n: int = 40) -> np.ndarray:
+        """Positions (n+1, 3) of a spinless ball with drag and gravity over [0, T] (RK4, n steps)."""
+        kd, g = self._kd, self._g
+        h = T / n
+        x, y, z, u, v, w = (*p0.tolist(), *v0.tolist())
+        out = [(x, y, z)]
+
+        def acc(u, v, w):
+            s = kd * math.sqrt(u * u + v * v + w * w)
+            return -s * u, -s * v, -s * w - g
+
+        for _ in range(n):
+            a1 = acc(u, v, w)
+            a2 = acc(u + 0.5 * h * a1[0], v + 0.5 * h * a1[1], w + 0.5 * h * a1[2])
+            a3 = acc(u + 0.5 * h * a2[0], v + 0.5 * h * a2[1], w + 0.5 * h * a2[2])
+            a4 = acc(u + h * a3[0], v + h * a3[1], w + h * a3[2])
+            x += h * (u + h / 6.0 * (a1[0] + a2[0] + a3[0]))
+            y += h * (v + h / 6.0 * (a1[1] + a2[1] + a3[1]))
+            z += h * (w + h / 6.0 * (a1[2] + a2[2] + a3[2]))
+            u += h / 6.0 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+            v += h / 6.0 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+            w += h / 6.0 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+            out.append((x, y, z))
+        return np.array(out)
+
+    def _clears(self, path: np.ndarray) -> bool:
+        """True if the path passes the robot's end edge and the net ``clearance`` [m] above them."""
+        for x_c, z_c in ((ROBOT_END_X, BALL_RADIUS), (0.0, NET_HEIGHT + BALL_RADIUS)):
+            k = np.nonzero(path[:, 0] <= x_c)[0]
+            if len(k) == 0 or k[0] == 0:
+                continue
+            i = k[0]
+            f = (x_c - path[i - 1, 0]) / (path[i, 0] - path[i - 1, 0])
+            if path[i - 1, 2] + f * (path[i, 2] - path[i - 1, 2]) < z_c + self.config.clearance:
+                return False
+        return True
+
+    def _v_out(self, pos: np.ndarray) -> np.ndarray:
+        """Step 2: the outgoing velocity that lands the ball on the target after the shortest flight time in
+        [flight_time, max_flight_time] (0.05 s steps) whose path clears the robot's end edge of the table and
+        the net by ``clearance`` [m] (a ball met low behind the table needs a lob). Each candidate starts from
+        the drag-free parabola and is corrected by shooting (three fixed-point steps) through a spinless flight
+        with drag (``drag``; the ball's spin after the stroke is not known to the controller)."""
+        c = self.config
+        goal = np.array([self.target[0], self.target[1], self.target[2] + BALL_RADIUS])
+        d = goal - pos
+        v_out = None
+        for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
+            v_out = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
+            if c.drag == "always" or (c.drag == "lob" and T > c.flight_time + 1e-9):
+                for _ in range(3):
+                    path = self._fly(pos, v_out, T)
+                    v_out = v_out + (goal - path[-1]) / T
+            path = self._fly(pos, v_out, T) if c.drag != "never" else pos + np.outer(np.linspace(0, T, 41), v_out) - np.outer(
+                0.5 * self._g * np.linspace(0, T, 41) ** 2, [0.0, 0.0, 1.0])
+            if self._clears(path):
+                break
+        return v_out
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=float)
@@ -85,12 +151,7 @@ class ScriptedController:
             pos = np.array([self.hit_plane_x, phys[3], phys[4]])
             v_in = phys[5:8]
         c = self.config
-        T = c.flight_time
-        d = self.target - pos
-        d[2] = self.target[2] + 0.02 - pos[2]
-        v_out = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * GRAVITY * T * T) / T]) * np.array(
-            [c.drag_factor, c.drag_factor, 1.0]
-        )
+        v_out = self._v_out(pos)
         n = v_out - v_in
         n /= np.linalg.norm(n)
         e = c.restitution
