@@ -39,8 +39,8 @@ idx   meaning                                predictor / oracle      raw (and no
 0     contact time                           t_hit_pred + 0.05 a     t_d + 0.35 + 0.25 a  [s]
 1     contact y                              y_hit_pred + 0.20 a     0.0 + 0.75 a         [m]
 2     contact z                              z_hit_pred + 0.15 a     0.15 + 0.35 a        [m]
-3     face pitch (+ opens the face upward)   35 deg * a              same
-4     face yaw (+ turns the face to +y)      35 deg * a              same
+3     face pitch (+ opens the face upward)   60 deg * a              same
+4     face yaw (+ turns the face to +y)      60 deg * a              same
 5     paddle speed along the normal          2 (a + 1) m/s           same
 ====  =====================================  ======================  =========================
 

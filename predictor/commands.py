@@ -151,4 +151,5 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     f.add_argument("--seed", type=int, default=0, help="seed of the split and the initial weights")
     f.add_argument("--targets", default="smoother",
                    help="smoother: identify from the camera frames with the Kalman smoother (the paper; default); "
-                        "true: from a simulated dataset's true states (no smoother error; measured no better)")
+                        "true: from a simulated dataset's true states (no smoother error; the shipped model: bounce x at "
+                        "the virtual plane 3.5 mm against 4.8 mm with smoother targets, 200 paper serves)")

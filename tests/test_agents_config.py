@@ -83,3 +83,16 @@ def test_train_config_ranges():
         TrainConfig(env_id="X-v0", episodes=0, hyperparams=hp).validate()
     with pytest.raises(ValueError, match=r"unknown key\(s\) bogus"):
         TrainConfig.from_dict({"env_id": "X-v0", "bogus": 1})
+
+
+def test_residual_file_validates_for_the_predictor_ids_and_wraps_the_scripted_controller():
+    """sac_residual.yaml (the main job's): every predictor-observation id, SAC settings of sac.yaml plus the
+    ResidualScripted wrapper; raw mode is left out on purpose (its scripted controller runs its own predictor)."""
+    path = CONFIG_DIR / "sac_residual.yaml"
+    base = load_hyperparams("sac", "PingPong-v0")
+    for env_id in PINGPONG_IDS[:4]:
+        hp = load_hyperparams("sac", env_id, path)
+        assert hp["env_wrapper"][0] == {"agents.wrappers.ResidualScripted": {"scale": 0.3}}
+        assert {k: v for k, v in hp.items() if k != "env_wrapper"} == {k: v for k, v in base.items() if k != "env_wrapper"}
+    with pytest.raises(ValueError, match="PingPongRaw-v0"):
+        load_hyperparams("sac", "PingPongRaw-v0", path)

@@ -4,7 +4,7 @@ obs_mode: null
 serve: paper
 seed: 0
 episodes: 1000
-best_eval_score: 0.8977848576532718
+best_eval_score: 0.7970216797689559
 made_by: scripts/train_small_policy.py --episodes 1000 --seed 0
 hyperparams:
   n_timesteps: 3000
