@@ -3,7 +3,7 @@ observation (:mod:`pingpong_env.observations`) kept apart; the concrete environm
 
 ## Description
 A serve is drawn from a preset; the simulated stereo camera observes the ball; at the decision time (the first
-frame at or beyond the virtual plane x = -0.3 m) the agent sees one observation and answers with one paddle
+frame at or beyond the decision plane x = -0.3 m, before the net) the agent sees one observation and answers with one paddle
 command. The KR 6-class arm on its rail then swings, the ball is hit (or not) and flies to the end of the
 rally. One step per episode.
 

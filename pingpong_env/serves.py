@@ -25,8 +25,8 @@ above the table, |y| <= 0.35.
 - ``sidespin``: speed 5-8, sidespin 100-600 either way, elevation solved in -10..35.
 - ``mixed``: speed 3.5-9, spin 0-600 about a uniformly random axis, elevation solved in -15..40.
 
-Acceptance rates (seed 0, 100 legal serves each): paper 0.39, topspin 0.53, backspin 0.39, sidespin 0.49,
-mixed 0.39 (``pingpong bench`` reports them).
+Acceptance rates (seed 0, 100 legal serves each): paper 0.41, paper_spin 0.39, topspin 0.53, backspin 0.39,
+sidespin 0.49, mixed 0.40 (``pingpong bench`` reports them).
 """
 
 from __future__ import annotations

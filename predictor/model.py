@@ -125,7 +125,7 @@ class PredictorModel:
     fixed: ModelParams = PAPER_TABLE1
     maps: dict[str, MLPMap] | None = None
     poly: np.ndarray = field(default_factory=lambda: PAPER_POLY_PARAMS.copy())
-    virtual_plane_x: float = -0.3
+    virtual_plane_x: float = 0.0  # predictor.VIRTUAL_PLANE_X; a model file records its own
     meta: dict[str, Any] = field(default_factory=dict)
     # box of the identified parameters: adaptation clips the maps' outputs to it (a map queried far outside
     # its training data must not produce a non-physical model, e.g. p > 0)

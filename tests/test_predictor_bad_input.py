@@ -81,3 +81,14 @@ def test_bad_factory_arguments():
         make_predictor("fixed", hit_plane_x=-1.0)
     with pytest.raises(ValueError, match="accepted"):
         make_predictor("fixed", nonsense=1)
+
+
+def test_filter_presets_by_name_and_unknown_name_is_rejected():
+    from predictor import make_predictor
+    from predictor.kalman import FILTER_PRESETS
+
+    p = make_predictor("adaptive", filter="spin")
+    assert p.filter.config == FILTER_PRESETS["spin"] and p.filter.config.z_accel_sigma > 0
+    assert make_predictor("fixed").filter.config == FILTER_PRESETS["default"]
+    with pytest.raises(ValueError, match="unknown filter preset 'wild'; accepted: default, spin"):
+        make_predictor("adaptive", filter="wild")

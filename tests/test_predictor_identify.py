@@ -84,3 +84,28 @@ def test_identify_from_true_states_reproduces_an_independent_flight():
     assert abs(t[iv] + tc - tb) < 0.0005
     np.testing.assert_allclose(r.params[6:8], [vout[0] / vin[0], vout[2] / vin[2]], rtol=1e-9)
     assert -1.2 < r.params[0] < -0.5  # p_x ~ -k_d |v| (k_d ~ 0.13 1/m, |v| ~ 6 m/s)
+
+
+def test_spinless_flight_identifies_isotropic_drag_and_buoyant_gravity():
+    """A spin-free drag flight (independent solve_ivp, gravity 9.81 and no buoyancy): the before-bounce fit
+    (0.15 s before v, physical prior centred on -9.67) finds what eqs (3)-(4) say without Magnus -- p_z ~ p_x
+    (drag along the velocity) and q_z ~ -9.81, the data's gravity, not the prior's -- while the v -> r segment
+    alone with the paper's Table 1 prior ends farther from it; the prediction made at v lands within 1 mm of the
+    true bounce."""
+    from predictor.identify import identify_true
+    from predictor_refsim import G, simulate
+
+    t, pos, vel, (tb, pb, vin, vout) = simulate(np.array([-1.6, 0.1, 0.25]), np.array([6.0, -0.3, 1.4]),
+                                                spin=(0.0, 0.0, 0.0), t_end=0.8)
+    iv = int(np.searchsorted(pos[:, 0], 0.0))
+    ih = int(np.searchsorted(np.where(t > tb, pos[:, 0], -9.0), 1.5))
+    ev = {"v_t": t[iv], "v_pos": pos[iv], "v_vel": vel[iv], "r_t": tb, "r_pos": pb, "r_vel_in": vin,
+          "r_vel_out": vout, "h_t": t[ih], "h_pos": pos[ih], "h_vel": vel[ih]}
+    fp = ModelParams.from_array(identify_true(t, pos, ev).params).before
+    assert abs(fp.p_z - fp.p_x) < 0.05 and abs(fp.q_z + G) < 0.05, fp
+    tc = float(collision_time(pos[iv, 2], vel[iv, 2], fp.p_z, fp.q_z))
+    pc, _ = propagate(pos[iv], vel[iv], fp, tc)
+    assert np.linalg.norm(pc[:2] - pb[:2]) < 0.001
+    short = ModelParams.from_array(identify_true(t, pos, ev, cfg=SmootherConfig(fit_before_v=0.0,
+                                                                                physical_prior=False)).params).before
+    assert abs(short.q_z + G) > abs(fp.q_z + G) + 0.05, short
