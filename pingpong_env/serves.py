@@ -215,6 +215,10 @@ class ServeSampler:
             return vel, mag * axis
 
         vel, spin = launch(elev, az)
+        if mag == 0.0 and not p.aim_elevation:
+            # a spinless ball flies in the vertical plane of its launch: no sideways curve to correct (the
+            # loop below would stop after one landing with the same azimuth)
+            return Serve(pos, vel, spin)
         # The launcher aims at (ax, ay): the azimuth corrects the sideways curve of spin (all presets); with
         # ``aim_elevation`` the elevation is solved in the preset's range for the aim's x.
         for _ in range(3):

@@ -154,6 +154,28 @@ def _peak_ratios(c: np.ndarray, T: float, vmax: np.ndarray, lower, upper, sample
     return float(np.max(np.abs(V) / vmax)), over_pos
 
 
+def _max_speed_fraction(q0, q_c, qd_full, T1: float, Tf: float, vmax, samples: int) -> float:
+    """Largest k in [0, 1] with |joint velocity| <= vmax on both segments (sampled as in :func:`_peak_ratios`)
+    when the contact velocity is k * qd_full; 0 if even k = 0 (the move alone) is too fast.
+
+    Swing: V(s) = A(s) + k B(s) (A: the move to q_c arriving at rest, B: the part due to the contact velocity);
+    follow-through: V(s) = k F(s). Each sample bounds k by (sign(B) vmax - A) / B."""
+    s1 = np.linspace(0.0, T1, samples)
+    s2 = np.linspace(0.0, Tf, samples)
+    c_move = quintic_coeffs(q0, 0, 0, q_c, 0, 0, T1)
+    c_full = quintic_coeffs(q0, 0, 0, q_c, qd_full, 0, T1)
+    _, A = quintic_eval(c_move, s1)
+    _, V1 = quintic_eval(c_full, s1)
+    B = V1 - A
+    _, F = quintic_eval(quintic_coeffs(q_c, qd_full, 0, q_c + 0.5 * Tf * qd_full, 0, 0, Tf), s2)
+    if np.any(np.abs(A) > vmax * (1.0 + 1e-12)):
+        return 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ub = np.where(B > 0, (vmax - A) / B, np.where(B < 0, (-vmax - A) / B, np.inf))
+        uf = np.where(F != 0, vmax / np.abs(F), np.inf)
+    return float(np.clip(min(ub.min(), uf.min()) * (1.0 - 1e-9), 0.0, 1.0))  # a hair inside: ratio <= 1 after rounding
+
+
 def plan_stroke(
     kin: Kinematics,
     cmd: PaddleCommand,
@@ -197,21 +219,10 @@ def plan_stroke(
     k = 1.0
     qd_c, q_f, ratio, over = segments(1.0, T1)
     if ratio > 1.0 and speed > 0.0:
-        # reduce the contact speed: find the largest feasible fraction by bisection
-        lo, hi = 0.0, 1.0
-        _, _, r0, _ = segments(0.0, T1)
-        if r0 <= 1.0:
-            for _ in range(12):
-                mid = 0.5 * (lo + hi)
-                if segments(mid, T1)[2] <= 1.0:
-                    lo = mid
-                else:
-                    hi = mid
-            k = lo
-            reasons.append("speed")
-        else:
-            k = 0.0
-            reasons.append("speed")
+        # reduce the contact speed to the largest feasible fraction k of it; exactly, since both segments'
+        # joint velocities are affine in k (the quintics' boundary velocity is k qd_unit speed)
+        k = _max_speed_fraction(q0, q_c, qd_unit * speed, T1, Tf, vmax, cfg.samples)
+        reasons.append("speed")
         qd_c, q_f, ratio, over = segments(k, T1)
     if ratio > 1.0:
         # even the move alone is too fast: stretch the swing, the paddle arrives late

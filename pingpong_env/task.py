@@ -42,7 +42,7 @@ from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swep
 from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
-from pingpong_env.world import BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
+from pingpong_env.world import MAX_FREE_DT, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
@@ -77,7 +77,9 @@ class TaskConfig:
     in [1.4, 2.0]). decision_x: x [m] of the plane whose crossing (first camera frame at or beyond it) is the
     decision time, in [-1.2, 1.2]. target: landing target (x, y) [m] on the opponent's half. window_pre,
     window_post: stroke-window margins [s]. full_physics: simulate the arm's motors for the whole swing (slow
-    reference). return_duration: cap [s] of the flight after the stroke window.
+    reference). return_duration: cap [s] of the flight after the stroke window. return_dt: RK4 step [s] of that
+    flight (the ball alone, no arm), in (0, world.MAX_FREE_DT]: 2 ms changes its landing by ~1e-9 m against
+    1 ms and halves the flight's cost and spread (profiled: it was the most variable part of a step).
     """
 
     serve: str = "paper"
@@ -88,6 +90,7 @@ class TaskConfig:
     window_post: float = 0.03
     full_physics: bool = False
     return_duration: float = 2.5
+    return_dt: float = 0.002
     reward: RewardConfig = field(default_factory=RewardConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
     stroke: StrokeConfig = field(default_factory=StrokeConfig)
@@ -110,6 +113,8 @@ class TaskConfig:
                 raise ValueError(f"{name} must be in [0.005, 0.2] s, got {getattr(self, name)}")
         if not (0.5 <= self.return_duration <= 5.0):
             raise ValueError(f"return_duration must be in [0.5, 5] s, got {self.return_duration}")
+        if not (0.0 < self.return_dt <= MAX_FREE_DT):
+            raise ValueError(f"return_dt must be in (0, {MAX_FREE_DT}] s, got {self.return_dt}")
 
 
 @dataclass
@@ -347,7 +352,8 @@ class HittingTask:
         tw, final = self.world.fly(state, w0, w1, stop_on=("floor", "paddle"), on_step=on_step)
         hit_ev: ContactEvent | None = st["hit"]
         t_end = float(tw.t[-1])
-        after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor"))
+        after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor"),
+                                  dt=cfg.return_dt)
         window_events = [e for e in tw.events if e.kind != "paddle"]
         landing = None
         landing_err = math.nan

@@ -296,6 +296,12 @@ def _make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[[
     return rk4
 
 
+# Largest step for a free flight (no arm): the contact pre-check looks at each step's end, and the thinnest
+# obstacle, the net plate widened by the ball radius, is 4.2 cm across: at 2 ms a ball must exceed 21 m/s to
+# step over it (the arm's returns stay below ~12 m/s). RK4's error at 2 ms is ~1e-9 m over a flight (tested).
+MAX_FREE_DT = 0.002
+
+
 class FlightIntegrator:
     """Fixed-step RK4 of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), with
     contacts against the table block, the net plate and the floor located to ~1e-12 s inside each step."""
@@ -443,12 +449,16 @@ class FlightIntegrator:
         return new, events, False
 
     def run(
-        self, state: _State, t0: float, t_end: float, stop_on: Sequence[str] = ("floor",)
+        self, state: _State, t0: float, t_end: float, stop_on: Sequence[str] = ("floor",), dt: float | None = None
     ) -> tuple[list[float], list[_State], list[ContactEvent], str]:
         """Integrate from t0 to t_end [s] on the grid t0 + k dt, stopping at the first contact whose kind is in
         ``stop_on`` ('second_bounce': the second table-or-floor contact). Returns (times, states, events,
-        stop_reason) with the initial sample included."""
-        dt = self.dt
+        stop_reason) with the initial sample included. ``dt`` [s]: a step other than the world's, in
+        (0, MAX_FREE_DT] (see :data:`MAX_FREE_DT`)."""
+        if dt is None:
+            dt = self.dt
+        elif not (0.0 < dt <= MAX_FREE_DT):
+            raise ValueError(f"flight step dt must be in (0, {MAX_FREE_DT}] s, got {dt}")
         n_full = int(math.floor((t_end - t0) / dt + 1e-9))
         ts = [t0]
         ss = [state]
@@ -551,6 +561,7 @@ class BallWorld:
         t_end: float | None = None,
         stop_on: Sequence[str] = ("floor",),
         on_step: OnStep | None = None,
+        dt: float | None = None,
     ) -> tuple[Trajectory, BallState]:
         """Fly the ball from ``state`` at time t0 to t_end [s] (default t0 + config.max_duration), handling table,
         net and floor contacts; stop at the first contact of a kind in ``stop_on`` (also 'second_bounce').
@@ -561,6 +572,7 @@ class BallWorld:
         then calls ``on_step(t, state_before, state_after, dt)``. It may return None (no change), a
         :class:`BallState` (replaces the ball's state at the end of that step) or a tuple
         ``(BallState, ContactEvent)``: the event (e.g. kind 'paddle') is recorded and counts for ``stop_on``.
+        ``dt`` [s]: the fast path's step instead of config.dt, in (0, MAX_FREE_DT] (not with ``on_step``).
         Returns the trajectory and the final state.
         """
         if not isinstance(state, BallState):
@@ -576,7 +588,9 @@ class BallWorld:
         if bad:
             raise ValueError(f"fly: unknown stop_on {sorted(bad)}; accepted: {list(CONTACT_KINDS) + ['second_bounce']}")
         if on_step is None:
-            ts, ss, events, reason = self.flight.run(s0, t0, t_end, stop_on)
+            ts, ss, events, reason = self.flight.run(s0, t0, t_end, stop_on, dt)
+        elif dt is not None:
+            raise ValueError("fly: dt is for the fast path only; the lock-step runs at config.dt")
         else:
             ts, ss, events, reason = self._lockstep(s0, t0, t_end, stop_on, on_step)
         traj = _to_trajectory(ts, ss, events, reason)

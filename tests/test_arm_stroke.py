@@ -5,7 +5,7 @@ import pybullet as pb
 import pytest
 
 from pingpong_env.arm import Arm
-from pingpong_env.stroke import PaddleCommand, plan_stroke
+from pingpong_env.stroke import PaddleCommand, StrokeConfig, plan_stroke
 
 N = np.array([-0.94, 0.0, 0.34]) / np.linalg.norm([-0.94, 0.0, 0.34])
 
@@ -69,3 +69,26 @@ def test_motors_track_the_plan_at_1khz(arm):
     assert worst < 0.005  # paddle within 5 mm of the plan around contact
     _, _, tau = arm.joint_state()
     assert np.all(np.abs(tau) <= kin.effort + 1e-6)
+
+
+def test_speed_clip_keeps_the_largest_feasible_contact_speed(arm):
+    """A command faster than the joints allow is cut to the largest fraction of its speed that respects the
+    velocity limits: the executed plan stays within them, and asking 1 % more than the plan's speed (same pose
+    and time) is infeasible (the reference is the stroke's own limit check)."""
+    kin = arm.kin
+    rng = np.random.default_rng(5)
+    vmax = kin.vel_limit * StrokeConfig().limit_margin
+    n_cut = 0
+    for _ in range(25):
+        pos = np.array([1.5, rng.uniform(-0.6, 0.6), rng.uniform(0.0, 0.35)])
+        tilt = rng.uniform(-0.6, 0.6, 2)
+        n = np.array([-np.cos(tilt[0]) * np.cos(tilt[1]), np.sin(tilt[1]) * np.cos(tilt[0]), np.sin(tilt[0])])
+        plan = plan_stroke(kin, PaddleCommand(0.35, pos, n, 4.0), 0.0)
+        if "speed" not in plan.reasons or "late" in plan.reasons or "ik" in plan.reasons:
+            continue
+        n_cut += 1
+        _, QD = plan.at(np.linspace(0.0, plan.t_f, 400))
+        assert np.all(np.abs(QD) <= vmax * (1 + 1e-6))
+        more = plan_stroke(kin, PaddleCommand(0.35, pos, n, 1.01 * plan.speed), 0.0)
+        assert "speed" in more.reasons and more.speed < 1.01 * plan.speed
+    assert n_cut >= 5

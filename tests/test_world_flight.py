@@ -99,3 +99,30 @@ def test_force_laws_magnitudes_published():
     assert f[2] < 0 and abs(f[0]) < 1e-15
     acc = acceleration(np.zeros((4, 2, 3)), np.zeros((4, 2, 3)), p)
     assert acc.shape == (4, 2, 3) and np.allclose(acc[..., 2], -p.g_eff)
+
+
+def test_coarser_free_flight_step_lands_where_the_world_step_does():
+    """BallWorld.fly(dt=MAX_FREE_DT) (used for the return flight) against the default 1 kHz step: the same
+    contacts, within 1e-6 m and 1e-7 s, for returns up to 12 m/s over the net (a net-top contact included), and
+    a step beyond MAX_FREE_DT or with the lock-step is refused."""
+    from pingpong_env.world import MAX_FREE_DT, BallState, BallWorld
+
+    with BallWorld() as w:
+        cases = [
+            ((1.5, 0.1, 0.15), (-5.0, 0.3, 1.5), (0.0, 80.0, 0.0)),
+            ((1.5, -0.5, 0.05), (-9.0, 1.0, 2.0), (0.0, -150.0, 20.0)),
+            ((1.45, 0.0, 0.20), (-12.0, 0.0, -0.2), (0.0, 0.0, 0.0)),
+            ((0.1, 0.2, 0.178), (-2.0, 0.0, 0.0), (0.0, 0.0, 0.0)),  # clips the net top
+        ]
+        for pos, vel, spin in cases:
+            s = BallState(np.array(pos), np.array(vel), np.array(spin))
+            a, _ = w.fly(s, 0.0, 2.5, stop_on=("table", "floor"))
+            b, _ = w.fly(s, 0.0, 2.5, stop_on=("table", "floor"), dt=MAX_FREE_DT)
+            assert [e.kind for e in a.events] == [e.kind for e in b.events] and a.events
+            for ea, eb in zip(a.events, b.events):
+                assert abs(ea.t - eb.t) < 1e-7 and np.linalg.norm(ea.pos - eb.pos) < 1e-6
+        assert any(e.kind == "net" for e in a.events)
+        with pytest.raises(ValueError, match="dt must be in"):
+            w.fly(s, 0.0, 1.0, dt=0.01)
+        with pytest.raises(ValueError, match="fast path only"):
+            w.fly(s, 0.0, 1.0, on_step=lambda *x: None, dt=0.001)
