@@ -96,7 +96,7 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("train", _train, "train a hitting policy with SAC/TD3/PPO (hyperparameters from agents/configs/ALGO.yaml)")
     p.add_argument("--env", default="PingPong-v0", help="registered Gymnasium id (default PingPong-v0)")
     p.add_argument("--obs", default=None, help="observation mode passed as obs_mode= (default: the env's own)")
-    p.add_argument("--serve", default=None, help="serve preset passed as serve= (paper/topspin/backspin/sidespin/mixed)")
+    p.add_argument("--serve", default=None, help="serve preset passed as serve= (paper/paper_spin/topspin/backspin/sidespin/mixed)")
     p.add_argument("--algo", default="sac", choices=ALGOS, help="algorithm (default sac)")
     p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: the YAML's n_timesteps)")
     p.add_argument("--episodes", type=int, default=None, help="stop after this many training episodes")

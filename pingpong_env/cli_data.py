@@ -213,7 +213,7 @@ def _eval(args: argparse.Namespace):
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("collect", _collect, "record simulated serves (true states, camera frames, events) into a dataset file")
     p.add_argument("--n", type=int, default=1107, help="number of serves (default 1107, as in the paper)")
-    p.add_argument("--serve", default="mixed", help="serve preset: paper, topspin, backspin, sidespin, mixed")
+    p.add_argument("--serve", default="mixed", help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed")
     p.add_argument("--seed", type=int, default=0, help="seed of serves and camera noise")
     p.add_argument("--out", required=True, help="dataset file to write (.npz)")
     e = add("eval-predictor", _eval, "the paper's Tables 2 and 4 (simulated) and real-ball errors for poly/fixed/adaptive")
