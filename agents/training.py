@@ -99,11 +99,14 @@ class _EnvFactory:
         import gymnasium as gym
         from stable_baselines3.common.monitor import Monitor
 
-        if self.ignore_sigint:  # Ctrl-C is handled by the parent, which saves and closes the workers
+        if self.ignore_sigint:  # a subprocess worker: Ctrl-C is handled by the parent, which saves and closes them
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             import torch
 
+            from pingpong_env.vec import pin_worker
+
             torch.set_num_threads(1)
+            pin_worker(self.rank)  # one core per worker (pingpong_env.vec)
         import_gym_packages(self.gym_packages)
         env = gym.make(self.env_id, **self.env_kwargs)
         env.action_space.seed(self.seed + self.rank)

@@ -5,10 +5,12 @@
 - ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
   ``PingPong-v0`` on ``paper`` serves with the scripted controller (``stroke_episodes_per_cpu_s``: the same per
   CPU second of this process, less sensitive to other load on the machine);
-- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2``: best of 3 interleaved rounds of SubprocVecEnv with 1 and 2 workers
-  (one process per worker), fixed seeded random actions, and the ratio;
+- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``): 5 interleaved rounds of
+  SubprocVecEnv with 1 and 2 workers (one process per worker, each pinned to its own core by
+  :func:`pingpong_env.vec.pin_worker`), fixed seeded random actions: the medians and the median of the per-round
+  ratios (and their range);
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
-  processes against one (on shared virtual machines this is often well below 2);
+  processes against one, median over the rounds (on shared virtual machines this is often well below 2);
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
   the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
 """
@@ -21,12 +23,16 @@ import warnings
 import numpy as np
 
 
-def _make(env_id: str, serve: str):
+def _make(env_id: str, serve: str, rank: int | None = None):
     def thunk():
         import gymnasium as gym
         import warnings as _w
 
         import pingpong_env  # noqa: F401
+        from pingpong_env.vec import pin_worker
+
+        if rank is not None:
+            pin_worker(rank)
 
         with _w.catch_warnings():
             _w.simplefilter("ignore", RuntimeWarning)
@@ -58,7 +64,7 @@ def vec_throughput(n_workers: int, episodes_per_worker: int, env_id: str = "Ping
     """Episodes per second of a SubprocVecEnv with ``n_workers`` processes (one-step episodes auto-reset)."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    vec = SubprocVecEnv([_make(env_id, "paper") for _ in range(n_workers)], start_method="fork")
+    vec = SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n_workers)], start_method="fork")
     vec.seed(0)
     vec.reset()
     rng = np.random.default_rng(0)
@@ -104,18 +110,22 @@ def bench(quick: bool = False) -> dict[str, float]:
         _, eps, eps_cpu = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
-        # Best of interleaved rounds: on a shared machine the other load only ever slows a round down.
-        n_vec, rounds = (30, 1) if quick else (100, 3)
+        # Interleaved rounds (1 worker, then 2, then the CPU control): the speed-up is the median of the
+        # per-round ratios, each taken while the machine is in one state (on a shared VM a single worker's speed
+        # alone varies by +-20 % between rounds, so a ratio of bests mixes different states).
+        n_vec, rounds = (30, 1) if quick else (100, 5)
         v1s, v2s, cpus = [], [], []
         for _ in range(rounds):
             v1s.append(vec_throughput(1, n_vec))
             v2s.append(vec_throughput(2, n_vec))
             cpus.append(cpu_parallel_speedup())
-        v1, v2 = max(v1s), max(v2s)
-        out["vec_episodes_per_s_1"] = v1
-        out["vec_episodes_per_s_2"] = v2
-        out["vec_speedup_2"] = v2 / v1
-        out["cpu_parallel_speedup_2"] = max(cpus)
+        ratios = np.array(v2s) / np.array(v1s)
+        out["vec_episodes_per_s_1"] = float(np.median(v1s))
+        out["vec_episodes_per_s_2"] = float(np.median(v2s))
+        out["vec_speedup_2"] = float(np.median(ratios))
+        out["vec_speedup_2_min"] = float(ratios.min())
+        out["vec_speedup_2_max"] = float(ratios.max())
+        out["cpu_parallel_speedup_2"] = float(np.median(cpus))
         for serve in ("paper", "mixed"):
             out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
             out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]

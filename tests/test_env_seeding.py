@@ -1,12 +1,14 @@
 """Seeding: identical episodes for identical seeds (one process, two processes, Dummy vs Subproc VecEnv)."""
 
 import json
+import os
 import subprocess
 import sys
 import warnings
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import pingpong_env  # noqa: F401
 
@@ -85,3 +87,17 @@ def test_dummy_and_subproc_vec_envs_agree():
         vec.close()
     for a, b in zip(*results):  # (Dummy keeps rewards in float32, Subproc in float64)
         np.testing.assert_array_equal(np.asarray(a, np.float32), np.asarray(b, np.float32))
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity control on this platform")
+def test_pin_worker_pins_to_the_ranks_allowed_cpu_cyclically():
+    from pingpong_env.vec import pin_worker
+
+    allowed = sorted(os.sched_getaffinity(0))
+    try:
+        for rank in range(len(allowed) + 1):
+            os.sched_setaffinity(0, set(allowed))  # a fresh worker inherits the parent's set
+            cpu = pin_worker(rank)
+            assert cpu == allowed[rank % len(allowed)] and os.sched_getaffinity(0) == {cpu}
+    finally:
+        os.sched_setaffinity(0, set(allowed))
