@@ -185,10 +185,6 @@ class ModelPredictor(_FrameInput):
         else:
             self._lo, self._hi = None, None
         self._stack = stack_maps(model.maps) if model.maps is not None else None
-        if self._stack is not None and self._lo is not None:
-            self._lo_a, self._hi_a = np.array(self._lo), np.array(self._hi)
-        else:
-            self._lo_a, self._hi_a = np.full(8, -np.inf), np.full(8, np.inf)
         self.reset()
 
     def reset(self) -> None:
@@ -228,40 +224,36 @@ class ModelPredictor(_FrameInput):
         vref = 0.0
         for it in range(self.adapt_config.max_iter):
             new = list(cur)
-            if not f.bounced and st is not None:
-                # one Jacobi step of steps 1-5: trace to the virtual plane and to the bounce with the current
-                # parameters, then all three maps at once (block-diagonal stack, one numpy pass)
+            if not f.bounced:
+                # trace the estimate to the virtual plane with the current parameters
                 tv = _cross_x(pos[0], vel[0], cur[0], self.virtual_plane_x)
                 if not tv == tv:
                     break
                 fb = (cur[0], cur[1], cur[2])
                 sv, vv = _prop(pos, vel, fb, tv)
-                tc = collision_time_scalar(sv[2], vv[2], cur[1], cur[2], BALL_RADIUS)
                 vref = math.sqrt(vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2])  # the maps' p hold at |V_v|
-                if tc == tc:
-                    _, vin = _prop(sv, vv, fb, tc)
-                    vout = [vin[0] * cur[6], vin[1] * cur[6], vin[2] * cur[7]]  # (20)
-                    x = np.array([sv[1], sv[2], vv[0], vv[1], vv[2], vin[0], vin[1], vin[2], vout[0], vout[1], vout[2]])
-                    out = np.tanh(x @ st[0] + st[1]) @ st[2] + st[3]
-                    new = np.minimum(np.maximum(out, self._lo_a), self._hi_a).tolist()
+                if st is not None:
+                    # one Jacobi step of steps 1-5: to the bounce with the current parameters, then all three
+                    # maps at once (block-diagonal stack, one numpy pass)
+                    tc = collision_time_scalar(sv[2], vv[2], cur[1], cur[2], BALL_RADIUS)
+                    if tc == tc:
+                        _, vin = _prop(sv, vv, fb, tc)
+                        vout = [vin[0] * cur[6], vin[1] * cur[6], vin[2] * cur[7]]  # (20)
+                        x = np.array([sv[1], sv[2], vv[0], vv[1], vv[2], *vin, *vout])
+                        new = (np.tanh(x @ st[0] + st[1]) @ st[2] + st[3]).tolist()
+                    else:
+                        new[0:3] = maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist()
                 else:
-                    new[0:3] = self._clip(maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist() + cur[3:])[:3]
-            elif not f.bounced:
-                tv = _cross_x(pos[0], vel[0], cur[0], self.virtual_plane_x)
-                if not tv == tv:
-                    break
-                sv, vv = _prop(pos, vel, (cur[0], cur[1], cur[2]), tv)
-                vref = math.sqrt(vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2])
-                fl = maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist()  # step 1
-                fl = self._clip(fl + cur[3:])[:3]
-                new[0:3] = fl
-                tc = collision_time_scalar(sv[2], vv[2], fl[1], fl[2], BALL_RADIUS)  # step 2
-                if tc == tc:
-                    _, vin = _prop(sv, vv, tuple(fl), tc)
-                    eta = maps["bounce"](np.array(vin)).tolist()  # step 3
-                    new[6:8] = eta
-                    vout = [vin[0] * eta[0], vin[1] * eta[0], vin[2] * eta[1]]  # step 4, (20)
-                    new[3:6] = maps["after"](np.array(vout)).tolist()  # step 5
+                    fl = maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist()  # step 1
+                    fl = self._clip(fl + cur[3:])[:3]
+                    new[0:3] = fl
+                    tc = collision_time_scalar(sv[2], vv[2], fl[1], fl[2], BALL_RADIUS)  # step 2
+                    if tc == tc:
+                        _, vin = _prop(sv, vv, tuple(fl), tc)
+                        eta = maps["bounce"](np.array(vin)).tolist()  # step 3
+                        new[6:8] = eta
+                        vout = [vin[0] * eta[0], vin[1] * eta[0], vin[2] * eta[1]]  # step 4, (20)
+                        new[3:6] = maps["after"](np.array(vout)).tolist()  # step 5
             else:
                 back = f.bounce_t - f.t
                 _, vout = _prop(pos, vel, (cur[3], cur[4], cur[5]), back)
