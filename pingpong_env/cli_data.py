@@ -54,8 +54,7 @@ def _similar_subset(ds, frac: float = 0.3) -> np.ndarray:
 def _method_factory(method: str, model, hit_plane_x: float, filter_preset: str = "default"):
     from predictor import make_predictor
 
-    kw = {"filter": filter_preset} if method != "poly" else {}
-    return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model, **kw)
+    return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model, filter=filter_preset)
 
 
 def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dict[str, Any]:

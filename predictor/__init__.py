@@ -41,7 +41,8 @@ def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PL
     :class:`predictor.model.PredictorModel`, or None for the packaged default. config: keyword settings
     passed on: ``filter`` (FilterConfig, dict, or a preset name of
     :data:`predictor.kalman.FILTER_PRESETS`: "default", "spin"), ``adapt`` (AdaptConfig or dict), ``poly`` (PolyConfig or
-    dict), ``min_frames`` (int).
+    dict), ``min_frames`` (int). A setting of the other kind of predictor is ignored (``filter`` and ``adapt``
+    by "poly", ``poly`` by the model methods), so one set of settings serves all three methods.
     """
     from .kalman import FilterConfig
     from .model import PredictorModel, load_model

@@ -61,8 +61,7 @@ def _predict(args: argparse.Namespace):
     if args.until is not None and not math.isfinite(args.until):
         raise ValueError(f"--until must be a finite time [s], got {args.until}")
     t, pos = read_frames_csv(args.csv)
-    kw = {"filter": args.filter} if args.method != "poly" else {}
-    pred = make_predictor(args.method, hit_plane_x=args.hit_plane_x, model=args.model, **kw)
+    pred = make_predictor(args.method, hit_plane_x=args.hit_plane_x, model=args.model, filter=args.filter)
     n = 0
     for tt, pp in zip(t, pos):
         if args.until is not None and tt > args.until:

@@ -39,12 +39,14 @@ from .flight import (
 )
 
 NAN3 = np.full(3, np.nan)
-# Prior of the identification (smoother model and centre of the weak prior of the fit): the paper's Table 1.
-# (A physics-based prior, q_z = -9.69, p ~ -k_d|v|, gave the same bounce errors and worse hit errors.)
+# Prior of the identification: the smoother's model, and the centre of the weak prior of the after-bounce fit
+# (and of the before-bounce fit when SmootherConfig.physical_prior is off): the paper's Table 1. (As the
+# smoother's model a physics-based prior gave the same bounce errors and worse hit errors, measured on the former
+# spinning paper serves.)
 IDENT_PRIOR = PAPER_TABLE1
 PRIOR_SIGMA = (0.5, 0.5, 0.5)  # spread of the weak prior on (p_x, p_z, q_z) [1/s, 1/s, m/s^2]
 # gravity less buoyancy of a 2.7 g, 40 mm ball in air of 1.18 kg/m^3 (eq 3's F_g + F_b over m) [m/s^2]
-Q_Z_BUOYANT = -9.81 * (1.0 - 1.18 * (4.0 / 3.0) * math.pi * 0.02**3 / 0.0027)
+Q_Z_BUOYANT = -9.81 * (1.0 - 1.18 * (4.0 / 3.0) * math.pi * BALL_RADIUS**3 / 0.0027)
 
 
 @dataclass
@@ -143,10 +145,9 @@ def fit_flight(t0: float, s0: np.ndarray, v0: np.ndarray, t: np.ndarray, pos: np
                        [guess.p_x], bounds=([-5.0], [1.0]))
     if physical_prior:
         g = np.array([g[0], float(rx.x[0]), Q_Z_BUOYANT])
-        guess = FlightParams(guess.p_x, float(rx.x[0]), Q_Z_BUOYANT)
     rz = least_squares(lambda a: np.append((position_z(s0[2], v0[2], a[0], a[1], dt) - pos[:, 2]) / sigma,  # (12)
                                            (a - g[1:]) / np.array(prior_sigma_z)),
-                       [guess.p_z, guess.q_z], bounds=([-5.0, -20.0], [2.0, 0.0]))
+                       g[1:], bounds=([-5.0, -20.0], [2.0, 0.0]))
     res = np.concatenate([rx.fun[:-1].reshape(-1, 2), rz.fun[:-2, None]], axis=1) * sigma
     return FlightParams(float(rx.x[0]), float(rz.x[0]), float(rz.x[1])), float(np.sqrt(np.mean(res**2)))
 

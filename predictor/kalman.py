@@ -19,10 +19,10 @@ point lies over the table, the filter weighs the "bounced" hypothesis (flight to
 with the after-bounce parameters) against the "not bounced" one by the frame's innovation and keeps the
 better; after a bounce it uses (p_x2, p_z2, q_z2).
 
-Two defaults go beyond the paper's filter, both measured at the virtual plane (see :class:`FilterConfig`):
-before the bounce p_x, p_z scale with the estimated speed (``speed_drag``), and z carries a q_z offset
-state for the unmodelled Magnus acceleration (``z_accel_sigma``). ``FilterConfig(speed_drag=False,
-z_accel_sigma=0)`` is the paper's (21)-(23).
+Two extensions beyond the paper's filter, both measured at the virtual plane (see :class:`FilterConfig`):
+before the bounce p_x, p_z scale with the estimated speed (``speed_drag``, on by default), and z can carry a
+q_z offset state for the unmodelled Magnus acceleration (``z_accel_sigma`` > 0: off by default, on in the
+``spin`` preset of :data:`FILTER_PRESETS`). ``FilterConfig(speed_drag=False)`` is the paper's (21)-(23).
 """
 
 from __future__ import annotations
@@ -186,8 +186,6 @@ class BallFilter:
         return self.t is not None
 
     def _init(self, t: float, z: tuple[float, float, float]) -> None:
-        r2 = self.config.meas_sigma**2
-        vv = self.config.init_vel_sigma**2
         self.t = t
         self.x = [z[0], z[1], z[2], 0.0, 0.0, 0.0, 0.0]
         self.P = self._fresh_P()
