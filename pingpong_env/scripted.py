@@ -32,14 +32,22 @@ from pingpong_env.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
 class ScriptedConfig:
     """flight_time [s] from hit to landing (the shortest; up to max_flight_time when the parabola must clear
     the table's end edge or the net by clearance [m]); restitution of the rubber assumed by the mirror law;
-    drag: aim through a spinless flight with air drag (the world's aerodynamics) instead of the drag-free
-    parabola."""
+    drag: where to aim through a spinless flight with air drag (the world's aerodynamics) instead of the
+    drag-free parabola: "lob" (the flights longer than flight_time), "always" or "never" (also checks the
+    clearance on the parabola)."""
 
     flight_time: float = 0.50
     max_flight_time: float = 1.2
     clearance: float = 0.03
     restitution: float = 0.90
     drag: str = "lob"
+
+    def __post_init__(self) -> None:
+        if self.drag not in ("lob", "always", "never"):
+            raise ValueError(f"ScriptedConfig.drag must be 'lob', 'always' or 'never', got {self.drag!r}")
+        if not (0.1 <= self.flight_time <= self.max_flight_time <= 3.0):
+            raise ValueError("ScriptedConfig needs 0.1 <= flight_time <= max_flight_time <= 3 s, got "
+                             f"{self.flight_time}, {self.max_flight_time}")
 
 
 class ScriptedController:
@@ -72,9 +80,10 @@ class ScriptedController:
             return None
         return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d
 
-    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, n: int = 40) -> np.ndarray:
-        """Positions (n+1, 3) of a spinless ball with drag and gravity over [0, T] (RK4, n steps)."""
-        kd, g = self._kd, self._g
+    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, kd: float, n: int = 40) -> np.ndarray:
+        """Positions (n+1, 3) of a spinless ball with drag constant kd [1/m] and gravity over [0, T] (RK4, n
+        steps; exact for kd = 0, the parabola)."""
+        g = self._g
         h = T / n
         x, y, z, u, v, w = (*p0.tolist(), *v0.tolist())
         out = [(x, y, z)]
@@ -118,16 +127,14 @@ class ScriptedController:
         c = self.config
         goal = np.array([self.target[0], self.target[1], self.target[2] + BALL_RADIUS])
         d = goal - pos
+        kd = 0.0 if c.drag == "never" else self._kd  # the flight the clearance is checked on
         v_out = None
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
             v_out = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
             if c.drag == "always" or (c.drag == "lob" and T > c.flight_time + 1e-9):
                 for _ in range(3):
-                    path = self._fly(pos, v_out, T)
-                    v_out = v_out + (goal - path[-1]) / T
-            path = self._fly(pos, v_out, T) if c.drag != "never" else pos + np.outer(np.linspace(0, T, 41), v_out) - np.outer(
-                0.5 * self._g * np.linspace(0, T, 41) ** 2, [0.0, 0.0, 1.0])
-            if self._clears(path):
+                    v_out = v_out + (goal - self._fly(pos, v_out, T, kd)[-1]) / T
+            if self._clears(self._fly(pos, v_out, T, kd)):
                 break
         return v_out
 

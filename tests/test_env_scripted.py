@@ -56,3 +56,12 @@ def test_stroke_window_matches_full_motor_simulation():
             assert abs(i1["landing_error_m"] - i2["landing_error_m"]) < 0.05
     short.close()
     full.close()
+
+
+def test_scripted_config_rejects_unknown_drag_mode_and_empty_flight_time_range():
+    from pingpong_env.scripted import ScriptedConfig
+
+    with pytest.raises(ValueError, match="drag must be 'lob', 'always' or 'never', got 'lobs'"):
+        ScriptedConfig(drag="lobs")
+    with pytest.raises(ValueError, match="flight_time <= max_flight_time"):
+        ScriptedConfig(flight_time=0.8, max_flight_time=0.6)
