@@ -19,13 +19,13 @@ In raw mode there is no estimate: the controller then feeds the seen frames to i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pingpong_env.observations import PRED_OFFSET, PRED_SCALE, normal_angles
 from pingpong_env.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
+from pingpong_env.world import make_rk4
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,9 @@ class ScriptedController:
         self.hit_plane_x = base.config.hit_plane_x
         self._pred = None
         aero = base.config.world.aero
-        self._kd, self._g = aero.k_d, aero.g_eff
+        self._g = aero.g_eff
+        self._rk4_drag = make_rk4(aero.k_d, 0.0, aero.g_eff, 0.0, 0.0)
+        self._rk4_free = make_rk4(0.0, 0.0, aero.g_eff, 0.0, 0.0)
 
     def _estimate_from_raw(self):
         if self._pred is None:
@@ -80,30 +82,16 @@ class ScriptedController:
             return None
         return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d
 
-    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, kd: float, n: int = 40) -> np.ndarray:
-        """Positions (n+1, 3) of a spinless ball with drag constant kd [1/m] and gravity over [0, T] (RK4, n
-        steps; exact for kd = 0, the parabola)."""
-        g = self._g
+    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 40) -> np.ndarray:
+        """Positions (n+1, 3) of a spinless ball over [0, T] with gravity and, if ``drag``, air drag (the world's
+        RK4 step, n steps; without drag it is the exact parabola)."""
+        rk4 = self._rk4_drag if drag else self._rk4_free
         h = T / n
-        x, y, z, u, v, w = (*p0.tolist(), *v0.tolist())
-        out = [(x, y, z)]
-
-        def acc(u, v, w):
-            s = kd * math.sqrt(u * u + v * v + w * w)
-            return -s * u, -s * v, -s * w - g
-
+        s = (*p0.tolist(), *v0.tolist(), 0.0, 0.0, 0.0)
+        out = [s[:3]]
         for _ in range(n):
-            a1 = acc(u, v, w)
-            a2 = acc(u + 0.5 * h * a1[0], v + 0.5 * h * a1[1], w + 0.5 * h * a1[2])
-            a3 = acc(u + 0.5 * h * a2[0], v + 0.5 * h * a2[1], w + 0.5 * h * a2[2])
-            a4 = acc(u + h * a3[0], v + h * a3[1], w + h * a3[2])
-            x += h * (u + h / 6.0 * (a1[0] + a2[0] + a3[0]))
-            y += h * (v + h / 6.0 * (a1[1] + a2[1] + a3[1]))
-            z += h * (w + h / 6.0 * (a1[2] + a2[2] + a3[2]))
-            u += h / 6.0 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
-            v += h / 6.0 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
-            w += h / 6.0 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
-            out.append((x, y, z))
+            s = rk4(s, h)
+            out.append(s[:3])
         return np.array(out)
 
     def _clears(self, path: np.ndarray) -> bool:
@@ -127,14 +115,14 @@ class ScriptedController:
         c = self.config
         goal = np.array([self.target[0], self.target[1], self.target[2] + BALL_RADIUS])
         d = goal - pos
-        kd = 0.0 if c.drag == "never" else self._kd  # the flight the clearance is checked on
+        drag = c.drag != "never"  # the flight the clearance is checked on
         v_out = None
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
             v_out = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
             if c.drag == "always" or (c.drag == "lob" and T > c.flight_time + 1e-9):
                 for _ in range(3):
-                    v_out = v_out + (goal - self._fly(pos, v_out, T, kd)[-1]) / T
-            if self._clears(self._fly(pos, v_out, T, kd)):
+                    v_out = v_out + (goal - self._fly(pos, v_out, T, drag)[-1]) / T
+            if self._clears(self._fly(pos, v_out, T, drag)):
                 break
         return v_out
 

@@ -233,7 +233,7 @@ class WorldConfig:
 _State = tuple  # (x, y, z, vx, vy, vz, wx, wy, wz)
 
 
-def _make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[[tuple, float], tuple]:
+def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[[tuple, float], tuple]:
     """One RK4 step of dv/dt = -k_d |v| v + k_m (w x v) - g z_hat with w(t) = w0 e^{-c t} (exact), for a
     state tuple (x, y, z, vx, vy, vz, wx, wy, wz) and step h [s]. The constants live in the closure (the hot
     path of every flight: plain floats, no attribute look-ups)."""
@@ -315,7 +315,7 @@ class FlightIntegrator:
         self.c = a.spin_decay
         self.r = a.radius
         self.dt = config.dt
-        self._rk4 = _make_rk4(self.kd, self.km, self.g, self.c, self.dt)
+        self._rk4 = make_rk4(self.kd, self.km, self.g, self.c, self.dt)
         self.params = {"table": config.table_rebound, "net": config.net_rebound, "floor": config.floor_rebound}
         r = self.r
         # Pre-check bounds (ball centre): cheap rejection before exact distance tests.
