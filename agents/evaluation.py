@@ -291,7 +291,7 @@ def evaluate(
     if video is not None:
         make_kw["render_mode"] = "rgb_array"
     env = gym.make(env_id, **make_kw)
-    if policy == "model" and res.env_wrapper is not None:
+    if policy == "model":
         from agents.wrappers import apply_wrappers
 
         env = apply_wrappers(env, res.env_wrapper)  # e.g. a residual policy acts through its wrapper

@@ -110,12 +110,9 @@ class _EnvFactory:
         import_gym_packages(self.gym_packages)
         env = gym.make(self.env_id, **self.env_kwargs)
         env.action_space.seed(self.seed + self.rank)
-        env = Monitor(env, filename=self.monitor_file, override_existing=False)
-        if self.wrapper is not None:
-            from agents.wrappers import apply_wrappers
+        from agents.wrappers import apply_wrappers
 
-            env = apply_wrappers(env, self.wrapper)
-        return env
+        return apply_wrappers(Monitor(env, filename=self.monitor_file, override_existing=False), self.wrapper)
 
 
 def _make_vec_env(cfg: TrainConfig, run_dir: Path, seed: int):
@@ -358,13 +355,11 @@ class _Run:
         if self._eval_env is None:
             import gymnasium as gym
 
+            from agents.wrappers import apply_wrappers
+
             import_gym_packages(self.cfg.gym_packages)
             env = gym.make(self.cfg.env_id, **self.cfg.make_env_kwargs())
-            if self.cfg.hyperparams.get("env_wrapper") is not None:
-                from agents.wrappers import apply_wrappers
-
-                env = apply_wrappers(env, self.cfg.hyperparams["env_wrapper"])
-            self._eval_env = env
+            self._eval_env = apply_wrappers(env, self.cfg.hyperparams.get("env_wrapper"))
         return self._eval_env
 
     def checkpoint(self, model) -> Path:

@@ -1,8 +1,10 @@
 # SAC as a residual on the scripted controller (Silver et al. 2018, agents.wrappers.ResidualScripted): the policy's
 # action is a correction of at most 0.3 action units to the scripted stroke, so learning starts at the scripted
-# controller's return rate. Used by the main job (scripts/main.sh). Same SAC settings as sac.yaml otherwise.
-# Measured (paper serves, 500 evaluation episodes, seeds 0..499): after 2,000 training episodes (seed 0, 2 envs)
-# 96.6 % returns and 8.3 cm mean landing error, the scripted controller alone 96.0 % and 19.3 cm.
+# controller's return rate. Used by the main job (scripts/main.sh). Same SAC settings as sac.yaml otherwise
+# (tests/test_agents_config.py keeps the two in step).
+# Measured (paper serves, 500 evaluation episodes, seeds 0..499, seed 0, 2 envs): after 2,000 training episodes
+# 98.2 % returns and 5.1 cm mean landing error, after 5,000 98.6 % and 3.6 cm; the scripted controller alone
+# 97.8 % and 14.6 cm.
 # Not for the observation-mode ablation: in raw mode the controller runs its own predictor on the frames.
 PingPong-v0: &pingpong
   n_timesteps: 3000
