@@ -77,9 +77,11 @@ class TaskConfig:
     in [1.4, 2.0]). decision_x: x [m] of the plane whose crossing (first camera frame at or beyond it) is the
     decision time, in [-1.2, 1.2]. target: landing target (x, y) [m] on the opponent's half. window_pre,
     window_post: stroke-window margins [s]. full_physics: simulate the arm's motors for the whole swing (slow
-    reference). return_duration: cap [s] of the flight after the stroke window. return_dt: RK4 step [s] of that
-    flight (the ball alone, no arm), in (0, world.MAX_FREE_DT]: 2 ms changes its landing by ~1e-9 m against
-    1 ms and halves the flight's cost and spread (profiled: it was the most variable part of a step).
+    reference). return_duration: cap [s] of the flight after the stroke window. return_dt, incoming_dt: RK4
+    steps [s] of the ball's free flights (no arm) after the stroke window and from the serve to beyond the hit
+    plane, each in (0, world.MAX_FREE_DT]: 2 ms moves a landing or a contact by ~1e-9 m against 1 ms and halves
+    the flight's cost and spread (profiled: the two flights were the most variable parts of an episode). The
+    stroke window itself always runs at the world's 1 kHz step, on the same grid as a 1 ms incoming flight.
     """
 
     serve: str = "paper"
@@ -91,6 +93,7 @@ class TaskConfig:
     full_physics: bool = False
     return_duration: float = 2.5
     return_dt: float = 0.002
+    incoming_dt: float = 0.002
     reward: RewardConfig = field(default_factory=RewardConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
     stroke: StrokeConfig = field(default_factory=StrokeConfig)
@@ -113,8 +116,9 @@ class TaskConfig:
                 raise ValueError(f"{name} must be in [0.005, 0.2] s, got {getattr(self, name)}")
         if not (0.5 <= self.return_duration <= 5.0):
             raise ValueError(f"return_duration must be in [0.5, 5] s, got {self.return_duration}")
-        if not (0.0 < self.return_dt <= MAX_FREE_DT):
-            raise ValueError(f"return_dt must be in (0, {MAX_FREE_DT}] s, got {self.return_dt}")
+        for name in ("return_dt", "incoming_dt"):
+            if not (0.0 < getattr(self, name) <= MAX_FREE_DT):
+                raise ValueError(f"{name} must be in (0, {MAX_FREE_DT}] s, got {getattr(self, name)}")
 
 
 @dataclass
@@ -236,19 +240,20 @@ class HittingTask:
         if self._surely_illegal(serve):
             return None
         w = self.world
+        h = self.config.incoming_dt
         s0 = BallState(serve.pos, serve.vel, serve.spin)
-        a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"))
+        a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"), dt=h)
         if not a.events or not is_legal(a.events[:1]):
             return None
         tb = float(a.t[-1])
         x_goal = max(self.config.hit_plane_x, ROBOT_END_X + BALL_RADIUS) + 0.08
         vx = max(float(sa.vel[0]), 0.5)
         dur = min(1.2 * (x_goal - sa.pos[0]) / vx + 0.02, 3.0 - tb)
-        b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"))
+        b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"), dt=h)
         traj = _concat(a, b)
         while not b.events and sb.pos[0] <= x_goal and traj.t[-1] < 3.0 - 1e-9:
             t = float(traj.t[-1])
-            b, sb = w.fly(sb, t, min(t + 0.1, 3.0), stop_on=("table", "net", "floor"))
+            b, sb = w.fly(sb, t, min(t + 0.1, 3.0), stop_on=("table", "net", "floor"), dt=h)
             traj = _concat(traj, b)
         if not is_legal(traj.events):
             return None
@@ -304,10 +309,16 @@ class HittingTask:
         else:
             w0 = max(min(plan.t_c, t_x) - cfg.window_pre, ep.t_d)
             w1 = max(plan.t_c, t_x) + cfg.window_post
-        k = int(np.searchsorted(traj.t, w0, side="right")) - 1
-        k = max(k, 0)
-        w0 = float(traj.t[k])
+        # Start on the physics grid of the flight's samples (t_k + j dt, as a 1 kHz incoming flight samples it):
+        # from the last sample at or before w0, step the ball to the last grid time at or before w0 (no contact
+        # lies in between: contacts are samples of the incoming flight).
+        k = max(int(np.searchsorted(traj.t, w0, side="right")) - 1, 0)
+        t_k = float(traj.t[k])
+        j = int(math.floor((w0 - t_k) / dt + 1e-9)) if k < len(traj.t) - 1 else 0
         state = traj.state(k)
+        if j > 0:
+            state = self.world.fly(state, t_k, t_k + j * dt, stop_on=())[1]
+        w0 = t_k + j * dt
         prior_table = [e for e in traj.events if e.t <= w0 + 1e-12 and e.kind == "table"]
 
         arm = self.arm

@@ -1,5 +1,6 @@
 """The stroke machinery end to end: the scripted controller returns paper serves; the short stroke window
-changes no outcome compared with simulating the arm's motors for the whole swing."""
+changes no outcome compared with simulating the arm's motors for the whole swing; the 2 ms free flights change
+no episode compared with 1 kHz ones."""
 
 import dataclasses
 import warnings
@@ -56,6 +57,38 @@ def test_stroke_window_matches_full_motor_simulation():
             assert abs(i1["landing_error_m"] - i2["landing_error_m"]) < 0.05
     short.close()
     full.close()
+
+
+def test_free_flights_at_2ms_give_the_episodes_of_1khz_flights():
+    """incoming_dt = return_dt = 2 ms (the defaults) against 1 ms: the same decision, observation to 1e-6, the
+    same stroke window start (the arm starts on the same 1 kHz grid), outcome and landing to 1e-6 m, for scripted
+    and perturbed commands on paper and mixed (spinning) serves; a step beyond MAX_FREE_DT is refused."""
+    fine = dataclasses.replace(TaskConfig(), incoming_dt=0.001, return_dt=0.001)
+    rng = np.random.default_rng(0)
+    returns = 0
+    for serve in ("paper", "mixed"):
+        coarse_env = gym.make("PingPong-v0", serve=serve)
+        fine_env = gym.make("PingPong-v0", serve=serve, config=fine)
+        ctl = ScriptedController(coarse_env)
+        for seed in range(12):
+            o1, r1 = coarse_env.reset(seed=seed)
+            o2, r2 = fine_env.reset(seed=seed)
+            assert r1["decision_time"] == r2["decision_time"] and r1["serve"] == r2["serve"]
+            assert np.max(np.abs(o1 - o2)) < 1e-6
+            a = ctl.act(o1) if seed % 3 else np.clip(ctl.act(o1) + rng.uniform(-0.2, 0.2, 6), -1, 1).astype(np.float32)
+            _, _, _, _, i1 = coarse_env.step(a)
+            _, _, _, _, i2 = fine_env.step(a)
+            w1, w2 = coarse_env.unwrapped.last_result.window, fine_env.unwrapped.last_result.window
+            assert abs(w1[0] - w2[0]) < 1e-9 and i1["physics_steps"] == i2["physics_steps"]
+            assert i1["outcome"] == i2["outcome"] and i1["hit"] == i2["hit"]
+            if i1["hit"] and np.isfinite(i1["landing_error_m"]):
+                assert abs(i1["landing_error_m"] - i2["landing_error_m"]) < 1e-6
+            returns += i1["outcome"] == "return"
+        coarse_env.close()
+        fine_env.close()
+    assert returns >= 4  # the comparison covers returned balls
+    with pytest.raises(ValueError, match="incoming_dt must be in"):
+        TaskConfig(incoming_dt=0.004)
 
 
 def test_scripted_config_rejects_unknown_drag_mode_and_empty_flight_time_range():

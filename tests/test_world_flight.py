@@ -102,7 +102,7 @@ def test_force_laws_magnitudes_published():
 
 
 def test_coarser_free_flight_step_lands_where_the_world_step_does():
-    """BallWorld.fly(dt=MAX_FREE_DT) (used for the return flight) against the default 1 kHz step: the same
+    """BallWorld.fly(dt=MAX_FREE_DT) (used for the incoming and the return flights) against the default 1 kHz step: the same
     contacts, within 1e-6 m and 1e-7 s, for returns up to 12 m/s over the net (a net-top contact included), and
     a step beyond MAX_FREE_DT or with the lock-step is refused."""
     from pingpong_env.world import MAX_FREE_DT, BallState, BallWorld
