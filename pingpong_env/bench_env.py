@@ -5,12 +5,11 @@
 - ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
   ``PingPong-v0`` on ``paper`` serves with the scripted controller (``stroke_episodes_per_cpu_s``: the same per
   CPU second of this process, less sensitive to other load on the machine);
-- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``): 5 interleaved rounds of
-  SubprocVecEnv with 1 and 2 workers (one process per worker, each pinned to its own core by
-  :func:`pingpong_env.vec.pin_worker`), fixed seeded random actions: the medians and the median of the per-round
-  ratios (and their range);
+- ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
+  SubprocVecEnv with 1 and 2 pinned workers, 15 paired chunks of 40 steps (:func:`vec_speedup`): the medians
+  and the median of the per-pair ratios (and their range);
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
-  processes against one, median over the rounds (on shared virtual machines this is often well below 2);
+  processes against one, median over the pairs (on shared virtual machines this is often well below 2);
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
   the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
 """
@@ -60,22 +59,49 @@ def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) 
     return returns / episodes, episodes / dt, episodes / dc
 
 
-def vec_throughput(n_workers: int, episodes_per_worker: int, env_id: str = "PingPong-v0") -> float:
-    """Episodes per second of a SubprocVecEnv with ``n_workers`` processes (one-step episodes auto-reset)."""
+def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0") -> dict[str, float]:
+    """2-worker over 1-worker SubprocVecEnv throughput, measured in tightly paired chunks.
+
+    Both vector envs (one process per worker, pinned to its own core by :func:`pingpong_env.vec.pin_worker`;
+    one-step episodes auto-reset; fixed seeded random actions) stay open, and ``pairs`` times a chunk of
+    ``steps`` steps runs on each, in alternating order, right after one another: each ratio is taken while the
+    shared machine is in one state (a single worker's speed alone drifts by +-20 % over seconds here). Idle
+    workers block on their pipe and take no CPU. Returns the median episodes per second of each, the median of
+    the per-pair ratios and their range, and the machine's own ceiling measured in the same pairs
+    (:func:`cpu_parallel_speedup`, median)."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    vec = SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n_workers)], start_method="fork")
-    vec.seed(0)
-    vec.reset()
+    vecs = {n: SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n)], start_method="fork") for n in (1, 2)}
     rng = np.random.default_rng(0)
-    for _ in range(3):  # warm-up
-        vec.step(rng.uniform(-0.3, 0.3, (n_workers, 6)).astype(np.float32))
-    t0 = time.perf_counter()
-    for _ in range(episodes_per_worker):
-        vec.step(rng.uniform(-0.3, 0.3, (n_workers, 6)).astype(np.float32))
-    dt = time.perf_counter() - t0
-    vec.close()
-    return n_workers * episodes_per_worker / dt
+    try:
+        for n, vec in vecs.items():
+            vec.seed(0)
+            vec.reset()
+            for _ in range(3):  # warm-up
+                vec.step(rng.uniform(-0.3, 0.3, (n, 6)).astype(np.float32))
+        rates: dict[int, list[float]] = {1: [], 2: []}
+        cpus = []
+        for i in range(pairs):
+            for n in ((1, 2) if i % 2 == 0 else (2, 1)):
+                acts = rng.uniform(-0.3, 0.3, (steps, n, 6)).astype(np.float32)
+                t0 = time.perf_counter()
+                for a in acts:
+                    vecs[n].step(a)
+                rates[n].append(n * steps / (time.perf_counter() - t0))
+            cpus.append(cpu_parallel_speedup(2_000_000))
+    finally:
+        for vec in vecs.values():
+            vec.close()
+    ratios = np.array(rates[2]) / np.array(rates[1])
+    return {
+        "vec_episodes_per_s_1": float(np.median(rates[1])),
+        "vec_episodes_per_s_2": float(np.median(rates[2])),
+        "vec_speedup_2": float(np.median(ratios)),
+        "vec_speedup_2_min": float(ratios.min()),
+        "vec_speedup_2_max": float(ratios.max()),
+        "vec_pairs": float(pairs),
+        "cpu_parallel_speedup_2": float(np.median(cpus)),
+    }
 
 
 def _busy(n: int) -> int:
@@ -110,22 +136,7 @@ def bench(quick: bool = False) -> dict[str, float]:
         _, eps, eps_cpu = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
-        # Interleaved rounds (1 worker, then 2, then the CPU control): the speed-up is the median of the
-        # per-round ratios, each taken while the machine is in one state (on a shared VM a single worker's speed
-        # alone varies by +-20 % between rounds, so a ratio of bests mixes different states).
-        n_vec, rounds = (30, 1) if quick else (100, 5)
-        v1s, v2s, cpus = [], [], []
-        for _ in range(rounds):
-            v1s.append(vec_throughput(1, n_vec))
-            v2s.append(vec_throughput(2, n_vec))
-            cpus.append(cpu_parallel_speedup())
-        ratios = np.array(v2s) / np.array(v1s)
-        out["vec_episodes_per_s_1"] = float(np.median(v1s))
-        out["vec_episodes_per_s_2"] = float(np.median(v2s))
-        out["vec_speedup_2"] = float(np.median(ratios))
-        out["vec_speedup_2_min"] = float(ratios.min())
-        out["vec_speedup_2_max"] = float(ratios.max())
-        out["cpu_parallel_speedup_2"] = float(np.median(cpus))
+        out.update(vec_speedup(*((4, 15) if quick else (15, 40))))
         for serve in ("paper", "mixed"):
             out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
             out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]

@@ -57,3 +57,12 @@ def test_bench_keys():
     for k in ("physics_steps_per_s", "bare_steps_per_s", "serves_per_s", "physics_to_bare_ratio"):
         assert r[k] > 0
     assert r["physics_to_bare_ratio"] == pytest.approx(r["physics_steps_per_s"] / r["bare_steps_per_s"])
+
+
+
+def test_env_bench_vec_speedup_is_the_median_of_its_pairs():
+    from pingpong_env.bench_env import vec_speedup
+
+    r = vec_speedup(3, 4)
+    assert r["vec_pairs"] == 3 and r["vec_speedup_2_min"] <= r["vec_speedup_2"] <= r["vec_speedup_2_max"]
+    assert r["vec_episodes_per_s_1"] > 0 and r["vec_episodes_per_s_2"] > 0 and r["cpu_parallel_speedup_2"] > 0
