@@ -10,6 +10,9 @@
   and the median of the per-pair ratios (and their range);
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
   processes against one, median over the pairs (on shared virtual machines this is often well below 2);
+- ``vec_speedup_2_constant_env``: the same pairs with :class:`ConstantCostEnv`, an env whose every episode costs
+  the same pure-Python work as one ``PingPong-v0`` episode on average (``constant_env_episode_ms``): what this
+  machine and SubprocVecEnv allow an env without any spread in its episode cost;
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
   the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
 """
@@ -19,6 +22,7 @@ from __future__ import annotations
 import time
 import warnings
 
+import gymnasium as gym
 import numpy as np
 
 
@@ -36,6 +40,35 @@ def _make(env_id: str, serve: str, rank: int | None = None):
         with _w.catch_warnings():
             _w.simplefilter("ignore", RuntimeWarning)
             return gym.make(env_id, serve=serve)
+
+    return thunk
+
+
+class ConstantCostEnv(gym.Env):
+    """Control for the 2-worker speed-up: a one-step-episode env whose step is a fixed amount of pure-Python work
+    (``work`` loop iterations), with the spaces of ``PingPong-v0``. Its speed-up in the same harness is what this
+    machine and SubprocVecEnv allow an env without any spread in its episode cost."""
+
+    def __init__(self, work: int) -> None:
+        self.observation_space = gym.spaces.Box(-10.0, 10.0, (10,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+        self.work = work
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return np.zeros(10, np.float32), {}
+
+    def step(self, action):
+        _busy(self.work)
+        return np.zeros(10, np.float32), 0.0, True, False, {"outcome": "miss"}
+
+
+def _make_constant(work: int, rank: int):
+    def thunk():
+        from pingpong_env.vec import pin_worker
+
+        pin_worker(rank)
+        return ConstantCostEnv(work)
 
     return thunk
 
@@ -59,7 +92,7 @@ def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) 
     return returns / episodes, episodes / dt, episodes / dc
 
 
-def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0") -> dict[str, float]:
+def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: float = 0.0) -> dict[str, float]:
     """2-worker over 1-worker SubprocVecEnv throughput, measured in tightly paired chunks.
 
     Both vector envs (one process per worker, pinned to its own core by :func:`pingpong_env.vec.pin_worker`;
@@ -67,33 +100,40 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0") -> dict[str
     ``steps`` steps runs on each, in alternating order, right after one another: each ratio is taken while the
     shared machine is in one state (a single worker's speed alone drifts by +-20 % over seconds here). Idle
     workers block on their pipe and take no CPU. Returns the median episodes per second of each, the median of
-    the per-pair ratios and their range, and the machine's own ceiling measured in the same pairs
-    (:func:`cpu_parallel_speedup`, median)."""
+    the per-pair ratios and their range, and two controls measured in the same pairs: the machine's ceiling
+    for two busy processes (:func:`cpu_parallel_speedup`) and, with ``control_s`` > 0 [s], the speed-up of a
+    :class:`ConstantCostEnv` whose episodes cost ``control_s`` of work each (``vec_speedup_2_constant_env``)."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     vecs = {n: SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n)], start_method="fork") for n in (1, 2)}
+    if control_s > 0:
+        work = _work_for(control_s)
+        for n in (1, 2):
+            vecs[10 + n] = SubprocVecEnv([_make_constant(work, rank) for rank in range(n)], start_method="fork")
     rng = np.random.default_rng(0)
     try:
-        for n, vec in vecs.items():
+        for key, vec in vecs.items():
             vec.seed(0)
             vec.reset()
             for _ in range(3):  # warm-up
-                vec.step(rng.uniform(-0.3, 0.3, (n, 6)).astype(np.float32))
-        rates: dict[int, list[float]] = {1: [], 2: []}
+                vec.step(rng.uniform(-0.3, 0.3, (key % 10, 6)).astype(np.float32))
+        rates: dict[int, list[float]] = {key: [] for key in vecs}
         cpus = []
         for i in range(pairs):
-            for n in ((1, 2) if i % 2 == 0 else (2, 1)):
+            keys = sorted(vecs) if i % 2 == 0 else sorted(vecs, reverse=True)
+            for key in keys:
+                n = key % 10
                 acts = rng.uniform(-0.3, 0.3, (steps, n, 6)).astype(np.float32)
                 t0 = time.perf_counter()
                 for a in acts:
-                    vecs[n].step(a)
-                rates[n].append(n * steps / (time.perf_counter() - t0))
+                    vecs[key].step(a)
+                rates[key].append(n * steps / (time.perf_counter() - t0))
             cpus.append(cpu_parallel_speedup(2_000_000))
     finally:
         for vec in vecs.values():
             vec.close()
     ratios = np.array(rates[2]) / np.array(rates[1])
-    return {
+    out = {
         "vec_episodes_per_s_1": float(np.median(rates[1])),
         "vec_episodes_per_s_2": float(np.median(rates[2])),
         "vec_speedup_2": float(np.median(ratios)),
@@ -102,6 +142,23 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0") -> dict[str
         "vec_pairs": float(pairs),
         "cpu_parallel_speedup_2": float(np.median(cpus)),
     }
+    if control_s > 0:
+        out["vec_speedup_2_constant_env"] = float(np.median(np.array(rates[12]) / np.array(rates[11])))
+        out["constant_env_episode_ms"] = 1e3 * control_s
+    return out
+
+
+def _work_for(seconds: float) -> int:
+    """Loop iterations of :func:`_busy` that take ``seconds`` on this core (best of 3 timings)."""
+    n = 200_000
+    best = min(_timed_busy(n) for _ in range(3))
+    return max(1, int(n * seconds / best))
+
+
+def _timed_busy(n: int) -> float:
+    t0 = time.perf_counter()
+    _busy(n)
+    return time.perf_counter() - t0
 
 
 def _busy(n: int) -> int:
@@ -136,7 +193,8 @@ def bench(quick: bool = False) -> dict[str, float]:
         _, eps, eps_cpu = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
-        out.update(vec_speedup(*((4, 15) if quick else (15, 40))))
+        # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
+        out.update(vec_speedup(*((4, 15) if quick else (15, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
             out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
             out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]

@@ -63,6 +63,15 @@ def test_bench_keys():
 def test_env_bench_vec_speedup_is_the_median_of_its_pairs():
     from pingpong_env.bench_env import vec_speedup
 
-    r = vec_speedup(3, 4)
+    r = vec_speedup(3, 4, control_s=0.002)
     assert r["vec_pairs"] == 3 and r["vec_speedup_2_min"] <= r["vec_speedup_2"] <= r["vec_speedup_2_max"]
     assert r["vec_episodes_per_s_1"] > 0 and r["vec_episodes_per_s_2"] > 0 and r["cpu_parallel_speedup_2"] > 0
+    assert r["vec_speedup_2_constant_env"] > 0 and r["constant_env_episode_ms"] == pytest.approx(2.0)
+
+
+def test_constant_cost_env_passes_the_gymnasium_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    from pingpong_env.bench_env import ConstantCostEnv
+
+    check_env(ConstantCostEnv(10), skip_render_check=True)
