@@ -7,7 +7,9 @@
   CPU second of this process, less sensitive to other load on the machine);
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
   SubprocVecEnv with 1 and 2 pinned workers, 15 paired chunks of 40 steps (:func:`vec_speedup`): the medians
-  and the median of the per-pair ratios (and their range);
+  and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
+  env in the same pairs (no pipes: on a virtual machine each wake-up of a process on another core costs, so 2
+  subprocess workers gain less over this than over 1 subprocess worker);
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
   processes against one, median over the pairs (on shared virtual machines this is often well below 2);
 - ``vec_speedup_2_constant_env``: the same pairs with :class:`ConstantCostEnv`, an env whose every episode costs
@@ -99,13 +101,15 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
     one-step episodes auto-reset; fixed seeded random actions) stay open, and ``pairs`` times a chunk of
     ``steps`` steps runs on each, in alternating order, right after one another: each ratio is taken while the
     shared machine is in one state (a single worker's speed alone drifts by +-20 % over seconds here). Idle
-    workers block on their pipe and take no CPU. Returns the median episodes per second of each, the median of
-    the per-pair ratios and their range, and two controls measured in the same pairs: the machine's ceiling
+    workers block on their pipe and take no CPU. Returns the median episodes per second of each (and of a
+    DummyVecEnv of one env in this process, ``dummy_vec_episodes_per_s_1``), the median of the per-pair ratios
+    and their range, and two controls measured in the same pairs: the machine's ceiling
     for two busy processes (:func:`cpu_parallel_speedup`) and, with ``control_s`` > 0 [s], the speed-up of a
     :class:`ConstantCostEnv` whose episodes cost ``control_s`` of work each (``vec_speedup_2_constant_env``)."""
-    from stable_baselines3.common.vec_env import SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     vecs = {n: SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n)], start_method="fork") for n in (1, 2)}
+    vecs[21] = DummyVecEnv([_make(env_id, "paper")])  # the env in this process: no pipes, no other core
     if control_s > 0:
         work = _work_for(control_s)
         for n in (1, 2):
@@ -140,6 +144,7 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
         "vec_speedup_2_min": float(ratios.min()),
         "vec_speedup_2_max": float(ratios.max()),
         "vec_pairs": float(pairs),
+        "dummy_vec_episodes_per_s_1": float(np.median(rates[21])),
         "cpu_parallel_speedup_2": float(np.median(cpus)),
     }
     if control_s > 0:

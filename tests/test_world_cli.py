@@ -65,7 +65,8 @@ def test_env_bench_vec_speedup_is_the_median_of_its_pairs():
 
     r = vec_speedup(3, 4, control_s=0.002)
     assert r["vec_pairs"] == 3 and r["vec_speedup_2_min"] <= r["vec_speedup_2"] <= r["vec_speedup_2_max"]
-    assert r["vec_episodes_per_s_1"] > 0 and r["vec_episodes_per_s_2"] > 0 and r["cpu_parallel_speedup_2"] > 0
+    assert min(r["vec_episodes_per_s_1"], r["vec_episodes_per_s_2"], r["dummy_vec_episodes_per_s_1"]) > 0
+    assert r["cpu_parallel_speedup_2"] > 0
     assert r["vec_speedup_2_constant_env"] > 0 and r["constant_env_episode_ms"] == pytest.approx(2.0)
 
 
