@@ -39,7 +39,7 @@ from pingpong_env.arm import Arm, ArmConfig
 from pingpong_env.camera import Camera, CameraConfig, Frames
 from pingpong_env.observations import HitEstimate
 from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swept_contact
-from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
+from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, NET_HALF_SPAN, NET_HEIGHT, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
 from pingpong_env.world import MAX_FREE_DT, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
@@ -172,6 +172,26 @@ def _concat(a: Trajectory, b: Trajectory) -> Trajectory:
     )
 
 
+def _hermite(p0: float, v0: float, p1: float, v1: float, h: float, u: float) -> float:
+    """Cubic Hermite interpolant of one coordinate over a step of h [s] (values p, rates v) at u = tau / h."""
+    u2 = u * u
+    u3 = u2 * u
+    return (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (3 * u2 - 2 * u3) * p1 + (u3 - u2) * h * v1
+
+
+def _hermite_root(p0: float, v0: float, p1: float, v1: float, h: float, target: float) -> float:
+    """u in [0, 1] where the cubic Hermite interpolant crosses ``target`` (p0, p1 on either side): Newton from
+    the linear estimate, three steps."""
+    u = (p0 - target) / (p0 - p1) if p0 != p1 else 1.0
+    for _ in range(3):
+        u2 = u * u
+        d = (6 * u2 - 6 * u) * (p0 - p1) + (3 * u2 - 4 * u + 1) * h * v0 + (3 * u2 - 2 * u) * h * v1
+        if d == 0.0:
+            break
+        u = min(max(u - (_hermite(p0, v0, p1, v1, h, u) - target) / d, 0.0), 1.0)
+    return u
+
+
 def plane_crossing(traj: Trajectory, x: float) -> int | None:
     """Index i of the first sample pair with pos[i, 0] < x <= pos[i + 1, 0], or None."""
     xs = traj.pos[:, 0]
@@ -211,33 +231,45 @@ class HittingTask:
         self.world.close()
 
     # -- 1-2: serve, frames, decision -------------------------------------------------------------------
-    def _surely_illegal(self, serve: Serve) -> bool:
-        """Cheap pre-check: True only if a coarse (10 ms RK4, no contacts) flight shows the serve cannot be legal.
-
-        It rejects serves whose first descent to table height lands clearly off the robot's half, or that pass
-        the net plane clearly below the net top; margins (3 cm) far exceed the coarse integrator's error, so no
-        legal serve is rejected (a test checks this against the exact flight).
-        """
+    def coarse_first_descent(self, serve: Serve) -> tuple[float | None, float | None, float | None, float | None]:
+        """(z, y) of the ball centre where it crosses the net plane x = 0 and (x, y) where it first comes down to
+        table height z = r [m], ignoring every contact (None where it does not within 3 s), from a coarse flight:
+        10 ms RK4 steps, each crossing located on the step's cubic Hermite interpolant (within 1e-7 m of scipy's
+        RK45 on 180 draws of three presets; linear interpolation was off by up to 1.5 mm for steep descents)."""
         fl = self.world.flight
         s = (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
-        r, m, h = BALL_RADIUS, 0.03, 0.01
+        r, h = BALL_RADIUS, 0.01
+        z_net = y_net = None
         for _ in range(300):
             n = fl.rk4(s, h)
             if s[0] < 0.0 <= n[0]:  # crossing the net plane
-                z_net = s[2] + (n[2] - s[2]) * (0.0 - s[0]) / (n[0] - s[0])
-                if z_net < NET_HEIGHT + r - m and z_net > r:
-                    return True
+                u = _hermite_root(s[0], s[3], n[0], n[3], h, 0.0)
+                z_net = _hermite(s[2], s[5], n[2], n[5], h, u)
+                y_net = _hermite(s[1], s[4], n[1], n[4], h, u)
             if n[2] <= r and n[5] < 0.0:  # reached table height going down
-                f = (s[2] - r) / (s[2] - n[2]) if s[2] != n[2] else 1.0
-                x = s[0] + f * (n[0] - s[0])
-                y = s[1] + f * (n[1] - s[1])
-                return x < 0.0 - m or x > ROBOT_END_X + m or abs(y) > HALF_WIDTH + m
+                u = _hermite_root(s[2], s[5], n[2], n[5], h, r)
+                return z_net, y_net, _hermite(s[0], s[3], n[0], n[3], h, u), _hermite(s[1], s[4], n[1], n[4], h, u)
             s = n
-        return False
+        return z_net, y_net, None, None
 
-    def _incoming(self, serve: Serve) -> Trajectory | None:
-        """The serve's flight up to beyond the hit plane, or None if the serve is not legal."""
-        if self._surely_illegal(serve):
+    def _surely_illegal(self, serve: Serve) -> bool:
+        """Cheap pre-check: True only if the coarse flight (:meth:`coarse_first_descent`) shows the serve cannot
+        be legal: it passes the net plane below the net top (within the net's span) or first comes down off the
+        robot's half, each by more than a 2 mm margin, over 1e4 times the coarse flight's error, so no
+        legal serve is rejected (``tests/test_world_serves.py`` checks both against an independent integration
+        and the exact legality)."""
+        z_net, y_net, x, y = self.coarse_first_descent(serve)
+        r, m = BALL_RADIUS, 0.002
+        if z_net is not None and r < z_net < NET_HEIGHT + r - m and abs(y_net) < NET_HALF_SPAN + r:
+            return True
+        if x is None:
+            return False
+        return x < 0.0 - m or x > ROBOT_END_X + m or abs(y) > HALF_WIDTH + m
+
+    def _incoming(self, serve: Serve, precheck: bool = True) -> Trajectory | None:
+        """The serve's flight up to beyond the hit plane, or None if the serve is not legal (``precheck=False``:
+        without the cheap pre-check, the exact flight alone decides)."""
+        if precheck and self._surely_illegal(serve):
             return None
         w = self.world
         h = self.config.incoming_dt

@@ -74,3 +74,55 @@ def test_exact_serve_validated():
         Serve([-1.5, 0, 0.3], [5, 0])
     with pytest.raises(ValueError, match="unknown serve preset"):
         ServeSampler("lob", np.random.default_rng(0))
+
+
+def _solve_ivp_descent(serve, aero):
+    """Independent reference: scipy's adaptive RK45 (rtol 1e-11) of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z
+    with w = w0 e^{-ct}, no contacts; events at x = 0 and at the first descent to z = r."""
+    from scipy.integrate import solve_ivp
+
+    kd, km, g, c, r = aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay, aero.radius
+    w0 = np.asarray(serve.spin, float)
+
+    def f(t, y):
+        v = y[3:]
+        w = w0 * np.exp(-c * t)
+        return np.concatenate([v, -kd * np.linalg.norm(v) * v + km * np.cross(w, v) - np.array([0.0, 0.0, g])])
+
+    net = lambda t, y: y[0]  # noqa: E731
+    land = lambda t, y: y[2] - r  # noqa: E731
+    land.terminal, land.direction = True, -1
+    sol = solve_ivp(f, (0.0, 3.0), np.concatenate([serve.pos, serve.vel]), events=[net, land], rtol=1e-11,
+                    atol=1e-12)
+    yn = sol.y_events[0][0] if len(sol.t_events[0]) else None
+    yl = sol.y_events[1][0] if len(sol.t_events[1]) else None
+    return yn, yl
+
+
+@pytest.mark.parametrize("preset", ["paper", "mixed", "backspin"])
+def test_serve_precheck_matches_an_independent_integration_and_rejects_no_legal_serve(preset):
+    """HittingTask's pre-check flies each draw coarsely (10 ms RK4, Hermite-located crossings): its net-plane
+    height and first-descent point agree with scipy's RK45 to 1e-6 m (2000x below its 2 mm margin), it never
+    rejects a serve that the exact flight finds legal, and it rejects most illegal ones (so few are flown)."""
+    from pingpong_env.task import HittingTask, TaskConfig
+
+    task = HittingTask(TaskConfig(serve=preset))
+    aero = task.config.world.aero
+    sampler = ServeSampler(preset, np.random.default_rng(11))
+    worst = 0.0
+    pre, illegal = 0, 0
+    for _ in range(60):
+        s = sampler.draw()
+        z_net, y_net, x, y = task.coarse_first_descent(s)
+        yn, yl = _solve_ivp_descent(s, aero)
+        if yn is not None and yl is not None and z_net is not None and x is not None:
+            worst = max(worst, abs(z_net - yn[2]), abs(y_net - yn[1]), abs(x - yl[0]), abs(y - yl[1]))
+        rejected = task._surely_illegal(s)
+        legal = task._incoming(s, precheck=False) is not None
+        assert not (rejected and legal), s.to_dict()
+        pre += rejected
+        illegal += not legal
+    task.close()
+    assert worst < 1e-6, worst
+    assert illegal >= 10 and pre >= 0.6 * illegal, (pre, illegal)
+
