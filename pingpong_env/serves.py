@@ -1,8 +1,9 @@
 """Serves from the ball launcher: an exact serve (:class:`Serve`) or seeded distributions (:class:`ServeSampler`).
 
 A sampled serve starts behind the opponent's end line (x < -1.37) and is aimed at the robot's half. It is
-legal when it touches nothing before its first table contact, that contact is on the robot's half
-(0 < x <= 1.37), and the ball then leaves the table (its next contact is the floor, or none within 3 s):
+legal when it touches nothing before its first table contact, that contact is on the robot's half of the
+playing surface (0 < x <= 1.37, on the top or its edges, not the side faces below), and the ball then leaves
+the table (its next contact is the floor, or none within 3 s):
 it crosses the net and bounces once. Illegal draws are rejected and resampled; ``acceptance_rate`` reports
 the fraction kept.
 
@@ -36,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pingpong_env.scene import BALL_RADIUS, FLOOR_Z, OPPONENT_END_X, ROBOT_END_X
+from pingpong_env.scene import BALL_RADIUS, FLOOR_Z, OPPONENT_END_X, ROBOT_END_X, TABLE_Z
 
 POS_RANGE = ((-4.0, 4.0), (-3.0, 3.0), (FLOOR_Z + BALL_RADIUS, 3.0))
 MAX_SPEED = 40.0  # m/s
@@ -105,12 +106,17 @@ PRESET_TABLE: dict[str, ServePreset] = {
 PRESETS: tuple[str, ...] = tuple(PRESET_TABLE)
 
 
-def is_legal(events: list, ) -> bool:
-    """True if the contact list (from a flight launched behind the opponent's end) is a legal serve."""
+def is_legal(events: list) -> bool:
+    """True if the contact list (from a flight launched behind the opponent's end) is a legal serve: the first
+    contact is on the robot's half of the playing surface (its contact point on the top plane z = 0, edges
+    included; a hit on the table's side face below it is not a bounce) with the ball centre at 0 < x <= 1.37,
+    and the next contact, if any, is the floor."""
     if not events:
         return False
     first = events[0]
     if first.kind != "table" or not (0.0 < first.pos[0] <= ROBOT_END_X):
+        return False
+    if first.point is not None and first.point[2] < TABLE_Z - 1e-6:
         return False
     return len(events) == 1 or events[1].kind == "floor"
 
