@@ -108,47 +108,49 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
     :class:`ConstantCostEnv` whose episodes cost ``control_s`` of work each (``vec_speedup_2_constant_env``)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    vecs = {n: SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n)], start_method="fork") for n in (1, 2)}
-    vecs[21] = DummyVecEnv([_make(env_id, "paper")])  # the env in this process: no pipes, no other core
+    # name -> (vector env, its number of envs)
+    vecs = {f"sub{n}": (SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n)], start_method="fork"), n)
+            for n in (1, 2)}
+    vecs["dummy1"] = (DummyVecEnv([_make(env_id, "paper")]), 1)  # the env in this process: no pipes, no other core
     if control_s > 0:
         work = _work_for(control_s)
         for n in (1, 2):
-            vecs[10 + n] = SubprocVecEnv([_make_constant(work, rank) for rank in range(n)], start_method="fork")
+            fns = [_make_constant(work, rank) for rank in range(n)]
+            vecs[f"const{n}"] = (SubprocVecEnv(fns, start_method="fork"), n)
     rng = np.random.default_rng(0)
     try:
-        for key, vec in vecs.items():
+        for vec, n in vecs.values():
             vec.seed(0)
             vec.reset()
             for _ in range(3):  # warm-up
-                vec.step(rng.uniform(-0.3, 0.3, (key % 10, 6)).astype(np.float32))
-        rates: dict[int, list[float]] = {key: [] for key in vecs}
+                vec.step(rng.uniform(-0.3, 0.3, (n, 6)).astype(np.float32))
+        rates: dict[str, list[float]] = {name: [] for name in vecs}
         cpus = []
         for i in range(pairs):
-            keys = sorted(vecs) if i % 2 == 0 else sorted(vecs, reverse=True)
-            for key in keys:
-                n = key % 10
+            for name in (list(vecs) if i % 2 == 0 else list(vecs)[::-1]):
+                vec, n = vecs[name]
                 acts = rng.uniform(-0.3, 0.3, (steps, n, 6)).astype(np.float32)
                 t0 = time.perf_counter()
                 for a in acts:
-                    vecs[key].step(a)
-                rates[key].append(n * steps / (time.perf_counter() - t0))
+                    vec.step(a)
+                rates[name].append(n * steps / (time.perf_counter() - t0))
             cpus.append(cpu_parallel_speedup(2_000_000))
     finally:
-        for vec in vecs.values():
+        for vec, _ in vecs.values():
             vec.close()
-    ratios = np.array(rates[2]) / np.array(rates[1])
+    ratios = np.array(rates["sub2"]) / np.array(rates["sub1"])
     out = {
-        "vec_episodes_per_s_1": float(np.median(rates[1])),
-        "vec_episodes_per_s_2": float(np.median(rates[2])),
+        "vec_episodes_per_s_1": float(np.median(rates["sub1"])),
+        "vec_episodes_per_s_2": float(np.median(rates["sub2"])),
         "vec_speedup_2": float(np.median(ratios)),
         "vec_speedup_2_min": float(ratios.min()),
         "vec_speedup_2_max": float(ratios.max()),
         "vec_pairs": float(pairs),
-        "dummy_vec_episodes_per_s_1": float(np.median(rates[21])),
+        "dummy_vec_episodes_per_s_1": float(np.median(rates["dummy1"])),
         "cpu_parallel_speedup_2": float(np.median(cpus)),
     }
     if control_s > 0:
-        out["vec_speedup_2_constant_env"] = float(np.median(np.array(rates[12]) / np.array(rates[11])))
+        out["vec_speedup_2_constant_env"] = float(np.median(np.array(rates["const2"]) / np.array(rates["const1"])))
         out["constant_env_episode_ms"] = 1e3 * control_s
     return out
 
