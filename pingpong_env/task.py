@@ -2,9 +2,10 @@
 
 One episode (:class:`HittingTask`):
 
-1. **Serve.** A serve of the preset is drawn and flown by the world's fast free flight. It is kept when it is
-   legal by :func:`pingpong_env.serves.is_legal`'s rule (first contact on the robot's half, next contact the
-   floor); the flight is cut once the ball is past the hit plane and can no longer touch the table.
+1. **Serve.** A serve of the preset is drawn and flown by the world's fast free flight (2 ms RK4 steps). It is
+   kept when it is legal by :func:`pingpong_env.serves.is_legal`'s rule (first contact on the robot's half of
+   the playing surface, next contact the floor); a coarse pre-check throws out most illegal draws before they
+   are flown; the flight is cut once the ball is past the hit plane and can no longer touch the table.
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
    of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
    so the arm has its lead time); only frames that arrived by t_d are seen (by the predictor, or raw).
