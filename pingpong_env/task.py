@@ -263,7 +263,7 @@ class HittingTask:
     def coarse_first_descent(self, serve: Serve) -> tuple[float | None, float | None, float | None, float | None]:
         """(z, y) of the ball centre where it crosses the net plane x = 0 and (x, y) where it first comes down to
         table height z = r [m], ignoring every contact (None where it does not within 3 s), from a coarse flight
-        (:meth:`_coarse`; within 1e-7 m of scipy's RK45 on 180 draws of three presets, where linear
+        (:meth:`_coarse`; within 1.1e-7 m of scipy's RK45 on 180 draws of three presets, where linear
         interpolation of the crossings was off by up to 1.5 mm for steep descents)."""
         net, d = self._coarse((*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist()), 300)
         return (*(net or (None, None)), *((d[0], d[1]) if d else (None, None)))
