@@ -37,7 +37,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pingpong_env.scene import BALL_RADIUS, FLOOR_Z, OPPONENT_END_X, ROBOT_END_X, TABLE_Z
+from pingpong_env.bounce import rebound_scalar
+from pingpong_env.scene import (
+    BALL_RADIUS,
+    FLOOR_Z,
+    HALF_WIDTH,
+    NET_HALF_SPAN,
+    NET_HEIGHT,
+    OPPONENT_END_X,
+    ROBOT_END_X,
+    TABLE_Z,
+)
 
 POS_RANGE = ((-4.0, 4.0), (-3.0, 3.0), (FLOOR_Z + BALL_RADIUS, 3.0))
 MAX_SPEED = 40.0  # m/s
@@ -119,6 +129,95 @@ def is_legal(events: list) -> bool:
     if first.point is not None and first.point[2] < TABLE_Z - 1e-6:
         return False
     return len(events) == 1 or events[1].kind == "floor"
+
+
+def _hermite(p0: float, v0: float, p1: float, v1: float, h: float, u: float) -> float:
+    """Cubic Hermite interpolant of one coordinate over a step of h [s] (values p, rates v) at u = tau / h."""
+    u2 = u * u
+    u3 = u2 * u
+    return (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (3 * u2 - 2 * u3) * p1 + (u3 - u2) * h * v1
+
+
+def _hermite_rate(p0: float, v0: float, p1: float, v1: float, h: float, u: float) -> float:
+    """Time derivative [per s] of :func:`_hermite` at u."""
+    u2 = u * u
+    return ((6 * u2 - 6 * u) * (p0 - p1) + (3 * u2 - 4 * u + 1) * h * v0 + (3 * u2 - 2 * u) * h * v1) / h
+
+
+def _hermite_root(p0: float, v0: float, p1: float, v1: float, h: float, target: float) -> float:
+    """u in [0, 1] where the cubic Hermite interpolant crosses ``target`` (p0, p1 on either side): Newton from
+    the linear estimate, three steps."""
+    u = (p0 - target) / (p0 - p1) if p0 != p1 else 1.0
+    for _ in range(3):
+        d = h * _hermite_rate(p0, v0, p1, v1, h, u)  # d/du
+        if d == 0.0:
+            break
+        u = min(max(u - (_hermite(p0, v0, p1, v1, h, u) - target) / d, 0.0), 1.0)
+    return u
+
+
+def coarse_flight(flight, s: tuple, steps: int) -> tuple[tuple[float, float] | None, tuple | None]:
+    """Coarse flight of state tuple s (x, y, z, v, w) with ``flight``'s RK4 (a
+    :class:`~pingpong_env.world.FlightIntegrator`), no contacts: 10 ms steps, crossings located on each step's
+    cubic Hermite interpolant (within 1.1e-7 m of scipy's RK45 on 180 draws of three presets; linear
+    interpolation of the crossings was off by up to 1.5 mm for steep descents). Returns the (z, y) [m] of the
+    net-plane crossing x = 0 (or None) and the state where the centre first comes down to table height z = r
+    (or None within ``steps`` steps)."""
+    rk4 = flight.rk4
+    r, h = BALL_RADIUS, 0.01
+    net = None
+    for _ in range(steps):
+        n = rk4(s, h)
+        if s[0] < 0.0 <= n[0]:
+            u = _hermite_root(s[0], s[3], n[0], n[3], h, 0.0)
+            net = (_hermite(s[2], s[5], n[2], n[5], h, u), _hermite(s[1], s[4], n[1], n[4], h, u))
+        if n[2] <= r and n[5] < 0.0:
+            u = _hermite_root(s[2], s[5], n[2], n[5], h, r)
+            pos = [_hermite(s[i], s[i + 3], n[i], n[i + 3], h, u) for i in range(2)]
+            vel = [_hermite_rate(s[i], s[i + 3], n[i], n[i + 3], h, u) for i in range(3)]
+            spin = [s[i] + u * (n[i] - s[i]) for i in range(6, 9)]
+            return net, (*pos, r, *vel, *spin)
+        s = n
+    return net, None
+
+
+def _state(serve: Serve) -> tuple:
+    return (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
+
+
+def coarse_first_descent(serve: Serve, flight) -> tuple[float | None, float | None, float | None, float | None]:
+    """(z, y) of the ball centre where ``serve`` crosses the net plane x = 0 and (x, y) where it first comes down
+    to table height z = r [m], ignoring every contact (None where it does not within 3 s): :func:`coarse_flight`."""
+    net, d = coarse_flight(flight, _state(serve), 300)
+    return (*(net or (None, None)), *((d[0], d[1]) if d else (None, None)))
+
+
+def surely_illegal(serve: Serve, flight) -> bool:
+    """Cheap pre-check before the exact flight: True only if the coarse flight (:func:`coarse_flight`) shows the
+    serve cannot be legal (:func:`is_legal`), each test by more than a 2 mm margin, over 1e4 times the coarse
+    flight's error: it passes the net plane below the net top (within the net's span); it first comes down to
+    table height beyond the end line or short of the centre line, or beyond a side line by more than the ball
+    radius while not moving back towards the table (no contact with the playing surface is possible before
+    that descent, and after it only within a radius of its edges); or, bouncing on the top face (``flight``'s
+    table rebound applied), it comes down on the table a second time. No legal serve is rejected
+    (``tests/test_world_serves.py`` checks against an independent integration and the exact legality)."""
+    r, m = BALL_RADIUS, 0.002
+    net, d = coarse_flight(flight, _state(serve), 300)
+    if net is not None and r < net[0] < NET_HEIGHT + r - m and abs(net[1]) < NET_HALF_SPAN + r:
+        return True
+    if d is None:
+        return False
+    x, y = d[0], d[1]
+    if x < 0.0 - m or x > ROBOT_END_X + m or (abs(y) > HALF_WIDTH + r + m and y * d[4] >= 0.0):
+        return True
+    if 2 * r < x < ROBOT_END_X - 2 * r and abs(y) < HALF_WIDTH - 2 * r:  # a top-face bounce: normal +z
+        rp = flight.params["table"]
+        out = rebound_scalar(*d[3:9], 0.0, 0.0, 1.0, rp.restitution, rp.friction, rp.inertia, r)
+        if out[2] > 0.2:
+            _, d2 = coarse_flight(flight, (x, y, r, *out), 150)
+            if d2 is not None and m < d2[0] < ROBOT_END_X - m and abs(d2[1]) < HALF_WIDTH - m:
+                return True
+    return False
 
 
 class ServeSampler:
@@ -240,9 +339,11 @@ class ServeSampler:
         return Serve(pos, vel, spin)
 
     def check(self, serve: Serve) -> bool:
-        """Fly ``serve`` and tell whether it is legal (see the module docstring)."""
-        s0 = (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
-        _, _, events, _ = self.flight.run(s0, 0.0, 3.0, ("second_bounce", "net", "floor"))
+        """Fly ``serve`` and tell whether it is legal (see the module docstring); :func:`surely_illegal` first
+        throws out most illegal draws without the exact flight."""
+        if surely_illegal(serve, self.flight):
+            return False
+        _, _, events, _ = self.flight.run(_state(serve), 0.0, 3.0, ("second_bounce", "net", "floor"))
         return is_legal(events)
 
     def sample(self) -> Serve:

@@ -4,8 +4,8 @@ One episode (:class:`HittingTask`):
 
 1. **Serve.** A serve of the preset is drawn and flown by the world's fast free flight (2 ms RK4 steps). It is
    kept when it is legal by :func:`pingpong_env.serves.is_legal`'s rule (first contact on the robot's half of
-   the playing surface, next contact the floor); a coarse pre-check throws out most illegal draws before they
-   are flown; the flight is cut once the ball is past the hit plane and can no longer touch the table.
+   the playing surface, next contact the floor); :func:`pingpong_env.serves.surely_illegal` throws out most
+   illegal draws before they are flown; the flight is cut once the ball is past the hit plane and can no longer touch the table.
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
    of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
    so the arm has its lead time); only frames that arrived by t_d are seen (by the predictor, or raw).
@@ -37,12 +37,11 @@ from typing import Any
 import numpy as np
 
 from pingpong_env.arm import Arm, ArmConfig
-from pingpong_env.bounce import rebound_scalar
 from pingpong_env.camera import Camera, CameraConfig, Frames
 from pingpong_env.observations import HitEstimate
 from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swept_contact
-from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, NET_HALF_SPAN, NET_HEIGHT, ROBOT_END_X
-from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal
+from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
+from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal, surely_illegal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
 from pingpong_env.world import MAX_FREE_DT, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
@@ -174,32 +173,6 @@ def _concat(a: Trajectory, b: Trajectory) -> Trajectory:
     )
 
 
-def _hermite(p0: float, v0: float, p1: float, v1: float, h: float, u: float) -> float:
-    """Cubic Hermite interpolant of one coordinate over a step of h [s] (values p, rates v) at u = tau / h."""
-    u2 = u * u
-    u3 = u2 * u
-    return (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (3 * u2 - 2 * u3) * p1 + (u3 - u2) * h * v1
-
-
-def _hermite_rate(p0: float, v0: float, p1: float, v1: float, h: float, u: float) -> float:
-    """Time derivative [per s] of :func:`_hermite` at u."""
-    u2 = u * u
-    return ((6 * u2 - 6 * u) * (p0 - p1) + (3 * u2 - 4 * u + 1) * h * v0 + (3 * u2 - 2 * u) * h * v1) / h
-
-
-def _hermite_root(p0: float, v0: float, p1: float, v1: float, h: float, target: float) -> float:
-    """u in [0, 1] where the cubic Hermite interpolant crosses ``target`` (p0, p1 on either side): Newton from
-    the linear estimate, three steps."""
-    u = (p0 - target) / (p0 - p1) if p0 != p1 else 1.0
-    for _ in range(3):
-        u2 = u * u
-        d = (6 * u2 - 6 * u) * (p0 - p1) + (3 * u2 - 4 * u + 1) * h * v0 + (3 * u2 - 2 * u) * h * v1
-        if d == 0.0:
-            break
-        u = min(max(u - (_hermite(p0, v0, p1, v1, h, u) - target) / d, 0.0), 1.0)
-    return u
-
-
 def plane_crossing(traj: Trajectory, x: float) -> int | None:
     """Index i of the first sample pair with pos[i, 0] < x <= pos[i + 1, 0], or None."""
     xs = traj.pos[:, 0]
@@ -239,66 +212,10 @@ class HittingTask:
         self.world.close()
 
     # -- 1-2: serve, frames, decision -------------------------------------------------------------------
-    def _coarse(self, s: tuple, steps: int) -> tuple[tuple[float, float] | None, tuple | None]:
-        """Coarse flight of state tuple s, no contacts: 10 ms RK4 steps, crossings located on each step's cubic
-        Hermite interpolant. Returns the (z, y) [m] of the net-plane crossing x = 0 (or None) and the state where
-        the centre first comes down to table height z = r (or None within ``steps`` steps)."""
-        rk4 = self.world.flight.rk4
-        r, h = BALL_RADIUS, 0.01
-        net = None
-        for _ in range(steps):
-            n = rk4(s, h)
-            if s[0] < 0.0 <= n[0]:
-                u = _hermite_root(s[0], s[3], n[0], n[3], h, 0.0)
-                net = (_hermite(s[2], s[5], n[2], n[5], h, u), _hermite(s[1], s[4], n[1], n[4], h, u))
-            if n[2] <= r and n[5] < 0.0:
-                u = _hermite_root(s[2], s[5], n[2], n[5], h, r)
-                pos = [_hermite(s[i], s[i + 3], n[i], n[i + 3], h, u) for i in range(2)]
-                vel = [_hermite_rate(s[i], s[i + 3], n[i], n[i + 3], h, u) for i in range(3)]
-                spin = [s[i] + u * (n[i] - s[i]) for i in range(6, 9)]
-                return net, (*pos, r, *vel, *spin)
-            s = n
-        return net, None
-
-    def coarse_first_descent(self, serve: Serve) -> tuple[float | None, float | None, float | None, float | None]:
-        """(z, y) of the ball centre where it crosses the net plane x = 0 and (x, y) where it first comes down to
-        table height z = r [m], ignoring every contact (None where it does not within 3 s), from a coarse flight
-        (:meth:`_coarse`; within 1.1e-7 m of scipy's RK45 on 180 draws of three presets, where linear
-        interpolation of the crossings was off by up to 1.5 mm for steep descents)."""
-        net, d = self._coarse((*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist()), 300)
-        return (*(net or (None, None)), *((d[0], d[1]) if d else (None, None)))
-
-    def _surely_illegal(self, serve: Serve) -> bool:
-        """Cheap pre-check: True only if the coarse flight (:meth:`_coarse`) shows the serve cannot be legal,
-        each test by more than a 2 mm margin, over 1e4 times the coarse flight's error: it passes the net plane
-        below the net top (within the net's span); it first comes down to table height beyond the end line or
-        short of the centre line, or beyond a side line by more than the ball radius while not moving back
-        towards the table (no contact with the playing surface is possible before that descent, and after it
-        only within a radius of its edges); or, bouncing on the top face (the world's table rebound applied), it
-        comes down on the table a second time. No legal serve is rejected (``tests/test_world_serves.py`` checks
-        against an independent integration and the exact legality)."""
-        r, m = BALL_RADIUS, 0.002
-        net, d = self._coarse((*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist()), 300)
-        if net is not None and r < net[0] < NET_HEIGHT + r - m and abs(net[1]) < NET_HALF_SPAN + r:
-            return True
-        if d is None:
-            return False
-        x, y = d[0], d[1]
-        if x < 0.0 - m or x > ROBOT_END_X + m or (abs(y) > HALF_WIDTH + r + m and y * d[4] >= 0.0):
-            return True
-        if 2 * r < x < ROBOT_END_X - 2 * r and abs(y) < HALF_WIDTH - 2 * r:  # a top-face bounce: normal +z
-            rp = self.world.flight.params["table"]
-            out = rebound_scalar(*d[3:9], 0.0, 0.0, 1.0, rp.restitution, rp.friction, rp.inertia, r)
-            if out[2] > 0.2:
-                _, d2 = self._coarse((x, y, r, *out), 150)
-                if d2 is not None and m < d2[0] < ROBOT_END_X - m and abs(d2[1]) < HALF_WIDTH - m:
-                    return True
-        return False
-
     def _incoming(self, serve: Serve, precheck: bool = True) -> Trajectory | None:
         """The serve's flight up to beyond the hit plane, or None if the serve is not legal (``precheck=False``:
         without the cheap pre-check, the exact flight alone decides)."""
-        if precheck and self._surely_illegal(serve):
+        if precheck and surely_illegal(serve, self.world.flight):
             return None
         w = self.world
         h = self.config.incoming_dt

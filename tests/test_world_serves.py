@@ -101,10 +101,12 @@ def _solve_ivp_descent(serve, aero):
 
 @pytest.mark.parametrize("preset", ["paper", "mixed", "backspin"])
 def test_serve_precheck_matches_an_independent_integration_and_rejects_no_legal_serve(preset):
-    """HittingTask's pre-check flies each draw coarsely (10 ms RK4, Hermite-located crossings): its net-plane
-    height and first-descent point agree with scipy's RK45 to 1e-6 m (2000x below its 2 mm margin), it never
-    rejects a serve that the exact flight finds legal, and it rejects most illegal ones (so few are flown: over
-    1,500 draws of each preset it caught 98 % of the illegal paper draws, 91 % of mixed, none of them legal)."""
+    """The serve pre-check (serves.surely_illegal) flies each draw coarsely (10 ms RK4, Hermite-located
+    crossings): its net-plane height and first-descent point agree with scipy's RK45 to 1e-6 m (2000x below its
+    2 mm margin), it never rejects a serve that the exact flight finds legal, and it rejects most illegal ones
+    (so few are flown: over 1,500 draws of each preset it caught 98 % of the illegal paper draws, 91 % of mixed,
+    none of them legal)."""
+    from pingpong_env.serves import coarse_first_descent, surely_illegal
     from pingpong_env.task import HittingTask, TaskConfig
 
     task = HittingTask(TaskConfig(serve=preset))
@@ -114,11 +116,11 @@ def test_serve_precheck_matches_an_independent_integration_and_rejects_no_legal_
     pre, illegal = 0, 0
     for _ in range(60):
         s = sampler.draw()
-        z_net, y_net, x, y = task.coarse_first_descent(s)
+        z_net, y_net, x, y = coarse_first_descent(s, task.world.flight)
         yn, yl = _solve_ivp_descent(s, aero)
         if yn is not None and yl is not None and z_net is not None and x is not None:
             worst = max(worst, abs(z_net - yn[2]), abs(y_net - yn[1]), abs(x - yl[0]), abs(y - yl[1]))
-        rejected = task._surely_illegal(s)
+        rejected = surely_illegal(s, task.world.flight)
         legal = task._incoming(s, precheck=False) is not None
         assert not (rejected and legal), s.to_dict()
         pre += rejected
