@@ -57,6 +57,7 @@ from pingpong_env.observations import (
 )
 from pingpong_env.stroke import PaddleCommand
 from pingpong_env.task import Episode, HittingTask, StrokeResult, TaskConfig
+from pingpong_env.world import OFF_TABLE
 
 
 class PingPongEnv(gym.Env):
@@ -230,6 +231,10 @@ class PingPongEnv(gym.Env):
             segs.append((ep.traj_in, since, r.window[0]))
             segs.append((r.traj_window, r.window[0], float(r.traj_window.t[-1])))
             segs.append((r.traj_after, float(r.traj_after.t[0]), float(r.traj_after.t[-1])))
+            if r.traj_after.stop_reason == OFF_TABLE:  # the outcome ends there; the video shows the fall
+                t_off = float(r.traj_after.t[-1])
+                fall, _ = world.fly(r.traj_after.state(len(r.traj_after) - 1), t_off, t_off + 2.0, stop_on=("floor",))
+                segs.append((fall, t_off, float(fall.t[-1])))
         for traj, a, b in segs:
             if b <= a or len(traj.t) < 2:
                 continue

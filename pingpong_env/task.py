@@ -16,16 +16,19 @@ One episode (:class:`HittingTask`):
    (:mod:`pingpong_env.paddle`). Outside the window the arm follows its plan kinematically and the ball flies
    on the world's fast path: neither can touch the other there (``full_physics=True`` simulates the arm for
    the whole swing instead; a test checks both give the same outcomes).
-4. **Outcome.** After a hit the ball flies until its first table or floor contact: on the opponent's half
-   (x < 0) it is a ``return`` (a net touch on the way is allowed); otherwise ``net`` if it touched the net or
-   fell on the robot's half, else ``out``. Without a hit: a second table contact on the robot's half is a
-   ``double_bounce``, else a ``miss``.
+4. **Outcome.** After the stroke window the ball flies until its first table or floor contact, or until it
+   comes down through the plane of the playing surface (centre height r) outside the table, from where it can
+   no longer land on it (:data:`pingpong_env.world.OFF_TABLE`; the flight ends there). After a hit: a first
+   contact on the opponent's half (x < 0) is a ``return`` (a net touch on the way is allowed); otherwise
+   ``net`` if it touched the net or fell on the robot's half, else ``out``. Without a hit: a second table
+   contact on the robot's half is a ``double_bounce``, else a ``miss``.
 
 Reward (:class:`RewardConfig`, each term in ``info["reward_terms"]``):
 ``w_return * [return] + w_hit * [hit] + w_landing * exp(-(d / landing_scale)^2) [hit, landed]
 - w_miss * min(gap / miss_scale, 1) [no hit]``, with d the distance [m] from the first landing point after the
-hit (table or floor) to the target on the opponent's half, and gap the closest paddle-ball surface distance [m]
-in the stroke window. Defaults 1.0, 0.2, 0.5 (0.5 m), 0.3 (0.3 m): the reward lies in [-0.3, 1.7].
+hit (a table contact, else the crossing of the playing surface's plane outside the table, else the floor) to
+the target on the opponent's half (so d grows continuously as a ball lands past the end line), and gap the
+closest paddle-ball surface distance [m] in the stroke window. Defaults 1.0, 0.2, 0.5 (0.5 m), 0.3 (0.3 m): the reward lies in [-0.3, 1.7].
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swep
 from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal, surely_illegal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
-from pingpong_env.world import MAX_FREE_DT, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
+from pingpong_env.world import MAX_FREE_DT, OFF_TABLE, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
@@ -149,7 +152,7 @@ class StrokeResult:
 
     outcome: str
     hit: bool
-    landing: np.ndarray | None  # first table/floor contact after the hit (ball centre) [m]
+    landing: np.ndarray | None  # ball centre at the first table contact / off-table crossing / floor contact after the hit [m]
     landing_error_m: float
     closest_m: float  # closest paddle-ball surface distance in the window [m] (0 on a hit)
     contact: ContactEvent | None
@@ -341,7 +344,7 @@ class HittingTask:
         tw, final = self.world.fly(state, w0, w1, stop_on=("floor", "paddle"), on_step=on_step)
         hit_ev: ContactEvent | None = st["hit"]
         t_end = float(tw.t[-1])
-        after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor"),
+        after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor", OFF_TABLE),
                                   dt=cfg.return_dt)
         window_events = [e for e in tw.events if e.kind != "paddle"]
         landing = None
@@ -356,6 +359,9 @@ class HittingTask:
             land = post[0] if post else None
             if land is not None:
                 landing = land.pos.copy()
+            elif after.stop_reason == OFF_TABLE:
+                landing = after.pos[-1].copy()
+            if landing is not None:
                 landing_err = float(np.hypot(landing[0] - cfg.target[0], landing[1] - cfg.target[1]))
             if land is not None and land.kind == "table" and land.pos[0] < 0.0:
                 outcome = "return"

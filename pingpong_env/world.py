@@ -35,6 +35,10 @@ from pingpong_env.scene import (
 
 CONTACT_KINDS = ("table", "net", "floor", "paddle")
 STOP_MODES = ("second_bounce", "floor", "duration")
+# Not a contact: the ball's centre passes down through the plane of the playing surface raised by the ball's radius
+# (the height of a ball resting on it) outside the table's footprint widened by the radius. From there the ball
+# can no longer land on the playing surface; the flight ends at the crossing (fast path only).
+OFF_TABLE = "off_table"
 
 
 def _vec3(a: Any, name: str) -> np.ndarray:
@@ -392,6 +396,27 @@ class FlightIntegrator:
                 side = -1
         return b
 
+    def _locate_plane(self, s0: _State, h: float) -> float:
+        """Time tau in [0, h] where the ball's centre comes down to the playing surface's plane raised by the
+        radius (regula falsi with bisection fallback on RK4 sub-steps; z(0) >= plane > z(h))."""
+        zp = self._tbl_z
+        a, fa = 0.0, s0[2] - zp
+        b, fb = h, self.rk4(s0, h)[2] - zp
+        if fa <= 0.0:
+            return 0.0
+        for _ in range(60):
+            c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            if not (a < c < b):
+                c = 0.5 * (a + b)
+            fc = self.rk4(s0, c)[2] - zp
+            if abs(fc) < 1e-13 or (b - a) < 1e-13:
+                return c
+            if fc > 0.0:
+                a, fa = c, fc
+            else:
+                b, fb = c, fc
+        return b
+
     def advance(self, s: _State, t: float, h: float) -> tuple[_State, list[ContactEvent], bool]:
         """Advance the state by h [s] from time t, resolving every contact inside the step.
 
@@ -453,7 +478,9 @@ class FlightIntegrator:
     ) -> tuple[list[float], list[_State], list[ContactEvent], str]:
         """Integrate from t0 to t_end [s] on the grid t0 + k dt, stopping at the first contact whose kind is in
         ``stop_on`` ('second_bounce': the second table-or-floor contact). Returns (times, states, events,
-        stop_reason) with the initial sample included. ``dt`` [s]: a step other than the world's, in
+        stop_reason) with the initial sample included. With :data:`OFF_TABLE` in ``stop_on`` the flight also ends
+        where the ball's centre comes down through the plane z = TABLE_Z + r outside the table's footprint widened
+        by r (stop_reason 'off_table', the last sample at the crossing). ``dt`` [s]: a step other than the world's, in
         (0, MAX_FREE_DT] (see :data:`MAX_FREE_DT`)."""
         if dt is None:
             dt = self.dt
@@ -465,6 +492,8 @@ class FlightIntegrator:
         events: list[ContactEvent] = []
         stop_kinds = set(stop_on)
         second = "second_bounce" in stop_kinds
+        off = OFF_TABLE in stop_kinds
+        tbl_x, tbl_y = self._tbl_x, self._tbl_y
         bounces = 0
         s = state
         advance = self.advance
@@ -483,6 +512,11 @@ class FlightIntegrator:
             nxt = rk4(s, h)
             x, y, z = nxt[0], nxt[1], nxt[2]
             if z < tbl_z or z < floor_z or (-net_x < x < net_x and z < net_z):
+                if off and z < tbl_z <= s[2] and (x >= tbl_x or -x >= tbl_x or y >= tbl_y or -y >= tbl_y):
+                    tau = self._locate_plane(s, h)
+                    ts.append(t + tau)
+                    ss.append(rk4(s, tau))
+                    return ts, ss, events, OFF_TABLE
                 if cand(nxt):
                     nxt, evs, rest = advance(s, t, h)
                     if rest:
@@ -564,7 +598,9 @@ class BallWorld:
         dt: float | None = None,
     ) -> tuple[Trajectory, BallState]:
         """Fly the ball from ``state`` at time t0 to t_end [s] (default t0 + config.max_duration), handling table,
-        net and floor contacts; stop at the first contact of a kind in ``stop_on`` (also 'second_bounce').
+        net and floor contacts; stop at the first contact of a kind in ``stop_on`` (also 'second_bounce', and
+        :data:`OFF_TABLE` on the fast path: the ball comes down through the playing surface's plane outside the
+        table, ending at the crossing).
 
         Without ``on_step`` the flight is integrated without touching PyBullet (fast path) and the ball body
         is synced at the end. With ``on_step`` the world advances in lock-step at dt: each step integrates the
@@ -584,9 +620,12 @@ class BallWorld:
             t_end = t0 + self.config.max_duration
         if not (math.isfinite(t0) and math.isfinite(t_end) and t_end >= t0):
             raise ValueError(f"fly: need finite t0 <= t_end, got t0={t0}, t_end={t_end}")
-        bad = set(stop_on) - set(CONTACT_KINDS) - {"second_bounce"}
+        bad = set(stop_on) - set(CONTACT_KINDS) - {"second_bounce", OFF_TABLE}
         if bad:
-            raise ValueError(f"fly: unknown stop_on {sorted(bad)}; accepted: {list(CONTACT_KINDS) + ['second_bounce']}")
+            raise ValueError(
+                f"fly: unknown stop_on {sorted(bad)}; accepted: {list(CONTACT_KINDS) + ['second_bounce', OFF_TABLE]}")
+        if on_step is not None and OFF_TABLE in stop_on:
+            raise ValueError(f"fly: stop_on {OFF_TABLE!r} is for the fast path only (no on_step)")
         if on_step is None:
             ts, ss, events, reason = self.flight.run(s0, t0, t_end, stop_on, dt)
         elif dt is not None:

@@ -55,6 +55,31 @@ def test_info_keys_and_outcome(env):
         assert np.isnan(info["landing_error_m"])
 
 
+def test_out_balls_land_on_the_plane_of_the_playing_surface():
+    """A ball hit past the table ends where it comes down through the playing surface's plane (centre height r)
+    outside the table, and its landing error is measured from there: no table contact and no floor in between."""
+    from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X, TABLE_Z
+
+    env = gym.make("PingPong-v0")
+    rng = np.random.default_rng(5)
+    outs = 0
+    for seed in range(40):
+        env.reset(seed=seed)
+        _, _, _, _, info = env.step(rng.uniform(-0.3, 0.3, 6).astype(np.float32))
+        r = env.unwrapped.last_result
+        if info["outcome"] != "out" or r.traj_after.stop_reason != "off_table":
+            continue
+        outs += 1
+        x, y, z = r.landing
+        assert z == pytest.approx(TABLE_Z + BALL_RADIUS, abs=1e-9)
+        assert abs(x) > ROBOT_END_X + BALL_RADIUS or abs(y) > HALF_WIDTH + BALL_RADIUS
+        assert not [e for e in r.traj_after.events if e.kind in ("table", "floor")]
+        tx, ty = env.unwrapped.config.target
+        assert info["landing_error_m"] == pytest.approx(np.hypot(x - tx, y - ty), abs=1e-12)
+    env.close()
+    assert outs >= 5
+
+
 @pytest.mark.parametrize("bad", [np.full(6, np.nan), np.array([0, 0, 0, np.inf, 0, 0]), np.zeros(5), np.zeros((2, 6))])
 def test_bad_actions_raise_clear_errors(env, bad):
     env.reset(seed=0)

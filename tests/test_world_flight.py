@@ -7,7 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pingpong_env.aero import AeroParams, acceleration, buoyancy_force, drag_force, magnus_force
-from pingpong_env.world import BallState, BallWorld, WorldConfig
+from pingpong_env.scene import HALF_WIDTH, ROBOT_END_X, TABLE_Z
+from pingpong_env.world import OFF_TABLE, BallState, BallWorld, WorldConfig
 
 RHO, CD, CL, R, M, G = 1.18, 0.47, 1.47, 0.02, 0.0027, 9.81
 A = math.pi * R**2
@@ -126,3 +127,46 @@ def test_coarser_free_flight_step_lands_where_the_world_step_does():
             w.fly(s, 0.0, 1.0, dt=0.01)
         with pytest.raises(ValueError, match="fast path only"):
             w.fly(s, 0.0, 1.0, on_step=lambda *x: None, dt=0.001)
+
+
+def _plane_event(t, y):
+    return y[2] - (TABLE_Z + R)
+
+
+_plane_event.terminal = True
+_plane_event.direction = -1
+
+
+@pytest.mark.parametrize("start", [
+    ([-1.0, 0.1, 0.4], [-4.0, 0.5, 1.0], [0.0, 150.0, 20.0]),  # long, past the opponent's end line
+    ([0.5, 0.3, 0.3], [-1.0, 3.0, 0.5], [0.0, 0.0, -200.0]),  # wide, past the side line
+])
+def test_off_table_stop_is_the_plane_crossing_of_an_independent_integration(start):
+    """A ball coming down beside the table stops where its centre crosses z = TABLE_Z + r (solve_ivp event)."""
+    s0 = BallState(*start)
+    with BallWorld(WorldConfig(max_duration=2.0)) as w:
+        traj, final = w.fly(s0, 0.0, 2.0, stop_on=("table", "floor", OFF_TABLE), dt=0.002)
+    assert traj.stop_reason == OFF_TABLE and traj.events == []
+    assert abs(final.pos[0]) > ROBOT_END_X + R or abs(final.pos[1]) > HALF_WIDTH + R
+    y0 = np.concatenate([s0.pos, s0.vel, s0.spin])
+    ref = solve_ivp(reference_rhs(True, True, True, 0.005), (0, 2.0), y0, method="DOP853", rtol=1e-12,
+                    atol=1e-13, events=_plane_event)
+    t_ref, y_ref = ref.t_events[0][0], ref.y_events[0][0]
+    assert abs(traj.t[-1] - t_ref) < 1e-8
+    assert np.linalg.norm(final.pos - y_ref[0:3]) < 1e-7
+    assert np.linalg.norm(final.vel - y_ref[3:6]) < 1e-6
+
+
+def test_off_table_stop_leaves_bounces_and_low_starts_alone():
+    with BallWorld() as w:
+        # comes down on the table: a bounce, not an off-table stop
+        traj, _ = w.fly(BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 0.0, 2.0,
+                        stop_on=("table", "floor", OFF_TABLE))
+        assert traj.stop_reason == "table" and traj.events[0].kind == "table"
+        # already below the playing surface beside the table: only the floor ends it
+        traj, final = w.fly(BallState([1.6, 0.0, -0.1], [1.0, 0.0, 0.5], [0.0, 0.0, 0.0]), 0.0, 2.0,
+                            stop_on=("table", "floor", OFF_TABLE))
+        assert traj.stop_reason == "floor"
+        with pytest.raises(ValueError, match="fast path"):
+            w.fly(BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 0.0, 0.1,
+                  stop_on=(OFF_TABLE,), on_step=lambda *a: None)
