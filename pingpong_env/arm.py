@@ -15,6 +15,7 @@ end (x = +1.37 m). The rail runs along y behind the end line; the arm faces -x (
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
@@ -92,6 +93,77 @@ def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     )
 
 
+def _mat(R: tuple) -> np.ndarray:
+    return np.array(R).reshape(3, 3)
+
+
+def _compile(j: "JointSpec") -> tuple:
+    """A joint as plain floats for :func:`_chain_fk`: (offset or None, rotation (row-major 9) or None for the
+    identity, kind code 0 fixed / 1 prismatic / 2 revolute, coordinate-axis index or -1, axis sign, unit axis)."""
+    xyz = tuple(float(v) for v in j.xyz)
+    rot = None if np.array_equal(j.rot, np.eye(3)) else tuple(float(v) for v in j.rot.ravel())
+    kind = {"fixed": 0, "prismatic": 1}.get(j.kind, 2)
+    axis = tuple(float(v) for v in j.axis)
+    nz = [i for i, v in enumerate(axis) if v != 0.0]
+    idx, sign = (nz[0], axis[nz[0]]) if len(nz) == 1 and abs(axis[nz[0]]) == 1.0 else (-1, 1.0)
+    return (None if xyz == (0.0, 0.0, 0.0) else xyz), rot, kind, idx, sign, axis
+
+
+def _matmul(A: tuple, B: tuple) -> tuple:
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
+    return (a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8,
+            a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8,
+            a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8)
+
+
+def _chain_fk(steps: list, base: tuple, q: list) -> tuple[list, list, tuple, tuple]:
+    """Forward kinematics of a compiled chain in plain floats (the planner's hot path): the world axis and origin
+    of every moving joint, the tool position and its rotation (row-major 9). Same composition as the URDF:
+    T = T_base prod_j (Trans(xyz_j) Rot(rot_j) Joint_j(q_j))."""
+    p0, R = base
+    px, py, pz = p0
+    axes, origins = [], []
+    k = 0
+    for xyz, rot, kind, idx, sign, axis in steps:
+        if xyz is not None:
+            x, y, z = xyz
+            px += R[0] * x + R[1] * y + R[2] * z
+            py += R[3] * x + R[4] * y + R[5] * z
+            pz += R[6] * x + R[7] * y + R[8] * z
+        if rot is not None:
+            R = _matmul(R, rot)
+        if kind == 0:
+            continue
+        if idx >= 0:
+            a = (sign * R[idx], sign * R[3 + idx], sign * R[6 + idx])
+        else:
+            x, y, z = axis
+            a = (R[0] * x + R[1] * y + R[2] * z, R[3] * x + R[4] * y + R[5] * z, R[6] * x + R[7] * y + R[8] * z)
+        axes.append(a)
+        origins.append((px, py, pz))
+        qk = q[k]
+        k += 1
+        if kind == 1:
+            px += a[0] * qk
+            py += a[1] * qk
+            pz += a[2] * qk
+            continue
+        if idx < 0:
+            R = _matmul(R, tuple(_axis_angle(np.array(axis), qk).ravel()))
+            continue
+        c, s = math.cos(sign * qk), math.sin(sign * qk)
+        r = list(R)
+        # right-multiplying by an elementary rotation mixes two columns of R
+        i, j = ((1, 2), (2, 0), (0, 1))[idx]
+        for row in (0, 3, 6):
+            ci, cj = R[row + i], R[row + j]
+            r[row + i] = c * ci + s * cj
+            r[row + j] = c * cj - s * ci
+        R = tuple(r)
+    return axes, origins, (px, py, pz), R
+
+
 @dataclass(frozen=True)
 class JointSpec:
     """One joint of the chain: name, type ('revolute' | 'prismatic' | 'fixed'), origin and axis in the parent."""
@@ -162,9 +234,12 @@ class Kinematics:
         self.vel_limit = np.array([j.velocity for j in self.joints])
         self.effort = np.array([j.effort for j in self.joints])
         self.prismatic = np.array([j.kind == "prismatic" for j in self.joints])
+        self._prismatic = [bool(v) for v in self.prismatic]
         yaw = self.config.base_yaw
         self.base_rot = _axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
         self.base_pos = np.asarray(self.config.base_pos, dtype=float)
+        self._base = (tuple(float(v) for v in self.base_pos), tuple(float(v) for v in self.base_rot.ravel()))
+        self._steps = [_compile(j) for j in chain]
         # the ready pose: IK from a folded posture to the configured paddle pose
         self.home = np.clip(np.array([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0]), self.lower, self.upper)
         pitch = self.config.ready_pitch
@@ -192,44 +267,29 @@ class Kinematics:
 
     def frames(self, q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray, np.ndarray]:
         """Joint axes and origins in the world for ``q``, and the tool position and rotation."""
-        R = self.base_rot.copy()
-        p = self.base_pos.copy()
-        axes, origins = [], []
-        k = 0
-        for j in self._chain:
-            p = p + R @ j.xyz
-            R = R @ j.rot
-            if j.kind == "fixed":
-                continue
-            a = R @ j.axis
-            axes.append(a)
-            origins.append(p.copy())
-            if j.kind == "prismatic":
-                p = p + a * q[k]
-            else:
-                R = R @ _axis_angle(j.axis, q[k])
-            k += 1
-        return axes, origins, p, R
+        axes, origins, p, R = _chain_fk(self._steps, self._base, [float(v) for v in q])
+        return [np.array(a) for a in axes], [np.array(o) for o in origins], np.array(p), _mat(R)
 
     def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Paddle centre [m] and rotation matrix (column 2 = face normal) in the world frame."""
-        _, _, p, R = self.frames(np.asarray(q, dtype=float))
-        return p, R
+        _, _, p, R = _chain_fk(self._steps, self._base, [float(v) for v in q])
+        return np.array(p), _mat(R)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric Jacobian (6 x n): rows 0-2 linear velocity of the paddle centre, 3-5 angular velocity."""
         return self._jac_fk(np.asarray(q, dtype=float))[0]
 
     def _jac_fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        axes, origins, p, R = self.frames(q)
-        A = np.array(axes)
-        O = np.array(origins)
-        J = np.zeros((6, self.n))
-        rev = ~self.prismatic
-        J[:3, self.prismatic] = A[self.prismatic].T
-        J[:3, rev] = np.cross(A[rev], p - O[rev]).T
-        J[3:, rev] = A[rev].T
-        return J, p, R
+        axes, origins, p, R = _chain_fk(self._steps, self._base, [float(v) for v in q])
+        px, py, pz = p
+        cols = []
+        for (ax, ay, az), (ox, oy, oz), prismatic in zip(axes, origins, self._prismatic):
+            if prismatic:  # v = a qd, no rotation
+                cols.append((ax, ay, az, 0.0, 0.0, 0.0))
+            else:  # v = a x (p - o) qd, w = a qd
+                dx, dy, dz = px - ox, py - oy, pz - oz
+                cols.append((ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx, ax, ay, az))
+        return np.array(cols).T, np.array(p), _mat(R)
 
     def ik(
         self,
@@ -254,20 +314,24 @@ class Kinematics:
         ep, en = np.inf, np.inf
         eye6 = np.eye(6)
         W = self.vel_limit**2 / np.max(self.vel_limit**2)
+        tx, ty, tz = (float(v) for v in n_t)
         for it in range(1, max_iter + 1):
             J, p, R = self._jac_fk(q)
             n = R[:, 2]
+            nx, ny, nz = (float(v) for v in n)
             e_p = pos - p
-            e_w = np.cross(n, n_t)  # rotation axis turning n towards n_t, |e_w| = sin(angle)
-            ep = float(np.linalg.norm(e_p))
-            en = float(np.arccos(np.clip(n @ n_t, -1.0, 1.0)))
+            # rotation axis turning n towards n_t, |e_w| = sin(angle)
+            e_w = (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx)
+            ep = math.sqrt(float(e_p @ e_p))
+            en = math.acos(min(max(nx * tx + ny * ty + nz * tz, -1.0), 1.0))
             if ep < tol and en < tol:
                 break
-            # only the two rotation components perpendicular to the normal are constrained
-            P = np.eye(3) - np.outer(n, n)
-            A = np.vstack([J[:3], P @ J[3:]])
-            s = np.linalg.norm(e_w)
-            e = np.concatenate([e_p, e_w * (en / s) if s > 1e-12 else np.zeros(3)])
+            # only the two rotation components perpendicular to the normal are constrained: P = I - n n^T
+            Jw = J[3:]
+            A = np.vstack([J[:3], Jw - np.outer(n, n @ Jw)])
+            s = math.sqrt(e_w[0] ** 2 + e_w[1] ** 2 + e_w[2] ** 2)
+            f = en / s if s > 1e-12 else 0.0
+            e = np.array([*e_p, e_w[0] * f, e_w[1] * f, e_w[2] * f])
             err = ep + 0.2 * en
             lam2 = min(1e-2, (0.5 * err) ** 2) + 1e-8
             # weighted DLS: joints share the motion in proportion to their speed (W = diag(qd_max^2))
