@@ -404,6 +404,12 @@ class Arm:
             self.body, self.joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self.joint_ids)
         )
         self._pb = pybullet
+        # bound once, with the motor limits as lists (called every physics step of a stroke)
+        self._set_motors = self.p.setJointMotorControlArray
+        self._link_state = self.p.getLinkState
+        self._forces = self.kin.effort.tolist()
+        self._kp = [float(self.config.position_gain)] * self.kin.n
+        self._kv = [float(self.config.velocity_gain)] * self.kin.n
         self.reset(self.kin.home)
 
     def reset(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
@@ -412,17 +418,17 @@ class Arm:
         for jid, qi, vi in zip(self.joint_ids, q, qd):
             self.p.resetJointState(self.body, jid, float(qi), float(vi))
 
-    def command(self, q: np.ndarray, qd: np.ndarray) -> None:
+    def command(self, q: np.ndarray | list[float], qd: np.ndarray | list[float]) -> None:
         """Position+velocity motor targets for the next physics step, force-limited by the URDF efforts."""
-        self.p.setJointMotorControlArray(
+        self._set_motors(
             self.body,
             self.joint_ids,
             self._pb.POSITION_CONTROL,
-            targetPositions=[float(v) for v in q],
-            targetVelocities=[float(v) for v in qd],
-            forces=self.kin.effort.tolist(),
-            positionGains=[self.config.position_gain] * self.kin.n,
-            velocityGains=[self.config.velocity_gain] * self.kin.n,
+            targetPositions=q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q],
+            targetVelocities=qd.tolist() if isinstance(qd, np.ndarray) else [float(v) for v in qd],
+            forces=self._forces,
+            positionGains=self._kp,
+            velocityGains=self._kv,
         )
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -436,6 +442,10 @@ class Arm:
 
     def paddle_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Paddle centre [m], rotation matrix (z = face normal), linear [m/s] and angular [rad/s] velocity."""
-        ls = self.p.getLinkState(self.body, self.paddle_link, computeLinkVelocity=1, computeForwardKinematics=1)
-        R = np.array(self._pb.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
-        return np.array(ls[4]), R, np.array(ls[6]), np.array(ls[7])
+        c, R, v, w = self.paddle_state_raw()
+        return np.array(c), np.array(R).reshape(3, 3), np.array(v), np.array(w)
+
+    def paddle_state_raw(self) -> tuple[tuple, tuple, tuple, tuple]:
+        """:meth:`paddle_state` as float tuples (the rotation row-major, 9 numbers): the stroke window's hot path."""
+        ls = self._link_state(self.body, self.paddle_link, computeLinkVelocity=1, computeForwardKinematics=1)
+        return ls[4], self._pb.getMatrixFromQuaternion(ls[5]), ls[6], ls[7]

@@ -18,6 +18,8 @@ contact point for the rest of the step.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,6 +87,12 @@ def swept_contact(
     """
     r0 = R0.T @ (p0 - c0)
     r1 = R1.T @ (p1 - c1)
+    return slab_crossing(tuple(float(v) for v in r0), tuple(float(v) for v in r1), h, radius)
+
+
+def slab_crossing(r0: tuple, r1: tuple, h: float, radius: float) -> tuple[float, int] | None:
+    """:func:`swept_contact` in the paddle's frames: r0, r1 the ball centre (x, y, z) [m] relative to the paddle
+    at the step's start and end (z along the face normal)."""
     z0, z1 = r0[2], r1[2]
     for face in (1, -1):
         a, b = face * z0, face * z1
@@ -94,17 +102,30 @@ def swept_contact(
             s = 0.0
         else:
             continue
-        rs = r0 + s * (r1 - r0)
-        if rs[0] * rs[0] + rs[1] * rs[1] <= radius * radius:
+        x = r0[0] + s * (r1[0] - r0[0])
+        y = r0[1] + s * (r1[1] - r0[1])
+        if x * x + y * y <= radius * radius:
             return float(s), face
     return None
+
+
+def to_paddle_frame(p: tuple, c: tuple, R: tuple) -> tuple[float, float, float]:
+    """R^T (p - c) in plain floats: point p [m] in the paddle frame with centre c and rotation R (row-major 9,
+    as pybullet.getMatrixFromQuaternion gives it)."""
+    dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    return (R[0] * dx + R[3] * dy + R[6] * dz, R[1] * dx + R[4] * dy + R[7] * dz, R[2] * dx + R[5] * dy + R[8] * dz)
+
+
+def disc_distance_local(r: tuple, radius: float) -> float:
+    """Distance [m] from a point r in the paddle frame to the blade disc of the given radius."""
+    rho = math.hypot(r[0], r[1])
+    return math.hypot(max(rho - radius, 0.0), r[2])
 
 
 def disc_distance(p: np.ndarray, c: np.ndarray, R: np.ndarray, radius: float) -> float:
     """Distance [m] from point p (ball centre) to the blade disc (a flat disc of the given radius)."""
     r = R.T @ (p - c)
-    rho = float(np.hypot(r[0], r[1]))
-    return float(np.hypot(max(rho - radius, 0.0), r[2]))
+    return disc_distance_local((float(r[0]), float(r[1]), float(r[2])), radius)
 
 
 def apply_contact(

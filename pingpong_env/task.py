@@ -42,7 +42,8 @@ import numpy as np
 from pingpong_env.arm import Arm, ArmConfig
 from pingpong_env.camera import Camera, CameraConfig, Frames
 from pingpong_env.observations import HitEstimate
-from pingpong_env.paddle import PaddleConfig, apply_contact, disc_distance, swept_contact
+from pingpong_env.paddle import (PaddleConfig, apply_contact, disc_distance, disc_distance_local, slab_crossing,
+                                 to_paddle_frame)
 from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal, surely_illegal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
@@ -306,31 +307,43 @@ class HittingTask:
         n_steps = int(math.ceil((w1 - w0) / dt - 1e-9)) + 2
         Q, QD = plan.at(w0 + dt * np.arange(n_steps + 1))  # motor references on the physics grid
         arm.reset(Q[0], QD[0])
-        arm.command(Q[1], QD[1])
-        prev = arm.paddle_state()
+        Ql, QDl = Q.tolist(), QD.tolist()
+        arm.command(Ql[1], QDl[1])
         pc = cfg.paddle
+        radius = pc.radius
         h_slab = self.h_slab
+        # Per physics step: the ball centre in the paddle's frame at the step's end (r1); the start's (r0) is the
+        # previous step's end (the ball's state is only replaced at the hit, which ends the checks).
+        prev = arm.paddle_state_raw()
+        r_prev = to_paddle_frame(tuple(state.pos), prev[0], prev[1])
         st: dict[str, Any] = {"hit": None, "closest": math.inf, "steps": 0, "track": math.nan}
 
         def on_step(tn: float, before: BallState, after: BallState, h: float):
-            nonlocal prev
-            cur = arm.paddle_state()
+            nonlocal prev, r_prev
+            cur = arm.paddle_state_raw()
             st["steps"] += 1
             c0, R0, v0, w0_ = prev
             c1, R1, v1, w1_ = cur
             prev = cur
             if abs(tn - plan.t_c) < 0.5 * h:
                 pp, _ = self.kin.fk(plan.at(plan.t_c)[0])
-                st["track"] = float(np.linalg.norm(c1 - pp))
+                st["track"] = float(np.linalg.norm(np.array(c1) - pp))
             k = min(st["steps"] + 1, n_steps)
-            arm.command(Q[k], QD[k])
+            arm.command(Ql[k], QDl[k])
             if st["hit"] is not None:
                 return None
-            st["closest"] = min(st["closest"], disc_distance(after.pos, c1, R1, pc.radius) - BALL_RADIUS)
-            res = swept_contact(before.pos, after.pos, c0, R0, c1, R1, h_slab, pc.radius)
+            r0, r1 = r_prev, to_paddle_frame(tuple(after.pos), c1, R1)
+            r_prev = r1
+            gap = disc_distance_local(r1, radius) - BALL_RADIUS
+            if gap < st["closest"]:
+                st["closest"] = gap
+            res = slab_crossing(r0, r1, h_slab, radius)
             if res is None:
                 return None
             s, face = res
+            c0, c1 = np.array(c0), np.array(c1)
+            R0, R1 = np.array(R0).reshape(3, 3), np.array(R1).reshape(3, 3)
+            v0, v1, w0_, w1_ = np.array(v0), np.array(v1), np.array(w0_), np.array(w1_)
             c_s = c0 + s * (c1 - c0)
             R_s = R0 if s < 0.5 else R1
             ev, p_end, v_end, w_end = apply_contact(
