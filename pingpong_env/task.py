@@ -47,7 +47,7 @@ from pingpong_env.paddle import (PaddleConfig, apply_contact, disc_distance, dis
 from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal, surely_illegal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
-from pingpong_env.world import MAX_FREE_DT, OFF_TABLE, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
+from pingpong_env.world import MAX_CLEAR_DT, MAX_FREE_DT, OFF_TABLE, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
@@ -85,8 +85,11 @@ class TaskConfig:
     reference). return_duration: cap [s] of the flight after the stroke window. return_dt, incoming_dt: RK4
     steps [s] of the ball's free flights (no arm) after the stroke window and from the serve to beyond the hit
     plane, each in (0, world.MAX_FREE_DT]: 2 ms moves a landing or a contact by ~1e-9 m against 1 ms and halves
-    the flight's cost and spread (profiled: the two flights were the most variable parts of an episode). The
-    stroke window itself always runs at the world's 1 kHz step, on the same grid as a 1 ms incoming flight.
+    the flight's cost and spread (profiled: the two flights were the most variable parts of an episode).
+    clear_steps: both flights take RK4 steps of clear_steps times their step while the ball is clear of the net
+    and the playing surface (world.CLEAR_MARGIN; at most world.MAX_CLEAR_DT): 2 (4 ms) moves landings by ~1e-8 m
+    and takes ~40 % fewer steps; 1 turns it off. The stroke window itself always runs at the world's 1 kHz step,
+    on the same grid as a 1 ms incoming flight.
     """
 
     serve: str = "paper"
@@ -99,6 +102,7 @@ class TaskConfig:
     return_duration: float = 2.5
     return_dt: float = 0.002
     incoming_dt: float = 0.002
+    clear_steps: int = 2
     reward: RewardConfig = field(default_factory=RewardConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
     stroke: StrokeConfig = field(default_factory=StrokeConfig)
@@ -124,6 +128,10 @@ class TaskConfig:
         for name in ("return_dt", "incoming_dt"):
             if not (0.0 < getattr(self, name) <= MAX_FREE_DT):
                 raise ValueError(f"{name} must be in (0, {MAX_FREE_DT}] s, got {getattr(self, name)}")
+        longest = self.clear_steps * max(self.return_dt, self.incoming_dt) if isinstance(self.clear_steps, int) else 0
+        if not (isinstance(self.clear_steps, int) and self.clear_steps >= 1 and longest <= MAX_CLEAR_DT + 1e-12):
+            raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * max(return_dt, incoming_dt) <= "
+                             f"{MAX_CLEAR_DT} s, got {self.clear_steps!r}")
 
 
 @dataclass
@@ -223,19 +231,23 @@ class HittingTask:
             return None
         w = self.world
         h = self.config.incoming_dt
+        m = self.config.clear_steps
         s0 = BallState(serve.pos, serve.vel, serve.spin)
-        a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"), dt=h)
+        a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"), dt=h,
+                      clear_steps=m)
         if not a.events or not is_legal(a.events[:1]):
             return None
         tb = float(a.t[-1])
         x_goal = max(self.config.hit_plane_x, ROBOT_END_X + BALL_RADIUS) + 0.08
         vx = max(float(sa.vel[0]), 0.5)
         dur = min(1.2 * (x_goal - sa.pos[0]) / vx + 0.02, 3.0 - tb)
-        b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"), dt=h)
+        b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"), dt=h,
+                      clear_steps=m)
         traj = _concat(a, b)
         while not b.events and sb.pos[0] <= x_goal and traj.t[-1] < 3.0 - 1e-9:
             t = float(traj.t[-1])
-            b, sb = w.fly(sb, t, min(t + 0.1, 3.0), stop_on=("table", "net", "floor"), dt=h)
+            b, sb = w.fly(sb, t, min(t + 0.1, 3.0), stop_on=("table", "net", "floor"), dt=h,
+                      clear_steps=m)
             traj = _concat(traj, b)
         if not is_legal(traj.events):
             return None
@@ -358,7 +370,7 @@ class HittingTask:
         hit_ev: ContactEvent | None = st["hit"]
         t_end = float(tw.t[-1])
         after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor", OFF_TABLE),
-                                  dt=cfg.return_dt)
+                                  dt=cfg.return_dt, clear_steps=cfg.clear_steps)
         window_events = [e for e in tw.events if e.kind != "paddle"]
         landing = None
         landing_err = math.nan

@@ -304,6 +304,14 @@ def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[[t
 # obstacle, the net plate widened by the ball radius, is 4.2 cm across: at 2 ms a ball must exceed 21 m/s to
 # step over it (the arm's returns stay below ~12 m/s). RK4's error at 2 ms is ~1e-9 m over a flight (tested).
 MAX_FREE_DT = 0.002
+# Away from every obstacle the free flight may take longer steps (``clear_steps`` of them merged, at most
+# MAX_CLEAR_DT): while the ball's centre is CLEAR_MARGIN above the playing surface's plane (TABLE_Z + r) and, within
+# CLEAR_MARGIN of the net's plate widened by r, above the net, at both ends of a step that does not cross the net
+# plane. A step's path leaves the chord between its ends by at most |a| h^2 / 8 (6e-5 m at 30 m/s^2 and 4 ms), and
+# crossing the 14 cm net zone in x within one step would take 36 m/s, so such a step touches nothing. RK4's error
+# grows as h^4: ~1e-8 m over a flight at 4 ms.
+CLEAR_MARGIN = 0.05
+MAX_CLEAR_DT = 0.004
 
 
 class FlightIntegrator:
@@ -474,18 +482,24 @@ class FlightIntegrator:
         return new, events, False
 
     def run(
-        self, state: _State, t0: float, t_end: float, stop_on: Sequence[str] = ("floor",), dt: float | None = None
+        self, state: _State, t0: float, t_end: float, stop_on: Sequence[str] = ("floor",), dt: float | None = None,
+        clear_steps: int = 1,
     ) -> tuple[list[float], list[_State], list[ContactEvent], str]:
         """Integrate from t0 to t_end [s] on the grid t0 + k dt, stopping at the first contact whose kind is in
         ``stop_on`` ('second_bounce': the second table-or-floor contact). Returns (times, states, events,
         stop_reason) with the initial sample included. With :data:`OFF_TABLE` in ``stop_on`` the flight also ends
         where the ball's centre comes down through the plane z = TABLE_Z + r outside the table's footprint widened
-        by r (stop_reason 'off_table', the last sample at the crossing). ``dt`` [s]: a step other than the world's, in
-        (0, MAX_FREE_DT] (see :data:`MAX_FREE_DT`)."""
+        by r (stop_reason 'off_table', the last sample at the crossing). ``clear_steps`` > 1: while the ball is
+        clear of the net and the playing surface (:data:`CLEAR_MARGIN`) one RK4 step spans that many steps of dt
+        (at most :data:`MAX_CLEAR_DT`); the samples stay on the grid t0 + k dt. ``dt`` [s]: a step other than
+        the world's, in (0, MAX_FREE_DT] (see :data:`MAX_FREE_DT`)."""
         if dt is None:
             dt = self.dt
         elif not (0.0 < dt <= MAX_FREE_DT):
             raise ValueError(f"flight step dt must be in (0, {MAX_FREE_DT}] s, got {dt}")
+        if not (isinstance(clear_steps, int) and clear_steps >= 1 and clear_steps * dt <= MAX_CLEAR_DT + 1e-12):
+            raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * dt <= {MAX_CLEAR_DT} s, "
+                             f"got {clear_steps!r} (dt {dt} s)")
         n_full = int(math.floor((t_end - t0) / dt + 1e-9))
         ts = [t0]
         ss = [state]
@@ -500,8 +514,23 @@ class FlightIntegrator:
         rk4 = self._rk4
         cand = self._candidates
         tbl_z, floor_z, net_x, net_z = self._tbl_z, self._floor_z, self._net_x, self._net_z
+        m = clear_steps
+        h_clear = m * dt
+        zc, nxc, nzc = tbl_z + CLEAR_MARGIN, net_x + CLEAR_MARGIN, net_z + CLEAR_MARGIN
+        x, z = state[0], state[2]
+        clear = m > 1 and z >= zc and not (-nxc < x < nxc and z < nzc)
         k = 0
         while True:
+            if clear and k + m <= n_full:
+                nxt = rk4(s, h_clear)
+                x, z = nxt[0], nxt[2]
+                if z >= zc and not (-nxc < x < nxc and z < nzc) and (x > 0.0) == (s[0] > 0.0):
+                    k += m
+                    s = nxt
+                    ts.append(t0 + k * dt)
+                    ss.append(s)
+                    continue
+                # the long step would end near an obstacle: take steps of dt from here
             t = t0 + k * dt
             if k < n_full:
                 h = dt
@@ -536,6 +565,9 @@ class FlightIntegrator:
             s = nxt
             ts.append(t0 + k * dt if k <= n_full else t_end)
             ss.append(s)
+            if m > 1:
+                x, z = s[0], s[2]
+                clear = z >= zc and not (-nxc < x < nxc and z < nzc)
 
 
 def _to_trajectory(ts: list[float], ss: list[_State], events: list[ContactEvent], reason: str) -> Trajectory:
@@ -596,6 +628,7 @@ class BallWorld:
         stop_on: Sequence[str] = ("floor",),
         on_step: OnStep | None = None,
         dt: float | None = None,
+        clear_steps: int = 1,
     ) -> tuple[Trajectory, BallState]:
         """Fly the ball from ``state`` at time t0 to t_end [s] (default t0 + config.max_duration), handling table,
         net and floor contacts; stop at the first contact of a kind in ``stop_on`` (also 'second_bounce', and
@@ -608,7 +641,9 @@ class BallWorld:
         then calls ``on_step(t, state_before, state_after, dt)``. It may return None (no change), a
         :class:`BallState` (replaces the ball's state at the end of that step) or a tuple
         ``(BallState, ContactEvent)``: the event (e.g. kind 'paddle') is recorded and counts for ``stop_on``.
-        ``dt`` [s]: the fast path's step instead of config.dt, in (0, MAX_FREE_DT] (not with ``on_step``).
+        ``dt`` [s]: the fast path's step instead of config.dt, in (0, MAX_FREE_DT] (not with ``on_step``);
+        ``clear_steps``: longer steps while the ball is clear of every obstacle (fast path; see
+        :meth:`FlightIntegrator.run`).
         Returns the trajectory and the final state.
         """
         if not isinstance(state, BallState):
@@ -627,9 +662,9 @@ class BallWorld:
         if on_step is not None and OFF_TABLE in stop_on:
             raise ValueError(f"fly: stop_on {OFF_TABLE!r} is for the fast path only (no on_step)")
         if on_step is None:
-            ts, ss, events, reason = self.flight.run(s0, t0, t_end, stop_on, dt)
-        elif dt is not None:
-            raise ValueError("fly: dt is for the fast path only; the lock-step runs at config.dt")
+            ts, ss, events, reason = self.flight.run(s0, t0, t_end, stop_on, dt, clear_steps)
+        elif dt is not None or clear_steps != 1:
+            raise ValueError("fly: dt and clear_steps are for the fast path only; the lock-step runs at config.dt")
         else:
             ts, ss, events, reason = self._lockstep(s0, t0, t_end, stop_on, on_step)
         traj = _to_trajectory(ts, ss, events, reason)

@@ -60,10 +60,12 @@ def test_stroke_window_matches_full_motor_simulation():
 
 
 def test_free_flights_at_2ms_give_the_episodes_of_1khz_flights():
-    """incoming_dt = return_dt = 2 ms (the defaults) against 1 ms: the same decision, observation to 1e-6, the
-    same stroke window start (the arm starts on the same 1 kHz grid), outcome and landing to 1e-6 m, for scripted
-    and perturbed commands on paper and mixed (spinning) serves; a step beyond MAX_FREE_DT is refused."""
-    fine = dataclasses.replace(TaskConfig(), incoming_dt=0.001, return_dt=0.001)
+    """incoming_dt = return_dt = 2 ms with 4 ms steps where the ball is clear of the net and the table (the
+    defaults) against 1 ms steps throughout: the same decision, observation to 1e-6, the same stroke window start
+    (the arm starts on the same 1 kHz grid), outcome and landing to 1e-6 m, for scripted and perturbed commands on
+    paper and mixed (spinning) serves; a step beyond MAX_FREE_DT or MAX_CLEAR_DT is refused."""
+    assert TaskConfig().clear_steps * TaskConfig().incoming_dt == pytest.approx(0.004)
+    fine = dataclasses.replace(TaskConfig(), incoming_dt=0.001, return_dt=0.001, clear_steps=1)
     rng = np.random.default_rng(0)
     returns = 0
     for serve in ("paper", "mixed"):
@@ -89,6 +91,8 @@ def test_free_flights_at_2ms_give_the_episodes_of_1khz_flights():
     assert returns >= 4  # the comparison covers returned balls
     with pytest.raises(ValueError, match="incoming_dt must be in"):
         TaskConfig(incoming_dt=0.004)
+    with pytest.raises(ValueError, match="clear_steps"):
+        TaskConfig(clear_steps=3)
 
 
 def test_scripted_config_rejects_unknown_drag_mode_and_empty_flight_time_range():

@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 from pingpong_env.aero import AeroParams, acceleration, buoyancy_force, drag_force, magnus_force
 from pingpong_env.scene import HALF_WIDTH, ROBOT_END_X, TABLE_Z
+from pingpong_env.scene import NET_HEIGHT as NET_HEIGHT_
 from pingpong_env.world import OFF_TABLE, BallState, BallWorld, WorldConfig
 
 RHO, CD, CL, R, M, G = 1.18, 0.47, 1.47, 0.02, 0.0027, 9.81
@@ -170,3 +171,44 @@ def test_off_table_stop_leaves_bounces_and_low_starts_alone():
         with pytest.raises(ValueError, match="fast path"):
             w.fly(BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 0.0, 0.1,
                   stop_on=(OFF_TABLE,), on_step=lambda *a: None)
+
+
+CLEAR_CASES = [
+    # serve-like: over the net, bounce, up and away
+    ([-1.5, 0.1, 0.25], [6.0, -0.2, 1.2], [0.0, 0.0, 0.0]),
+    # fast (15 m/s) and low: clips the net's top edge
+    ([-1.0, 0.0, NET_HEIGHT_ + 0.01], [15.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+    # a return with top- and sidespin onto the opponent's half
+    ([1.5, -0.2, 0.3], [-6.5, 0.6, 1.4], [-60.0, 150.0, 40.0]),
+    # a lob
+    ([1.5, 0.0, 0.1], [-3.0, 0.1, 4.5], [0.0, -80.0, 0.0]),
+]
+
+
+@pytest.mark.parametrize("start", CLEAR_CASES)
+def test_clear_steps_give_the_contacts_of_1khz_flights(start):
+    """4 ms steps away from the net and the table (clear_steps = 2 at 2 ms) against 1 ms steps: the same
+    contacts, times within 1e-9 s and positions within 1e-7 m; every sample on the 2 ms grid."""
+    s0 = BallState(*start)
+    stop = ("second_bounce",)
+    with BallWorld(WorldConfig(max_duration=2.0)) as w:
+        fine, f_end = w.fly(s0, 0.0, 2.0, stop_on=stop, dt=0.001)
+        coarse, c_end = w.fly(s0, 0.0, 2.0, stop_on=stop, dt=0.002, clear_steps=2)
+    assert [e.kind for e in coarse.events] == [e.kind for e in fine.events] and fine.events
+    for a, b in zip(coarse.events, fine.events):
+        assert abs(a.t - b.t) < 1e-9 and np.linalg.norm(a.pos - b.pos) < 1e-7
+    assert np.linalg.norm(c_end.pos - f_end.pos) < 1e-7
+    k = (coarse.t[:-1] - coarse.t[0]) / 0.002
+    assert np.allclose(k, np.round(k), atol=1e-9)
+    steps = np.diff(coarse.t[:-1])
+    assert steps.max() == pytest.approx(0.004) and len(coarse.t) < 0.8 * len(fine.t) / 2
+
+
+def test_clear_steps_are_checked():
+    with BallWorld() as w:
+        s0 = BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        for bad, dt in ((3, 0.002), (0, 0.002), (2.0, 0.002)):
+            with pytest.raises(ValueError, match="clear_steps"):
+                w.fly(s0, 0.0, 0.5, dt=dt, clear_steps=bad)
+        with pytest.raises(ValueError, match="fast path"):
+            w.fly(s0, 0.0, 0.1, clear_steps=2, on_step=lambda *a: None)
