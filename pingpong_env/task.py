@@ -87,8 +87,9 @@ class TaskConfig:
     plane, each in (0, world.MAX_FREE_DT]: 2 ms moves a landing or a contact by ~1e-9 m against 1 ms and halves
     the flight's cost and spread (profiled: the two flights were the most variable parts of an episode).
     clear_steps: both flights take RK4 steps of clear_steps times their step while the ball is clear of the net
-    and the playing surface (world.CLEAR_MARGIN; at most world.MAX_CLEAR_DT): 2 (4 ms) moves landings by ~1e-8 m
-    and takes ~40 % fewer steps; 1 turns it off. The stroke window itself always runs at the world's 1 kHz step,
+    and the playing surface (world.CLEAR_MARGIN; at most world.MAX_CLEAR_DT): 2 (4 ms) keeps contacts within
+    1e-7 m of 1 kHz flights (tested) and cuts an episode's RK4 steps by a third (732 -> 498 with random
+    strokes); 1 turns it off. The stroke window itself always runs at the world's 1 kHz step,
     on the same grid as a 1 ms incoming flight.
     """
 
