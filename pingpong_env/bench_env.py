@@ -6,7 +6,7 @@
   ``PingPong-v0`` on ``paper`` serves with the scripted controller (``stroke_episodes_per_cpu_s``: the same per
   CPU second of this process, less sensitive to other load on the machine);
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
-  SubprocVecEnv with 1 and 2 pinned workers, 15 paired chunks of 40 steps (:func:`vec_speedup`): the medians
+  SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
   env in the same pairs (no pipes: on a virtual machine each wake-up of a process on another core costs, so 2
   subprocess workers gain less over this than over 1 subprocess worker);
@@ -201,7 +201,7 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
-        out.update(vec_speedup(*((4, 15) if quick else (15, 40)), control_s=1.0 / eps))
+        out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
             out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
             out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]
