@@ -3,7 +3,7 @@
 # controller's return rate. Used by the main job (scripts/main.sh). Same SAC settings as sac.yaml otherwise
 # (tests/test_agents_config.py keeps the two in step).
 # Measured (paper serves, 500 evaluation episodes, seeds 0..499, seed 0, 2 envs): after 2,000 training episodes
-# 98.0 % returns and 5.1 cm mean landing error, after 5,000 98.2 % and 4.2 cm; the scripted controller alone
+# 98.0 % returns and 5.4 cm mean landing error, after 5,000 98.6 % and 3.4 cm; the scripted controller alone
 # 97.8 % and 14.5 cm.
 # Not for the observation-mode ablation: in raw mode the controller runs its own predictor on the frames.
 PingPong-v0: &pingpong
