@@ -147,33 +147,44 @@ class StrokePlan:
         return (q[0], qd[0]) if scalar else (q, qd)
 
 
-def _peak_ratios(c: np.ndarray, T: float, vmax: np.ndarray, lower, upper, samples: int) -> tuple[float, bool]:
-    s = np.linspace(0.0, T, samples)
-    P, V = quintic_eval(c, s)
-    over_pos = bool(np.any(P < lower - 1e-9) or np.any(P > upper + 1e-9))
-    return float(np.max(np.abs(V) / vmax)), over_pos
+class _Segments:
+    """Both segments of a swing sampled as functions of the contact-speed fraction k (``samples`` points each).
 
+    The swing (rest at q0 -> q_c with velocity k qd_full, duration T) and the follow-through (q_c -> rest at
+    q_c + k Tf qd_full / 2, duration Tf) are quintics whose coefficients are affine in k, so their sampled
+    positions and velocities are P(k) = P_move + k P_unit and V(k) = A + k B (swing), q_c + k PF and k F
+    (follow-through): one evaluation serves every k (the limit check at k = 1, the largest feasible k, the
+    check at that k)."""
 
-def _max_speed_fraction(q0, q_c, qd_full, T1: float, Tf: float, vmax, samples: int) -> float:
-    """Largest k in [0, 1] with |joint velocity| <= vmax on both segments (sampled as in :func:`_peak_ratios`)
-    when the contact velocity is k * qd_full; 0 if even k = 0 (the move alone) is too fast.
+    def __init__(self, q0, q_c, qd_full, T: float, Tf: float, samples: int) -> None:
+        s1 = np.linspace(0.0, T, samples)
+        s2 = np.linspace(0.0, Tf, samples)
+        self.P_move, self.A = quintic_eval(quintic_coeffs(q0, 0, 0, q_c, 0, 0, T), s1)
+        qd_full = np.asarray(qd_full, dtype=float)
+        self.P_unit, self.B = quintic_eval(quintic_coeffs(0, 0, 0, np.zeros_like(qd_full), qd_full, 0, T), s1)
+        self.PF, self.F = quintic_eval(quintic_coeffs(0, qd_full, 0, 0.5 * Tf * qd_full, 0, 0, Tf), s2)
+        self.q_c = np.asarray(q_c, dtype=float)
 
-    Swing: V(s) = A(s) + k B(s) (A: the move to q_c arriving at rest, B: the part due to the contact velocity);
-    follow-through: V(s) = k F(s). Each sample bounds k by (sign(B) vmax - A) / B."""
-    s1 = np.linspace(0.0, T1, samples)
-    s2 = np.linspace(0.0, Tf, samples)
-    c_move = quintic_coeffs(q0, 0, 0, q_c, 0, 0, T1)
-    c_full = quintic_coeffs(q0, 0, 0, q_c, qd_full, 0, T1)
-    _, A = quintic_eval(c_move, s1)
-    _, V1 = quintic_eval(c_full, s1)
-    B = V1 - A
-    _, F = quintic_eval(quintic_coeffs(q_c, qd_full, 0, q_c + 0.5 * Tf * qd_full, 0, 0, Tf), s2)
-    if np.any(np.abs(A) > vmax * (1.0 + 1e-12)):
-        return 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ub = np.where(B > 0, (vmax - A) / B, np.where(B < 0, (-vmax - A) / B, np.inf))
-        uf = np.where(F != 0, vmax / np.abs(F), np.inf)
-    return float(np.clip(min(ub.min(), uf.min()) * (1.0 - 1e-9), 0.0, 1.0))  # a hair inside: ratio <= 1 after rounding
+    def check(self, k: float, vmax: np.ndarray, lower, upper) -> tuple[float, bool]:
+        """Largest |joint velocity| / vmax over both segments at fraction k, and whether a joint leaves its
+        position limits (1e-9 tolerance)."""
+        V1 = self.A + k * self.B
+        P1 = self.P_move + k * self.P_unit
+        P2 = self.q_c + k * self.PF
+        ratio = max(float(np.max(np.abs(V1) / vmax)), abs(k) * float(np.max(np.abs(self.F) / vmax)))
+        over = any(bool(np.any(P < lower - 1e-9) or np.any(P > upper + 1e-9)) for P in (P1, P2))
+        return ratio, over
+
+    def max_fraction(self, vmax: np.ndarray) -> float:
+        """Largest k in [0, 1] with |joint velocity| <= vmax on both segments; 0 if even k = 0 (the move alone)
+        is too fast. Each swing sample bounds k by (sign(B) vmax - A) / B, each follow-through one by vmax / |F|."""
+        A, B, F = self.A, self.B, self.F
+        if np.any(np.abs(A) > vmax * (1.0 + 1e-12)):
+            return 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ub = np.where(B > 0, (vmax - A) / B, np.where(B < 0, (-vmax - A) / B, np.inf))
+            uf = np.where(F != 0, vmax / np.abs(F), np.inf)
+        return float(np.clip(min(ub.min(), uf.min()) * (1.0 - 1e-9), 0.0, 1.0))  # a hair inside the limit
 
 
 def plan_stroke(
@@ -207,28 +218,25 @@ def plan_stroke(
     T1 = t_c - t_start
     Tf = cfg.follow_through
 
-    def segments(k: float, T: float):
+    def segments(k: float, seg: _Segments):
         qd_c = qd_unit * speed * k
-        q_f = q_c + 0.5 * Tf * qd_c
-        c1 = quintic_coeffs(q0, 0, 0, q_c, qd_c, 0, T)
-        c2 = quintic_coeffs(q_c, qd_c, 0, q_f, 0, 0, Tf)
-        r1, o1 = _peak_ratios(c1, T, vmax, kin.lower, kin.upper, cfg.samples)
-        r2, o2 = _peak_ratios(c2, Tf, vmax, kin.lower, kin.upper, cfg.samples)
-        return qd_c, q_f, max(r1, r2), o1 or o2
+        ratio, over = seg.check(k, vmax, kin.lower, kin.upper)
+        return qd_c, q_c + 0.5 * Tf * qd_c, ratio, over
 
     k = 1.0
-    qd_c, q_f, ratio, over = segments(1.0, T1)
+    seg = _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples)
+    qd_c, q_f, ratio, over = segments(1.0, seg)
     if ratio > 1.0 and speed > 0.0:
         # reduce the contact speed to the largest feasible fraction k of it; exactly, since both segments'
         # joint velocities are affine in k (the quintics' boundary velocity is k qd_unit speed)
-        k = _max_speed_fraction(q0, q_c, qd_unit * speed, T1, Tf, vmax, cfg.samples)
+        k = seg.max_fraction(vmax)
         reasons.append("speed")
-        qd_c, q_f, ratio, over = segments(k, T1)
+        qd_c, q_f, ratio, over = segments(k, seg)
     if ratio > 1.0:
         # even the move alone is too fast: stretch the swing, the paddle arrives late
         for _ in range(30):
             T1 *= 1.1
-            qd_c, q_f, ratio, over = segments(k, T1)
+            qd_c, q_f, ratio, over = segments(k, _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples))
             if ratio <= 1.0:
                 break
         t_c = t_start + T1
