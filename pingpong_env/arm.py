@@ -227,7 +227,6 @@ class Kinematics:
     def __post_init__(self) -> None:
         chain = read_chain(self.config.urdf_path)
         self.joints = [j for j in chain if j.kind != "fixed"]
-        self._chain = chain
         self.names = [j.name for j in self.joints]
         self.lower = np.array([j.lower for j in self.joints])
         self.upper = np.array([j.upper for j in self.joints])

@@ -5,7 +5,8 @@ One episode (:class:`HittingTask`):
 1. **Serve.** A serve of the preset is drawn and flown by the world's fast free flight (2 ms RK4 steps). It is
    kept when it is legal by :func:`pingpong_env.serves.is_legal`'s rule (first contact on the robot's half of
    the playing surface, next contact the floor); :func:`pingpong_env.serves.surely_illegal` throws out most
-   illegal draws before they are flown; the flight is cut once the ball is past the hit plane and can no longer touch the table.
+   illegal draws before they are flown; the flight is cut once the ball is past the hit plane and can no longer
+   touch the table.
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
    of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
    so the arm has its lead time); only frames that arrived by t_d are seen (by the predictor, or raw).
@@ -28,7 +29,8 @@ Reward (:class:`RewardConfig`, each term in ``info["reward_terms"]``):
 - w_miss * min(gap / miss_scale, 1) [no hit]``, with d the distance [m] from the first landing point after the
 hit (a table contact, else the crossing of the playing surface's plane outside the table, else the floor) to
 the target on the opponent's half (so d grows continuously as a ball lands past the end line), and gap the
-closest paddle-ball surface distance [m] in the stroke window. Defaults 1.0, 0.2, 0.5 (0.5 m), 0.3 (0.3 m): the reward lies in [-0.3, 1.7].
+closest paddle-ball surface distance [m] in the stroke window. Defaults 1.0, 0.2, 0.5 (0.5 m), 0.3 (0.3 m): the
+reward lies in [-0.3, 1.7].
 """
 
 from __future__ import annotations
@@ -47,7 +49,8 @@ from pingpong_env.paddle import (PaddleConfig, apply_contact, disc_distance, dis
 from pingpong_env.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 from pingpong_env.serves import PRESETS, Serve, ServeSampler, is_legal, surely_illegal
 from pingpong_env.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
-from pingpong_env.world import MAX_CLEAR_DT, MAX_FREE_DT, OFF_TABLE, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig
+from pingpong_env.world import (MAX_FREE_DT, OFF_TABLE, BallState, BallWorld, ContactEvent, Trajectory, WorldConfig,
+                                 check_clear_steps)
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
@@ -129,10 +132,7 @@ class TaskConfig:
         for name in ("return_dt", "incoming_dt"):
             if not (0.0 < getattr(self, name) <= MAX_FREE_DT):
                 raise ValueError(f"{name} must be in (0, {MAX_FREE_DT}] s, got {getattr(self, name)}")
-        longest = self.clear_steps * max(self.return_dt, self.incoming_dt) if isinstance(self.clear_steps, int) else 0
-        if not (isinstance(self.clear_steps, int) and self.clear_steps >= 1 and longest <= MAX_CLEAR_DT + 1e-12):
-            raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * max(return_dt, incoming_dt) <= "
-                             f"{MAX_CLEAR_DT} s, got {self.clear_steps!r}")
+        check_clear_steps(self.clear_steps, max(self.return_dt, self.incoming_dt), "max(return_dt, incoming_dt)")
 
 
 @dataclass
@@ -230,25 +230,24 @@ class HittingTask:
         without the cheap pre-check, the exact flight alone decides)."""
         if precheck and surely_illegal(serve, self.world.flight):
             return None
-        w = self.world
-        h = self.config.incoming_dt
-        m = self.config.clear_steps
-        s0 = BallState(serve.pos, serve.vel, serve.spin)
-        a, sa = w.fly(s0, 0.0, 3.0, stop_on=("table", "net", "floor"), dt=h,
-                      clear_steps=m)
+        cfg = self.config
+
+        def fly(state: BallState, t0: float, t1: float) -> tuple[Trajectory, BallState]:
+            return self.world.fly(state, t0, t1, stop_on=("table", "net", "floor"), dt=cfg.incoming_dt,
+                                  clear_steps=cfg.clear_steps)
+
+        a, sa = fly(BallState(serve.pos, serve.vel, serve.spin), 0.0, 3.0)
         if not a.events or not is_legal(a.events[:1]):
             return None
         tb = float(a.t[-1])
-        x_goal = max(self.config.hit_plane_x, ROBOT_END_X + BALL_RADIUS) + 0.08
+        x_goal = max(cfg.hit_plane_x, ROBOT_END_X + BALL_RADIUS) + 0.08
         vx = max(float(sa.vel[0]), 0.5)
         dur = min(1.2 * (x_goal - sa.pos[0]) / vx + 0.02, 3.0 - tb)
-        b, sb = w.fly(sa, tb, tb + dur, stop_on=("table", "net", "floor"), dt=h,
-                      clear_steps=m)
+        b, sb = fly(sa, tb, tb + dur)
         traj = _concat(a, b)
         while not b.events and sb.pos[0] <= x_goal and traj.t[-1] < 3.0 - 1e-9:
             t = float(traj.t[-1])
-            b, sb = w.fly(sb, t, min(t + 0.1, 3.0), stop_on=("table", "net", "floor"), dt=h,
-                      clear_steps=m)
+            b, sb = fly(sb, t, min(t + 0.1, 3.0))
             traj = _concat(traj, b)
         if not is_legal(traj.events):
             return None

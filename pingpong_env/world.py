@@ -314,6 +314,14 @@ CLEAR_MARGIN = 0.05
 MAX_CLEAR_DT = 0.004
 
 
+def check_clear_steps(clear_steps: int, dt: float, dt_name: str = "dt") -> None:
+    """ValueError unless ``clear_steps`` is an integer >= 1 whose merged step clear_steps * dt [s] is at most
+    :data:`MAX_CLEAR_DT` (``dt_name`` names dt in the message)."""
+    if not (isinstance(clear_steps, int) and clear_steps >= 1 and clear_steps * dt <= MAX_CLEAR_DT + 1e-12):
+        raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * {dt_name} <= {MAX_CLEAR_DT} s, "
+                         f"got {clear_steps!r} ({dt_name} {dt} s)")
+
+
 class FlightIntegrator:
     """Fixed-step RK4 of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), with
     contacts against the table block, the net plate and the floor located to ~1e-12 s inside each step."""
@@ -376,12 +384,17 @@ class FlightIntegrator:
         return out
 
     def _locate(self, kind: str, s0: _State, h: float) -> float:
-        """Time tau in [0, h] where the gap to ``kind`` closes (Illinois regula falsi on RK4 sub-steps)."""
-        a, fa = 0.0, self._gap(kind, s0)[0]
+        """Time tau in [0, h] where the gap to ``kind`` closes."""
+        return self._locate_root(lambda s: self._gap(kind, s)[0], s0, h)
+
+    def _locate_root(self, gap: Callable[[_State], float], s0: _State, h: float) -> float:
+        """Time tau in [0, h] where ``gap`` of the RK4 sub-step state falls to 0, from gap(s0) >= 0 (Illinois
+        regula falsi on RK4 sub-steps; 0 if it starts at or below 0)."""
+        a, fa = 0.0, gap(s0)
         if fa <= 0.0:
             return 0.0
         b = h
-        fb = self._gap(kind, self.rk4(s0, b))[0]
+        fb = gap(self.rk4(s0, b))
         side = 0
         for _ in range(60):
             if fb == fa:
@@ -389,7 +402,7 @@ class FlightIntegrator:
             c = b - fb * (b - a) / (fb - fa)
             if not (a < c < b):
                 c = 0.5 * (a + b)
-            fc = self._gap(kind, self.rk4(s0, c))[0]
+            fc = gap(self.rk4(s0, c))
             if abs(fc) < 1e-13 or (b - a) < 1e-13:
                 return c
             if fc > 0.0:  # root in (c, b)
@@ -402,27 +415,6 @@ class FlightIntegrator:
                 if side == -1:
                     fa *= 0.5
                 side = -1
-        return b
-
-    def _locate_plane(self, s0: _State, h: float) -> float:
-        """Time tau in [0, h] where the ball's centre comes down to the playing surface's plane raised by the
-        radius (regula falsi with bisection fallback on RK4 sub-steps; z(0) >= plane > z(h))."""
-        zp = self._tbl_z
-        a, fa = 0.0, s0[2] - zp
-        b, fb = h, self.rk4(s0, h)[2] - zp
-        if fa <= 0.0:
-            return 0.0
-        for _ in range(60):
-            c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-            if not (a < c < b):
-                c = 0.5 * (a + b)
-            fc = self.rk4(s0, c)[2] - zp
-            if abs(fc) < 1e-13 or (b - a) < 1e-13:
-                return c
-            if fc > 0.0:
-                a, fa = c, fc
-            else:
-                b, fb = c, fc
         return b
 
     def advance(self, s: _State, t: float, h: float) -> tuple[_State, list[ContactEvent], bool]:
@@ -497,9 +489,7 @@ class FlightIntegrator:
             dt = self.dt
         elif not (0.0 < dt <= MAX_FREE_DT):
             raise ValueError(f"flight step dt must be in (0, {MAX_FREE_DT}] s, got {dt}")
-        if not (isinstance(clear_steps, int) and clear_steps >= 1 and clear_steps * dt <= MAX_CLEAR_DT + 1e-12):
-            raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * dt <= {MAX_CLEAR_DT} s, "
-                             f"got {clear_steps!r} (dt {dt} s)")
+        check_clear_steps(clear_steps, dt)
         n_full = int(math.floor((t_end - t0) / dt + 1e-9))
         ts = [t0]
         ss = [state]
@@ -542,7 +532,7 @@ class FlightIntegrator:
             x, y, z = nxt[0], nxt[1], nxt[2]
             if z < tbl_z or z < floor_z or (-net_x < x < net_x and z < net_z):
                 if off and z < tbl_z <= s[2] and (x >= tbl_x or -x >= tbl_x or y >= tbl_y or -y >= tbl_y):
-                    tau = self._locate_plane(s, h)
+                    tau = self._locate_root(lambda st: st[2] - tbl_z, s, h)  # the plane z = TABLE_Z + r
                     ts.append(t + tau)
                     ss.append(rk4(s, tau))
                     return ts, ss, events, OFF_TABLE
