@@ -10,11 +10,23 @@
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
   env in the same pairs (no pipes: on a virtual machine each wake-up of a process on another core costs, so 2
   subprocess workers gain less over this than over 1 subprocess worker);
+- ``vec_worker_episode_ms_1``, ``vec_worker_episode_ms_2``, ``dummy_episode_ms_1``: what one episode (its step and
+  the auto-reset after it) costs the env itself [ms], timed inside the 1-worker's process, inside each of the 2
+  workers, and in this process for the DummyVecEnv (:class:`ComputeClock`); ``vec_worker_pair_max_ms_2``: the
+  mean over steps of the slower of the 2 workers' episodes, a step's critical path [ms], and
+  ``vec_pair_max_loss_2`` its excess over the workers' mean; ``constant_env_worker_episode_ms_{1,2}`` and
+  ``vec_pair_max_loss_2_constant_env``: the same for the control env. The 2-worker speed-up is about
+  2 (t1 + o1) / (t2 (1 + loss) + o2), with t the workers' episode cost, loss the pair-max loss and o the rest of a
+  step (pipes, SB3, this loop). On a shared virtual machine all three move with the machine's load: a worker
+  that waited on its pipe can run its next episode slower than the same env in a process that never waits
+  (here even a 0.05 ms sleep between the episodes of one process made every part of the next one a third or
+  more slower), and the pair-max loss holds the machine's noise as well as the spread of the episodes' work
+  (the control, whose work has none, shows it too);
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
   processes against one, median over the pairs (on shared virtual machines this is often well below 2);
 - ``vec_speedup_2_constant_env``: the same pairs with :class:`ConstantCostEnv`, an env whose every episode costs
   the same pure-Python work as one ``PingPong-v0`` episode on average (``constant_env_episode_ms``): what this
-  machine and SubprocVecEnv allow an env without any spread in its episode cost;
+  machine and SubprocVecEnv allow an env without any spread in its episodes' work;
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
   the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
 """
@@ -28,7 +40,7 @@ import gymnasium as gym
 import numpy as np
 
 
-def _make(env_id: str, serve: str, rank: int | None = None):
+def _make(env_id: str, serve: str, rank: int | None = None, clock: bool = False):
     def thunk():
         import gymnasium as gym
         import warnings as _w
@@ -41,9 +53,36 @@ def _make(env_id: str, serve: str, rank: int | None = None):
 
         with _w.catch_warnings():
             _w.simplefilter("ignore", RuntimeWarning)
-            return gym.make(env_id, serve=serve)
+            env = gym.make(env_id, serve=serve)
+        return ComputeClock(env) if clock else env
 
     return thunk
+
+
+class ComputeClock(gym.Wrapper):
+    """Records the wall time [s] from each ``step`` to the end of the ``reset`` after it: with one-step episodes
+    auto-reset by a vector env, what one vector step costs this env without the pipes. ``take()`` returns the
+    times recorded since the last call."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._t0: float | None = None
+        self._times: list[float] = []
+
+    def step(self, action):
+        self._t0 = time.perf_counter()
+        return self.env.step(action)
+
+    def reset(self, **kwargs):
+        out = self.env.reset(**kwargs)
+        if self._t0 is not None:
+            self._times.append(time.perf_counter() - self._t0)
+            self._t0 = None
+        return out
+
+    def take(self) -> list[float]:
+        times, self._times = self._times, []
+        return times
 
 
 class ConstantCostEnv(gym.Env):
@@ -70,7 +109,7 @@ def _make_constant(work: int, rank: int):
         from pingpong_env.vec import pin_worker
 
         pin_worker(rank)
-        return ConstantCostEnv(work)
+        return ComputeClock(ConstantCostEnv(work))
 
     return thunk
 
@@ -105,13 +144,17 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
     DummyVecEnv of one env in this process, ``dummy_vec_episodes_per_s_1``), the median of the per-pair ratios
     and their range, and two controls measured in the same pairs: the machine's ceiling
     for two busy processes (:func:`cpu_parallel_speedup`) and, with ``control_s`` > 0 [s], the speed-up of a
-    :class:`ConstantCostEnv` whose episodes cost ``control_s`` of work each (``vec_speedup_2_constant_env``)."""
+    :class:`ConstantCostEnv` whose episodes cost ``control_s`` of work each (``vec_speedup_2_constant_env``). Every
+    env is wrapped in a :class:`ComputeClock`: the medians over the chunks of its own episode cost, per worker and
+    for the slower worker of each step, are the ``*_episode_ms_*`` and ``*_pair_max_*`` keys."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     # name -> (vector env, its number of envs)
-    vecs = {f"sub{n}": (SubprocVecEnv([_make(env_id, "paper", rank) for rank in range(n)], start_method="fork"), n)
+    vecs = {f"sub{n}": (SubprocVecEnv([_make(env_id, "paper", rank, clock=True) for rank in range(n)],
+                                      start_method="fork"), n)
             for n in (1, 2)}
-    vecs["dummy1"] = (DummyVecEnv([_make(env_id, "paper")]), 1)  # the env in this process: no pipes, no other core
+    # the env in this process: no pipes, no other core
+    vecs["dummy1"] = (DummyVecEnv([_make(env_id, "paper", clock=True)]), 1)
     if control_s > 0:
         work = _work_for(control_s)
         for n in (1, 2):
@@ -124,7 +167,10 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
             vec.reset()
             for _ in range(3):  # warm-up
                 vec.step(rng.uniform(-0.3, 0.3, (n, 6)).astype(np.float32))
+            vec.env_method("take")
         rates: dict[str, list[float]] = {name: [] for name in vecs}
+        # per chunk: the mean over its steps of each worker's episode cost, and of the slower one's [s]
+        costs: dict[str, list[np.ndarray]] = {name: [] for name in vecs}
         cpus = []
         for i in range(pairs):
             for name in (list(vecs) if i % 2 == 0 else list(vecs)[::-1]):
@@ -134,11 +180,14 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
                 for a in acts:
                     vec.step(a)
                 rates[name].append(n * steps / (time.perf_counter() - t0))
+                c = np.array(vec.env_method("take"))  # (n, steps)
+                costs[name].append(np.append(c.mean(axis=1), c.max(axis=0).mean()))
             cpus.append(cpu_parallel_speedup(2_000_000))
     finally:
         for vec, _ in vecs.values():
             vec.close()
     ratios = np.array(rates["sub2"]) / np.array(rates["sub1"])
+    ms = {name: 1e3 * np.median(np.array(c), axis=0) for name, c in costs.items()}  # per worker, then the max
     out = {
         "vec_episodes_per_s_1": float(np.median(rates["sub1"])),
         "vec_episodes_per_s_2": float(np.median(rates["sub2"])),
@@ -148,10 +197,18 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
         "vec_pairs": float(pairs),
         "dummy_vec_episodes_per_s_1": float(np.median(rates["dummy1"])),
         "cpu_parallel_speedup_2": float(np.median(cpus)),
+        "vec_worker_episode_ms_1": float(ms["sub1"][0]),
+        "vec_worker_episode_ms_2": float(ms["sub2"][:2].mean()),
+        "vec_worker_pair_max_ms_2": float(ms["sub2"][2]),
+        "vec_pair_max_loss_2": float(ms["sub2"][2] / ms["sub2"][:2].mean() - 1.0),
+        "dummy_episode_ms_1": float(ms["dummy1"][0]),
     }
     if control_s > 0:
         out["vec_speedup_2_constant_env"] = float(np.median(np.array(rates["const2"]) / np.array(rates["const1"])))
         out["constant_env_episode_ms"] = 1e3 * control_s
+        out["constant_env_worker_episode_ms_1"] = float(ms["const1"][0])
+        out["constant_env_worker_episode_ms_2"] = float(ms["const2"][:2].mean())
+        out["vec_pair_max_loss_2_constant_env"] = float(ms["const2"][2] / ms["const2"][:2].mean() - 1.0)
     return out
 
 

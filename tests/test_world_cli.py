@@ -68,6 +68,42 @@ def test_env_bench_vec_speedup_is_the_median_of_its_pairs():
     assert min(r["vec_episodes_per_s_1"], r["vec_episodes_per_s_2"], r["dummy_vec_episodes_per_s_1"]) > 0
     assert r["cpu_parallel_speedup_2"] > 0
     assert r["vec_speedup_2_constant_env"] > 0 and r["constant_env_episode_ms"] == pytest.approx(2.0)
+    # the workers' own episode costs: the critical path of a 2-worker step is the slower one of each step
+    assert r["vec_worker_pair_max_ms_2"] >= r["vec_worker_episode_ms_2"] > 0
+    assert r["vec_pair_max_loss_2"] == pytest.approx(r["vec_worker_pair_max_ms_2"] / r["vec_worker_episode_ms_2"] - 1)
+    assert r["vec_pair_max_loss_2"] >= 0 and r["vec_pair_max_loss_2_constant_env"] >= 0
+    # an episode's cost is below the whole step's: a step also pays the pipes
+    assert r["vec_worker_episode_ms_1"] < 1e3 / r["vec_episodes_per_s_1"]
+    assert r["dummy_episode_ms_1"] < 1e3 / r["dummy_vec_episodes_per_s_1"]
+    # the control's episode is its busy loop: at least the work it was sized for, on a loaded machine more
+    assert r["constant_env_worker_episode_ms_1"] > 0.5 * r["constant_env_episode_ms"]
+
+
+def test_compute_clock_times_each_step_to_the_end_of_the_reset_after_it():
+    import time
+
+    import gymnasium as gym
+
+    from pingpong_env.bench_env import ComputeClock, ConstantCostEnv
+
+    class Sleepy(ConstantCostEnv):
+        def step(self, action):
+            time.sleep(0.02)
+            return super().step(action)
+
+        def reset(self, *, seed=None, options=None):
+            time.sleep(0.01)
+            return super().reset(seed=seed, options=options)
+
+    env = ComputeClock(Sleepy(1))
+    env.reset(seed=0)  # a reset without a step before it is not timed
+    assert env.take() == []
+    for _ in range(3):
+        env.step(env.action_space.sample())
+        env.reset()
+    times = env.take()
+    assert len(times) == 3 and all(0.03 <= t < 0.3 for t in times)
+    assert env.take() == [] and isinstance(env, gym.Wrapper)
 
 
 def test_constant_cost_env_passes_the_gymnasium_checker():
