@@ -14,6 +14,7 @@ import numpy as np
 
 from .flight import (
     BALL_RADIUS,
+    BOUNCE_EDGE_MARGIN,
     FLOOR_Z,
     ModelParams,
     collision_time,
@@ -67,7 +68,7 @@ def predict_batch(pos, vel, params: ModelParams | np.ndarray, hit_plane_x: float
     tc = collision_time(pos[:, 2], vel[:, 2], P[:, 1], P[:, 2], BALL_RADIUS)  # (24)
     tc = np.where(done, np.nan, tc)
     pc, vin = propagate(pos, vel, b, np.nan_to_num(tc))
-    has_b = np.isfinite(tc) & over_table(pc[:, 0], pc[:, 1])
+    has_b = np.isfinite(tc) & over_table(pc[:, 0], pc[:, 1], BOUNCE_EDGE_MARGIN)
     vout = vin * np.stack([P[:, 6], P[:, 6], P[:, 7]], axis=1)  # (20)
     nan3 = np.full((n, 3), np.nan)
     bt = np.where(has_b, tc, np.nan)

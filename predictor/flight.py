@@ -23,6 +23,10 @@ BALL_RADIUS = 0.020  # [m]; the ball centre is at z = r at table contact (eq 24)
 TABLE_HALF_LENGTH = 1.37  # [m] end lines at x = +-1.37
 TABLE_HALF_WIDTH = 0.7625  # [m] side lines at y = +-0.7625
 FLOOR_Z = -0.76  # [m]
+# A predicted contact counts as a bounce when the ball centre comes down to table height over the playing surface
+# or up to one ball radius beyond an edge (where the ball still touches the table's edge). A robot must not give
+# up a ball that may bounce (near an edge the prediction's error decides), and one that then misses is a fault.
+BOUNCE_EDGE_MARGIN = BALL_RADIUS  # [m]
 _P_EPS = 1e-9  # |p| below this is treated as p = 0 (drag-free limit)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from .flight import (
     BALL_RADIUS,
     FLOOR_Z,
+    BOUNCE_EDGE_MARGIN,
     TABLE_HALF_LENGTH,
     TABLE_HALF_WIDTH,
     FlightParams,
@@ -122,10 +123,10 @@ def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hi
         if not tc == tc:
             return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height")
         pc, vin = _prop(pos, vel, b, tc)
-        if abs(pc[0]) > TABLE_HALF_LENGTH or abs(pc[1]) > TABLE_HALF_WIDTH:
+        if abs(pc[0]) > TABLE_HALF_LENGTH + BOUNCE_EDGE_MARGIN or abs(pc[1]) > TABLE_HALF_WIDTH + BOUNCE_EDGE_MARGIN:
             return Prediction(True, None, None, pd,
                               f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
-                              f"y={pc[1]:.3f} m); no hit")
+                              f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit")
         ex, ez = pl[6], pl[7]
         vout = [vin[0] * ex, vin[1] * ex, vin[2] * ez]  # (20)
         bounce = BouncePrediction(t + tc, np.array(pc), np.array(vin), np.array(vout))
@@ -385,7 +386,8 @@ class PolyPredictor(_FrameInput):
                 pc = [s[k] + w * (s_new[k] - s[k]) for k in range(3)]
                 vin = [v[k] + w * (v_new[k] - v[k]) for k in range(3)]
                 tcol = t + w * h
-                if abs(pc[0]) > TABLE_HALF_LENGTH or abs(pc[1]) > TABLE_HALF_WIDTH:
+                if abs(pc[0]) > TABLE_HALF_LENGTH + BOUNCE_EDGE_MARGIN or \
+                        abs(pc[1]) > TABLE_HALF_WIDTH + BOUNCE_EDGE_MARGIN:
                     return Prediction(True, None, None, self.params(), "no bounce: the ball misses the table; no hit")
                 vout = [self.K_r[k] * vin[k] + self.b[k] for k in range(3)]
                 bounce = BouncePrediction(tcol, np.array(pc), np.array(vin), np.array(vout))

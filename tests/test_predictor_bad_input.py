@@ -74,6 +74,61 @@ def test_ball_missing_the_table_has_no_bounce_and_no_hit(method):
     assert "misses the table" in pr.reason
 
 
+def _edge_boundary(predicted_x, lo: float = 5.0, hi: float = 12.0) -> float:
+    """The largest predicted bounce x before the prediction turns into "misses the table", found by bisection on
+    the launch speed (``predicted_x(vx)``: the bounce x, or None for no bounce)."""
+    assert predicted_x(lo) is not None and predicted_x(hi) is None
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if predicted_x(mid) is not None else (lo, mid)
+    return predicted_x(lo)
+
+
+@pytest.mark.parametrize("method", ["adaptive", "fixed", "poly"])
+def test_a_ball_coming_down_within_one_radius_beyond_the_end_line_is_predicted_to_bounce(method):
+    from predictor.flight import BALL_RADIUS, TABLE_HALF_LENGTH
+
+    def predicted_x(vx: float):
+        pos, _ = propagate(np.array([-1.5, 0.0, 0.3]), np.array([vx, 0.0, 1.0]), PAPER_TABLE1.before, T)
+        p = make_predictor(method)
+        for t, x in zip(T, pos):
+            p.update(t, x)
+        pr = p.predict()
+        assert pr.ready
+        if pr.bounce is None:
+            assert pr.hit is None and "misses the table" in pr.reason
+            return None
+        assert pr.hit is not None  # the hit plane x = 1.5 lies beyond the edge
+        return pr.bounce.pos[0]
+
+    # the switch from a bounce to "misses" lies one ball radius beyond the end line, not on it
+    x = _edge_boundary(predicted_x)
+    assert TABLE_HALF_LENGTH + BALL_RADIUS - 2e-3 < x <= TABLE_HALF_LENGTH + BALL_RADIUS
+
+
+def test_batch_prediction_has_the_single_state_paths_edge_margin():
+    from predictor.batch import predict_batch
+    from predictor.flight import BALL_RADIUS, TABLE_HALF_LENGTH, ModelParams
+    from predictor.predictors import predict_from_state
+
+    P = PAPER_TABLE1.as_array()
+    params = ModelParams.from_array(P)
+
+    def predicted_x(vx: float):
+        pr = predict_from_state(0.0, [-0.5, 0.1, 0.3], [vx, 0.0, 0.5], params, 1.6, False)
+        return None if pr.bounce is None else pr.bounce.pos[0]
+
+    x = _edge_boundary(predicted_x, 3.0, 12.0)
+    assert TABLE_HALF_LENGTH + BALL_RADIUS - 2e-3 < x <= TABLE_HALF_LENGTH + BALL_RADIUS
+    # just inside and just outside the margin, the batch path agrees with the single-state path
+    for vx in np.linspace(3.0, 12.0, 400):
+        one = predicted_x(vx)
+        bp = predict_batch(np.array([[-0.5, 0.1, 0.3]]), np.array([[vx, 0.0, 0.5]]), P[None, :], 1.6)
+        assert bool(bp.has_bounce[0]) == (one is not None)
+        if one is not None:
+            assert bp.bounce_pos[0, 0] == pytest.approx(one, abs=1e-9)
+
+
 def test_bad_factory_arguments():
     with pytest.raises(ValueError, match="adaptive, fixed, poly"):
         make_predictor("kalman")
