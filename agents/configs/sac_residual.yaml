@@ -3,8 +3,8 @@
 # controller's return rate. Used by the main job (scripts/main.sh). Same SAC settings as sac.yaml otherwise
 # (tests/test_agents_config.py keeps the two in step).
 # Measured (paper serves, 500 evaluation episodes, seeds 0..499, seed 0, 2 envs): after 2,000 training episodes
-# 98.0 % returns and 5.4 cm mean landing error, after 5,000 98.6 % and 3.4 cm; the scripted controller alone
-# 97.8 % and 14.5 cm.
+# 98.6 % returns and 4.9 cm mean landing error, after 5,000 98.6 % and 3.9 cm; the scripted controller alone
+# 98.2 % and 14.3 cm.
 # Not for the observation-mode ablation: in raw mode the controller runs its own predictor on the frames.
 PingPong-v0: &pingpong
   n_timesteps: 3000
