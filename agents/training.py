@@ -172,6 +172,33 @@ def TimedVecEnv(venv):  # noqa: N802 - a class made lazily so that importing thi
 # ------------------------------------------------------------------------------------------------ callbacks
 
 
+def close_vec_env(venv) -> None:
+    """Close a vector env, also one that Ctrl-C left in the middle of a step.
+
+    A KeyboardInterrupt inside SubprocVecEnv.step_wait can come between its workers' replies: ``waiting`` stays
+    set with some replies already read, and SB3's close() then blocks for ever on a reply that never comes. So
+    the replies that are there (or come within 1 s) are read, ``waiting`` is cleared and the env is closed; a
+    worker whose pipe is cut off mid-reply is terminated instead."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnvWrapper
+
+    inner = venv
+    while isinstance(inner, VecEnvWrapper):
+        inner = inner.venv
+    if isinstance(inner, SubprocVecEnv) and not inner.closed and inner.waiting:
+        try:
+            for remote in inner.remotes:
+                if remote.poll(1.0):
+                    remote.recv()
+        except Exception:  # a worker gone, or a reply cut off by the interrupt: no clean close possible
+            for process in inner.processes:
+                process.terminate()
+                process.join(5.0)
+            inner.closed = True
+            return
+        inner.waiting = False
+    venv.close()
+
+
 def _callbacks_module():
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -593,7 +620,7 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
     finally:
         run.close()
         try:
-            venv.close()
+            close_vec_env(venv)
         except Exception:  # workers already gone after Ctrl-C
             pass
     return TrainResult(run_dir=run_dir, num_timesteps=int(model.num_timesteps), episodes=run.episodes,

@@ -196,3 +196,32 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     assert rc.returncode == 0, rc.stderr[-2000:]
     state = json.loads((run / "state.json").read_text())
     assert state["finished"] and state["num_timesteps"] == n0 + 100
+
+
+def test_a_vec_env_left_mid_step_by_ctrl_c_still_closes():
+    # Ctrl-C between the workers' replies in SubprocVecEnv.step_wait: one reply read, the other pending, and
+    # `waiting` still set. SB3's own close() would block for ever on the reply already read.
+    import threading
+
+    import numpy as np
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from agents.training import TimedVecEnv, close_vec_env
+
+    def make():
+        import gymnasium as gym
+
+        return gym.make("Pendulum-v1")
+
+    inner = SubprocVecEnv([make, make], start_method="fork")
+    venv = TimedVecEnv(inner)
+    venv.reset()
+    inner.step_async(np.zeros((2, 1), np.float32))
+    inner.remotes[0].recv()  # the interrupt came after the first reply
+    assert inner.waiting
+    done = threading.Event()
+    closer = threading.Thread(target=lambda: (close_vec_env(venv), done.set()), daemon=True)
+    closer.start()
+    closer.join(30.0)
+    assert done.is_set(), "close_vec_env blocked on a vec env left mid-step"
+    assert inner.closed and not any(p.is_alive() for p in inner.processes)
