@@ -22,13 +22,12 @@ import numpy as np
 
 from .flight import (
     BALL_RADIUS,
-    FLOOR_Z,
     BOUNCE_EDGE_MARGIN,
-    TABLE_HALF_LENGTH,
-    TABLE_HALF_WIDTH,
+    FLOOR_Z,
     FlightParams,
     ModelParams,
     collision_time_scalar,
+    over_table,
 )
 from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
 from .kalman import BallFilter, FilterConfig
@@ -123,7 +122,7 @@ def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hi
         if not tc == tc:
             return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height")
         pc, vin = _prop(pos, vel, b, tc)
-        if abs(pc[0]) > TABLE_HALF_LENGTH + BOUNCE_EDGE_MARGIN or abs(pc[1]) > TABLE_HALF_WIDTH + BOUNCE_EDGE_MARGIN:
+        if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
             return Prediction(True, None, None, pd,
                               f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
                               f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit")
@@ -386,8 +385,7 @@ class PolyPredictor(_FrameInput):
                 pc = [s[k] + w * (s_new[k] - s[k]) for k in range(3)]
                 vin = [v[k] + w * (v_new[k] - v[k]) for k in range(3)]
                 tcol = t + w * h
-                if abs(pc[0]) > TABLE_HALF_LENGTH + BOUNCE_EDGE_MARGIN or \
-                        abs(pc[1]) > TABLE_HALF_WIDTH + BOUNCE_EDGE_MARGIN:
+                if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
                     return Prediction(True, None, None, self.params(), "no bounce: the ball misses the table; no hit")
                 vout = [self.K_r[k] * vin[k] + self.b[k] for k in range(3)]
                 bounce = BouncePrediction(tcol, np.array(pc), np.array(vin), np.array(vout))
