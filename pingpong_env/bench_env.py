@@ -35,28 +35,36 @@ from __future__ import annotations
 
 import time
 import warnings
+from typing import Callable
 
 import gymnasium as gym
 import numpy as np
 
 
-def _make(env_id: str, serve: str, rank: int | None = None, clock: bool = False):
-    def thunk():
-        import gymnasium as gym
-        import warnings as _w
+def _pinned(build: Callable[[], gym.Env], rank: int | None = None, clock: bool = False):
+    """An env constructor for a vector env: pins the worker to its core (``rank``; None: no pinning), then builds
+    the env, wrapped in a :class:`ComputeClock` with ``clock``."""
 
-        import pingpong_env  # noqa: F401
+    def thunk():
         from pingpong_env.vec import pin_worker
 
         if rank is not None:
             pin_worker(rank)
-
-        with _w.catch_warnings():
-            _w.simplefilter("ignore", RuntimeWarning)
-            env = gym.make(env_id, serve=serve)
+        env = build()
         return ComputeClock(env) if clock else env
 
     return thunk
+
+
+def _make(env_id: str, serve: str, rank: int | None = None, clock: bool = False):
+    def build():
+        import pingpong_env  # noqa: F401  (registers the env ids in a worker)
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return gym.make(env_id, serve=serve)
+
+    return _pinned(build, rank, clock)
 
 
 class ComputeClock(gym.Wrapper):
@@ -105,13 +113,7 @@ class ConstantCostEnv(gym.Env):
 
 
 def _make_constant(work: int, rank: int):
-    def thunk():
-        from pingpong_env.vec import pin_worker
-
-        pin_worker(rank)
-        return ComputeClock(ConstantCostEnv(work))
-
-    return thunk
+    return _pinned(lambda: ConstantCostEnv(work), rank, clock=True)
 
 
 def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) -> tuple[float, float, float]:
