@@ -8,9 +8,11 @@ command. The KR 6-class arm on its rail then swings, the ball is hit (or not) an
 rally. One step per episode.
 
 ## Observation space
-``Box(-10, 10, (10,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``) and ``oracle``:
-the predicted (or true) bounce point and time and the hit-plane state; ``Box(-10, 10, (5 K,))`` in ``raw``
-mode: the last K camera frames. Layouts and physical scaling: :mod:`pingpong_env.observations`.
+``Box(-10, 10, (18,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``) and ``oracle``:
+the predicted (or true) bounce point and time, the hit-plane state, the spin there with its sd, and the landing
+target; ``Box(-10, 10, (5 K + 2,))`` in ``raw`` mode: the last K camera frames and the target. Layouts and physical
+scaling: :mod:`pingpong_env.observations`. ``PingPongGoal-v0`` (:class:`PingPongGoalEnv`) splits the target off
+into a GoalEnv dict observation for HER.
 
 ## Action space
 ``Box(-1, 1, (6,))``: contact time, contact y, contact z (relative to the predicted hit in predictor modes, to a
@@ -19,13 +21,17 @@ fixed nominal point in raw mode), face pitch, face yaw, paddle speed. Out-of-bou
 clipped by the stroke planner (``info["stroke_clipped"]``, ``info["stroke_clip_reasons"]``).
 
 ## Rewards
-See :mod:`pingpong_env.task`: return 1.0 + hit 0.2 + landing shaping up to 0.5 - miss-distance shaping up to
-0.3. Each term is in ``info["reward_terms"]``.
+See :mod:`pingpong_env.task`: return 1.0 + hit 0.2 + landing shaping up to 0.5 (by the distance to the episode's
+target) - miss-distance shaping up to 0.3. Each term is in ``info["reward_terms"]``.
 
 ## Episode start
-``reset(seed=..., options=None)`` draws a legal serve of the preset. ``options={"serve": Serve(pos, vel, spin)}``
-(:class:`pingpong_env.world.flight.Serve`) plays that exact serve instead; ValueError if it is not legal, if
-``serve`` is not a Serve (or None), or for any other option key (the only one accepted is ``"serve"``).
+``reset(seed=..., options=None)`` draws a legal serve of the preset (one that reaches the hit plane, unless
+``TaskConfig.reach_hit_plane`` is False) and a landing target from ``TaskConfig.target_region`` (default: the
+opponent's half less 15 cm margins; ``TaskConfig.target`` fixes one). ``options={"serve": Serve(pos, vel, spin)}``
+(:class:`pingpong_env.world.flight.Serve`) plays that exact serve instead, ``options={"target": (x, y)}`` aims at
+that target [m]; ValueError, before anything is simulated, if the serve is not legal, if ``serve`` is not a Serve
+(or None), if the target is not 2 finite numbers on the opponent's half (-1.37 < x < 0, |y| <= 0.7625), or for
+any other option key. ``info["target"]`` holds the episode's target.
 
 ## Episode end
 Always after the one step (``terminated=True``) with ``info["outcome"]`` in
@@ -52,8 +58,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from pingpong_env.observations import (
+    OBS_BOUND,
     OBS_MODES,
     PREDICTOR_MODES,
     ActionScale,
@@ -68,10 +76,11 @@ from pingpong_env.observations import (
 from pingpong_env.render import Camera as RenderCamera
 from pingpong_env.render import Markers, RenderConfig, draw_markers, gui_markers
 from pingpong_env.robot.stroke import PaddleCommand
-from pingpong_env.task import Episode, HittingTask, StrokeResult, TaskConfig
+from pingpong_env.task import Episode, HittingTask, StrokeResult, TaskConfig, check_target, landing_term
 from pingpong_env.world.checks import check_int
 from pingpong_env.world.client import require_display
 from pingpong_env.world.flight import OFF_TABLE, Serve
+from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 
 
 class PingPongEnv(gym.Env):
@@ -132,22 +141,22 @@ class PingPongEnv(gym.Env):
         if self._closed:
             raise RuntimeError("reset() on a closed environment: close() released its simulator; make a new "
                                "environment")
-        serve = _serve_option(options)
+        serve, target = _reset_options(options)
         super().reset(seed=seed)
         rng = np.random.default_rng(self.np_random.integers(0, 2**63 - 1))
-        ep = self.task.new_episode(rng, serve)
+        ep = self.task.new_episode(rng, serve, target)
         self._episode = ep
         self._estimate = self._observe_estimate(ep)
         if self.obs_mode == "raw":
-            self._obs = raw_obs(ep.seen_t, ep.seen_pos, ep.t_d, self.raw_frames)
+            self._obs = raw_obs(ep.seen_t, ep.seen_pos, ep.t_d, self.raw_frames, ep.target)
         else:
-            self._obs = estimate_obs(self._estimate, ep.t_d)
+            self._obs = estimate_obs(self._estimate, ep.t_d, ep.target)
         self._done = False
         self._last = None
         self.frames = []
         self._trail = []
         info = {"decision_time": ep.t_d, "frames_seen": ep.n_seen, "serve_draws": ep.serve_draws,
-                "serve": ep.serve.to_dict()}
+                "serve": ep.serve.to_dict(), "target": list(ep.target)}
         if self.render_mode is not None:
             self._render_episode(until=ep.t_d)
         return self._obs.copy(), info
@@ -170,6 +179,7 @@ class PingPongEnv(gym.Env):
         info: dict[str, Any] = {
             "outcome": res.outcome,
             "hit": bool(res.hit),
+            "target": list(ep.target),
             "landing_error_m": _f(res.landing_error_m),
             "landing": None if res.landing is None else res.landing.tolist(),
             "reward_terms": terms,
@@ -214,12 +224,15 @@ class PingPongEnv(gym.Env):
         if not pr.ready:
             return HitEstimate(None, None, None, None, None)
         b, h = pr.bounce, pr.hit
+        spin = None if h is None or h.spin is None else np.asarray(h.spin, float)
         return HitEstimate(
             bounce_pos=None if b is None else np.asarray(b.pos, float),
             bounce_t=None if b is None else float(b.t),
             hit_pos=None if h is None else np.asarray(h.pos, float),
             hit_vel=None if h is None else np.asarray(h.vel, float),
             hit_t=None if h is None else float(h.t),
+            hit_spin=spin,
+            spin_sd=None if spin is None or pr.spin_sd is None else np.asarray(pr.spin_sd, float),
         )
 
     @property
@@ -242,7 +255,7 @@ class PingPongEnv(gym.Env):
             trail=np.array(self._trail).reshape(-1, 3),
             bounce=None if est is None else est.bounce_pos,
             hit=None if est is None else est.hit_pos,
-            target=np.array([*self.config.target, 0.0]),
+            target=None if self._episode is None else np.array([*self._episode.target, 0.0]),
             landing=landing,
         )
 
@@ -316,14 +329,15 @@ class NaN(float):
     __hash__ = float.__hash__
 
 
-RESET_OPTIONS = ("serve",)
+RESET_OPTIONS = ("serve", "target")
 
 
-def _serve_option(options: Any) -> Serve | None:
-    """The serve that ``reset``'s options ask for (None: draw one); ValueError for anything but None or a dict
-    whose keys are among :data:`RESET_OPTIONS` with ``serve`` None or a :class:`~pingpong_env.world.flight.Serve`."""
+def _reset_options(options: Any) -> tuple[Serve | None, tuple[float, float] | None]:
+    """(serve, target) that ``reset``'s options ask for (None: draw one); ValueError for anything but None or a
+    dict whose keys are among :data:`RESET_OPTIONS` with ``serve`` None or a
+    :class:`~pingpong_env.world.flight.Serve` and ``target`` None or (x, y) [m] on the opponent's half."""
     if options is None:
-        return None
+        return None, None
     if not isinstance(options, Mapping):
         raise ValueError(f"reset options must be None or a dict with keys {list(RESET_OPTIONS)}, got {options!r}")
     unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
@@ -333,7 +347,10 @@ def _serve_option(options: Any) -> Serve | None:
     if serve is not None and not isinstance(serve, Serve):
         raise ValueError("reset option 'serve' must be a pingpong_env.world.flight.Serve(pos, vel, spin) or None "
                          f"(draw one from the preset), got {serve!r}")
-    return serve
+    target = options.get("target")
+    if target is not None:
+        target = check_target(target, "reset option 'target'")
+    return serve, target
 
 
 def _f(x: float) -> float:
@@ -386,3 +403,75 @@ class PingPongRawEnv(PingPongEnv):
     def __init__(self, **kw: Any) -> None:
         kw.setdefault("obs_mode", "raw")
         super().__init__(**kw)
+
+
+GOAL_BOUND = 5.0  # [m] the goal boxes; an achieved goal beyond it (a ball flown far off) is clipped
+NO_LANDING = (GOAL_BOUND, GOAL_BOUND)  # the achieved goal of a ball that was not hit, or never landed after it
+
+
+class PingPongGoalEnv(PingPongEnv):
+    """``PingPongGoal-v0``: the hitting task as a goal-conditioned environment with the GoalEnv interface
+    (gymnasium-robotics' ``GoalEnv``): stable-baselines3's ``HerReplayBuffer`` trains on it unchanged (its
+    default ``copy_info_dict=False``: the reward is a function of the goals alone).
+
+    Observation: ``Dict(observation=Box(-10, 10, (n - 2,)), achieved_goal=Box(-5, 5, (2,)),
+    desired_goal=Box(-5, 5, (2,)))``: ``observation`` is the ``obs_mode``'s observation (default ``adaptive``;
+    :mod:`pingpong_env.observations`) without its last two entries, the target, which is ``desired_goal`` as
+    (x, y) [m]. ``achieved_goal`` is the landing point (x, y) [m] of the hit ball
+    (:class:`pingpong_env.task.StrokeResult`'s ``landing``) after the step, and :data:`NO_LANDING` (5, 5) at
+    reset (nothing has landed yet) and after a stroke that did not hit, or whose hit ball never landed. Action,
+    start and end as :class:`PingPongEnv`.
+
+    Reward: :meth:`compute_reward` ``(achieved_goal, desired_goal, info)``, from the goals alone with the task's
+    weights (:class:`pingpong_env.task.RewardConfig`): ``w_hit + w_return [achieved goal on the opponent's half of
+    the table] + w_landing exp(-(d / landing_scale)^2)`` for a landing, d = |achieved - desired|, and ``-w_miss``
+    without one. It is the task's reward (``info["task_reward"]``) but for two terms the goals cannot carry: a
+    miss earns the saturated penalty instead of the shaping by its closest distance, and a hit ball that never
+    landed counts as a miss. The step's reward is ``compute_reward`` of its own goals, so a relabelled goal is
+    rewarded as if it had been the target.
+    """
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "adaptive")
+        super().__init__(**kw)
+        n = self.observation_space.shape[0] - 2
+        goal = spaces.Box(-GOAL_BOUND, GOAL_BOUND, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Dict({
+            "observation": spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32),
+            "achieved_goal": goal,
+            "desired_goal": goal,
+        })
+
+    def _goal_obs(self, obs: np.ndarray, achieved: Any) -> dict[str, np.ndarray]:
+        ep = self._episode
+        assert ep is not None
+        return {"observation": obs[:-2].copy(),
+                "achieved_goal": np.clip(np.asarray(achieved, float), -GOAL_BOUND, GOAL_BOUND).astype(np.float32),
+                "desired_goal": np.asarray(ep.target, np.float32)}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = super().reset(seed=seed, options=options)
+        return self._goal_obs(obs, NO_LANDING), info
+
+    def step(self, action):
+        obs, task_reward, terminated, truncated, info = super().step(action)
+        res = self._last
+        assert res is not None
+        landed = res.hit and res.landing is not None
+        goal_obs = self._goal_obs(obs, res.landing[:2] if landed else NO_LANDING)
+        info["task_reward"] = task_reward
+        reward = self.compute_reward(goal_obs["achieved_goal"], goal_obs["desired_goal"], info)
+        return goal_obs, reward, terminated, truncated, info
+
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any = None) -> Any:
+        """Reward [-] of achieved and desired goals (x, y) [m] (see the class docstring): shape (2,) gives a float,
+        (N, 2) an array of N (as ``HerReplayBuffer`` calls it); ``info`` is not used."""
+        ag, dg = np.asarray(achieved_goal, float), np.asarray(desired_goal, float)
+        single = ag.ndim == 1
+        ag, dg = ag.reshape(-1, 2), dg.reshape(-1, 2)
+        c = self.config.reward
+        landed = np.all(np.abs(ag) < GOAL_BOUND - 1e-6, axis=-1)
+        on_half = (ag[:, 0] < 0.0) & (ag[:, 0] >= -(ROBOT_END_X + BALL_RADIUS)) & (np.abs(ag[:, 1]) <= HALF_WIDTH + BALL_RADIUS)
+        d = np.linalg.norm(ag - dg, axis=-1)
+        r = np.where(landed, c.w_hit + c.w_return * on_half + landing_term(d, c), -c.w_miss)
+        return float(r[0]) if single else r

@@ -6,7 +6,7 @@ Observation modes (``obs_mode``):
 * ``oracle`` -- the true future of the ball (from the simulator), in the same layout;
 * ``raw`` -- the last K camera frames that arrived by the decision time, no predictor.
 
-Predictor / oracle layout (10 values, each ``(value - offset) / scale``; times relative to the decision time
+Predictor / oracle layout (18 values, each ``(value - offset) / scale``; times relative to the decision time
 t_d):
 
 ====  ==============================  =======  ======
@@ -22,13 +22,26 @@ idx   quantity                        offset   scale
 7     hit-plane vz [m/s]              0        3
 8     hit time - t_d [s]              0.35     0.2
 9     valid (1: a hit is predicted)   0        1
+10    spin at the hit plane wx        0        300
+11    ... wy [rad/s]                  0        300
+12    ... wz                          0        300
+13    spin sd x [rad/s]               0        300
+14    ... sd y                        0        300
+15    ... sd z                        0        300
+16    landing target x [m]            -0.7     0.7
+17    landing target y [m]            0        0.76
 ====  ==============================  =======  ======
 
-No bounce ahead: entries 0-2 are 0; no hit predicted (valid = 0): entries 3-8 are 0.
+No bounce ahead: entries 0-2 are 0; no hit predicted (valid = 0): entries 3-8 are 0. The spin (10-12) is the
+predictor's estimate carried through its predicted bounce to the hit plane (``oracle``: the true spin there);
+its sd (13-15) is the estimate's standard deviation, :data:`SPIN_SD_UNKNOWN` (600 rad/s, entry 2.0) for a
+component the frames do not reveal and for the predictors without a spin model (``fixed``, ``poly``: spin 0);
+``oracle``'s sd is 0. The target (16-17) is the episode's landing target on the opponent's half.
 
-Raw layout (K x 5 values, oldest frame first): per frame (t - t_d) / 0.25 s, x / 1.5 m, y / 0.76 m,
+Raw layout (K x 5 + 2 values, oldest frame first): per frame (t - t_d) / 0.25 s, x / 1.5 m, y / 0.76 m,
 (z - 0.15) / 0.3 m, valid (1 if a frame fills the slot), t the capture time. Missing slots (fewer than K frames
-seen) are zeros and come first, so the newest frame always fills the last slot.
+seen) are zeros and come first, so the newest frame always fills the last slot. The last two values are the
+landing target, scaled as entries 16-17 above.
 
 All observations are clipped to [-10, 10] (the Box bounds).
 
@@ -63,8 +76,13 @@ PREDICTOR_MODES = ("adaptive", "fixed", "poly")
 OBS_BOUND = 10.0
 ACTION_DIM = 6
 
-PRED_OFFSET = np.array([0.7, 0.0, 0.15, 0.0, 0.15, 4.0, 0.0, 0.0, 0.35, 0.0])
-PRED_SCALE = np.array([0.7, 0.76, 0.15, 0.76, 0.3, 3.0, 2.0, 3.0, 0.2, 1.0])
+PRED_OFFSET = np.array([0.7, 0.0, 0.15, 0.0, 0.15, 4.0, 0.0, 0.0, 0.35, 0.0] + [0.0] * 6 + [-0.7, 0.0])
+PRED_SCALE = np.array([0.7, 0.76, 0.15, 0.76, 0.3, 3.0, 2.0, 3.0, 0.2, 1.0] + [300.0] * 6 + [0.7, 0.76])
+SPIN_SLICE = slice(10, 13)  # spin at the hit plane [rad/s] in the predictor / oracle layout
+SPIN_SD_SLICE = slice(13, 16)
+TARGET_SLICE = slice(16, 18)
+SPIN_SD_UNKNOWN = 600.0  # [rad/s]: the sd entry of a spin component nobody estimates (NaN sd, no spin model)
+TARGET_OFFSET, TARGET_SCALE = PRED_OFFSET[TARGET_SLICE], PRED_SCALE[TARGET_SLICE]
 RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
 RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
 
@@ -95,13 +113,15 @@ class HitEstimate:
     hit_pos: np.ndarray | None
     hit_vel: np.ndarray | None
     hit_t: float | None
+    hit_spin: np.ndarray | None = None  # spin at the hit plane [rad/s] (None: no spin model)
+    spin_sd: np.ndarray | None = None  # its sd per world axis [rad/s], NaN where unrevealed (oracle: zeros)
 
 
 def observation_space(mode: str, raw_frames: int) -> spaces.Box:
     """Box of the given observation mode."""
     if mode not in OBS_MODES:
         raise ValueError(f"unknown obs_mode {mode!r}; accepted: {', '.join(OBS_MODES)}")
-    n = raw_frames * 5 if mode == "raw" else len(PRED_SCALE)
+    n = raw_frames * 5 + 2 if mode == "raw" else len(PRED_SCALE)
     return spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
 
 
@@ -109,10 +129,16 @@ def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(ACTION_DIM,), dtype=np.float32)
 
 
-def estimate_obs(est: HitEstimate, t_d: float) -> np.ndarray:
-    """Predictor/oracle observation vector (float32) from a hit estimate."""
-    v = np.zeros(10)
-    raw = np.zeros(10)
+def target_obs(target: tuple[float, float]) -> np.ndarray:
+    """The landing target (x, y) [m] scaled as the observation's last two entries."""
+    return (np.asarray(target, float) - TARGET_OFFSET) / TARGET_SCALE
+
+
+def estimate_obs(est: HitEstimate, t_d: float, target: tuple[float, float]) -> np.ndarray:
+    """Predictor/oracle observation vector (float32) from a hit estimate and the landing target (x, y) [m]."""
+    n = len(PRED_SCALE)
+    v = np.zeros(n)
+    raw = np.zeros(n)
     if est.bounce_pos is not None and est.bounce_t is not None:
         raw[0:3] = (est.bounce_pos[0], est.bounce_pos[1], est.bounce_t - t_d)
         v[0:3] = (raw[0:3] - PRED_OFFSET[0:3]) / PRED_SCALE[0:3]
@@ -120,18 +146,31 @@ def estimate_obs(est: HitEstimate, t_d: float) -> np.ndarray:
         raw[3:9] = (est.hit_pos[1], est.hit_pos[2], *est.hit_vel, est.hit_t - t_d)
         raw[9] = 1.0
         v[3:10] = (raw[3:10] - PRED_OFFSET[3:10]) / PRED_SCALE[3:10]
+    if est.hit_spin is not None:
+        v[SPIN_SLICE] = np.asarray(est.hit_spin, float) / PRED_SCALE[SPIN_SLICE]
+    sd = np.full(3, SPIN_SD_UNKNOWN) if est.spin_sd is None else np.asarray(est.spin_sd, float)
+    v[SPIN_SD_SLICE] = np.where(np.isfinite(sd), np.minimum(sd, SPIN_SD_UNKNOWN), SPIN_SD_UNKNOWN) / PRED_SCALE[SPIN_SD_SLICE]
+    v[TARGET_SLICE] = target_obs(target)
     return np.clip(v, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
 
-def raw_obs(t: np.ndarray, pos: np.ndarray, t_d: float, k: int) -> np.ndarray:
-    """Raw observation: the last k frames (times t, positions pos) that arrived by t_d."""
+def raw_obs(t: np.ndarray, pos: np.ndarray, t_d: float, k: int, target: tuple[float, float]) -> np.ndarray:
+    """Raw observation: the last k frames (times t, positions pos) that arrived by t_d, then the target [m]."""
     out = np.zeros((k, 5))
     n = min(k, len(t))
     if n:
         tt, pp = t[-n:], pos[-n:]
         block = np.column_stack([tt - t_d, pp, np.ones(n)])
         out[k - n :] = (block - RAW_OFFSET) / RAW_SCALE
-    return np.clip(out.ravel(), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+    v = np.concatenate([out.ravel(), target_obs(target)])
+    return np.clip(v, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+
+def decode_target(obs: np.ndarray) -> tuple[float, float]:
+    """The landing target (x, y) [m] from any mode's observation (its last two entries)."""
+    o = np.asarray(obs, float)
+    x, y = o[-2:] * TARGET_SCALE + TARGET_OFFSET
+    return float(x), float(y)
 
 
 def face_normal(pitch: float, yaw: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Gymnasium ids of the hitting environments, one per observation mode (loop-registered).
 
 ``PingPong-v0`` (adaptive predictor), ``PingPongFixed-v0``, ``PingPongPoly-v0``, ``PingPongOracle-v0``,
-``PingPongRaw-v0``. All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
+``PingPongRaw-v0``, and the goal-conditioned ``PingPongGoal-v0`` (dict observation for HER). All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
 (``obs_mode=``, ``serve=``, ``render_mode=``, ...). Registering imports nothing heavy.
 """
 
@@ -23,6 +23,9 @@ _CLASSES = {
 }
 
 
+GOAL_ENV_IDS: dict[str, str] = {"PingPongGoal-v0": "PingPongGoalEnv"}  # goal-conditioned (HER), any obs_mode
+
+
 def register_envs() -> None:
     """Register every id with gymnasium (idempotent)."""
     from gymnasium.envs.registration import register, registry
@@ -31,3 +34,6 @@ def register_envs() -> None:
         if env_id in registry:
             continue
         register(id=env_id, entry_point=f"pingpong_env.envs:{_CLASSES[mode]}")
+    for env_id, cls in GOAL_ENV_IDS.items():
+        if env_id not in registry:
+            register(id=env_id, entry_point=f"pingpong_env.envs:{cls}")

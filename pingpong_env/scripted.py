@@ -1,20 +1,27 @@
-"""Scripted controller (no learning): hit at the predicted point with a mirror-law stroke.
+"""Scripted controller (no learning): hit at the predicted point with a spin-aware mirror-law stroke.
 
-``ScriptedController(env).act(obs) -> action``. It reads the hit estimate that the observation encodes (the
-predicted, or in oracle mode the true, hit-plane position, velocity and time: entries 3-9 of the observation,
-see :mod:`pingpong_env.observations`) and
+``ScriptedController(env).act(obs) -> action``. It reads what the observation encodes (the predicted, or in
+oracle mode the true, hit-plane position, velocity, time and spin, and the landing target; see
+:mod:`pingpong_env.observations`) and
 
 1. meets the ball at the predicted hit point and time (action channels 0-2 = 0);
-2. picks the outgoing velocity v_out that carries the ball from the hit point to the landing target in a
-   drag-free parabola with flight time ``flight_time`` (Miyazaki's "mirror" construction), longer (a lob) when
-   that parabola would not clear the table's end edge or the net;
-3. faces the paddle along n ~ v_out - v_in (an impulse along the normal turns v_in into v_out) and moves it along
-   n at the speed u with (v_out - u n).n = -e (v_in - u n).n, i.e. u = (v_out.n + e v_in.n) / (1 + e), with the
-   rubber's restitution e.
+2. picks the outgoing velocity v_out that carries the ball from the hit point to the episode's landing target
+   in flight time T (Miyazaki's "mirror" construction): the drag-free parabola, corrected by shooting (three
+   fixed-point steps) through the world's flight model with drag and the Magnus force of the ball's spin after
+   the stroke, with the shortest T in [flight_time, max_flight_time] (0.05 s steps) whose path clears the
+   table's end edge and the net by ``clearance``;
+3. finds the face normal n (pitch, yaw) and the paddle speed u along it that turn the incoming (v_in, w_in) into
+   v_out through the rubber model the world uses (:func:`pingpong_env.world.bounce.rebound` with the paddle's
+   speed-dependent restitution and friction, :class:`pingpong_env.robot.paddle.PaddleConfig`): Newton's method
+   on the three unknowns, started from the spin-free mirror law n ~ v_out - v_in,
+   u = (v_out.n + e v_in.n) / (1 + e). The rebound also gives the spin after the stroke, so steps 2 and 3 are
+   iterated (three rounds), and a last Newton solve on the stroke itself (the landing point of the rebound's
+   flight against the target, to 2 mm) closes the loop.
 
-The stroke is fixed (no tuning per serve beyond this geometry); it is the floor any learned policy must beat.
-In raw mode there is no estimate: the controller then feeds the seen frames to its own adaptive predictor
-(``fallback_predictor``), so it is still a fair, non-learning baseline.
+``ScriptedConfig(spin_aware=False)`` is the controller before spin entered the task: the spin-free mirror law with
+a constant restitution, a flight with drag only where it lobs; it is kept as a reference. In raw mode there is no
+estimate: the controller feeds the seen frames to its own adaptive predictor (``fallback_predictor``), so it is
+still a fair, non-learning baseline.
 """
 
 from __future__ import annotations
@@ -23,24 +30,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pingpong_env.observations import PRED_OFFSET, PRED_SCALE, normal_angles
-from pingpong_env.world.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
+from pingpong_env.observations import PRED_OFFSET, PRED_SCALE, SPIN_SLICE, decode_target, face_normal, normal_angles
+from pingpong_env.world.bounce import rebound
 from pingpong_env.world.flight import make_rk4
+from pingpong_env.world.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
 
 
 @dataclass(frozen=True)
 class ScriptedConfig:
-    """flight_time [s] from hit to landing (the shortest; up to max_flight_time when the parabola must clear
-    the table's end edge or the net by clearance [m]); restitution of the rubber assumed by the mirror law;
-    drag: where to aim through a spinless flight with air drag (the world's aerodynamics) instead of the
-    drag-free parabola: "lob" (the flights longer than flight_time), "always" or "never" (also checks the
-    clearance on the parabola)."""
+    """flight_time [s] from hit to landing (the shortest; up to max_flight_time when the path must clear the
+    table's end edge or the net by clearance [m]); spin_aware: the rubber model and the Magnus force of the
+    ball's spin (True), or the spin-free mirror law with a constant rubber restitution ``restitution`` (False).
+    drag (spin_aware=False only): where to aim through a spinless flight with air drag instead of the drag-free
+    parabola: "lob" (the flights longer than flight_time), "always" or "never"."""
 
     flight_time: float = 0.50
     max_flight_time: float = 1.2
     clearance: float = 0.03
     restitution: float = 0.90
     drag: str = "lob"
+    spin_aware: bool = True
 
     def __post_init__(self) -> None:
         if self.drag not in ("lob", "always", "never"):
@@ -48,6 +57,8 @@ class ScriptedConfig:
         if not (0.1 <= self.flight_time <= self.max_flight_time <= 3.0):
             raise ValueError("ScriptedConfig needs 0.1 <= flight_time <= max_flight_time <= 3 s, got "
                              f"{self.flight_time}, {self.max_flight_time}")
+        if not isinstance(self.spin_aware, bool):
+            raise ValueError(f"ScriptedConfig.spin_aware must be a bool, got {self.spin_aware!r}")
 
 
 class ScriptedController:
@@ -58,14 +69,15 @@ class ScriptedController:
         self.env = base
         self.config = config or ScriptedConfig()
         self.obs_mode = base.obs_mode
-        self.target = np.array([*base.config.target, 0.0])
         self.scale = base.scale
         self.hit_plane_x = base.config.hit_plane_x
+        self.paddle = base.config.paddle
         self._pred = None
         aero = base.config.world.aero
         self._g = aero.g_eff
         self._rk4_drag = make_rk4(aero.k_d, 0.0, aero.g_eff, 0.0, 0.0)
         self._rk4_free = make_rk4(0.0, 0.0, aero.g_eff, 0.0, 0.0)
+        self._rk4_spin = make_rk4(aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay, 0.0)
 
     def _estimate_from_raw(self):
         if self._pred is None:
@@ -80,14 +92,18 @@ class ScriptedController:
         pr = p.predict()
         if not pr.ready or pr.hit is None:
             return None
-        return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d
+        spin = np.zeros(3) if pr.hit.spin is None else np.asarray(pr.hit.spin, float)
+        return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d, spin
 
-    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 40) -> np.ndarray:
-        """Positions (n+1, 3) of a spinless ball over [0, T] with gravity and, if ``drag``, air drag (the world's
-        RK4 step, n steps; without drag it is the exact parabola)."""
-        rk4 = self._rk4_drag if drag else self._rk4_free
+    # -- the flight after the stroke ------------------------------------------------------------------------
+    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 40,
+             spin: np.ndarray | None = None) -> np.ndarray:
+        """Positions (n+1, 3) of the ball over [0, T] (the world's RK4 step, n steps): with ``spin`` (rad/s) drag
+        and the Magnus force; else gravity and, if ``drag``, air drag (without drag: the exact parabola)."""
+        rk4 = self._rk4_spin if spin is not None else (self._rk4_drag if drag else self._rk4_free)
+        w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
         h = T / n
-        s = (*p0.tolist(), *v0.tolist(), 0.0, 0.0, 0.0)
+        s = (*p0.tolist(), *v0.tolist(), *w)
         out = [s[:3]]
         for _ in range(n):
             s = rk4(s, h)
@@ -106,52 +122,140 @@ class ScriptedController:
                 return False
         return True
 
-    def _v_out(self, pos: np.ndarray) -> np.ndarray:
-        """Step 2: the outgoing velocity that lands the ball on the target after the shortest flight time in
-        [flight_time, max_flight_time] (0.05 s steps) whose path clears the robot's end edge of the table and
-        the net by ``clearance`` [m] (a ball met low behind the table needs a lob). Each candidate starts from
-        the drag-free parabola and is corrected by shooting (three fixed-point steps) through a spinless flight
-        with drag (``drag``; the ball's spin after the stroke is not known to the controller)."""
+    def _shoot(self, pos: np.ndarray, v_out: np.ndarray, goal: np.ndarray, T: float, drag: bool,
+               spin: np.ndarray | None) -> np.ndarray:
+        """v_out corrected by three fixed-point steps so that the flight (:meth:`_fly`) is at ``goal`` after T."""
+        for _ in range(3):
+            v_out = v_out + (goal - self._fly(pos, v_out, T, drag, spin=spin)[-1]) / T
+        return v_out
+
+    def _v_out(self, pos: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The spin-free step 2 (``spin_aware=False``): the outgoing velocity that lands the ball on the target
+        after the shortest clearing flight time, through the drag-free parabola (or with drag, ``drag``)."""
         c = self.config
-        goal = np.array([self.target[0], self.target[1], self.target[2] + BALL_RADIUS])
+        goal = np.array([target[0], target[1], BALL_RADIUS])
         d = goal - pos
         drag = c.drag != "never"  # the flight the clearance is checked on
         v_out = None
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
             v_out = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
             if c.drag == "always" or (c.drag == "lob" and T > c.flight_time + 1e-9):
-                for _ in range(3):
-                    v_out = v_out + (goal - self._fly(pos, v_out, T, drag)[-1]) / T
+                v_out = self._shoot(pos, v_out, goal, T, drag, None)
             if self._clears(self._fly(pos, v_out, T, drag)):
                 break
         return v_out
 
+    # -- the rubber ------------------------------------------------------------------------------------------
+    def _rebound(self, v_in: np.ndarray, w_in: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(v_out, w_out) of the ball after a paddle with face (pitch, yaw) = x[:2] [rad] moving at x[2] [m/s]
+        along its normal (the world's rubber model)."""
+        n = face_normal(float(x[0]), float(x[1]))
+        u = float(x[2]) * n
+        vn = float((v_in - u) @ n)
+        return rebound(v_in, w_in, n, self.paddle.rebound_params(vn), BALL_RADIUS, surface_vel=u)
+
+    def _invert_rubber(self, v_in: np.ndarray, w_in: np.ndarray, v_out: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """(pitch, yaw, speed) whose rebound sends the ball off at v_out: Newton's method from x with a forward-
+        difference Jacobian (the rebound is smooth within its slip and its grip regime)."""
+        eps = np.array([1e-5, 1e-5, 1e-4])
+        lim = np.array([1.45, 1.45, 20.0])
+        for _ in range(8):
+            f = self._rebound(v_in, w_in, x)[0] - v_out
+            if float(f @ f) < 1e-10:
+                break
+            J = np.empty((3, 3))
+            for k in range(3):
+                xk = x.copy()
+                xk[k] += eps[k]
+                J[:, k] = (self._rebound(v_in, w_in, xk)[0] - v_out - f) / eps[k]
+            try:
+                dx = np.linalg.solve(J, -f)
+            except np.linalg.LinAlgError:
+                break
+            step = max(1.0, float(np.max(np.abs(dx[:2]))) / 0.3)  # at most ~17 deg of face per step
+            x = np.clip(x + dx / step, -lim, lim)
+        return x
+
+    def _mirror(self, v_in: np.ndarray, v_out: np.ndarray) -> np.ndarray:
+        """The spin-free mirror law's (pitch, yaw, speed): n ~ v_out - v_in, u from a constant restitution."""
+        n = v_out - v_in
+        n = n / np.linalg.norm(n)
+        e = self.config.restitution
+        u = (v_out @ n + e * (v_in @ n)) / (1.0 + e)
+        return np.array([*normal_angles(n), u])
+
+    def stroke(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray,
+               target: tuple[float, float]) -> tuple[float, float, float]:
+        """(pitch [rad], yaw [rad], paddle speed [m/s]) that send a ball met at ``pos`` with velocity v_in [m/s] and
+        spin w_in [rad/s] to the landing target (x, y) [m] (steps 2-3 of the module docstring)."""
+        c = self.config
+        if not c.spin_aware:
+            return tuple(self._mirror(v_in, self._v_out(pos, np.asarray(target, float))))
+        goal = np.array([target[0], target[1], BALL_RADIUS])
+        d = goal - pos
+        x = None
+        for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
+            v_aim = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
+            x = self._mirror(v_in, v_aim) if x is None else x
+            w_out = self._rebound(v_in, w_in, x)[1]
+            for _ in range(3):
+                v_aim = self._shoot(pos, v_aim, goal, T, True, w_out)
+                x = self._invert_rubber(v_in, w_in, v_aim, x)
+                w_out = self._rebound(v_in, w_in, x)[1]
+            x = self._polish(pos, v_in, w_in, goal, T, x)
+            v_real, w_out = self._rebound(v_in, w_in, x)
+            if self._clears(self._fly(pos, v_real, T, True, spin=w_out)):
+                break
+        return float(x[0]), float(x[1]), float(x[2])
+
+    def _polish(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, goal: np.ndarray, T: float,
+                x: np.ndarray, tol: float = 0.002) -> np.ndarray:
+        """Newton's method on the stroke itself: (pitch, yaw, speed) whose rebound and flight put the ball at
+        ``goal`` after T, to ``tol`` [m] (the rounds before leave the spin after the stroke a step behind)."""
+        eps = np.array([1e-5, 1e-5, 1e-4])
+
+        def miss(xx: np.ndarray) -> np.ndarray:
+            v, w = self._rebound(v_in, w_in, xx)
+            return self._fly(pos, v, T, True, spin=w)[-1] - goal
+
+        f = miss(x)
+        for _ in range(4):
+            if float(np.max(np.abs(f))) < tol:
+                break
+            J = np.empty((3, 3))
+            for k in range(3):
+                xk = x.copy()
+                xk[k] += eps[k]
+                J[:, k] = (miss(xk) - f) / eps[k]
+            try:
+                x = x + np.linalg.solve(J, -f)
+            except np.linalg.LinAlgError:
+                break
+            f = miss(x)
+        return x
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=float)
         a = np.zeros(6, dtype=np.float32)
+        target = decode_target(obs)
         if self.obs_mode == "raw":
             est = self._estimate_from_raw()
             if est is None:
                 return a
-            pos, v_in, dt_hit = est
+            pos, v_in, dt_hit, w_in = est
             sc = self.scale
             t_nom = sc.t_nominal
             a[0] = np.clip((dt_hit - t_nom) / sc.dt_raw, -1, 1)
             a[1] = np.clip((pos[1] - sc.y_nominal) / sc.dy_raw, -1, 1)
             a[2] = np.clip((pos[2] - sc.z_nominal) / sc.dz_raw, -1, 1)
         else:
-            phys = obs[:10] * PRED_SCALE + PRED_OFFSET
+            phys = obs * PRED_SCALE + PRED_OFFSET
             if phys[9] < 0.5:
                 return a
             pos = np.array([self.hit_plane_x, phys[3], phys[4]])
             v_in = phys[5:8]
-        c = self.config
-        v_out = self._v_out(pos)
-        n = v_out - v_in
-        n /= np.linalg.norm(n)
-        e = c.restitution
-        u = (v_out @ n + e * (v_in @ n)) / (1.0 + e)
-        pitch, yaw = normal_angles(n)
+            w_in = phys[SPIN_SLICE]
+        pitch, yaw, u = self.stroke(pos, v_in, w_in, target)
         sc = self.scale
         a[3] = np.clip(pitch / sc.max_angle, -1, 1)
         a[4] = np.clip(yaw / sc.max_angle, -1, 1)

@@ -6,7 +6,9 @@ One episode (:class:`HittingTask`):
    kept when it is legal by :func:`pingpong_env.world.serves.is_legal`'s rule (first contact on the robot's half of
    the playing surface, next contact the floor); :func:`pingpong_env.world.serves.surely_illegal` throws out most
    illegal draws before they are flown; the flight is cut once the ball is past the hit plane and can no longer
-   touch the table.
+   touch the table. With ``reach_hit_plane`` (default) a serve must also reach the hit plane (a sidespin ball
+   that curves off the table's side first cannot be met there). The landing target is drawn from
+   ``target_region`` (or fixed by ``target``).
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
    of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
    so the arm has its lead time); only frames that arrived by t_d are seen (by the predictor, or raw).
@@ -28,7 +30,8 @@ Reward (:class:`RewardConfig`, each term in ``info["reward_terms"]``):
 ``w_return * [return] + w_hit * [hit] + w_landing * exp(-(d / landing_scale)^2) [hit, landed]
 - w_miss * min(gap / miss_scale, 1) [no hit]``, with d the distance [m] from the first landing point after the
 hit (a table contact, else the crossing of the playing surface's plane outside the table, else the floor) to
-the target on the opponent's half (so d grows continuously as a ball lands past the end line), and gap the
+the episode's target on the opponent's half (:attr:`Episode.target`: drawn from ``TaskConfig.target_region`` or
+fixed; so d grows continuously as a ball lands past the end line), and gap the
 closest paddle-ball surface distance [m] in the stroke window. Defaults 1.0, 0.2, 0.5 (0.5 m), 0.3 (0.3 m): the
 reward lies in [-0.3, 1.7].
 """
@@ -56,6 +59,36 @@ from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the pr
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
 DEFAULT_DECISION_X = -0.3  # before the net (the predictor's virtual plane is the net plane x = 0)
+TARGET_MARGIN = 0.15  # [m] the default target region keeps this far from the opponent's lines and the net
+DEFAULT_TARGET_REGION = (-ROBOT_END_X + TARGET_MARGIN, -TARGET_MARGIN, -HALF_WIDTH + TARGET_MARGIN,
+                         HALF_WIDTH - TARGET_MARGIN)
+TARGET_RULE = f"(x, y) [m] on the opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})"
+
+
+def check_target(target: Any, name: str = "target") -> tuple[float, float]:
+    """(x, y) as plain floats; ValueError naming ``name`` and the accepted region unless ``target`` is 2 finite
+    numbers on the opponent's half."""
+    try:
+        tx, ty = check_reals(target, name, 2)
+    except (ValueError, TypeError):
+        raise ValueError(f"{name} must be 2 finite numbers {TARGET_RULE}, got {target!r}") from None
+    if not (-ROBOT_END_X < tx < 0.0 and abs(ty) <= HALF_WIDTH):
+        raise ValueError(f"{name} must be 2 finite numbers {TARGET_RULE}, got {target!r}")
+    return tx, ty
+
+
+def check_target_region(region: Any) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) as floats; ValueError unless it is 4 finite numbers with x_min <= x_max,
+    y_min <= y_max, all on the opponent's half."""
+    rule = (f"4 finite numbers (x_min, x_max, y_min, y_max) [m] with x_min <= x_max, y_min <= y_max, on the "
+            f"opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})")
+    try:
+        x0, x1, y0, y1 = check_reals(region, "TaskConfig.target_region", 4)
+    except (ValueError, TypeError):
+        raise ValueError(f"TaskConfig.target_region must be {rule}, got {region!r}") from None
+    if not (-ROBOT_END_X < x0 <= x1 < 0.0 and -HALF_WIDTH <= y0 <= y1 <= HALF_WIDTH):
+        raise ValueError(f"TaskConfig.target_region must be {rule}, got {region!r}")
+    return x0, x1, y0, y1
 
 
 @dataclass(frozen=True)
@@ -78,14 +111,25 @@ class RewardConfig:
             check_real(getattr(self, name), f"RewardConfig.{name}", 0.0, 10.0, lo_open=True, unit="m")
 
 
+def landing_term(d: Any, c: RewardConfig) -> Any:
+    """The reward's landing term w_landing exp(-(d / landing_scale)^2) for distances d [m] to the target (a float
+    or an array; the caller applies it only after a hit that landed)."""
+    return c.w_landing * np.exp(-((np.asarray(d, float) / c.landing_scale) ** 2))
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     """Episode settings.
 
     serve: serve preset (pingpong_env.world.serves.PRESETS). hit_plane_x: x of the hit plane [m] (behind the end line,
     in [1.4, 2.0]). decision_x: x [m] of the plane whose crossing (first camera frame at or beyond it) is the
-    decision time, in [-1.2, 1.2]. target: landing target (x, y) [m] on the opponent's half (-1.37 < x < 0,
-    |y| <= 0.7625; stored as a tuple of floats). window_pre, window_post: stroke-window margins [s], each in
+    decision time, in [-1.2, 1.2]. target: a fixed landing target (x, y) [m] on the opponent's half (-1.37 < x <
+    0, |y| <= 0.7625; stored as a tuple of floats), or None (default): each episode draws its target uniformly
+    from target_region = (x_min, x_max, y_min, y_max) [m] (default the opponent's half less 15 cm margins from
+    its lines and the net: x in [-1.22, -0.15], |y| <= 0.6125; it must lie on the half, x_min <= x_max,
+    y_min <= y_max). reach_hit_plane (a bool, default True): a drawn serve is kept only if it also reaches the
+    hit plane (a launcher aimed at the robot: a sidespin ball that curves off the table's side before the hit
+    plane cannot be met there, and is drawn again). window_pre, window_post: stroke-window margins [s], each in
     [0.005, 0.2]. full_physics (a bool): simulate the arm's motors for the whole swing (slow reference).
     return_duration: cap [s] of the flight after the stroke window, in [0.5, 5]. return_dt, incoming_dt: RK4
     steps [s] of the ball's free flights (no arm) after the stroke window and from the serve to beyond the hit
@@ -103,7 +147,9 @@ class TaskConfig:
     serve: str = "paper"
     hit_plane_x: float = DEFAULT_HIT_PLANE_X
     decision_x: float = DEFAULT_DECISION_X
-    target: tuple[float, float] = (-0.8, 0.0)
+    target: tuple[float, float] | None = None
+    target_region: tuple[float, float, float, float] = DEFAULT_TARGET_REGION
+    reach_hit_plane: bool = True
     window_pre: float = 0.03
     window_post: float = 0.03
     full_physics: bool = False
@@ -125,14 +171,10 @@ class TaskConfig:
             raise ValueError(f"unknown serve preset {self.serve!r}; accepted: {', '.join(PRESETS)}")
         check_real(self.hit_plane_x, "TaskConfig.hit_plane_x", 1.4, 2.0, unit="m")
         check_real(self.decision_x, "TaskConfig.decision_x", -1.2, 1.2, unit="m")
-        target_rule = f"2 numbers (x, y) [m] on the opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})"
-        try:
-            tx, ty = check_reals(self.target, "TaskConfig.target", 2)
-        except ValueError:
-            raise ValueError(f"TaskConfig.target must be {target_rule}, got {self.target!r}") from None
-        if not (-ROBOT_END_X < tx < 0.0 and abs(ty) <= HALF_WIDTH):
-            raise ValueError(f"TaskConfig.target must be {target_rule}, got {self.target!r}")
-        object.__setattr__(self, "target", (tx, ty))  # a list or an array is kept as a plain (x, y) tuple
+        if self.target is not None:  # a list or an array is kept as a plain (x, y) tuple
+            object.__setattr__(self, "target", check_target(self.target, "TaskConfig.target"))
+        object.__setattr__(self, "target_region", check_target_region(self.target_region))
+        check_bool(self.reach_hit_plane, "TaskConfig.reach_hit_plane")
         for name in ("window_pre", "window_post"):
             check_real(getattr(self, name), f"TaskConfig.{name}", 0.005, 0.2, unit="s")
         check_bool(self.full_physics, "TaskConfig.full_physics")
@@ -160,6 +202,7 @@ class Episode:
     t_d: float
     truth: HitEstimate  # the true bounce ahead and hit-plane state (oracle)
     serve_draws: int
+    target: tuple[float, float] = (-0.8, 0.0)  # the episode's landing target (x, y) [m]
 
     @property
     def seen_t(self) -> np.ndarray:
@@ -266,10 +309,17 @@ class HittingTask:
             traj = _concat(traj, b)
         if not is_legal(traj.events):
             return None
+        if cfg.reach_hit_plane and plane_crossing(traj, cfg.hit_plane_x) is None:
+            return None
         return traj
 
-    def new_episode(self, rng: np.random.Generator, serve: Serve | None = None) -> Episode:
-        """Draw a legal serve (or use ``serve``), observe it and find the decision time."""
+    def new_episode(self, rng: np.random.Generator, serve: Serve | None = None,
+                    target: tuple[float, float] | None = None) -> Episode:
+        """Draw a legal serve (or use ``serve``), observe it, find the decision time and set the landing target:
+        ``target`` (checked), else the config's fixed one, else one drawn from its region (after the serve and
+        the camera noise, so a seed's serves do not depend on the targets)."""
+        if target is not None:
+            target = check_target(target, "target")
         self.sampler.rng = rng
         draws = 0
         traj = None
@@ -283,7 +333,8 @@ class HittingTask:
             if traj is None and serve is not None:
                 raise ValueError("the given serve is not legal: its first contact must be a bounce on the robot's half "
                                  "of the table (0 < x <= 1.37 m, on the top) and its next contact the floor (or none "
-                                 "within 3 s)")
+                                 "within 3 s), and with reach_hit_plane it must reach the hit plane x = "
+                                 f"{self.config.hit_plane_x} m")
             if draws > 1000:
                 raise RuntimeError(f"no legal serve of preset {self.config.serve!r} in 1000 draws")
         frames = Camera(self.config.camera, rng).observe(traj)
@@ -294,12 +345,19 @@ class HittingTask:
             t_d = float(frames.arrival[cross[0]])
         n_seen = int(np.searchsorted(frames.arrival, t_d, side="right"))
         truth = self._truth(traj, t_d)
-        return Episode(s, traj, frames, n_seen, t_d, truth, draws)
+        if target is None:
+            target = self.config.target
+        if target is None:
+            x0, x1, y0, y1 = self.config.target_region
+            target = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
+        return Episode(s, traj, frames, n_seen, t_d, truth, draws, target)
 
     def _truth(self, traj: Trajectory, t_d: float) -> HitEstimate:
         bounce = next((e for e in traj.events if e.kind == "table" and e.t > t_d), None)
         cs = crossing_state(traj, self.config.hit_plane_x)
         return HitEstimate(
+            hit_spin=None if cs is None else traj.at(cs[0])[2][0],
+            spin_sd=None if cs is None else np.zeros(3),
             bounce_pos=None if bounce is None else bounce.pos.copy(),
             bounce_t=None if bounce is None else float(bounce.t),
             hit_pos=None if cs is None else cs[1],
@@ -405,7 +463,7 @@ class HittingTask:
             elif after.stop_reason == OFF_TABLE:
                 landing, landing_t = after.pos[-1].copy(), float(after.t[-1])
             if landing is not None:
-                landing_err = float(np.hypot(landing[0] - cfg.target[0], landing[1] - cfg.target[1]))
+                landing_err = float(np.hypot(landing[0] - ep.target[0], landing[1] - ep.target[1]))
             if land is not None and land.kind == "table" and land.pos[0] < 0.0:
                 outcome = "return"
             elif nets or (land is not None and land.kind == "table"):
@@ -436,7 +494,7 @@ class HittingTask:
             "miss_distance": 0.0,
         }
         if r.hit and math.isfinite(r.landing_error_m):
-            terms["landing"] = c.w_landing * math.exp(-((r.landing_error_m / c.landing_scale) ** 2))
+            terms["landing"] = float(landing_term(r.landing_error_m, c))
         if not r.hit:
             terms["miss_distance"] = -c.w_miss * min(r.closest_m / c.miss_scale, 1.0)
         return float(sum(terms.values())), terms

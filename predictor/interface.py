@@ -31,11 +31,13 @@ class BouncePrediction:
 
 @dataclass(frozen=True)
 class HitPrediction:
-    """Predicted crossing of the hit plane x = hit_plane_x: time [s], position [m], velocity [m/s]."""
+    """Predicted crossing of the hit plane x = hit_plane_x: time [s], position [m], velocity [m/s] and, from a
+    predictor with a spin model, the spin there [rad/s] (world frame; after the predicted bounce's rebound)."""
 
     t: float
     pos: np.ndarray
     vel: np.ndarray
+    spin: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -257,7 +257,9 @@ class SpinPredictor(_FrameInput):
             return Prediction(True, bounce, None, pd,
                               f"no hit: the ball reaches the floor before the hit plane x={self.hit_plane_x} m",
                               spin=w, spin_sd=sd)
-        return Prediction(True, bounce, HitPrediction(ts + th, np.array(ph), np.array(vh)), pd, "", spin=w, spin_sd=sd)
+        km = c.k_magnus
+        hit = HitPrediction(ts + th, np.array(ph), np.array(vh), spin=np.array(ms, float) / km)
+        return Prediction(True, bounce, hit, pd, "", spin=w, spin_sd=sd)
 
     @property
     def params(self) -> ModelParams:

@@ -122,7 +122,7 @@ def test_env_sends_the_mapped_command_to_the_stroke(envs, env_id):
         if env.unwrapped.obs_mode == "raw":
             hit = None
         else:
-            dec = obs.astype(float) * SCALE + OFFSET
+            dec = obs[:10].astype(float) * SCALE + OFFSET
             assert dec[9] == 1.0
             hit = (t_d + dec[8], dec[3], dec[4])
         _, _, _, _, step_info = env.step(a.astype(np.float32))
@@ -157,7 +157,7 @@ def test_contact_x_is_the_configured_hit_plane(envs):
     _assert_command(_planned(raw), _expected(a, None, info["decision_time"], 1.7))
     orc = envs("PingPongOracle-v0", config=cfg)
     obs, info = orc.reset(seed=5)
-    dec = obs.astype(float) * SCALE + OFFSET
+    dec = obs[:10].astype(float) * SCALE + OFFSET
     orc.step(a)
     _assert_command(_planned(orc), _expected(a, (info["decision_time"] + dec[8], dec[3], dec[4]),
                                              info["decision_time"], 1.7), tol=1e-6)

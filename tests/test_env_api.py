@@ -28,7 +28,7 @@ def test_checkers_pass_for_every_id(env_id):
 def test_obs_mode_and_serve_kwargs():
     env = gym.make("PingPong-v0", obs_mode="raw", serve="mixed")
     assert env.unwrapped.obs_mode == "raw" and env.unwrapped.config.serve == "mixed"
-    assert env.observation_space.shape == (40,)
+    assert env.observation_space.shape == (42,)
     env.close()
     with pytest.raises(ValueError, match="obs_mode"):
         gym.make("PingPong-v0", obs_mode="bogus")
@@ -76,7 +76,7 @@ def test_out_balls_land_on_the_plane_of_the_playing_surface():
         assert z == pytest.approx(TABLE_Z + BALL_RADIUS, abs=1e-9)
         assert abs(x) > ROBOT_END_X + BALL_RADIUS or abs(y) > HALF_WIDTH + BALL_RADIUS
         assert not [e for e in r.traj_after.events if e.kind in ("table", "floor")]
-        tx, ty = env.unwrapped.config.target
+        tx, ty = info["target"]
         assert info["landing_error_m"] == pytest.approx(np.hypot(x - tx, y - ty), abs=1e-12)
     env.close()
     assert outs >= 5

@@ -46,9 +46,16 @@ CASES = [
      r"full_physics must be True or False"),
     (TaskConfig, "target",
      [(-1.37, 0.0), (0.0, 0.0), (0.5, 0.0), (-0.8, 0.7625 + 1e-9), (-0.8, -0.7625 - 1e-9), (NAN, 0.0), (-0.8, NAN),
-      (-0.8,), (-0.8, 0.0, 0.0), "ab", None, -0.8, (True, 0.0)],
+      (-0.8,), (-0.8, 0.0, 0.0), "ab", -0.8, (True, 0.0)],
      [(-1.37 + 1e-9, 0.7625), (-1e-9, -0.7625), [-0.8, 0.0], np.array([-0.5, 0.1])],
      r"target\b.*\(-1\.37 < x < 0, \|y\| <= 0\.7625\)"),
+    (TaskConfig, "target_region",
+     [(-1.37, -0.1, -0.5, 0.5), (-1.2, 0.0, -0.5, 0.5), (-0.5, -0.6, -0.5, 0.5), (-1.2, -0.2, 0.5, 0.4),
+      (-1.2, -0.2, -0.8, 0.5), (-1.2, -0.2, -0.5, 0.77), (NAN, -0.2, -0.5, 0.5), (-1.2, -0.2, -0.5), None, "abcd"],
+     [(-1.2, -0.2, -0.5, 0.5), (-0.8, -0.8, 0.0, 0.0), [-1.36, -0.01, -0.7625, 0.7625]],
+     r"target_region must be 4 finite numbers \(x_min, x_max, y_min, y_max\) \[m\] with x_min <= x_max, "
+     r"y_min <= y_max, on the opponent's half \(-1\.37 < x < 0, \|y\| <= 0\.7625\)"),
+    (TaskConfig, "reach_hit_plane", ["no", 1, None], [True, False], r"reach_hit_plane must be True or False"),
     *[(TaskConfig, f, [{}, None, "default", wrong()], [right()], rf"TaskConfig\.{f} must be an? {right.__name__}")
       for f, right, wrong in (("reward", RewardConfig, StrokeConfig), ("arm", ArmConfig, RewardConfig),
                               ("stroke", StrokeConfig, PaddleConfig), ("paddle", PaddleConfig, ArmConfig),
@@ -160,4 +167,5 @@ def test_defaults_build():
     """The defaults themselves pass every check (each nested config included)."""
     cfg = TaskConfig()
     assert isinstance(cfg.reward, RewardConfig) and isinstance(cfg.camera, CameraConfig)
-    assert cfg.target == (-0.8, 0.0)
+    assert cfg.target is None and cfg.reach_hit_plane  # None: a target drawn per episode from the region
+    np.testing.assert_allclose(cfg.target_region, (-1.22, -0.15, -0.6125, 0.6125), atol=1e-12)

@@ -1,10 +1,12 @@
 """Observation layouts against their sources, per mode (the table in ``pingpong_env.observations``).
 
 * predictor modes (adaptive, fixed, poly): the observation decoded with the documented offsets/scales equals what
-  a fresh predictor of that method answers when fed the episode's seen frames;
+  a fresh predictor of that method answers when fed the episode's seen frames (its spin at the hit plane and the
+  estimate's sd, 600 rad/s where unknown);
 * oracle: equals the true flight: the first table contact after the decision time and the hit-plane crossing
-  found here by bisection on the trajectory;
+  found here by bisection on the trajectory, with the true spin there and sd 0;
 * raw: the last K seen frames, oldest first, zero-padded in front;
+* every mode ends with the episode's landing target (``info["target"]``);
 * the decision time and the seen frames: the first frame measured at or beyond decision_x, frames arrived by then.
 
 Offsets and scales are written out here from the docstring table, not imported."""
@@ -24,8 +26,9 @@ from predictor import make_predictor
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 # idx: (offset, scale) of the predictor / oracle layout (observations.py docstring)
-OFFSET = np.array([0.7, 0.0, 0.15, 0.0, 0.15, 4.0, 0.0, 0.0, 0.35, 0.0])
-SCALE = np.array([0.7, 0.76, 0.15, 0.76, 0.3, 3.0, 2.0, 3.0, 0.2, 1.0])
+OFFSET = np.array([0.7, 0.0, 0.15, 0.0, 0.15, 4.0, 0.0, 0.0, 0.35, 0.0, 0, 0, 0, 0, 0, 0, -0.7, 0.0])
+SCALE = np.array([0.7, 0.76, 0.15, 0.76, 0.3, 3.0, 2.0, 3.0, 0.2, 1.0, 300, 300, 300, 300, 300, 300, 0.7, 0.76])
+SD_UNKNOWN = 600.0  # rad/s, the sd entry of an unrevealed or unmodelled spin component
 # raw layout per frame: (t - t_d) / 0.25, x / 1.5, y / 0.76, (z - 0.15) / 0.3, valid
 RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
 RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
@@ -76,8 +79,19 @@ def _late_start_serve(envs, x_start=-1.1):
     return Serve(tr.pos[i].copy(), tr.vel[i].copy(), tr.spin[i].copy())
 
 
+def _check_target(obs, target):
+    """The last two entries decode to the episode's target (x, y) [m]."""
+    dec = _decode(obs) if len(obs) == len(SCALE) else None
+    if dec is None:  # raw
+        dec_t = obs[-2:].astype(float) * SCALE[16:18] + OFFSET[16:18]
+    else:
+        dec_t = dec[16:18]
+    np.testing.assert_allclose(dec_t, target, atol=1e-6)
+
+
 def _check_against_prediction(obs, pred, t_d):
-    """obs[0:3] / obs[3:10] decode to the prediction's bounce / hit, or are exactly zero without them."""
+    """obs[0:3] / obs[3:10] decode to the prediction's bounce / hit, or are exactly zero without them; obs[10:16]
+    to the hit's spin and the estimate's sd (zeros and the unknown sd without a spin model)."""
     dec = _decode(obs)
     tol = _f32_tol(obs, SCALE)
     b = pred.bounce if pred.ready else None
@@ -93,6 +107,12 @@ def _check_against_prediction(obs, pred, t_d):
         want = [h.pos[1], h.pos[2], *h.vel, h.t - t_d, 1.0]
         assert np.all(np.abs(dec[3:10] - want) <= tol[3:10]), (dec[3:10], want)
         assert obs[9] == 1.0
+    if h is None or h.spin is None:
+        assert np.all(obs[10:13] == 0.0) and np.all(dec[13:16] == pytest.approx(SD_UNKNOWN))
+    else:
+        assert np.all(np.abs(dec[10:13] - h.spin) <= tol[10:13]), (dec[10:13], h.spin)
+        sd = np.where(np.isfinite(pred.spin_sd), np.minimum(pred.spin_sd, SD_UNKNOWN), SD_UNKNOWN)
+        assert np.all(np.abs(dec[13:16] - sd) <= tol[13:16]), (dec[13:16], pred.spin_sd)
     return b is not None, h is not None
 
 
@@ -107,8 +127,9 @@ def test_predictor_observation_is_the_predictors_answer(envs, mode):
     for dx, seed, serve in runs:
         env = envs.get(MODE_IDS[mode], config=TaskConfig(decision_x=dx))
         assert env.unwrapped.obs_mode == mode
-        obs, _ = env.reset(seed=seed, options=None if serve is None else {"serve": serve})
+        obs, info = env.reset(seed=seed, options=None if serve is None else {"serve": serve})
         ep = env.unwrapped._episode
+        _check_target(obs, info["target"])
         p = make_predictor(mode, hit_plane_x=env.unwrapped.config.hit_plane_x)
         for t, xyz in zip(ep.seen_t, ep.seen_pos):
             p.update(float(t), np.asarray(xyz))
@@ -118,7 +139,7 @@ def test_predictor_observation_is_the_predictors_answer(envs, mode):
         cases["bounce" if has_b else "no_bounce"] += 1
         cases["hit" if has_h else "no_hit"] += 1
         if serve is not None:
-            assert ep.n_seen == 1 and not pred.ready and np.all(obs == 0.0)
+            assert ep.n_seen == 1 and not pred.ready and np.all(obs[:13] == 0.0)
         if dx == 1.2:
             assert not has_b  # the ball bounced before the decision: no bounce ahead
     assert min(cases.values()) >= 1, cases
@@ -138,8 +159,8 @@ def _bisect_crossing(traj, x_plane):
             a = m
         else:
             b = m
-    p, v, _ = traj.at(b)
-    return b, p[0], v[0]
+    p, v, w = traj.at(b)
+    return b, p[0], v[0], w[0]
 
 
 def _check_oracle(obs, ep, x_plane):
@@ -153,18 +174,20 @@ def _check_oracle(obs, ep, x_plane):
         want = [bounce.pos[0], bounce.pos[1], bounce.t - ep.t_d]
         assert np.all(np.abs(dec[0:3] - want) <= tol[0:3] + 1e-9), (dec[0:3], want)
     if cross is None:
-        assert np.all(obs[3:10] == 0.0)
+        assert np.all(obs[3:13] == 0.0)
     else:
-        t, p, v = cross
+        t, p, v, w = cross
         assert p[0] == pytest.approx(x_plane, abs=1e-9)
-        want = [p[1], p[2], *v, t - ep.t_d, 1.0]
-        assert np.all(np.abs(dec[3:10] - want) <= tol[3:10] + 1e-9), (dec[3:10], want)
+        want = [p[1], p[2], *v, t - ep.t_d, 1.0, *w, 0.0, 0.0, 0.0]
+        assert np.all(np.abs(dec[3:16] - want) <= tol[3:16] + 1e-6), (dec[3:16], want)
+    _check_target(obs, ep.target)
     return bounce is not None, cross is not None
 
 
 @pytest.mark.parametrize("dx, x_plane", [(-0.3, 1.5), (1.2, 1.5), (-0.3, 1.7)])
-def test_oracle_observation_is_the_true_flight(envs, dx, x_plane):
-    env = envs.get("PingPongOracle-v0", config=TaskConfig(decision_x=dx, hit_plane_x=x_plane))
+@pytest.mark.parametrize("serve", ["paper", "mixed"])
+def test_oracle_observation_is_the_true_flight(envs, dx, x_plane, serve):
+    env = envs.get("PingPongOracle-v0", config=TaskConfig(decision_x=dx, hit_plane_x=x_plane, serve=serve))
     for seed in SEEDS:
         obs, _ = env.reset(seed=seed)
         ep = env.unwrapped._episode
@@ -176,12 +199,13 @@ def test_oracle_observation_is_the_true_flight(envs, dx, x_plane):
 def test_oracle_without_a_hit_plane_crossing_and_clipping(envs):
     """A legal serve dropped near the side line bounces once and falls to the floor before x = 1.5: bounce
     entries set, hit entries and valid zero. A serve thrown up high bounces 1.9 s after the decision: the
-    bounce-time entry (1.9 - 0.15) / 0.15 > 10 is clipped to the Box bound 10."""
-    env = envs.get("PingPongOracle-v0")
+    bounce-time entry (1.9 - 0.15) / 0.15 > 10 is clipped to the Box bound 10. (Both need reach_hit_plane=False:
+    by default a serve that does not reach the hit plane is refused.)"""
+    env = envs.get("PingPongOracle-v0", config=TaskConfig(reach_hit_plane=False))
     obs, _ = env.reset(seed=0, options={"serve": Serve(np.array([0.9, 0.3, 0.25]), np.array([0.3, 1.2, 0.0]))})
     ep = env.unwrapped._episode
     assert _check_oracle(obs, ep, 1.5) == (True, False)
-    assert obs[9] == 0.0 and np.all(obs[3:10] == 0.0) and obs[0] != 0.0
+    assert obs[9] == 0.0 and np.all(obs[3:13] == 0.0) and obs[0] != 0.0
 
     obs, _ = env.reset(seed=0, options={"serve": Serve(np.array([0.7, 0.74, 0.3]), np.array([0.15, 0.0, 12.0]))})
     ep = env.unwrapped._episode
@@ -190,7 +214,19 @@ def test_oracle_without_a_hit_plane_crossing_and_clipping(envs):
     assert obs[2] == 10.0
     dec = _decode(obs)
     assert dec[0] == pytest.approx(bounce.pos[0], abs=1e-6) and dec[1] == pytest.approx(bounce.pos[1], abs=1e-6)
-    assert np.all(obs[3:10] == 0.0)
+    assert np.all(obs[3:13] == 0.0)
+
+
+def test_a_serve_that_does_not_reach_the_hit_plane_is_refused(envs):
+    """With the default reach_hit_plane=True the serve dropped near the side line (it falls to the floor before
+    x = 1.5) is refused naming the rule, and drawn serves all cross the hit plane (sidespin's curve included)."""
+    env = envs.get("PingPongOracle-v0")
+    with pytest.raises(ValueError, match="reach the hit plane x = 1.5"):
+        env.reset(seed=0, options={"serve": Serve(np.array([0.9, 0.3, 0.25]), np.array([0.3, 1.2, 0.0]))})
+    side = envs.get("PingPongOracle-v0", serve="sidespin")
+    for seed in SEEDS:
+        obs, _ = side.reset(seed=seed)
+        assert _bisect_crossing(side.unwrapped._episode.traj_in, 1.5) is not None and obs[9] == 1.0
 
 
 def _expected_raw(ep, k):
@@ -208,11 +244,12 @@ def _expected_raw(ep, k):
 @pytest.mark.parametrize("k", [3, 64])
 def test_raw_observation_is_the_last_k_frames(envs, k):
     env = envs.get("PingPongRaw-v0", raw_frames=k)
-    assert env.observation_space.shape == (5 * k,)
+    assert env.observation_space.shape == (5 * k + 2,)
     for seed in SEEDS:
         obs, info = env.reset(seed=seed)
         ep = env.unwrapped._episode
-        o = obs.reshape(k, 5)
+        _check_target(obs, info["target"])
+        o = obs[:-2].reshape(k, 5)
         want, n = _expected_raw(ep, k)
         assert n == min(k, info["frames_seen"])
         assert np.all(np.abs(o - want) <= 1e-7 * np.maximum(1.0, np.abs(o))), np.abs(o - want).max()
@@ -228,7 +265,7 @@ def test_raw_observation_is_the_last_k_frames(envs, k):
 def test_raw_observation_with_one_frame_seen(envs):
     env = envs.get("PingPongRaw-v0", raw_frames=8, config=TaskConfig(decision_x=-1.2))
     obs, _ = env.reset(seed=0, options={"serve": _late_start_serve(envs)})
-    o = obs.reshape(8, 5)
+    o = obs[:-2].reshape(8, 5)
     want, n = _expected_raw(env.unwrapped._episode, 8)
     assert n == 1 and np.all(o[:7] == 0.0) and o[7, 4] == 1.0
     assert np.all(np.abs(o - want) <= 1e-7 * np.maximum(1.0, np.abs(o)))
@@ -248,7 +285,7 @@ def test_decision_time_and_seen_frames_with_latency(envs):
         assert info["decision_time"] == ep.t_d
         assert np.array_equal(ep.seen_t, fr.t[fr.arrival <= ep.t_d])
         assert np.all(fr.pos[: first, 0] < -0.3)
-        o = obs.reshape(4, 5)
+        o = obs[:-2].reshape(4, 5)
         assert o[-1, 0] == pytest.approx(-lat / 0.25, abs=1e-7)
         want, _ = _expected_raw(ep, 4)
         assert np.all(np.abs(o - want) <= 1e-7 * np.maximum(1.0, np.abs(o)))

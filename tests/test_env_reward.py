@@ -3,7 +3,8 @@ quantities recomputed independently of the task's own bookkeeping:
 
 * after a hit: the landing point, by flying the ball on from the end of the stroke window in a fresh 1 kHz
   ``BallWorld`` to its first table / floor contact or its fall through the playing surface's plane outside the
-  table; d = its distance to the target (-0.8, 0); the outcome from that flight;
+  table; d = its distance to the episode's target (each episode draws one; ``info["target"]``); the outcome from
+  that flight;
 * without a hit: the gap, the closest paddle-disc / ball-surface distance over the stroke window with the paddle
   placed by forward kinematics of the stroke plan (the motors track the plan to about a millimetre);
 * double bounce: the serve flown alone in a fresh world touches the robot's half twice before the floor.
@@ -24,7 +25,6 @@ from pingpong_env.world.flight import BallState, BallWorld, Serve, WorldConfig
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
-TARGET = np.array([-0.8, 0.0])
 BALL_R = 0.02
 PADDLE_R = 0.075
 TABLE_HALF_LENGTH, TABLE_HALF_WIDTH = 1.37, 0.7625
@@ -87,9 +87,9 @@ def _episode(env, seed, action, serve=None):
 @pytest.fixture(scope="module")
 def episodes():
     """One episode per outcome (searched over seeds and actions), plus a far miss and a double bounce."""
-    oracle = gym.make("PingPongOracle-v0")
+    oracle = gym.make("PingPongOracle-v0", config=TaskConfig(target=(-0.8, 0.0)))  # the fixed-target option
     raw = gym.make("PingPongRaw-v0")
-    high = gym.make("PingPongRaw-v0", config=TaskConfig(decision_x=HIGH_DECISION_X))
+    high = gym.make("PingPongRaw-v0", config=TaskConfig(decision_x=HIGH_DECISION_X, reach_hit_plane=False))
     ctl = ScriptedController(oracle)
     found = {}
     for seed in range(8):
@@ -130,7 +130,8 @@ def test_hit_outcomes(episodes, world, outcome):
     land, my_outcome = _land_alone(world, res)
     assert my_outcome == outcome
     np.testing.assert_allclose(res.landing, land, rtol=0, atol=1e-6)
-    d = float(np.hypot(land[0] - TARGET[0], land[1] - TARGET[1]))
+    target = info["target"]
+    d = float(np.hypot(land[0] - target[0], land[1] - target[1]))
     assert info["landing_error_m"] == pytest.approx(d, abs=1e-6)
     landing = 0.5 * math.exp(-((d / 0.5) ** 2))
     assert reward == pytest.approx(1.0 * (outcome == "return") + 0.2 + landing, abs=1e-6)

@@ -102,3 +102,64 @@ def test_scripted_config_rejects_unknown_drag_mode_and_empty_flight_time_range()
         ScriptedConfig(drag="lobs")
     with pytest.raises(ValueError, match="flight_time <= max_flight_time"):
         ScriptedConfig(flight_time=0.8, max_flight_time=0.6)
+
+
+def _landing_scipy(p, v, w, aero):
+    """Where a ball leaving p with velocity v and spin w comes down through z = r (the table's height for the
+    ball centre): scipy's RK45 on dv/dt = -k_d |v| v + k_m (w x v) - g_eff z, dw/dt = -c w."""
+    from scipy.integrate import solve_ivp
+
+    kd, km, g, c = aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay
+
+    def f(_, s):
+        vel, spin = s[3:6], s[6:9]
+        return np.concatenate([vel, -kd * np.linalg.norm(vel) * vel + km * np.cross(spin, vel) - [0, 0, g],
+                               -c * spin])
+
+    def down(_, s):
+        return s[2] - 0.02
+    down.terminal, down.direction = True, -1
+    sol = solve_ivp(f, (0.0, 3.0), np.concatenate([p, v, w]), events=down, rtol=1e-10, atol=1e-12)
+    return sol.y_events[0][0][:2]
+
+
+@pytest.mark.parametrize("serve", ["topspin", "backspin", "sidespin"])
+def test_spin_aware_stroke_lands_on_the_target_through_an_independent_flight(serve):
+    """The stroke the controller solves (face and paddle speed through the rubber model) sends the true incoming
+    ball, with its true spin, to the target: the rebound's outgoing state flown by scipy lands within 2 cm."""
+    from pingpong_env.observations import face_normal
+    from pingpong_env.world.bounce import rebound
+
+    env = gym.make("PingPongOracle-v0", serve=serve)
+    ctl = ScriptedController(env)
+    u = env.unwrapped
+    for seed in range(4):
+        _, info = env.reset(seed=seed)
+        tr = u.estimate
+        pitch, yaw, speed = ctl.stroke(tr.hit_pos, tr.hit_vel, tr.hit_spin, info["target"])
+        n = face_normal(pitch, yaw)
+        vn = float((tr.hit_vel - speed * n) @ n)
+        v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02,
+                               surface_vel=speed * n)
+        land = _landing_scipy(tr.hit_pos, v_out, w_out, u.config.world.aero)
+        assert np.linalg.norm(land - info["target"]) < 0.02, (seed, land, info["target"])
+    env.close()
+
+
+def test_spin_aware_controller_returns_spin_serves_the_spin_free_one_cannot():
+    """With the true hit state and spin (oracle), 30 serves of each spin preset: the spin-aware controller returns
+    most of them; the spin-free mirror law (the controller before spin entered the task) returns far fewer."""
+    from pingpong_env.scripted import ScriptedConfig
+
+    for serve in ("topspin", "backspin", "sidespin"):
+        env = gym.make("PingPongOracle-v0", serve=serve)
+        aware, free = ScriptedController(env), ScriptedController(env, ScriptedConfig(spin_aware=False))
+        rates = {}
+        for name, ctl in (("aware", aware), ("free", free)):
+            n = 0
+            for seed in range(30):
+                obs, _ = env.reset(seed=seed)
+                n += env.step(ctl.act(obs))[4]["outcome"] == "return"
+            rates[name] = n / 30
+        env.close()
+        assert rates["aware"] >= 0.6 and rates["aware"] >= rates["free"] + 0.3, (serve, rates)

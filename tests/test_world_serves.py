@@ -109,7 +109,7 @@ def test_serve_precheck_matches_an_independent_integration_and_rejects_no_legal_
     from pingpong_env.world.serves import coarse_first_descent, surely_illegal
     from pingpong_env.task import HittingTask, TaskConfig
 
-    task = HittingTask(TaskConfig(serve=preset))
+    task = HittingTask(TaskConfig(serve=preset, reach_hit_plane=False))  # legality alone, as the pre-check judges it
     aero = task.config.world.aero
     sampler = ServeSampler(preset, np.random.default_rng(11))
     worst = 0.0

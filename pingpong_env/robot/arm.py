@@ -51,8 +51,11 @@ class ArmConfig:
 
     base_pos: tuple[float, float, float] = (2.40, 0.0, -0.30)
     base_yaw: float = float(np.pi)
-    ready_pos: tuple[float, float, float] = (1.65, 0.0, 0.15)
-    ready_pitch: float = float(np.radians(20.0))
+    # the ready pose sits near the middle of where the serves of all presets cross the hit plane (z 0.14-0.45 m
+    # median from backspin to topspin), face opened 10 deg: from there the arm reaches a fast topspin ball rising
+    # at z 0.5-0.6 m in time (75 % of topspin serves with the true hit state, against 58 % from z 0.15 m, 20 deg)
+    ready_pos: tuple[float, float, float] = (1.65, 0.0, 0.30)
+    ready_pitch: float = float(np.radians(10.0))
     position_gain: float = 0.6
     velocity_gain: float = 1.0
     urdf: str = ""
