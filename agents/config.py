@@ -2,7 +2,8 @@
 
 Hyperparameters live in ``agents/configs/<algo>.yaml`` in the rl-baselines3-zoo layout: one top-level key per
 environment id, whose mapping holds the zoo's harness keys (``n_timesteps``, ``policy``, ``n_envs``,
-``noise_type``, ``noise_std``) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
+``noise_type``, ``noise_std``, ``env_wrapper``, ``env_kwargs``: keyword arguments of the environment, such as
+``{serve: mixed}``; ``--serve`` / ``--obs`` on the command line override them) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
 Every key is checked against the algorithm's constructor: an unknown key, a missing key or a value of the wrong
 type raises :class:`ValueError` naming the file, the environment id and the key.
 """
@@ -29,6 +30,7 @@ HARNESS_KEYS: dict[str, tuple[type, ...]] = {
     "noise_type": (str,),
     "noise_std": (int, float),
     "env_wrapper": (str, list, dict),
+    "env_kwargs": (dict,),
 }
 REQUIRED_KEYS: tuple[str, ...] = ("n_timesteps", "policy")
 NOISE_TYPES: tuple[str, ...] = ("normal", "ornstein-uhlenbeck")
@@ -128,6 +130,10 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
         raise ValueError(f"{where}: key 'n_envs' must be >= 1, got {out['n_envs']!r}")
     if "noise_type" in out and out["noise_type"] not in NOISE_TYPES:
         raise ValueError(f"{where}: key 'noise_type' must be one of {', '.join(NOISE_TYPES)}, got {out['noise_type']!r}")
+    if "env_kwargs" in out:
+        bad = [k for k in out["env_kwargs"] if not isinstance(k, str) or not k.isidentifier()]
+        if bad:
+            raise ValueError(f"{where}: key 'env_kwargs' must map keyword names to values, got keys {bad!r}")
     if "env_wrapper" in out:
         from agents.wrappers import parse_wrapper_spec
 
@@ -217,8 +223,10 @@ class TrainConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def make_env_kwargs(self) -> dict[str, Any]:
-        """The kwargs for ``gymnasium.make``: ``obs_mode``/``serve`` only when set, plus ``env_kwargs``."""
-        kw = dict(self.env_kwargs)
+        """The kwargs for ``gymnasium.make``: the YAML's ``env_kwargs`` (e.g. ``{serve: mixed}``), then this
+        config's ``env_kwargs``, then ``obs_mode``/``serve`` when set (the command line wins)."""
+        kw = dict(self.hyperparams.get("env_kwargs") or {})
+        kw.update(self.env_kwargs)
         if self.obs_mode is not None:
             kw["obs_mode"] = self.obs_mode
         if self.serve is not None:

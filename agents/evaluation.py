@@ -93,6 +93,8 @@ class EvalResult:
                        dtype=float)
         ret = ret[np.isfinite(ret)]
         out["landing_error_returned_mean_m"] = float(ret.mean()) if ret.size else None
+        # ... and the share of returned balls within 20 cm of their target (a goal-conditioned robot's figure)
+        out["returned_within_20cm"] = float(np.mean(ret <= 0.20)) if ret.size else None
         flags = sorted({k for r in self.records for k, v in r.items() if isinstance(v, bool) and k != "hit"})
         for key in flags:
             out[f"{key}_rate"] = float(np.mean([bool(r.get(key, False)) for r in self.records]))
@@ -320,6 +322,9 @@ def format_summary(s: dict[str, Any]) -> str:
         lines.append(f"  landing error mean {100 * s['landing_error_mean_m']:.1f} cm, median "
                      f"{100 * s['landing_error_median_m']:.1f} cm, p90 {100 * s['landing_error_p90_m']:.1f} cm "
                      f"(n={s['landing_error_n']})")
+    if s.get("landing_error_returned_mean_m") is not None:
+        lines.append(f"  returned balls: landing error mean {100 * s['landing_error_returned_mean_m']:.1f} cm, "
+                     f"{100 * s['returned_within_20cm']:.1f} % within 20 cm of the target")
     if s.get("outcomes"):
         lines.append("  outcomes      " + ", ".join(f"{k} {v}" for k, v in s["outcomes"].items()))
     lines.append(f"  mean reward   {s['mean_reward']:.4f}")

@@ -150,7 +150,7 @@ def resolve_model(run_or_model: str | Path, which: str = "best") -> ResolvedMode
         env_id=cfg.get("env_id"),
         obs_mode=cfg.get("obs_mode"),
         serve=cfg.get("serve"),
-        env_kwargs=dict(cfg.get("env_kwargs") or {}),
+        env_kwargs={**((cfg.get("hyperparams") or {}).get("env_kwargs") or {}), **(cfg.get("env_kwargs") or {})},
         run_dir=run_dir,
         env_wrapper=(cfg.get("hyperparams") or {}).get("env_wrapper"),
     )

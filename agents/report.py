@@ -1,8 +1,8 @@
 """The main job's result: a trained policy against the scripted controller, as a table and a figure.
 
-``python -m agents.report RUN POLICY_EVAL.json SCRIPTED_EVAL.json`` prints the comparison and writes
-``RUN/result.png`` (learning curve from ``RUN/evaluations.csv`` and the outcome mix of both controllers) and
-``RUN/result.md``.
+``python -m agents.report RUN POLICY_EVAL.json SCRIPTED_EVAL.json [POLICY_EVAL2.json SCRIPTED_EVAL2.json ...]``
+(one pair per evaluated serve preset) prints the comparison and writes ``RUN/result.png`` (learning curve from
+``RUN/evaluations.csv`` and the outcome mix of both controllers on the first pair) and ``RUN/result.md``.
 """
 
 from __future__ import annotations
@@ -19,15 +19,19 @@ def _fmt_row(name: str, s: dict[str, Any]) -> str:
     lo, hi = s["return_rate_ci95"]
     le = s.get("landing_error_mean_m")
     lr = s.get("landing_error_returned_mean_m")
-    return (f"| {name} | {s['episodes']} | {100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}) | "
+    w20 = s.get("returned_within_20cm")
+    serve = (s.get("env_kwargs") or {}).get("serve", "")
+    return (f"| {name} | {serve} | {s['episodes']} | {100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}) | "
             f"{100 * s['hit_rate']:.1f} | {'n/a' if le is None else f'{100 * le:.1f}'} | "
-            f"{'n/a' if lr is None else f'{100 * lr:.1f}'} | "
+            f"{'n/a' if lr is None else f'{100 * lr:.1f}'} | {'n/a' if w20 is None else f'{100 * w20:.1f}'} | "
             + " / ".join(str(s["outcomes"].get(k, 0)) for k in ("return", "net", "out", "miss", "double_bounce"))
             + " |")
 
 
-def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str, Any]) -> str:
-    """Write RUN/result.md and RUN/result.png; returns the markdown."""
+def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str, Any],
+           more: list[tuple[dict[str, Any], dict[str, Any]]] | None = None) -> str:
+    """Write RUN/result.md and RUN/result.png; returns the markdown. ``more``: further (policy, scripted)
+    evaluation pairs (other serve presets), one table row each."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -38,11 +42,14 @@ def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str
     state = json.loads((run / "state.json").read_text()) if (run / "state.json").is_file() else {}
     lines = [f"# {run.name}: trained policy vs scripted controller", "",
              f"Evaluation: {policy_eval['episodes']} seeded episodes from seed {policy_eval['seed']} "
-             f"on {policy_eval['env_id']} {policy_eval.get('env_kwargs') or ''}.", "",
-             "| controller | episodes | return rate [%] (95 % CI) | hit rate [%] | landing error mean, all hits [cm] | "
-             "landing error mean, returned [cm] | return / net / out / miss / double bounce |",
-             "|---|---|---|---|---|---|---|",
-             _fmt_row("trained policy", policy_eval), _fmt_row("scripted", scripted_eval), ""]
+             f"on {policy_eval['env_id']} per serve preset; each episode's landing target is its own.", "",
+             "| controller | serves | episodes | return rate [%] (95 % CI) | hit rate [%] | landing error mean, all hits "
+             "[cm] | landing error mean, returned [cm] | returned within 20 cm [%] | "
+             "return / net / out / miss / double bounce |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for pol, scr in [(policy_eval, scripted_eval), *(more or [])]:
+        lines += [_fmt_row("trained policy", pol), _fmt_row("scripted", scr)]
+    lines.append("")
     if state:
         lines.append(f"Training: {state.get('episodes')} episodes, {state.get('num_timesteps')} steps, "
                      f"{state.get('wall_s', 0):.0f} s wall.")
@@ -87,10 +94,14 @@ def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="compare a trained policy with the scripted controller")
     ap.add_argument("run")
-    ap.add_argument("policy_json")
-    ap.add_argument("scripted_json")
+    ap.add_argument("evals", nargs="+", metavar="POLICY_JSON SCRIPTED_JSON",
+                    help="pairs of evaluation JSONs (policy, scripted), one pair per serve preset")
     a = ap.parse_args(argv)
-    md = report(a.run, json.loads(Path(a.policy_json).read_text()), json.loads(Path(a.scripted_json).read_text()))
+    if len(a.evals) % 2:
+        ap.error(f"expected pairs of evaluation JSONs (policy, scripted), got {len(a.evals)} files")
+    docs = [json.loads(Path(p).read_text()) for p in a.evals]
+    pairs = list(zip(docs[0::2], docs[1::2]))
+    md = report(a.run, *pairs[0], more=pairs[1:])
     print(md)
     print(f"figure: {Path(a.run) / 'result.png'}")
     return 0

@@ -483,7 +483,7 @@ class _Linear:
 
 def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
     hp = dict(cfg.hyperparams)
-    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper"):
+    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper", "env_kwargs"):
         hp.pop(key, None)
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
         if key in hp:

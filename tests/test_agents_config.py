@@ -109,3 +109,24 @@ def test_recorded_paths_are_portable(tmp_path, path, expected):
     assert portable_path(p, run) == expected
     assert portable_argv(["pingpong", "train", "--out", p, f"--config={p}"], run) == \
         ["pingpong", "train", "--out", expected, f"--config={expected}"]
+
+
+@pytest.mark.parametrize("name, base_name", [("sac_spin.yaml", None), ("sac_residual_spin.yaml", "sac_residual.yaml")])
+def test_spin_files_train_on_mixed_serves_with_the_settings_of_their_paper_files(name, base_name):
+    """The spin-task files: env_kwargs {serve: mixed}, a 10,000-episode budget, SAC settings as their paper
+    counterparts otherwise; the env kwargs reach gymnasium.make, the command line's serve wins over them."""
+    path = CONFIG_DIR / name
+    base = load_hyperparams("sac", "PingPong-v0", CONFIG_DIR / base_name if base_name else None)
+    hp = load_hyperparams("sac", "PingPong-v0", path)
+    assert hp["env_kwargs"] == {"serve": "mixed"} and hp["n_timesteps"] == 10000
+    skip = ("env_kwargs", "n_timesteps")
+    assert {k: v for k, v in hp.items() if k not in skip} == {k: v for k, v in base.items() if k not in skip}
+    assert TrainConfig(env_id="PingPong-v0", hyperparams=hp).make_env_kwargs() == {"serve": "mixed"}
+    assert TrainConfig(env_id="PingPong-v0", hyperparams=hp, serve="topspin").make_env_kwargs() == {"serve": "topspin"}
+
+
+def test_env_kwargs_must_be_a_mapping_of_keyword_names():
+    with pytest.raises(ValueError, match=r"key 'env_kwargs' must be dict, got"):
+        validate_hyperparams("sac", {"n_timesteps": 10, "policy": "MlpPolicy", "env_kwargs": ["serve", "mixed"]})
+    with pytest.raises(ValueError, match=r"key 'env_kwargs' must map keyword names to values, got keys \[3\]"):
+        validate_hyperparams("sac", {"n_timesteps": 10, "policy": "MlpPolicy", "env_kwargs": {3: "mixed"}})

@@ -17,8 +17,8 @@ from agents.evaluation import evaluate
 from agents.training import train
 from test_agents_harness import ENV_ID, HP  # registers the one-step bandit env
 
-RAW_SPACE = "Box(-10.0, 10.0, (40,), float32)"  # PingPongRaw-v0: 8 frames x 5 numbers
-PRED_SPACE = "Box(-10.0, 10.0, (10,), float32)"  # PingPong-v0 and the other predictor modes
+RAW_SPACE = "Box(-10.0, 10.0, (42,), float32)"  # PingPongRaw-v0: 8 frames x 5 numbers + the target
+PRED_SPACE = "Box(-10.0, 10.0, (18,), float32)"  # PingPong-v0 and the other predictor modes
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +72,7 @@ def test_evaluate_with_other_raw_frames_names_both_spaces(raw_run):
         evaluate(raw_run, episodes=2, env_kwargs={"raw_frames": 4})
     msg = str(exc.value)
     assert f"trained on PingPongRaw-v0 with observation space {RAW_SPACE}" in msg
-    assert "PingPongRaw-v0 with raw_frames=4 has observation space Box(-10.0, 10.0, (20,), float32)" in msg
+    assert "PingPongRaw-v0 with raw_frames=4 has observation space Box(-10.0, 10.0, (22,), float32)" in msg
 
 
 def test_resume_refuses_a_config_that_no_longer_gives_the_checkpoints_env(raw_run, tmp_path):
@@ -84,7 +84,7 @@ def test_resume_refuses_a_config_that_no_longer_gives_the_checkpoints_env(raw_ru
         train(resume=run, extra_timesteps=10)
     msg = str(exc.value)
     assert f"checkpoints/ckpt_40.zip was trained on the env of this run with observation space {RAW_SPACE}" in msg
-    assert "PingPongRaw-v0 with raw_frames=4 has observation space Box(-10.0, 10.0, (20,), float32)" in msg
+    assert "PingPongRaw-v0 with raw_frames=4 has observation space Box(-10.0, 10.0, (22,), float32)" in msg
     assert f"cannot resume: {run / 'config.yaml'}" in msg and "corrupt" not in msg
     assert json.loads((run / "state.json").read_text())["num_timesteps"] == 40  # nothing was trained
 

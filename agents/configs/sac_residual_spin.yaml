@@ -1,0 +1,33 @@
+# The real task: SAC as a residual on the spin-aware scripted controller (agents.wrappers.ResidualScripted), trained
+# on `mixed` serves (spin 0-600 rad/s about any axis) with a landing target drawn per episode over the opponent's
+# half (the env's default). The observation carries the predictor's spin estimate, its sd and the target
+# (pingpong_env.observations). Used by `bash scripts/main.sh` (CONFIG=agents/configs/sac_residual_spin.yaml, the
+# README's hard-task command); same SAC settings as sac_residual.yaml otherwise.
+# Not for the observation-mode ablation: in raw mode the controller runs its own predictor on the frames.
+PingPong-v0: &pingpong
+  n_timesteps: 10000
+  env_kwargs:
+    serve: mixed
+  policy: MlpPolicy
+  learning_rate: 0.002
+  buffer_size: 100000
+  learning_starts: 100
+  batch_size: 256
+  gamma: 0.0
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 2
+  ent_coef: auto_0.05
+  policy_kwargs:
+    net_arch:
+    - 128
+    - 128
+  env_wrapper:
+  - agents.wrappers.ResidualScripted:
+      scale: 0.3
+  - agents.wrappers.LandingShaping:
+      weight: 1.0
+      scale_m: 0.15
+PingPongFixed-v0: *pingpong
+PingPongPoly-v0: *pingpong
+PingPongOracle-v0: *pingpong
