@@ -3,14 +3,14 @@ algo: sac
 obs_mode: null
 serve: paper
 seed: 0
-episodes: 1000
-best_eval_score: 0.7970216797689559
-made_by: scripts/train_small_policy.py --episodes 1000 --seed 0
+episodes: 1500
+best_eval_score: 0.5752055813868141
+made_by: scripts/train_small_policy.py --episodes 1500 --seed 0
 hyperparams:
   n_timesteps: 3000
   policy: MlpPolicy
   learning_rate: 0.002
-  buffer_size: 1000
+  buffer_size: 1500
   learning_starts: 100
   batch_size: 256
   gamma: 0.0
