@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pingpong_env.observations import PRED_OFFSET, PRED_SCALE, SPIN_SLICE, decode_target, face_normal, normal_angles
+from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
 from pingpong_env.world.bounce import rebound
 from pingpong_env.world.flight import make_rk4
 from pingpong_env.world.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
@@ -42,7 +43,10 @@ class ScriptedConfig:
     table's end edge or the net by clearance [m]); spin_aware: the rubber model and the Magnus force of the
     ball's spin (True), or the spin-free mirror law with a constant rubber restitution ``restitution`` (False).
     drag (spin_aware=False only): where to aim through a spinless flight with air drag instead of the drag-free
-    parabola: "lob" (the flights longer than flight_time), "always" or "never"."""
+    parabola: "lob" (the flights longer than flight_time), "always" or "never". within_limits (spin_aware only):
+    prefer the shortest flight time whose stroke the arm can swing at the asked paddle speed (the robot's own
+    stroke planner, :func:`pingpong_env.robot.stroke.plan_stroke`, from the ready pose): a stroke the planner
+    slows down sends the ball short of the target."""
 
     flight_time: float = 0.50
     max_flight_time: float = 1.2
@@ -50,6 +54,7 @@ class ScriptedConfig:
     restitution: float = 0.90
     drag: str = "lob"
     spin_aware: bool = True
+    within_limits: bool = True
 
     def __post_init__(self) -> None:
         if self.drag not in ("lob", "always", "never"):
@@ -57,8 +62,9 @@ class ScriptedConfig:
         if not (0.1 <= self.flight_time <= self.max_flight_time <= 3.0):
             raise ValueError("ScriptedConfig needs 0.1 <= flight_time <= max_flight_time <= 3 s, got "
                              f"{self.flight_time}, {self.max_flight_time}")
-        if not isinstance(self.spin_aware, bool):
-            raise ValueError(f"ScriptedConfig.spin_aware must be a bool, got {self.spin_aware!r}")
+        for name in ("spin_aware", "within_limits"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"ScriptedConfig.{name} must be a bool, got {getattr(self, name)!r}")
 
 
 class ScriptedController:
@@ -72,6 +78,8 @@ class ScriptedController:
         self.scale = base.scale
         self.hit_plane_x = base.config.hit_plane_x
         self.paddle = base.config.paddle
+        self.kin = base.task.kin
+        self.stroke_config = base.config.stroke
         self._pred = None
         aero = base.config.world.aero
         self._g = aero.g_eff
@@ -184,16 +192,27 @@ class ScriptedController:
         u = (v_out @ n + e * (v_in @ n)) / (1.0 + e)
         return np.array([*normal_angles(n), u])
 
-    def stroke(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray,
-               target: tuple[float, float]) -> tuple[float, float, float]:
+    def _swing_slowed(self, pos: np.ndarray, dt_hit: float, x: np.ndarray) -> bool:
+        """True if the stroke planner would slow the paddle by more than 5 cm/s below the asked speed x[2] [m/s]
+        for a contact at ``pos`` dt_hit [s] after a start from the ready pose."""
+        plan = plan_stroke(self.kin, PaddleCommand(dt_hit, pos, face_normal(float(x[0]), float(x[1])),
+                                                   max(float(x[2]), 0.0)), 0.0, self.kin.home, self.stroke_config,
+                           BALL_RADIUS)
+        return "speed" in plan.reasons and plan.speed < float(x[2]) - 0.05
+
+    def stroke(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, target: tuple[float, float],
+               dt_hit: float | None = None) -> tuple[float, float, float]:
         """(pitch [rad], yaw [rad], paddle speed [m/s]) that send a ball met at ``pos`` with velocity v_in [m/s] and
-        spin w_in [rad/s] to the landing target (x, y) [m] (steps 2-3 of the module docstring)."""
+        spin w_in [rad/s] to the landing target (x, y) [m] (steps 2-3 of the module docstring); with dt_hit, the
+        time [s] from the swing's start to the contact, and ``within_limits``, the shortest flight whose swing
+        the arm can make at full speed (else the shortest that clears)."""
         c = self.config
         if not c.spin_aware:
             return tuple(self._mirror(v_in, self._v_out(pos, np.asarray(target, float))))
         goal = np.array([target[0], target[1], BALL_RADIUS])
         d = goal - pos
         x = None
+        first = None  # the shortest clearing stroke, the fallback when none is within the arm's limits
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
             v_aim = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
             x = self._mirror(v_in, v_aim) if x is None else x
@@ -204,8 +223,14 @@ class ScriptedController:
                 w_out = self._rebound(v_in, w_in, x)[1]
             x = self._polish(pos, v_in, w_in, goal, T, x)
             v_real, w_out = self._rebound(v_in, w_in, x)
-            if self._clears(self._fly(pos, v_real, T, True, spin=w_out)):
+            if not self._clears(self._fly(pos, v_real, T, True, spin=w_out)):
+                continue
+            if first is None:
+                first = x.copy()
+            if dt_hit is None or not c.within_limits or not self._swing_slowed(pos, dt_hit, x):
                 break
+        else:
+            x = first if first is not None else x
         return float(x[0]), float(x[1]), float(x[2])
 
     def _polish(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, goal: np.ndarray, T: float,
@@ -255,7 +280,8 @@ class ScriptedController:
             pos = np.array([self.hit_plane_x, phys[3], phys[4]])
             v_in = phys[5:8]
             w_in = phys[SPIN_SLICE]
-        pitch, yaw, u = self.stroke(pos, v_in, w_in, target)
+            dt_hit = phys[8]
+        pitch, yaw, u = self.stroke(pos, v_in, w_in, target, dt_hit)
         sc = self.scale
         a[3] = np.clip(pitch / sc.max_angle, -1, 1)
         a[4] = np.clip(yaw / sc.max_angle, -1, 1)

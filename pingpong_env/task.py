@@ -6,8 +6,8 @@ One episode (:class:`HittingTask`):
    kept when it is legal by :func:`pingpong_env.world.serves.is_legal`'s rule (first contact on the robot's half of
    the playing surface, next contact the floor); :func:`pingpong_env.world.serves.surely_illegal` throws out most
    illegal draws before they are flown; the flight is cut once the ball is past the hit plane and can no longer
-   touch the table. With ``reach_hit_plane`` (default) a serve must also reach the hit plane (a sidespin ball
-   that curves off the table's side first cannot be met there). The landing target is drawn from
+   touch the table. With ``reach_hit_plane`` (default) a serve must also reach the hit plane, moving through it
+   at vx >= ``min_hit_plane_vx`` (a sidespin ball that curves off the table's side first cannot be met there). The landing target is drawn from
    ``target_region`` (or fixed by ``target``).
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
    of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
@@ -129,7 +129,9 @@ class TaskConfig:
     its lines and the net: x in [-1.22, -0.15], |y| <= 0.6125; it must lie on the half, x_min <= x_max,
     y_min <= y_max). reach_hit_plane (a bool, default True): a drawn serve is kept only if it also reaches the
     hit plane (a launcher aimed at the robot: a sidespin ball that curves off the table's side before the hit
-    plane cannot be met there, and is drawn again). window_pre, window_post: stroke-window margins [s], each in
+    plane cannot be met there, and is drawn again) moving through it at vx >= min_hit_plane_vx [m/s] (default
+    1.0, in [0, 5]: a ball that curves away and only grazes the plane while flying along it is not met there
+    either; 11 % of sidespin serves, 3 % of mixed, none of paper, topspin or backspin, seed 0..99). window_pre, window_post: stroke-window margins [s], each in
     [0.005, 0.2]. full_physics (a bool): simulate the arm's motors for the whole swing (slow reference).
     return_duration: cap [s] of the flight after the stroke window, in [0.5, 5]. return_dt, incoming_dt: RK4
     steps [s] of the ball's free flights (no arm) after the stroke window and from the serve to beyond the hit
@@ -150,6 +152,7 @@ class TaskConfig:
     target: tuple[float, float] | None = None
     target_region: tuple[float, float, float, float] = DEFAULT_TARGET_REGION
     reach_hit_plane: bool = True
+    min_hit_plane_vx: float = 1.0
     window_pre: float = 0.03
     window_post: float = 0.03
     full_physics: bool = False
@@ -175,6 +178,7 @@ class TaskConfig:
             object.__setattr__(self, "target", check_target(self.target, "TaskConfig.target"))
         object.__setattr__(self, "target_region", check_target_region(self.target_region))
         check_bool(self.reach_hit_plane, "TaskConfig.reach_hit_plane")
+        check_real(self.min_hit_plane_vx, "TaskConfig.min_hit_plane_vx", 0.0, 5.0, unit="m/s")
         for name in ("window_pre", "window_post"):
             check_real(getattr(self, name), f"TaskConfig.{name}", 0.005, 0.2, unit="s")
         check_bool(self.full_physics, "TaskConfig.full_physics")
@@ -309,8 +313,10 @@ class HittingTask:
             traj = _concat(traj, b)
         if not is_legal(traj.events):
             return None
-        if cfg.reach_hit_plane and plane_crossing(traj, cfg.hit_plane_x) is None:
-            return None
+        if cfg.reach_hit_plane:
+            cs = crossing_state(traj, cfg.hit_plane_x)
+            if cs is None or cs[2][0] < cfg.min_hit_plane_vx:
+                return None
         return traj
 
     def new_episode(self, rng: np.random.Generator, serve: Serve | None = None,
@@ -334,7 +340,8 @@ class HittingTask:
                 raise ValueError("the given serve is not legal: its first contact must be a bounce on the robot's half "
                                  "of the table (0 < x <= 1.37 m, on the top) and its next contact the floor (or none "
                                  "within 3 s), and with reach_hit_plane it must reach the hit plane x = "
-                                 f"{self.config.hit_plane_x} m")
+                                 f"{self.config.hit_plane_x} m moving through it at vx >= "
+                                 f"{self.config.min_hit_plane_vx} m/s")
             if draws > 1000:
                 raise RuntimeError(f"no legal serve of preset {self.config.serve!r} in 1000 draws")
         frames = Camera(self.config.camera, rng).observe(traj)

@@ -56,6 +56,7 @@ CASES = [
      r"target_region must be 4 finite numbers \(x_min, x_max, y_min, y_max\) \[m\] with x_min <= x_max, "
      r"y_min <= y_max, on the opponent's half \(-1\.37 < x < 0, \|y\| <= 0\.7625\)"),
     (TaskConfig, "reach_hit_plane", ["no", 1, None], [True, False], r"reach_hit_plane must be True or False"),
+    (TaskConfig, "min_hit_plane_vx", [-0.1, 5.1, NAN, None, "1"], [0.0, 1.0, 5.0], r"min_hit_plane_vx\b.*\[0, 5\] m/s"),
     *[(TaskConfig, f, [{}, None, "default", wrong()], [right()], rf"TaskConfig\.{f} must be an? {right.__name__}")
       for f, right, wrong in (("reward", RewardConfig, StrokeConfig), ("arm", ArmConfig, RewardConfig),
                               ("stroke", StrokeConfig, PaddleConfig), ("paddle", PaddleConfig, ArmConfig),

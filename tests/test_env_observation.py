@@ -219,14 +219,16 @@ def test_oracle_without_a_hit_plane_crossing_and_clipping(envs):
 
 def test_a_serve_that_does_not_reach_the_hit_plane_is_refused(envs):
     """With the default reach_hit_plane=True the serve dropped near the side line (it falls to the floor before
-    x = 1.5) is refused naming the rule, and drawn serves all cross the hit plane (sidespin's curve included)."""
+    x = 1.5) is refused naming the rule, and drawn serves all cross the hit plane at vx >= 1 m/s (sidespin's curve
+    included)."""
     env = envs.get("PingPongOracle-v0")
-    with pytest.raises(ValueError, match="reach the hit plane x = 1.5"):
+    with pytest.raises(ValueError, match="reach the hit plane x = 1.5 m moving through it at vx >= 1.0 m/s"):
         env.reset(seed=0, options={"serve": Serve(np.array([0.9, 0.3, 0.25]), np.array([0.3, 1.2, 0.0]))})
     side = envs.get("PingPongOracle-v0", serve="sidespin")
     for seed in SEEDS:
         obs, _ = side.reset(seed=seed)
-        assert _bisect_crossing(side.unwrapped._episode.traj_in, 1.5) is not None and obs[9] == 1.0
+        cross = _bisect_crossing(side.unwrapped._episode.traj_in, 1.5)
+        assert cross is not None and cross[2][0] >= 1.0 and obs[9] == 1.0
 
 
 def _expected_raw(ep, k):

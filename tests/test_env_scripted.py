@@ -163,3 +163,25 @@ def test_spin_aware_controller_returns_spin_serves_the_spin_free_one_cannot():
             rates[name] = n / 30
         env.close()
         assert rates["aware"] >= 0.6 and rates["aware"] >= rates["free"] + 0.3, (serve, rates)
+
+
+def test_strokes_within_the_arms_limits_land_nearer_their_targets():
+    """within_limits picks the shortest flight whose swing the planner does not slow down: on 30 backspin serves
+    (they need a fast lifting stroke) with the true state, fewer strokes are speed-clipped and the returned balls
+    land nearer their targets than with the shortest clearing flight alone."""
+    from pingpong_env.scripted import ScriptedConfig
+
+    env = gym.make("PingPongOracle-v0", serve="backspin")
+    stats = {}
+    for within in (True, False):
+        ctl = ScriptedController(env, ScriptedConfig(within_limits=within))
+        clipped, errs = 0, []
+        for seed in range(30):
+            obs, _ = env.reset(seed=seed)
+            info = env.step(ctl.act(obs))[4]
+            clipped += "speed" in info["stroke_clip_reasons"]
+            if info["outcome"] == "return":
+                errs.append(info["landing_error_m"])
+        stats[within] = (clipped, float(np.mean(errs)))
+    env.close()
+    assert stats[True][0] < stats[False][0] and stats[True][1] < 0.7 * stats[False][1], stats
