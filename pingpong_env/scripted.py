@@ -15,7 +15,7 @@ oracle mode the true, hit-plane position, velocity, time and spin, and the landi
    speed-dependent restitution and friction, :class:`pingpong_env.robot.paddle.PaddleConfig`): Newton's method
    on the three unknowns, started from the spin-free mirror law n ~ v_out - v_in,
    u = (v_out.n + e v_in.n) / (1 + e). The rebound also gives the spin after the stroke, so steps 2 and 3 are
-   iterated (three rounds), and a last Newton solve on the stroke itself (the landing point of the rebound's
+   iterated (two rounds), and a last Newton solve on the stroke itself (the landing point of the rebound's
    flight against the target, to 2 mm) closes the loop.
 
 ``ScriptedConfig(spin_aware=False)`` is the controller before spin entered the task: the spin-free mirror law with
@@ -104,7 +104,7 @@ class ScriptedController:
         return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d, spin
 
     # -- the flight after the stroke ------------------------------------------------------------------------
-    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 40,
+    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 25,
              spin: np.ndarray | None = None) -> np.ndarray:
         """Positions (n+1, 3) of the ball over [0, T] (the world's RK4 step, n steps): with ``spin`` (rad/s) drag
         and the Magnus force; else gravity and, if ``drag``, air drag (without drag: the exact parabola)."""
@@ -169,7 +169,7 @@ class ScriptedController:
         lim = np.array([1.45, 1.45, 20.0])
         for _ in range(8):
             f = self._rebound(v_in, w_in, x)[0] - v_out
-            if float(f @ f) < 1e-10:
+            if float(f @ f) < 1e-8:  # 0.1 mm/s: the stroke's Newton solve (_polish) finishes the job
                 break
             J = np.empty((3, 3))
             for k in range(3):
@@ -217,7 +217,7 @@ class ScriptedController:
             v_aim = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
             x = self._mirror(v_in, v_aim) if x is None else x
             w_out = self._rebound(v_in, w_in, x)[1]
-            for _ in range(3):
+            for _ in range(2):
                 v_aim = self._shoot(pos, v_aim, goal, T, True, w_out)
                 x = self._invert_rubber(v_in, w_in, v_aim, x)
                 w_out = self._rebound(v_in, w_in, x)[1]

@@ -3,8 +3,9 @@
 ``bench(quick) -> dict``:
 
 - ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
-  ``PingPong-v0`` on ``paper`` serves with the scripted controller (``stroke_episodes_per_cpu_s``: the same per
-  CPU second of this process, less sensitive to other load on the machine);
+  ``PingPong-v0`` on ``paper`` serves with the scripted controller's strokes, the environment's time alone
+  (``stroke_episodes_per_cpu_s``: the same per CPU second of this process, less sensitive to other load on the
+  machine); ``scripted_act_ms``: the spin-aware scripted controller's own CPU time per decision [ms];
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
   SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
@@ -117,23 +118,30 @@ def _make_constant(work: int, rank: int):
     return _pinned(lambda: ConstantCostEnv(work), rank, clock=True)
 
 
-def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0) -> tuple[float, float, float]:
-    """(return rate, episodes per wall second, episodes per CPU second) of the scripted controller."""
+def scripted_return_rate(env_id: str, serve: str, episodes: int,
+                         seed: int = 0) -> tuple[float, float, float, float]:
+    """(return rate, episodes per wall second, episodes per CPU second, the controller's CPU ms per act) of the
+    scripted controller; the episode rates count the environment alone (reset + step), not the controller."""
     from pingpong_env.scripted import ScriptedController
 
     env = _make(env_id, serve)()
     ctl = ScriptedController(env)
     returns = 0
-    c0 = time.process_time()
-    t0 = time.perf_counter()
+    dt = dc = act = 0.0
     for i in range(episodes):
+        c0, t0 = time.process_time(), time.perf_counter()
         obs, _ = env.reset(seed=seed + i)
-        _, _, _, _, info = env.step(ctl.act(obs))
+        c1, t1 = time.process_time(), time.perf_counter()
+        a = ctl.act(obs)
+        c2, t2 = time.process_time(), time.perf_counter()
+        _, _, _, _, info = env.step(a)
+        c3, t3 = time.process_time(), time.perf_counter()
+        dt += (t1 - t0) + (t3 - t2)
+        dc += (c1 - c0) + (c3 - c2)
+        act += c2 - c1
         returns += info["outcome"] == "return"
-    dt = time.perf_counter() - t0
-    dc = time.process_time() - c0
     env.close()
-    return returns / episodes, episodes / dt, episodes / dc
+    return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / episodes
 
 
 def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: float = 0.0) -> dict[str, float]:
@@ -257,9 +265,10 @@ def bench(quick: bool = False) -> dict[str, float]:
         warnings.simplefilter("ignore", RuntimeWarning)
         n_rate = 40 if quick else 200
         out: dict[str, float] = {}
-        _, eps, eps_cpu = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
+        _, eps, eps_cpu, act_ms = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
+        out["scripted_act_ms"] = act_ms
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):

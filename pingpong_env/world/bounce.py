@@ -68,6 +68,11 @@ NET_REBOUND = ReboundParams(restitution=0.15, friction=0.3)
 FLOOR_REBOUND = ReboundParams(restitution=0.8, friction=0.3)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross's general axis handling costs ten times the arithmetic here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def rebound(
     v_in: np.ndarray,
     w_in: np.ndarray,
@@ -96,7 +101,7 @@ def rebound(
     if vn >= 0.0:
         return v.copy(), w.copy()
     e, mu, alpha, et = params.restitution, params.friction, params.inertia, params.tangential_restitution
-    slip = rel - vn * n - radius * np.cross(w, n)
+    slip = rel - vn * n - radius * _cross(w, n)
     slip_mag = float(np.linalg.norm(slip))
     jn = (1.0 + e) * (-vn)  # normal impulse per unit mass
     if slip_mag > 0.0:
@@ -105,7 +110,7 @@ def rebound(
     else:
         p_t = np.zeros(3)
     v_out = v + jn * n + p_t
-    w_out = w - np.cross(n, p_t) / (alpha * radius)
+    w_out = w - _cross(n, p_t) / (alpha * radius)
     return v_out, w_out
 
 
