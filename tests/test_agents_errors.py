@@ -159,3 +159,24 @@ def test_corrupt_state_json_exits_2_and_the_intact_file_resumes(bandit_run, tmp_
     assert rc == 0, out
     state = json.loads((run / "state.json").read_text())
     assert state["num_timesteps"] == 110 and state["episodes"] == 110 and state["finished"]
+
+
+def test_evaluate_names_the_space_of_a_checkpoint_from_before_the_spin_task(tmp_path, capsys):
+    """A policy saved for the 10-value observation of before the spin and the target entered it (as the committed
+    small policy was until then), with its run config naming PingPong-v0: evaluate refuses it, naming the env id
+    and the space it was trained on and the space the env has now."""
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3 import SAC
+
+    class OldSpaces(gym.Env):
+        observation_space = gym.spaces.Box(-10.0, 10.0, (10,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+
+    model = SAC("MlpPolicy", OldSpaces(), learning_starts=0, policy_kwargs={"net_arch": [8]}, device="cpu")
+    model.save(tmp_path / "old_policy.zip")
+    (tmp_path / "old_policy.yaml").write_text(yaml.safe_dump({"env_id": "PingPong-v0", "algo": "sac"}))
+    rc, err = _cli(capsys, ["evaluate", str(tmp_path / "old_policy.zip"), "--episodes", "1"], True)
+    assert rc == 2
+    assert "was trained on PingPong-v0 with observation space Box(-10.0, 10.0, (10,), float32)" in err
+    assert f"has observation space {PRED_SPACE}" in err
