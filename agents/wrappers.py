@@ -85,8 +85,8 @@ def apply_wrappers(env: gym.Env, spec: Any) -> gym.Env:
 class ResidualScripted(gym.Wrapper):
     """Residual policy learning (Silver et al. 2018): the agent's action is a correction to the scripted controller.
 
-    The environment receives ``clip(scripted(obs) + scale * a, -1, 1)``, so a zero action is the scripted
-    stroke and learning starts from the controller's return rate instead of from a random stroke. The
+    The environment receives ``clip(scripted(obs) + scale * a, -1, 1)`` at every decision (one per episode, or
+    each re-plan of :mod:`pingpong_env.replan`), so a zero action is the scripted stroke and learning starts from the controller's return rate instead of from a random stroke. The
     controller reads only the observation (in ``raw`` mode it runs its own predictor on the frames, so do not use
     this wrapper to compare observation modes). ``scale`` in action units, (0, 2].
     """
@@ -110,4 +110,7 @@ class ResidualScripted(gym.Wrapper):
         if self._base_action is None:
             raise RuntimeError("ResidualScripted.step() before reset()")
         a = np.clip(self._base_action + self.scale * np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        return self.env.step(a.astype(np.float32))
+        obs, reward, terminated, truncated, info = self.env.step(a.astype(np.float32))
+        if not (terminated or truncated):  # a re-planning env decides again: the controller answers the new obs
+            self._base_action = np.asarray(self.controller.act(obs), dtype=np.float64)
+        return obs, reward, terminated, truncated, info

@@ -136,8 +136,9 @@ class PingPongEnv(gym.Env):
 
     # -- gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Start an episode: a serve drawn from the preset, or ``options={"serve": Serve(...)}`` (the only
-        option; ValueError if that serve is not legal). RuntimeError after :meth:`close`."""
+        """Start an episode: a serve drawn from the preset, or ``options={"serve": Serve(...)}``, and a landing
+        target drawn from the region, or ``options={"target": (x, y)}`` (ValueError for an illegal serve, a target
+        off the opponent's half or any other option). RuntimeError after :meth:`close`."""
         if self._closed:
             raise RuntimeError("reset() on a closed environment: close() released its simulator; make a new "
                                "environment")
@@ -175,6 +176,13 @@ class PingPongEnv(gym.Env):
         reward, terms = self.task.reward(res)
         self._done = True
         self._last = res
+        info = self._outcome_info(ep, res, terms, a_clipped)
+        if self.render_mode is not None:
+            self._render_episode(since=ep.t_d)
+        return self._obs.copy(), reward, True, False, info
+
+    def _outcome_info(self, ep: Episode, res: StrokeResult, terms: dict[str, float], a_clipped: bool) -> dict[str, Any]:
+        """The ``info`` of the step that ends an episode (see the module docstring)."""
         tr = ep.truth
         info: dict[str, Any] = {
             "outcome": res.outcome,
@@ -196,9 +204,7 @@ class PingPongEnv(gym.Env):
             "physics_steps": res.physics_steps,
             "prediction_error_m": _hit_error(self._estimate, tr),
         }
-        if self.render_mode is not None:
-            self._render_episode(since=ep.t_d)
-        return self._obs.copy(), reward, True, False, info
+        return info
 
     def render(self):
         if self.render_mode == "rgb_array":
@@ -220,20 +226,12 @@ class PingPongEnv(gym.Env):
         p.reset()
         for t, xyz in zip(ep.seen_t, ep.seen_pos):
             p.update(float(t), xyz)
-        pr = p.predict()
-        if not pr.ready:
-            return HitEstimate(None, None, None, None, None)
-        b, h = pr.bounce, pr.hit
-        spin = None if h is None or h.spin is None else np.asarray(h.spin, float)
-        return HitEstimate(
-            bounce_pos=None if b is None else np.asarray(b.pos, float),
-            bounce_t=None if b is None else float(b.t),
-            hit_pos=None if h is None else np.asarray(h.pos, float),
-            hit_vel=None if h is None else np.asarray(h.vel, float),
-            hit_t=None if h is None else float(h.t),
-            hit_spin=spin,
-            spin_sd=None if spin is None or pr.spin_sd is None else np.asarray(pr.spin_sd, float),
-        )
+        return prediction_estimate(p.predict())
+
+    @property
+    def decision_time(self) -> float | None:
+        """The decision's time [s] (None before the first reset)."""
+        return None if self._episode is None else self._episode.t_d
 
     @property
     def estimate(self) -> HitEstimate | None:
@@ -243,6 +241,12 @@ class PingPongEnv(gym.Env):
     @property
     def last_result(self) -> StrokeResult | None:
         return self._last
+
+    def _arm_q(self, t: float) -> np.ndarray:
+        """The arm's joint positions at time t [s] for rendering: the stroke's plan, at the ready pose before it."""
+        if self._last is not None:
+            return self._last.plan.at(t)[0]
+        return self.task.arm.kin.home
 
     def _markers(self, t: float) -> Markers:
         """What is drawn over the frame at time t [s] (:mod:`pingpong_env.render`)."""
@@ -299,10 +303,7 @@ class PingPongEnv(gym.Env):
             pos, _, _ = traj.at(times)
             for t, p in zip(times, pos):
                 world.client.resetBasePositionAndOrientation(world.ball_id, p.tolist(), [0, 0, 0, 1])
-                if self._last is not None:
-                    arm.reset(self._last.plan.at(t)[0])
-                else:
-                    arm.reset(arm.kin.home)
+                arm.reset(self._arm_q(float(t)))
                 self._trail.append(p)
                 if self.render_mode == "rgb_array":
                     self.frames.append(self._frame(float(t)))
@@ -351,6 +352,23 @@ def _reset_options(options: Any) -> tuple[Serve | None, tuple[float, float] | No
     if target is not None:
         target = check_target(target, "reset option 'target'")
     return serve, target
+
+
+def prediction_estimate(pr: Any) -> HitEstimate:
+    """The :class:`~pingpong_env.observations.HitEstimate` of a predictor's answer (all None when not ready)."""
+    if not pr.ready:
+        return HitEstimate(None, None, None, None, None)
+    b, h = pr.bounce, pr.hit
+    spin = None if h is None or h.spin is None else np.asarray(h.spin, float)
+    return HitEstimate(
+        bounce_pos=None if b is None else np.asarray(b.pos, float),
+        bounce_t=None if b is None else float(b.t),
+        hit_pos=None if h is None else np.asarray(h.pos, float),
+        hit_vel=None if h is None else np.asarray(h.vel, float),
+        hit_t=None if h is None else float(h.t),
+        hit_spin=spin,
+        spin_sd=None if spin is None or pr.spin_sd is None else np.asarray(pr.spin_sd, float),
+    )
 
 
 def _f(x: float) -> float:

@@ -43,6 +43,11 @@ Raw layout (K x 5 + 2 values, oldest frame first): per frame (t - t_d) / 0.25 s,
 seen) are zeros and come first, so the newest frame always fills the last slot. The last two values are the
 landing target, scaled as entries 16-17 above.
 
+Re-planning environments (:mod:`pingpong_env.replan`) append the arm's current plan (5 values) to either
+layout: time from the decision to the planned contact (offset 0.2 s, scale 0.2 s), the planned contact y
+(scale 0.76 m) and z (offset 0.15 m, scale 0.3 m), the planned paddle speed (offset 2, scale 2 m/s) and valid (1
+once a stroke is planned; all five 0 before). Their times (bounce, hit, frames) count from the current decision.
+
 All observations are clipped to [-10, 10] (the Box bounds).
 
 Action (6 values in [-1, 1]), the paddle command:
@@ -127,6 +132,19 @@ def observation_space(mode: str, raw_frames: int) -> spaces.Box:
 
 def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(ACTION_DIM,), dtype=np.float32)
+
+
+PLAN_OFFSET = np.array([0.2, 0.0, 0.15, 2.0, 0.0])
+PLAN_SCALE = np.array([0.2, 0.76, 0.3, 2.0, 1.0])
+
+
+def plan_obs(t_c: float | None, pos: np.ndarray | None, speed: float | None, t_now: float) -> np.ndarray:
+    """The re-planning environments' plan entries: planned contact time t_c [s] (from t_now), contact point [m]
+    and paddle speed [m/s], all zeros without a plan (float64, unclipped)."""
+    if t_c is None or pos is None or speed is None:
+        return np.zeros(len(PLAN_SCALE))
+    raw = np.array([t_c - t_now, pos[1], pos[2], speed, 1.0])
+    return (raw - PLAN_OFFSET) / PLAN_SCALE
 
 
 def target_obs(target: tuple[float, float]) -> np.ndarray:

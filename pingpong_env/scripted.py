@@ -30,7 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pingpong_env.observations import PRED_OFFSET, PRED_SCALE, SPIN_SLICE, decode_target, face_normal, normal_angles
+from pingpong_env.observations import (PRED_OFFSET, PRED_SCALE, SPIN_SLICE, decode_target, face_normal, normal_angles,
+                                       observation_space)
 from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
 from pingpong_env.world.bounce import rebound
 from pingpong_env.world.flight import make_rk4
@@ -76,6 +77,8 @@ class ScriptedController:
         self.config = config or ScriptedConfig()
         self.obs_mode = base.obs_mode
         self.scale = base.scale
+        # the one-step layout's length: a re-planning env appends its plan entries, which the controller ignores
+        self._n_obs = observation_space(base.obs_mode, base.raw_frames).shape[0]
         self.hit_plane_x = base.config.hit_plane_x
         self.paddle = base.config.paddle
         self.kin = base.task.kin
@@ -101,7 +104,8 @@ class ScriptedController:
         if not pr.ready or pr.hit is None:
             return None
         spin = np.zeros(3) if pr.hit.spin is None else np.asarray(pr.hit.spin, float)
-        return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), float(pr.hit.t) - ep.t_d, spin
+        dt_hit = float(pr.hit.t) - self.env.decision_time
+        return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), dt_hit, spin
 
     # -- the flight after the stroke ------------------------------------------------------------------------
     def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 25,
@@ -260,7 +264,7 @@ class ScriptedController:
         return x
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=float)
+        obs = np.asarray(obs, dtype=float)[: self._n_obs]
         a = np.zeros(6, dtype=np.float32)
         target = decode_target(obs)
         if self.obs_mode == "raw":

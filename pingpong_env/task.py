@@ -374,16 +374,23 @@ class HittingTask:
 
     # -- 3-4: stroke and outcome ------------------------------------------------------------------------
     def run_stroke(self, ep: Episode, cmd: PaddleCommand) -> StrokeResult:
-        """Plan and execute the stroke, fly the ball to its end and classify the outcome."""
+        """Plan the stroke from rest at the ready pose at the decision time, execute it, fly the ball to its end
+        and classify the outcome."""
+        return self.execute(ep, plan_stroke(self.kin, cmd, ep.t_d, self.kin.home, self.config.stroke, BALL_RADIUS))
+
+    def execute(self, ep: Episode, plan: StrokePlan) -> StrokeResult:
+        """Execute a planned stroke (the arm follows ``plan`` from its start ``plan.t0``; a re-planned stroke's
+        last plan starts from where the earlier ones left the arm), fly the ball to its end and classify the
+        outcome. The stroke window (module docstring, step 3) starts no sooner than ``plan.t0``."""
         cfg = self.config
         dt = cfg.world.dt
-        plan = plan_stroke(self.kin, cmd, ep.t_d, self.kin.home, cfg.stroke, BALL_RADIUS)
         t_x = ep.truth.hit_t if ep.truth.hit_t is not None else plan.t_c
         traj = ep.traj_in
+        start = max(ep.t_d, plan.t0)
         if cfg.full_physics:
-            w0, w1 = ep.t_d, max(plan.t_f, t_x + cfg.window_post)
+            w0, w1 = start, max(plan.t_f, t_x + cfg.window_post)
         else:
-            w0 = max(min(plan.t_c, t_x) - cfg.window_pre, ep.t_d)
+            w0 = max(min(plan.t_c, t_x) - cfg.window_pre, start)
             w1 = max(plan.t_c, t_x) + cfg.window_post
         # Start on the physics grid of the flight's samples (t_k + j dt, as a 1 kHz incoming flight samples it):
         # from the last sample at or before w0, step the ball to the last grid time at or before w0 (no contact

@@ -62,3 +62,29 @@ def test_residual_scripted_with_zero_action_is_the_scripted_controller():
                 math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"]))
         with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
             ResidualScripted(gym.make("PingPong-v0"), scale=0.0)
+
+
+def test_residual_with_zero_action_replays_the_replanning_scripted_controller():
+    """In a re-planning env the residual's base is the scripted controller's answer to each new observation: zero
+    corrections give exactly the controller's episode."""
+    import gymnasium as gym
+    import numpy as np
+
+    import pingpong_env  # noqa: F401
+    from agents.wrappers import ResidualScripted
+    from pingpong_env.replan import ReplanConfig
+    from pingpong_env.scripted import ScriptedController
+
+    kw = dict(serve="mixed", replan=ReplanConfig(every=4))
+    wrapped = ResidualScripted(gym.make("PingPongReplanOracle-v0", **kw))
+    plain = gym.make("PingPongReplanOracle-v0", **kw)
+    ctl = ScriptedController(plain)
+    for seed in range(2):
+        wrapped.reset(seed=seed)
+        obs, _ = plain.reset(seed=seed)
+        done = False
+        while not done:
+            _, r1, done, _, i1 = wrapped.step(np.zeros(6, np.float32))
+            obs, r2, done2, _, i2 = plain.step(ctl.act(obs))
+            assert done == done2 and r1 == r2
+        assert i1["outcome"] == i2["outcome"] and i1["decisions"] == i2["decisions"] > 3

@@ -7,8 +7,10 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
 1. inverse kinematics for the contact pose: paddle centre at ``pos - (r_ball + h/2) normal`` (the ball touches
    the face), face normal ``normal`` (:meth:`pingpong_env.robot.arm.Kinematics.ik`);
 2. joint velocity at contact from the limit-weighted Jacobian pseudo-inverse (:meth:`Kinematics.joint_velocity`);
-3. a swing: a quintic from rest at the start pose to (q_c, qd_c, zero acceleration) at ``t`` (it winds up by
-   itself when the paddle must arrive fast), then a follow-through quintic to rest over ``follow_through`` s;
+3. a swing: a quintic from the start state (rest at the ready pose, or, when the stroke is re-planned, the
+   position, velocity and acceleration the arm has at that moment, so nothing jumps) to (q_c, qd_c, zero
+   acceleration) at ``t`` (it winds up by itself when the paddle must arrive fast), then a follow-through quintic
+   to rest over ``follow_through`` s;
 4. the joint position and velocity limits are checked along both quintics. If they are exceeded the paddle
    speed is reduced (reason ``speed``); if even a zero-speed arrival is too fast the swing is stretched and the
    paddle arrives late (reason ``late``); an unreachable pose is replaced by the closest reachable one (reason
@@ -81,7 +83,8 @@ class StrokeConfig:
 def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
     """Coefficients c[0..5] (rows) of p(s) = sum c_k s^k, s in [0, T], meeting position/velocity/acceleration."""
     p1 = np.asarray(p1, dtype=float)
-    p0, v0, a0, v1, a1 = (np.broadcast_to(np.asarray(x, dtype=float), p1.shape) for x in (p0, v0, a0, v1, a1))
+    zero = np.zeros(p1.shape)
+    p0, v0, a0, v1, a1 = (zero + np.asarray(x, dtype=float) for x in (p0, v0, a0, v1, a1))  # scalars broadcast
     T2, T3, T4, T5 = T * T, T**3, T**4, T**5
     c0, c1, c2 = p0, v0, 0.5 * a0
     d = p1 - (c0 + c1 * T + c2 * T2)
@@ -101,9 +104,16 @@ def quintic_eval(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return P, V
 
 
+def quintic_accel(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Acceleration of a quintic at local times s (shape (m,)) -> array (m, n)."""
+    s = np.asarray(s, dtype=float)[:, None]
+    return 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
+
+
 @dataclass
 class StrokePlan:
-    """Joint trajectory: rest at q0 until t0, swing to contact at t_c, follow-through to rest at t_f."""
+    """Joint trajectory: at q0 until t0 (moving with qd0, qdd0 at t0 when re-planned from a moving arm), swing to
+    contact at t_c, follow-through to rest at t_f."""
 
     t0: float
     t_c: float
@@ -119,9 +129,13 @@ class StrokePlan:
     contact_pos: np.ndarray  # planned ball-centre contact point [m]
     ik_error_m: float
     reasons: list[str] = field(default_factory=list)
+    qd0: np.ndarray | None = None  # joint velocity and acceleration at t0 (None: at rest)
+    qdd0: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        self._c1 = quintic_coeffs(self.q0, 0, 0, self.q_c, self.qd_c, 0, self.t_c - self.t0)
+        qd0 = 0 if self.qd0 is None else self.qd0
+        qdd0 = 0 if self.qdd0 is None else self.qdd0
+        self._c1 = quintic_coeffs(self.q0, qd0, qdd0, self.q_c, self.qd_c, 0, self.t_c - self.t0)
         self._c2 = quintic_coeffs(self.q_c, self.qd_c, 0, self.q_f, 0, 0, self.t_f - self.t_c)
 
     @property
@@ -148,6 +162,19 @@ class StrokePlan:
         np.clip(q, self.lower, self.upper, out=q)
         return (q[0], qd[0]) if scalar else (q, qd)
 
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, velocity, acceleration) of the reference at one time t in [t0, t_f] [s, rad, rad/s, rad/s^2]:
+        the state a re-planned stroke starts from."""
+        t = float(t)
+        if t <= self.t_c:
+            c, s = self._c1, t - self.t0
+        elif t < self.t_f:
+            c, s = self._c2, t - self.t_c
+        else:
+            return self.q_f.copy(), np.zeros_like(self.q_f), np.zeros_like(self.q_f)
+        q, qd = quintic_eval(c, [s])
+        return q[0], qd[0], quintic_accel(c, [s])[0]
+
 
 class _Segments:
     """Both segments of a swing sampled as functions of the contact-speed fraction k (``samples`` points each).
@@ -158,10 +185,10 @@ class _Segments:
     (follow-through): one evaluation serves every k (the limit check at k = 1, the largest feasible k, the
     check at that k)."""
 
-    def __init__(self, q0, q_c, qd_full, T: float, Tf: float, samples: int) -> None:
+    def __init__(self, q0, q_c, qd_full, T: float, Tf: float, samples: int, qd0=0, qdd0=0) -> None:
         s1 = np.linspace(0.0, T, samples)
         s2 = np.linspace(0.0, Tf, samples)
-        self.P_move, self.A = quintic_eval(quintic_coeffs(q0, 0, 0, q_c, 0, 0, T), s1)
+        self.P_move, self.A = quintic_eval(quintic_coeffs(q0, qd0, qdd0, q_c, 0, 0, T), s1)
         qd_full = np.asarray(qd_full, dtype=float)
         self.P_unit, self.B = quintic_eval(quintic_coeffs(0, 0, 0, np.zeros_like(qd_full), qd_full, 0, T), s1)
         self.PF, self.F = quintic_eval(quintic_coeffs(0, qd_full, 0, 0.5 * Tf * qd_full, 0, 0, Tf), s2)
@@ -196,18 +223,29 @@ def plan_stroke(
     q_start: np.ndarray | None = None,
     config: StrokeConfig | None = None,
     ball_radius: float = BALL_RADIUS,
+    qd_start: np.ndarray | None = None,
+    qdd_start: np.ndarray | None = None,
+    min_time: float | None = None,
+    q_seed: np.ndarray | None = None,
 ) -> StrokePlan:
-    """Plan the swing for ``cmd`` starting at rest at ``q_start`` (default: ready pose) at time ``t_start`` [s]."""
+    """Plan the swing for ``cmd`` starting at ``q_start`` (default: ready pose) at time ``t_start`` [s], at rest or,
+    re-planned, with joint velocity ``qd_start`` and acceleration ``qdd_start``; the contact comes no sooner than
+    ``min_time`` [s] after the start (default ``config.min_swing``, the reaction time of a swing from rest). The
+    contact pose's inverse kinematics starts from ``q_seed`` (default the start pose; a re-plan passes its last
+    contact pose, which is near the new one)."""
     cfg = config or StrokeConfig()
     q0 = kin.home.copy() if q_start is None else np.asarray(q_start, dtype=float)
+    qd0 = np.zeros_like(q0) if qd_start is None else np.asarray(qd_start, dtype=float)
+    qdd0 = np.zeros_like(q0) if qdd_start is None else np.asarray(qdd_start, dtype=float)
     reasons: list[str] = []
     t_c = float(cmd.t)
-    if t_c < t_start + cfg.min_swing:
-        t_c = t_start + cfg.min_swing
+    soonest = cfg.min_swing if min_time is None else float(min_time)
+    if t_c < t_start + soonest:
+        t_c = t_start + soonest
         reasons.append("time")
     n = cmd.normal
     offset = ball_radius + cfg.blade_half_thickness
-    ik = kin.ik(cmd.pos - offset * n, n, q_seed=q0)
+    ik = kin.ik(cmd.pos - offset * n, n, q_seed=q0 if q_seed is None else q_seed)
     if not ik.ok:
         reasons.append("ik")
     q_c = ik.q
@@ -226,7 +264,7 @@ def plan_stroke(
         return qd_c, q_c + 0.5 * Tf * qd_c, ratio, over
 
     k = 1.0
-    seg = _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples)
+    seg = _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples, qd0, qdd0)
     qd_c, q_f, ratio, over = segments(1.0, seg)
     if ratio > 1.0 and speed > 0.0:
         # reduce the contact speed to the largest feasible fraction k of it; exactly, since both segments'
@@ -235,12 +273,25 @@ def plan_stroke(
         reasons.append("speed")
         qd_c, q_f, ratio, over = segments(k, seg)
     if ratio > 1.0:
-        # even the move alone is too fast: stretch the swing, the paddle arrives late
-        for _ in range(30):
-            T1 *= 1.1
-            qd_c, q_f, ratio, over = segments(k, _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples))
-            if ratio <= 1.0:
-                break
+        # even the move alone is too fast: stretch the swing by the least factor 1.1^j (j = 1..30) that is
+        # feasible, the paddle arrives late; feasibility grows with the swing's duration, so j is found by
+        # bisection (the first feasible j of a linear search, in 5 evaluations instead of up to 30)
+        T_base = T1
+
+        def trial(j: int):
+            return segments(k, _Segments(q0, q_c, qd_unit * speed, T_base * 1.1**j, Tf, cfg.samples, qd0, qdd0))
+
+        lo, hi = 0, 30  # j = lo infeasible (the unstretched swing); j = hi taken even if infeasible
+        best = None
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            res = trial(mid)
+            if res[2] <= 1.0:
+                hi, best = mid, res
+            else:
+                lo = mid
+        qd_c, q_f, ratio, over = best if best is not None else trial(hi)
+        T1 = T_base * 1.1**hi
         t_c = t_start + T1
         reasons.append("late")
     if over:
@@ -260,4 +311,6 @@ def plan_stroke(
         contact_pos=contact_pos,
         ik_error_m=float(ik.pos_error),
         reasons=reasons,
+        qd0=None if qd_start is None else qd0,
+        qdd0=None if qdd_start is None else qdd0,
     )

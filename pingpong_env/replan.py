@@ -1,0 +1,189 @@
+"""Re-planning hitting environments: the stroke is corrected as new camera frames arrive.
+
+## Description
+The same task as :class:`pingpong_env.envs.PingPongEnv` (serve, camera, predictor, arm, stroke window, contact,
+outcome; :mod:`pingpong_env.task`), but the agent decides many times: at the decision time t_d (the first frame
+at or beyond the decision plane) and then at every ``every``-th camera frame's arrival, each time from what the
+frames that arrived by then tell. The first command is planned from rest at the ready pose; each later one is
+re-planned from the arm's state on its current plan at that moment (position, velocity and acceleration
+continuous, the joint limits checked by the same planner, :func:`pingpong_env.robot.stroke.plan_stroke`). The
+stroke is committed ``commit`` seconds before the planned contact (or the ball's crossing of the hit plane, if
+sooner): from there the last plan is executed by :meth:`pingpong_env.task.HittingTask.execute`, the one-step
+environment's physics (its stroke window starts after the last re-plan). The predictor is fed each frame once,
+as on a robot.
+
+## Observation space
+The one-step environment's layout for the observation mode (18 values, or 5 K + 2 in raw mode; times relative to
+the current decision), then the current plan (5 values: time to the planned contact, contact y and z, paddle
+speed, valid): ``Box(-10, 10, (23,))``, ``Box(-10, 10, (5 K + 7,))`` in raw mode
+(:mod:`pingpong_env.observations`).
+
+## Action space
+``Box(-1, 1, (6,))``, the one-step environment's channels, relative to the current prediction (raw mode: to the
+nominal point after the current decision time).
+
+## Rewards
+0 at every decision but the last; at the last (the commit), the one-step environment's reward for the outcome
+(:meth:`pingpong_env.task.HittingTask.reward`, terms in ``info["reward_terms"]``). The return is the one-step
+reward, undiscounted.
+
+## Episode start
+``reset`` as the one-step environment (``options`` ``serve`` and ``target``).
+
+## Episode end
+``terminated=True`` at the commit, with the one-step ``info`` (outcome, hit, landing error, the last plan's
+clip reasons) plus ``decisions`` (how many commands the episode took) and ``replan_reasons`` (every plan's clip
+reasons). Stepping after the end raises RuntimeError.
+
+## Arguments
+Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from pingpong_env.envs import PingPongEnv, prediction_estimate
+from pingpong_env.observations import (OBS_BOUND, PLAN_SCALE, HitEstimate, action_to_command, check_action,
+                                       estimate_obs, observation_space, plan_obs, raw_obs)
+from pingpong_env.robot.stroke import PaddleCommand, StrokePlan, plan_stroke
+from pingpong_env.task import Episode
+from pingpong_env.world.checks import check_int, check_real
+from pingpong_env.world.scene import BALL_RADIUS
+
+
+@dataclass(frozen=True)
+class ReplanConfig:
+    """every: decide at every ``every``-th camera frame (an integer in [1, 100]; 1: each frame, 120 Hz by
+    default). commit: the stroke is committed this long [s] before the planned contact (or the ball's hit-plane
+    crossing, if sooner), in [0.03, 0.2]; at least the task's ``window_pre`` (the stroke window must start after
+    the last re-plan, which the environment checks). A re-plan's contact comes no sooner than ``commit`` after it."""
+
+    every: int = 1
+    commit: float = 0.04
+
+    def __post_init__(self) -> None:
+        check_int(self.every, "ReplanConfig.every", 1, 100)
+        check_real(self.commit, "ReplanConfig.commit", 0.03, 0.2, unit="s")
+
+
+class PingPongReplanEnv(PingPongEnv):
+    """Multi-decision hitting environment (see the module docstring)."""
+
+    def __init__(self, replan: ReplanConfig | None = None, **kw: Any) -> None:
+        super().__init__(**kw)
+        self.replan = replan or ReplanConfig()
+        if not isinstance(self.replan, ReplanConfig):
+            raise ValueError(f"replan must be a ReplanConfig, got {self.replan!r}")
+        if self.replan.commit < self.config.window_pre:
+            raise ValueError(f"ReplanConfig.commit ({self.replan.commit} s) must be at least TaskConfig.window_pre "
+                             f"({self.config.window_pre} s): the stroke window must start after the last re-plan")
+        n = observation_space(self.obs_mode, self.raw_frames).shape[0] + len(PLAN_SCALE)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
+        self._t = 0.0
+        self._plan: StrokePlan | None = None
+        self._plans: list[StrokePlan] = []
+
+    # -- gymnasium API ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        _, info = super().reset(seed=seed, options=options)
+        ep = self._episode
+        assert ep is not None
+        self._t = ep.t_d
+        self._plan = None
+        self._plans = []
+        if self.predictor is not None:  # fed from scratch by the one-step reset; from here on frame by frame
+            self._fed = ep.n_seen
+        self._obs = self._observe()
+        return self._obs.copy(), info
+
+    def step(self, action):
+        if self._closed:
+            raise RuntimeError("step() on a closed environment: close() released its simulator; make a new "
+                               "environment")
+        if self._done or self._episode is None:
+            raise RuntimeError("step() called on a finished episode: the episode ended, call reset() first")
+        a, a_clipped = check_action(action)
+        ep = self._episode
+        cfg, rp = self.config, self.replan
+        est = None if self.obs_mode == "raw" else self._estimate
+        t_c, pos, normal, speed = action_to_command(a, est, self._t, cfg.hit_plane_x, self.scale)
+        cmd = PaddleCommand(t_c, pos, normal, speed)
+        kin = self.task.kin
+        if self._plan is None:
+            plan = plan_stroke(kin, cmd, self._t, kin.home, cfg.stroke, BALL_RADIUS)
+        else:
+            q, qd, qdd = self._plan.state(self._t)
+            plan = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
+                               q_seed=self._plan.q_c)
+        self._plan = plan
+        self._plans.append(plan)
+        t_next = self._next_decision(ep)
+        t_x = ep.truth.hit_t if ep.truth.hit_t is not None else plan.t_c
+        if t_next is not None and t_next <= min(plan.t_c, t_x) - rp.commit:
+            self._t = t_next
+            self._obs = self._observe()
+            info = {"decision_time": self._t, "frames_seen": ep.n_seen, "action_clipped": a_clipped,
+                    "stroke_clipped": plan.clipped, "stroke_clip_reasons": list(plan.reasons)}
+            return self._obs.copy(), 0.0, False, False, info
+        return self._finish(ep, plan, a_clipped)
+
+    # -- helpers ----------------------------------------------------------------------------------------
+    def _finish(self, ep: Episode, plan: StrokePlan, a_clipped: bool):
+        res = self.task.execute(ep, plan)
+        reward, terms = self.task.reward(res)
+        self._done = True
+        self._last = res
+        info = self._outcome_info(ep, res, terms, a_clipped)
+        info["decision_time"] = self._t  # the last decision's; the first was at info["first_decision_time"]
+        info["first_decision_time"] = ep.t_d
+        info["decisions"] = len(self._plans)
+        info["replan_reasons"] = sorted({r for p in self._plans for r in p.reasons})
+        if self.render_mode is not None:
+            self._render_episode(since=ep.t_d)
+        return self._obs.copy(), reward, True, False, info
+
+    def _next_decision(self, ep: Episode) -> float | None:
+        """Arrival time [s] of the ``every``-th frame after those seen, or None when no frame is left."""
+        k = ep.n_seen - 1 + self.replan.every
+        return float(ep.frames.arrival[k]) if k < len(ep.frames.arrival) else None
+
+    def _observe(self) -> np.ndarray:
+        """Feed the frames arrived by the current decision time, update the estimate, build the observation."""
+        ep = self._episode
+        assert ep is not None
+        ep.n_seen = int(np.searchsorted(ep.frames.arrival, self._t, side="right"))
+        if self.obs_mode == "oracle":
+            self._estimate = ep.truth
+        elif self.predictor is not None:
+            p = self.predictor
+            for t, xyz in zip(ep.frames.t[self._fed: ep.n_seen], ep.frames.pos[self._fed: ep.n_seen]):
+                p.update(float(t), xyz)
+            self._fed = ep.n_seen
+            self._estimate = prediction_estimate(p.predict())
+        else:
+            self._estimate = HitEstimate(None, None, None, None, None)
+        if self.obs_mode == "raw":
+            base = raw_obs(ep.seen_t, ep.seen_pos, self._t, self.raw_frames, ep.target)
+        else:
+            base = estimate_obs(self._estimate, self._t, ep.target)
+        p = self._plan
+        extra = plan_obs(None if p is None else p.t_c, None if p is None else p.contact_pos,
+                         None if p is None else p.speed, self._t)
+        return np.clip(np.concatenate([base, extra]), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    @property
+    def decision_time(self) -> float:
+        """The current decision's time [s]."""
+        return self._t
+
+    def _arm_q(self, t: float) -> np.ndarray:
+        """The arm at time t [s]: each plan from its start to the next one's, the ready pose before the first."""
+        for plan in reversed(self._plans):
+            if t >= plan.t0:
+                return plan.at(t)[0]
+        return self.task.arm.kin.home

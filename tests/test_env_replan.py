@@ -1,0 +1,154 @@
+"""Re-planning environments (``pingpong_env.replan``): the Gymnasium API, the same physics as the one-step
+environment (a constant command gives its outcome), a reference that stays continuous through every re-plan
+and inside the joint limits, the predictor fed frame by frame, and bad input refused."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import pingpong_env  # noqa: F401
+from pingpong_env.replan import ReplanConfig
+from pingpong_env.scripted import ScriptedController
+from pingpong_env.task import TaskConfig
+from predictor import make_predictor
+
+warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+
+def _play(env, policy, seed):
+    obs, _ = env.reset(seed=seed)
+    n, done = 0, False
+    while not done:
+        obs, reward, done, truncated, info = env.step(policy(obs))
+        assert not truncated
+        n += 1
+        if not done:
+            assert reward == 0.0
+    return reward, info, n
+
+
+def test_api_and_spaces():
+    env = gym.make("PingPongReplan-v0")
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.observation_space.shape == (23,)
+    raw = gym.make("PingPongReplanRaw-v0", raw_frames=4)
+    assert raw.observation_space.shape == (4 * 5 + 2 + 5,)
+    env.close()
+    raw.close()
+
+
+def test_a_constant_command_gives_the_one_step_outcome():
+    """Oracle observations (the true hit state does not change) and the scripted controller's first action held
+    for the whole episode: each re-plan asks for the same contact, the quintic through the arm's current state to
+    it is the same curve, and outcome and landing equal the one-step environment's on the same seeds. (Where the
+    one-step planner had to clip the stroke, a re-plan from the moving arm may find another feasible one: those
+    seeds are left out.)"""
+    one = gym.make("PingPongOracle-v0", serve="mixed")
+    rep = gym.make("PingPongReplanOracle-v0", serve="mixed")
+    ctl = ScriptedController(one)
+    compared = 0
+    for seed in range(12):
+        obs, _ = one.reset(seed=seed)
+        a = ctl.act(obs)
+        _, r1, _, _, i1 = one.step(a)
+        if i1["stroke_clip_reasons"]:
+            continue
+        r2, i2, n = _play(rep, lambda o: a, seed)
+        assert i2["replan_reasons"] == []
+        assert n > 10  # it did re-plan, many times
+        assert i2["outcome"] == i1["outcome"] and i2["hit"] == i1["hit"]
+        if i1["hit"] and i1["landing"] is not None:
+            np.testing.assert_allclose(i2["landing"], i1["landing"], atol=2e-3)
+            compared += 1
+        assert r2 == pytest.approx(r1, abs=0.02)
+    assert compared >= 4
+    one.close()
+    rep.close()
+
+
+def test_the_reference_is_continuous_through_every_replan_and_within_limits():
+    """Random commands (the hardest case): at each re-plan's start the new reference has the old one's position,
+    velocity and acceleration; every plan that was not stretched ('late') keeps the joint velocity limits (to the
+    0.1 % that the planner's 41 samples per segment leave between them)."""
+    env = gym.make("PingPongReplan-v0", serve="paper")
+    rng = np.random.default_rng(3)
+    u = env.unwrapped
+    kin = u.task.kin
+    vmax = kin.vel_limit * u.config.stroke.limit_margin
+    for seed in range(3):
+        _play(env, lambda o: rng.uniform(-1, 1, 6).astype(np.float32), seed)
+        plans = u._plans
+        assert len(plans) > 5
+        for old, new in zip(plans, plans[1:]):
+            for a, b in zip(old.state(new.t0), new.state(new.t0)):
+                np.testing.assert_allclose(a, b, atol=1e-8)
+        for p in plans:
+            if "late" in p.reasons:
+                continue
+            _, qd = p.at(np.linspace(p.t0, p.t_f, 200))
+            assert np.all(np.abs(qd) <= vmax * 1.002), p.reasons
+    env.close()
+
+
+def test_the_predictor_is_fed_each_frame_once():
+    """At each decision the observation equals a fresh predictor's answer for the frames arrived by then (the
+    environment feeds frames incrementally)."""
+    env = gym.make("PingPongReplan-v0", serve="topspin", replan=ReplanConfig(every=5))
+    obs, _ = env.reset(seed=2)
+    u = env.unwrapped
+    checked = 0
+    for _ in range(4):
+        ep = u._episode
+        p = make_predictor("adaptive", hit_plane_x=1.5)
+        for t, xyz in zip(ep.seen_t, ep.seen_pos):
+            p.update(float(t), xyz)
+        h = p.predict().hit
+        if h is not None:
+            assert u.estimate.hit_pos == pytest.approx(h.pos, abs=1e-9) and u.estimate.hit_t == pytest.approx(h.t)
+            checked += 1
+        obs, _, done, _, info = env.step(np.zeros(6, np.float32))
+        if done:
+            break
+        assert info["frames_seen"] == ep.n_seen
+    assert checked >= 2
+    env.close()
+
+
+def test_replanning_meets_balls_the_single_decision_misses():
+    """On mixed serves (spin about the flight direction kicks the ball sideways at the bounce) the scripted
+    controller re-planning from the adaptive predictor's refined answer misses fewer balls than the same
+    controller deciding once before the net."""
+    one = gym.make("PingPong-v0", serve="mixed")
+    rep = gym.make("PingPongReplan-v0", serve="mixed", replan=ReplanConfig(every=3))
+    c1, c2 = ScriptedController(one), ScriptedController(rep)
+    misses = {"one": 0, "replan": 0}
+    for seed in range(10):
+        obs, _ = one.reset(seed=seed)
+        misses["one"] += not one.step(c1.act(obs))[4]["hit"]
+        misses["replan"] += not _play(rep, c2.act, seed)[1]["hit"]
+    assert misses["one"] >= 3 and misses["replan"] <= misses["one"] - 2, misses
+    one.close()
+    rep.close()
+
+
+def test_bad_input():
+    env = gym.make("PingPongReplan-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(6, np.nan, np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(5, np.float32))
+    while not env.step(np.zeros(6, np.float32))[2]:
+        pass
+    with pytest.raises(RuntimeError, match="finished episode"):
+        env.step(np.zeros(6, np.float32))
+    env.close()
+    with pytest.raises(ValueError, match=r"ReplanConfig\.every"):
+        ReplanConfig(every=0)
+    with pytest.raises(ValueError, match=r"ReplanConfig\.commit"):
+        ReplanConfig(commit=0.01)
+    with pytest.raises(ValueError, match="must be at least TaskConfig.window_pre"):
+        gym.make("PingPongReplan-v0", config=TaskConfig(window_pre=0.08), replan=ReplanConfig(commit=0.05))
