@@ -6,6 +6,8 @@
   ``PingPong-v0`` on ``paper`` serves with the scripted controller's strokes, the environment's time alone
   (``stroke_episodes_per_cpu_s``: the same per CPU second of this process, less sensitive to other load on the
   machine); ``scripted_act_ms``: the spin-aware scripted controller's own CPU time per decision [ms];
+- ``replan_episodes_per_s`` (``_cpu_s``): ``PingPongReplan-v0`` episodes per second on one core with random
+  actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
   SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
@@ -144,6 +146,24 @@ def scripted_return_rate(env_id: str, serve: str, episodes: int,
     return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / episodes
 
 
+def replan_episodes(episodes: int, seed: int = 0) -> tuple[float, float, float]:
+    """(episodes per wall second, per CPU second, mean decisions per episode) of ``PingPongReplan-v0`` on
+    ``paper`` serves with seeded random actions (a fresh command at every camera frame)."""
+    env = _make("PingPongReplan-v0", "paper")()
+    rng = np.random.default_rng(seed)
+    decisions = 0
+    c0, t0 = time.process_time(), time.perf_counter()
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        done = False
+        while not done:
+            done = env.step(rng.uniform(-1.0, 1.0, 6).astype(np.float32))[2]
+            decisions += 1
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
+    env.close()
+    return episodes / dt, episodes / dc, decisions / episodes
+
+
 def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: float = 0.0) -> dict[str, float]:
     """2-worker over 1-worker SubprocVecEnv throughput, measured in tightly paired chunks.
 
@@ -269,6 +289,9 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
         out["scripted_act_ms"] = act_ms
+        r_eps, r_eps_cpu, r_dec = replan_episodes(5 if quick else 30)
+        out["replan_episodes_per_s"], out["replan_episodes_per_cpu_s"] = r_eps, r_eps_cpu
+        out["replan_decisions_per_episode"] = r_dec
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
