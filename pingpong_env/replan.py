@@ -6,7 +6,8 @@ outcome; :mod:`pingpong_env.task`), but the agent decides many times: at the dec
 at or beyond the decision plane) and then at every ``every``-th camera frame's arrival, each time from what the
 frames that arrived by then tell. The first command is planned from rest at the ready pose; each later one is
 re-planned from the arm's state on its current plan at that moment (position, velocity and acceleration
-continuous, the joint limits checked by the same planner, :func:`pingpong_env.robot.stroke.plan_stroke`). The
+continuous, the joint limits checked by the same planner, :func:`pingpong_env.robot.stroke.plan_stroke`); a
+command equal to the current plan's keeps it, and so does one the arm could only meet late from where it is. The
 stroke is committed ``commit`` seconds before the planned contact (or the ball's crossing of the hit plane, if
 sooner): from there the last plan is executed by :meth:`pingpong_env.task.HittingTask.execute`, the one-step
 environment's physics (its stroke window starts after the last re-plan). The predictor is fed each frame once,
@@ -32,8 +33,10 @@ reward, undiscounted.
 
 ## Episode end
 ``terminated=True`` at the commit, with the one-step ``info`` (outcome, hit, landing error, the last plan's
-clip reasons) plus ``decisions`` (how many commands the episode took) and ``replan_reasons`` (every plan's clip
-reasons). Stepping after the end raises RuntimeError.
+clip reasons) plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the
+plan: a command equal to the one the current plan was made for, to 1e-6, keeps that plan as it is) and
+``replan_reasons`` (every plan's clip reasons) and ``replans_refused``: a re-plan that could only arrive late (the
+planner's ``late``) while the current plan is on time is refused, and the arm keeps its current plan. Stepping after the end raises RuntimeError.
 
 ## Arguments
 Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`).
@@ -87,6 +90,8 @@ class PingPongReplanEnv(PingPongEnv):
         self._t = 0.0
         self._plan: StrokePlan | None = None
         self._plans: list[StrokePlan] = []
+        self._decisions = 0
+        self._refused = 0
 
     # -- gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -96,6 +101,8 @@ class PingPongReplanEnv(PingPongEnv):
         self._t = ep.t_d
         self._plan = None
         self._plans = []
+        self._decisions = 0
+        self._refused = 0
         if self.predictor is not None:  # fed from scratch by the one-step reset; from here on frame by frame
             self._fed = ep.n_seen
         self._obs = self._observe()
@@ -116,12 +123,20 @@ class PingPongReplanEnv(PingPongEnv):
         kin = self.task.kin
         if self._plan is None:
             plan = plan_stroke(kin, cmd, self._t, kin.home, cfg.stroke, BALL_RADIUS)
+        elif _same_command(cmd, self._plan.command):
+            plan = self._plan  # the command the plan was made for: nothing to re-plan (a clipped plan stays as is)
         else:
             q, qd, qdd = self._plan.state(self._t)
             plan = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
                                q_seed=self._plan.q_c)
+            if "late" in plan.reasons and "late" not in self._plan.reasons:
+                # from where the arm is now it cannot make the new contact in time: keep the plan it can make
+                self._refused += 1
+                plan = self._plan
+        if plan is not self._plan or not self._plans:
+            self._plans.append(plan)
         self._plan = plan
-        self._plans.append(plan)
+        self._decisions += 1
         t_next = self._next_decision(ep)
         t_x = ep.truth.hit_t if ep.truth.hit_t is not None else plan.t_c
         if t_next is not None and t_next <= min(plan.t_c, t_x) - rp.commit:
@@ -141,7 +156,9 @@ class PingPongReplanEnv(PingPongEnv):
         info = self._outcome_info(ep, res, terms, a_clipped)
         info["decision_time"] = self._t  # the last decision's; the first was at info["first_decision_time"]
         info["first_decision_time"] = ep.t_d
-        info["decisions"] = len(self._plans)
+        info["decisions"] = self._decisions
+        info["plans"] = len(self._plans)
+        info["replans_refused"] = self._refused
         info["replan_reasons"] = sorted({r for p in self._plans for r in p.reasons})
         if self.render_mode is not None:
             self._render_episode(since=ep.t_d)
@@ -187,3 +204,9 @@ class PingPongReplanEnv(PingPongEnv):
             if t >= plan.t0:
                 return plan.at(t)[0]
         return self.task.arm.kin.home
+
+
+def _same_command(a: PaddleCommand, b: PaddleCommand, tol: float = 1e-6) -> bool:
+    """True if two paddle commands agree to ``tol`` (s, m, unit normal, m/s)."""
+    return (abs(a.t - b.t) <= tol and bool(np.all(np.abs(a.pos - b.pos) <= tol))
+            and bool(np.all(np.abs(a.normal - b.normal) <= tol)) and abs(a.speed - b.speed) <= tol)

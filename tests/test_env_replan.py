@@ -90,6 +90,22 @@ def test_the_reference_is_continuous_through_every_replan_and_within_limits():
                 continue
             _, qd = p.at(np.linspace(p.t0, p.t_f, 200))
             assert np.all(np.abs(qd) <= vmax * 1.002), p.reasons
+        for old, new in zip(plans, plans[1:]):  # a re-plan that could only arrive late was refused
+            assert "late" not in new.reasons or "late" in old.reasons
+    env.close()
+
+
+def test_a_replan_that_would_arrive_late_is_refused():
+    """Random commands late in the swing ask for contacts the moving arm cannot make in time: those re-plans are
+    refused (counted in info), the arm keeps its plan, and the decisions outnumber the plans."""
+    env = gym.make("PingPongReplan-v0", serve="paper")
+    rng = np.random.default_rng(5)
+    refused = 0
+    for seed in range(3):
+        _, info, n = _play(env, lambda o: rng.uniform(-1, 1, 6).astype(np.float32), seed)
+        assert info["decisions"] == n and info["plans"] + info["replans_refused"] <= n
+        refused += info["replans_refused"]
+    assert refused > 0
     env.close()
 
 
