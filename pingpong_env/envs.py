@@ -163,13 +163,7 @@ class PingPongEnv(gym.Env):
         return self._obs.copy(), info
 
     def step(self, action):
-        if self._closed:
-            raise RuntimeError("step() on a closed environment: close() released its simulator; make a new "
-                               "environment")
-        if self._done or self._episode is None:
-            raise RuntimeError("step() called on a finished episode: the episode ended, call reset() first")
-        a, a_clipped = check_action(action)
-        ep = self._episode
+        a, a_clipped, ep = self._check_step(action)
         est = None if self.obs_mode == "raw" else self._estimate
         t_c, pos, normal, speed = action_to_command(a, est, ep.t_d, self.config.hit_plane_x, self.scale)
         res = self.task.run_stroke(ep, PaddleCommand(t_c, pos, normal, speed))
@@ -180,6 +174,17 @@ class PingPongEnv(gym.Env):
         if self.render_mode is not None:
             self._render_episode(since=ep.t_d)
         return self._obs.copy(), reward, True, False, info
+
+    def _check_step(self, action: Any) -> tuple[np.ndarray, bool, Episode]:
+        """(clipped action, whether it was clipped, the episode) for a step; RuntimeError after close or the
+        episode's end, ValueError for a bad action (:func:`~pingpong_env.observations.check_action`)."""
+        if self._closed:
+            raise RuntimeError("step() on a closed environment: close() released its simulator; make a new "
+                               "environment")
+        if self._done or self._episode is None:
+            raise RuntimeError("step() called on a finished episode: the episode ended, call reset() first")
+        a, a_clipped = check_action(action)
+        return a, a_clipped, self._episode
 
     def _outcome_info(self, ep: Episode, res: StrokeResult, terms: dict[str, float], a_clipped: bool) -> dict[str, Any]:
         """The ``info`` of the step that ends an episode (see the module docstring)."""

@@ -51,8 +51,16 @@ import numpy as np
 from gymnasium import spaces
 
 from pingpong_env.envs import PingPongEnv, prediction_estimate
-from pingpong_env.observations import (OBS_BOUND, PLAN_SCALE, HitEstimate, action_to_command, check_action,
-                                       estimate_obs, observation_space, plan_obs, raw_obs)
+from pingpong_env.observations import (
+    OBS_BOUND,
+    PLAN_SCALE,
+    HitEstimate,
+    action_to_command,
+    estimate_obs,
+    observation_space,
+    plan_obs,
+    raw_obs,
+)
 from pingpong_env.robot.stroke import PaddleCommand, StrokePlan, plan_stroke
 from pingpong_env.task import Episode
 from pingpong_env.world.checks import check_int, check_real
@@ -109,13 +117,7 @@ class PingPongReplanEnv(PingPongEnv):
         return self._obs.copy(), info
 
     def step(self, action):
-        if self._closed:
-            raise RuntimeError("step() on a closed environment: close() released its simulator; make a new "
-                               "environment")
-        if self._done or self._episode is None:
-            raise RuntimeError("step() called on a finished episode: the episode ended, call reset() first")
-        a, a_clipped = check_action(action)
-        ep = self._episode
+        a, a_clipped, ep = self._check_step(action)
         cfg, rp = self.config, self.replan
         est = None if self.obs_mode == "raw" else self._estimate
         t_c, pos, normal, speed = action_to_command(a, est, self._t, cfg.hit_plane_x, self.scale)
