@@ -20,6 +20,37 @@ def test_render_writes_gif(tmp_path, capsys):
     assert data["episodes"][0]["outcome"] in ("return", "net", "out", "miss", "double_bounce")
 
 
+def test_render_a_replanning_episode_draws_the_arm_along_its_replans(tmp_path, capsys):
+    """``pingpong render --env PingPongReplan-v0``: the episode is played decision by decision to its end, and
+    the arm drawn at each frame time is the plan in force then (the ready pose before the first decision)."""
+    import gymnasium as gym
+    import numpy as np
+
+    from pingpong_env.scripted import ScriptedController
+
+    out = tmp_path / "replan.gif"
+    assert main(["render", "--env", "PingPongReplan-v0", "--serve", "mixed", "--episodes", "1", "--width", "64",
+                 "--height", "48", "--out", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert data["frames"] > 10 and out.is_file()
+    env = gym.make("PingPongReplan-v0", serve="mixed")
+    ctl = ScriptedController(env)
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        obs, _, done, _, info = env.step(ctl.act(obs))
+    assert data["episodes"][0]["outcome"] == info["outcome"]
+    u = env.unwrapped
+    plans = u._plans
+    assert len(plans) >= 2
+    np.testing.assert_array_equal(u._arm_q(plans[0].t0 - 0.01), u.task.arm.kin.home)
+    t = 0.5 * (plans[0].t0 + plans[1].t0)
+    np.testing.assert_array_equal(u._arm_q(t), plans[0].at(t)[0])
+    t = plans[-1].t0 + 0.01
+    np.testing.assert_array_equal(u._arm_q(t), plans[-1].at(t)[0])
+    env.close()
+
+
 @pytest.mark.parametrize("args,msg", [(["--episodes", "0"], "episodes"), (["--out", "x.avi"], ".gif"),
                                       (["--env", "Nope-v0"], "unknown env"), (["--policy", "/no/such.zip"], "not found")])
 def test_render_bad_arguments(args, msg, capsys):

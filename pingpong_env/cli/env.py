@@ -14,7 +14,9 @@ from typing import Callable
 
 import numpy as np
 
-from pingpong_env.registration import ENV_IDS
+from pingpong_env.registration import ENV_IDS, REPLAN_ENV_IDS
+
+RENDER_IDS = (*ENV_IDS, *REPLAN_ENV_IDS)  # one-step and re-planning ids (the arm drawn along every re-plan)
 
 
 def _load_sb3(path: Path):
@@ -36,8 +38,8 @@ def _render(args: argparse.Namespace):
     from pingpong_env.render import write_video
     from pingpong_env.scripted import ScriptedController
 
-    if args.env not in ENV_IDS:
-        raise ValueError(f"unknown env {args.env!r}; accepted: {', '.join(ENV_IDS)}")
+    if args.env not in RENDER_IDS:
+        raise ValueError(f"unknown env {args.env!r}; accepted: {', '.join(RENDER_IDS)}")
     if not (1 <= args.episodes <= 100):
         raise ValueError(f"--episodes must be in [1, 100], got {args.episodes}")
     if not (1 <= args.fps <= 120):
@@ -66,7 +68,9 @@ def _render(args: argparse.Namespace):
         outcomes = []
         for i in range(args.episodes):
             obs, _ = env.reset(seed=args.seed + i)
-            _, reward, _, _, info = env.step(act(obs))
+            done = False
+            while not done:  # one step, or one per decision of a re-planning env
+                obs, reward, done, _, info = env.step(act(obs))
             frames.extend(env.unwrapped.frames)
             outcomes.append({"outcome": info["outcome"], "reward": float(reward)})
     finally:
@@ -79,7 +83,7 @@ def _render(args: argparse.Namespace):
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("render", _render, "render hitting episodes to a GIF/MP4 with the scripted or a trained policy")
-    p.add_argument("--env", default="PingPong-v0", help=f"environment id ({', '.join(ENV_IDS)})")
+    p.add_argument("--env", default="PingPong-v0", help=f"environment id ({', '.join(RENDER_IDS)})")
     p.add_argument("--serve", default="paper", help="serve preset (paper, paper_spin, topspin, backspin, sidespin, mixed, rally)")
     p.add_argument("--policy", default="scripted", help="'scripted' or the path of a stable-baselines3 model zip")
     p.add_argument("--episodes", type=int, default=3, help="number of episodes, 1-100")
