@@ -82,13 +82,8 @@ class PhysicsPredictor(_FrameInput):
 
     def __init__(self, hit_plane_x: float = DEFAULT_HIT_PLANE_X, filter_config: SpinFilterConfig | None = None,
                  min_frames: int = 5) -> None:
-        hit_plane_x = float(hit_plane_x)
-        if not (math.isfinite(hit_plane_x) and 0.0 < hit_plane_x <= 4.0):
-            raise ValueError(f"hit_plane_x must be in (0, 4] m (robot's end line at x=+1.37), got {hit_plane_x}")
-        if int(min_frames) < 3:
-            raise ValueError(f"min_frames must be >= 3, got {min_frames}")
-        self.hit_plane_x = hit_plane_x
-        self.min_frames = int(min_frames)
+        self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
+        self.min_frames = self._checked_min_frames(min_frames)
         self.filter = PhysicsFilter(filter_config)
         self.reset()
 

@@ -59,7 +59,23 @@ def _check_frame(t: float, xyz, last_t: float | None) -> tuple[float, tuple[floa
 
 
 class _FrameInput:
-    """The frame bookkeeping every predictor shares: validation, strictly increasing time, dropped frames."""
+    """The frame bookkeeping every predictor shares: validation, strictly increasing time, dropped frames; and
+    the checks of the hit plane and the frames a prediction needs."""
+
+    @staticmethod
+    def _checked_hit_plane(hit_plane_x: float) -> float:
+        """hit_plane_x as a float; ValueError unless it is in (0, 4] m."""
+        x = float(hit_plane_x)
+        if not (math.isfinite(x) and 0.0 < x <= 4.0):
+            raise ValueError(f"hit_plane_x must be in (0, 4] m (robot's end line at x=+1.37), got {x}")
+        return x
+
+    @staticmethod
+    def _checked_min_frames(min_frames: int) -> int:
+        """min_frames as an int; ValueError unless it is >= 3."""
+        if int(min_frames) < 3:
+            raise ValueError(f"min_frames must be >= 3, got {min_frames}")
+        return int(min_frames)
 
     def _reset_frames(self) -> None:
         self._last_t: float | None = None
@@ -72,6 +88,36 @@ class _FrameInput:
         if z is None:
             self.n_dropped += 1
         return t, z
+
+
+class _ModelInput(_FrameInput):
+    """What the predictors on a learned model share (the paper's and the spin-aware one): the model, the checks of
+    its arguments, its parameter bounds and stacked maps, and the filter's outlier count."""
+
+    def _init_model(self, model: PredictorModel, adaptive: bool, hit_plane_x: float, min_frames: int) -> None:
+        if adaptive and not model.adaptive:
+            raise ValueError("adaptive prediction needs a model with trained maps; this model has none "
+                             "(train one with `pingpong fit-predictor`, or use method='fixed')")
+        self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
+        self.min_frames = self._checked_min_frames(min_frames)
+        self.model = model
+        self.adaptive = bool(adaptive)
+        self.virtual_plane_x = float(model.virtual_plane_x)
+        if model.param_lo is not None:
+            self._lo, self._hi = model.param_lo.tolist(), model.param_hi.tolist()
+        else:
+            self._lo, self._hi = None, None
+        self._stack = stack_maps(model.maps) if model.maps is not None else None
+
+    @property
+    def n_outliers(self) -> int:
+        return self.filter.n_outliers
+
+    def _clip(self, v: list[float]) -> list[float]:
+        """Parameters clipped to the model's bounds (unchanged without bounds)."""
+        if self._lo is None:
+            return v
+        return [min(max(x, lo), hi) for x, lo, hi in zip(v, self._lo, self._hi)]
 
 
 def _prop(pos, vel, fp: tuple[float, float, float], t: float):
@@ -171,32 +217,15 @@ class AdaptConfig:
             raise ValueError(f"AdaptConfig.tol must be > 0, got {self.tol!r}")
 
 
-class ModelPredictor(_FrameInput):
+class ModelPredictor(_ModelInput):
     """The paper's predictor (adaptive) or its fixed-parameter variant, one ball at a time."""
 
     def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
                  filter_config: FilterConfig | None = None, adapt_config: AdaptConfig | None = None,
                  min_frames: int = 5) -> None:
-        if adaptive and not model.adaptive:
-            raise ValueError("adaptive prediction needs a model with trained maps; this model has none "
-                             "(train one with `pingpong fit-predictor`, or use method='fixed')")
-        hit_plane_x = float(hit_plane_x)
-        if not (math.isfinite(hit_plane_x) and 0.0 < hit_plane_x <= 4.0):
-            raise ValueError(f"hit_plane_x must be in (0, 4] m (robot's end line at x=+1.37), got {hit_plane_x}")
-        if int(min_frames) < 3:
-            raise ValueError(f"min_frames must be >= 3, got {min_frames}")
-        self.model = model
-        self.adaptive = bool(adaptive)
-        self.hit_plane_x = hit_plane_x
-        self.virtual_plane_x = float(model.virtual_plane_x)
-        self.min_frames = int(min_frames)
+        self._init_model(model, adaptive, hit_plane_x, min_frames)
         self.adapt_config = adapt_config or AdaptConfig()
         self.filter = BallFilter(model.fixed, filter_config)
-        if model.param_lo is not None:
-            self._lo, self._hi = model.param_lo.tolist(), model.param_hi.tolist()
-        else:
-            self._lo, self._hi = None, None
-        self._stack = stack_maps(model.maps) if model.maps is not None else None
         self.reset()
 
     def reset(self) -> None:
@@ -208,10 +237,6 @@ class ModelPredictor(_FrameInput):
         self._reset_frames()
         self.n_adapt_iters = 0
 
-    @property
-    def n_outliers(self) -> int:
-        return self.filter.n_outliers
-
     def update(self, t: float, xyz) -> None:
         """Feed one frame (t [s] strictly increasing, xyz [m]; NaN/inf -> dropped frame)."""
         t, z = self._accept(t, xyz)
@@ -220,11 +245,6 @@ class ModelPredictor(_FrameInput):
         accepted = self.filter.update(t, z)
         if accepted and self.adaptive and self.filter.n_frames >= self.min_frames:
             self._adapt()
-
-    def _clip(self, v: list[float]) -> list[float]:
-        if self._lo is None:
-            return v
-        return [min(max(x, lo), hi) for x, lo, hi in zip(v, self._lo, self._hi)]
 
     def _adapt(self) -> None:
         """Section 5.2: trace the estimate to the virtual plane, query the maps (section 4 steps 1-5), iterate."""
@@ -321,11 +341,8 @@ class PolyPredictor(_FrameInput):
 
     def __init__(self, model: PredictorModel, hit_plane_x: float = DEFAULT_HIT_PLANE_X, config: PolyConfig | None = None,
                  min_frames: int = 5) -> None:
-        hit_plane_x = float(hit_plane_x)
-        if not (math.isfinite(hit_plane_x) and 0.0 < hit_plane_x <= 4.0):
-            raise ValueError(f"hit_plane_x must be in (0, 4] m (robot's end line at x=+1.37), got {hit_plane_x}")
         self.config = config or PolyConfig()
-        self.hit_plane_x = hit_plane_x
+        self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
         self.min_frames = max(int(min_frames), 4)
         k = [float(v) for v in model.poly]
         self.K_m, self.g = k[0], k[1]

@@ -25,7 +25,7 @@ from typing import Sequence
 import numpy as np
 
 from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, collision_time_scalar
-from .spin import K_MAGNUS, collision_time_spin, propagate_spin, table_rebound
+from .spin import K_MAGNUS, collision_time_spin, table_rebound
 
 N_STATE = 10
 

@@ -23,40 +23,26 @@ import numpy as np
 
 from .flight import BALL_RADIUS, BOUNCE_EDGE_MARGIN, FLOOR_Z, ModelParams, collision_time_scalar, over_table
 from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
-from .model import PredictorModel, stack_maps
+from .model import PredictorModel
 from .kalman import BallFilter, FilterConfig
-from .predictors import _FrameInput, _cross_x, _prop, stacked_map_step
+from .predictors import _ModelInput, _cross_x, _prop, stacked_map_step
 from .spin import collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
 from .spinfilter import SpinFilter, SpinFilterConfig
 
 
-class SpinPredictor(_FrameInput):
+class SpinPredictor(_ModelInput):
     """``update(t, xyz)`` / ``predict()`` / ``reset()`` (see the module docstring). ``adaptive``: query the maps
     (False: the model's fixed parameters, with the filter's spin and drag adaptation still on)."""
 
     def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
                  filter_config: SpinFilterConfig | None = None, min_frames: int = 5) -> None:
-        hit_plane_x = float(hit_plane_x)
-        if not (math.isfinite(hit_plane_x) and 0.0 < hit_plane_x <= 4.0):
-            raise ValueError(f"hit_plane_x must be in (0, 4] m (robot's end line at x=+1.37), got {hit_plane_x}")
-        if int(min_frames) < 3:
-            raise ValueError(f"min_frames must be >= 3, got {min_frames}")
-        if adaptive and not model.adaptive:
-            raise ValueError("adaptive prediction needs a model with trained maps; this model has none")
-        self.model = model
-        self.adaptive = bool(adaptive)
-        self.hit_plane_x = hit_plane_x
-        self.virtual_plane_x = float(model.virtual_plane_x)
-        self.min_frames = int(min_frames)
+        self._init_model(model, adaptive, hit_plane_x, min_frames)
         cfg = filter_config or SpinFilterConfig(**model.spin_filter_settings())
         self.filter = SpinFilter(cfg)
         # and the paper's per-axis filter, spin- and offset-free: a ball without spin is tracked best by the model
         # without spin (a spin left free only adds its estimation noise); the frames weigh the models
         self.ball = BallFilter(model.fixed, FilterConfig(meas_sigma=cfg.meas_sigma, accel_psd=cfg.accel_psd,
                                                          gate_chi2=cfg.gate_chi2, max_outliers=cfg.max_outliers))
-        self._lo = None if model.param_lo is None else model.param_lo.tolist()
-        self._hi = None if model.param_hi is None else model.param_hi.tolist()
-        self._stack = stack_maps(model.maps) if model.maps is not None else None
         self.reset()
 
     def reset(self) -> None:
@@ -99,10 +85,6 @@ class SpinPredictor(_FrameInput):
         self.filter.set_params((pl[0], pl[1], pl[2]), (pl[3], pl[4], pl[5]), pl[7])
         self.ball.set_param_list(pl)
 
-    @property
-    def n_outliers(self) -> int:
-        return self.filter.n_outliers
-
     def update(self, t: float, xyz) -> None:
         """Feed one frame (t [s] strictly increasing, xyz [m]; NaN/inf -> dropped frame)."""
         t, z = self._accept(t, xyz)
@@ -113,11 +95,6 @@ class SpinPredictor(_FrameInput):
         self._weights = None
         if ok and self.adaptive and self.filter.n_frames >= self.min_frames and not self.filter.bounced:
             self._adapt()
-
-    def _clip(self, v: list[float]) -> list[float]:
-        if self._lo is None:
-            return v
-        return [min(max(x, lo), hi) for x, lo, hi in zip(v, self._lo, self._hi)]
 
     def _adapt(self) -> None:
         """One Jacobi step of section 4's steps 1-5 from the estimate traced to the virtual plane."""
