@@ -134,6 +134,10 @@ class ScriptedController:
                 return False
         return True
 
+    def _parabola(self, d: np.ndarray, T: float) -> np.ndarray:
+        """Initial velocity [m/s] of the drag-free parabola that covers the displacement d [m] in T [s]."""
+        return np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
+
     def _shoot(self, pos: np.ndarray, v_out: np.ndarray, goal: np.ndarray, T: float, drag: bool,
                spin: np.ndarray | None) -> np.ndarray:
         """v_out corrected by three fixed-point steps so that the flight (:meth:`_fly`) is at ``goal`` after T."""
@@ -150,7 +154,7 @@ class ScriptedController:
         drag = c.drag != "never"  # the flight the clearance is checked on
         v_out = None
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
-            v_out = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
+            v_out = self._parabola(d, T)
             if c.drag == "always" or (c.drag == "lob" and T > c.flight_time + 1e-9):
                 v_out = self._shoot(pos, v_out, goal, T, drag, None)
             if self._clears(self._fly(pos, v_out, T, drag)):
@@ -218,7 +222,7 @@ class ScriptedController:
         x = None
         first = None  # the shortest clearing stroke, the fallback when none is within the arm's limits
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
-            v_aim = np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
+            v_aim = self._parabola(d, T)
             x = self._mirror(v_in, v_aim) if x is None else x
             w_out = self._rebound(v_in, w_in, x)[1]
             for _ in range(2):

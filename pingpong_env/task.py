@@ -62,7 +62,8 @@ DEFAULT_DECISION_X = -0.3  # before the net (the predictor's virtual plane is th
 TARGET_MARGIN = 0.15  # [m] the default target region keeps this far from the opponent's lines and the net
 DEFAULT_TARGET_REGION = (-ROBOT_END_X + TARGET_MARGIN, -TARGET_MARGIN, -HALF_WIDTH + TARGET_MARGIN,
                          HALF_WIDTH - TARGET_MARGIN)
-TARGET_RULE = f"(x, y) [m] on the opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})"
+HALF_RULE = f"the opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})"
+TARGET_RULE = f"(x, y) [m] on {HALF_RULE}"
 
 
 def check_target(target: Any, name: str = "target") -> tuple[float, float]:
@@ -80,8 +81,7 @@ def check_target(target: Any, name: str = "target") -> tuple[float, float]:
 def check_target_region(region: Any) -> tuple[float, float, float, float]:
     """(x_min, x_max, y_min, y_max) as floats; ValueError unless it is 4 finite numbers with x_min <= x_max,
     y_min <= y_max, all on the opponent's half."""
-    rule = (f"4 finite numbers (x_min, x_max, y_min, y_max) [m] with x_min <= x_max, y_min <= y_max, on the "
-            f"opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})")
+    rule = f"4 finite numbers (x_min, x_max, y_min, y_max) [m] with x_min <= x_max, y_min <= y_max, on {HALF_RULE}"
     try:
         x0, x1, y0, y1 = check_reals(region, "TaskConfig.target_region", 4)
     except (ValueError, TypeError):
