@@ -36,6 +36,14 @@ MODE_ENV_IDS: dict[str, str] = {
     "oracle": "PingPongOracle-v0",
     "raw": "PingPongRaw-v0",
 }
+#: The re-planning envs (pingpong_env.replan), one per mode: ``pingpong ablate --replan``.
+REPLAN_MODE_ENV_IDS: dict[str, str] = {
+    "adaptive": "PingPongReplan-v0",
+    "fixed": "PingPongReplanFixed-v0",
+    "poly": "PingPongReplanPoly-v0",
+    "oracle": "PingPongReplanOracle-v0",
+    "raw": "PingPongReplanRaw-v0",
+}
 #: Per-episode info keys that hold the predictor's hit-point error [m], first found is used.
 HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_error_m", "pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
                                    "pred_hit_pos_error_m")
@@ -43,7 +51,8 @@ HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_error_m", "pred_hit_error_m", "hi
 
 @dataclass
 class AblationConfig:
-    """What an ablation trains and measures. ``episodes`` is the training budget per run."""
+    """What an ablation trains and measures. ``episodes`` is the training budget per run; ``replan``: in the
+    re-planning envs (:data:`REPLAN_MODE_ENV_IDS`) instead of the one-step ones (``env_ids`` follows it)."""
 
     modes: tuple[str, ...] = tuple(MODE_ENV_IDS)
     seeds: tuple[int, ...] = (0, 1, 2)
@@ -59,6 +68,11 @@ class AblationConfig:
     hyperparams_file: str | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
     env_ids: dict[str, str] = field(default_factory=lambda: dict(MODE_ENV_IDS))
+    replan: bool = False
+
+    def __post_init__(self) -> None:
+        if self.replan and self.env_ids == MODE_ENV_IDS:
+            self.env_ids = dict(REPLAN_MODE_ENV_IDS)
 
     def validate(self) -> None:
         from agents.config import algo_class
@@ -84,7 +98,8 @@ class AblationConfig:
         """The results folder: ``results/ablation_<algo>_<episodes>ep_<n>seeds_<serve>`` unless ``out`` is set."""
         if self.out:
             return Path(self.out)
-        return Path("results") / f"ablation_{self.algo}_{self.episodes}ep_{len(self.seeds)}seeds_{self.serve or 'default'}"
+        name = f"ablation_{self.algo}_{self.episodes}ep_{len(self.seeds)}seeds_{self.serve or 'default'}"
+        return Path("results") / (name + ("_replan" if self.replan else ""))
 
 
 def _job(job: dict[str, Any]) -> dict[str, Any]:
@@ -148,7 +163,7 @@ def run_ablation(cfg: AblationConfig, progress: bool = True) -> dict[str, Any]:
     if manifest_path.is_file():
         old = json.loads(manifest_path.read_text()).get("config", {})
         mine = json.loads(json.dumps(asdict(cfg)))
-        diff = [k for k in ("algo", "episodes", "serve", "eval_episodes", "eval_seed", "overrides")
+        diff = [k for k in ("algo", "episodes", "serve", "eval_episodes", "eval_seed", "overrides", "env_ids")
                 if old.get(k) != mine.get(k)]
         if diff:
             raise ValueError(f"{root} holds an ablation with different {', '.join(diff)}; choose another --out")

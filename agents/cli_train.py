@@ -98,7 +98,7 @@ def _ablate(args: argparse.Namespace):
     cfg = AblationConfig(modes=modes, seeds=seeds, algo=args.algo, episodes=args.episodes, serve=args.serve,
                          eval_episodes=args.eval_episodes, eval_seed=args.seed, jobs=args.jobs, out=args.out,
                          curve_points=args.curve_points, curve_eval_episodes=args.curve_eval_episodes,
-                         hyperparams_file=args.config, overrides=parse_overrides(args.hp))
+                         hyperparams_file=args.config, overrides=parse_overrides(args.hp), replan=args.replan)
     rep = run_ablation(cfg, progress=not args.json)
     text = Path(rep["table"]).read_text() + f"\nfolder: {rep['folder']}\nplots: {', '.join(rep['plots'])}"
     return CommandResult(data=rep, text=text)
@@ -157,3 +157,5 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--out", default=None, help="results folder (default results/ablation_ALGO_Nep_Kseeds_SERVE)")
     p.add_argument("--config", default=None, help="hyperparameter YAML (default agents/configs/ALGO.yaml)")
     p.add_argument("--hp", action="append", metavar="KEY=VALUE", help="override one hyperparameter (repeatable)")
+    p.add_argument("--replan", action="store_true", help="train in the re-planning envs (PingPongReplan*-v0, one "
+                   "decision per camera frame; folder suffix _replan) instead of the one-step ones")

@@ -39,7 +39,8 @@ plan: a command equal to the one the current plan was made for, to 1e-6, keeps t
 planner's ``late``) while the current plan is on time is refused, and the arm keeps its current plan. Stepping after the end raises RuntimeError.
 
 ## Arguments
-Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`).
+Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`, or a mapping of its
+fields, as a YAML file's ``env_kwargs`` gives it: ``{replan: {every: 2}}``).
 """
 
 from __future__ import annotations
@@ -85,11 +86,16 @@ class ReplanConfig:
 class PingPongReplanEnv(PingPongEnv):
     """Multi-decision hitting environment (see the module docstring)."""
 
-    def __init__(self, replan: ReplanConfig | None = None, **kw: Any) -> None:
+    def __init__(self, replan: ReplanConfig | dict[str, Any] | None = None, **kw: Any) -> None:
         super().__init__(**kw)
+        if isinstance(replan, dict):  # from a YAML file's env_kwargs: {replan: {every: 2}}
+            unknown = sorted(set(replan) - {"every", "commit"})
+            if unknown:
+                raise ValueError(f"replan: unknown key(s) {', '.join(map(repr, unknown))}; accepted 'every', 'commit'")
+            replan = ReplanConfig(**replan)
         self.replan = replan or ReplanConfig()
         if not isinstance(self.replan, ReplanConfig):
-            raise ValueError(f"replan must be a ReplanConfig, got {self.replan!r}")
+            raise ValueError(f"replan must be a ReplanConfig or a mapping with 'every' / 'commit', got {self.replan!r}")
         if self.replan.commit < self.config.window_pre:
             raise ValueError(f"ReplanConfig.commit ({self.replan.commit} s) must be at least TaskConfig.window_pre "
                              f"({self.config.window_pre} s): the stroke window must start after the last re-plan")

@@ -64,3 +64,9 @@ def test_bad_ablation_config_names_the_field():
         AblationConfig(seeds=(1, 1)).validate()
     with pytest.raises(ValueError, match=r"jobs must be in 1..64"):
         AblationConfig(jobs=0).validate()
+
+
+def test_replan_ablation_trains_the_replanning_ids():
+    cfg = AblationConfig(modes=("adaptive", "raw"), replan=True, serve="mixed")
+    assert cfg.env_ids["adaptive"] == "PingPongReplan-v0" and cfg.env_ids["raw"] == "PingPongReplanRaw-v0"
+    assert cfg.folder().name == "ablation_sac_2000ep_3seeds_mixed_replan"

@@ -262,3 +262,23 @@ def test_a_vec_env_left_mid_step_by_ctrl_c_still_closes():
     closer.join(30.0)
     assert done.is_set(), "close_vec_env blocked on a vec env left mid-step"
     assert inner.closed and not any(p.is_alive() for p in inner.processes)
+
+
+def test_the_shipped_yaml_trains_and_evaluates_a_replanning_id(tmp_path):
+    """PingPongReplan-v0 from agents/configs/sac.yaml: its env_kwargs reach the env (every 3rd frame), episodes
+    are multi-step (the budget counts episodes, not decisions), and the run evaluates on its own env settings."""
+    from agents.config import load_hyperparams
+    from agents.evaluation import evaluate
+
+    hp = load_hyperparams("sac", "PingPongReplan-v0")
+    assert hp["gamma"] > 0.9 and hp["env_kwargs"] == {"replan": {"every": 3}}
+    hp.update(learning_starts=10, policy_kwargs={"net_arch": [16, 16]})
+    res = train(TrainConfig(env_id="PingPongReplan-v0", algo="sac", seed=0, episodes=3, out=str(tmp_path / "run"),
+                            hyperparams=hp, eval_episodes=0, progress=False))
+    assert res.episodes == 3 and res.num_timesteps > 3 * 5  # ~16 decisions an episode at 40 Hz
+    summary, result = evaluate(tmp_path / "run", episodes=2, which="final")
+    assert summary["env_id"] == "PingPongReplan-v0" and summary["episodes"] == 2
+    env = gym.make("PingPongReplan-v0", replan={"every": 3})
+    assert env.unwrapped.replan.every == 3
+    with pytest.raises(ValueError, match="unknown key.*'evry'"):
+        gym.make("PingPongReplan-v0", replan={"evry": 3})

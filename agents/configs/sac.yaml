@@ -25,6 +25,33 @@ PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 
+# The re-planning envs (pingpong_env.replan): many decisions per episode, the reward at the last (the commit), so
+# the critic needs a horizon: gamma 0.99 over the ~16 decisions of a 40 Hz episode (every 3rd camera frame; every
+# frame gives ~48 and triples the cost of an episode) weighs the first decision's outcome at ~0.85. One gradient
+# step per decision (there are ~16 per episode) and a buffer of ~20k episodes.
+PingPongReplan-v0: &replan
+  n_timesteps: 50000
+  env_kwargs:
+    replan: {every: 3}
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto_0.05
+  policy_kwargs:
+    net_arch: [256, 256]
+  env_wrapper:
+    - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
+PingPongReplanFixed-v0: *replan
+PingPongReplanPoly-v0: *replan
+PingPongReplanOracle-v0: *replan
+PingPongReplanRaw-v0: *replan
+
 # Generic control benchmark: used by the harness's own tests (rl-zoo's tuned values, shorter budget).
 Pendulum-v1:
   n_timesteps: 20000
