@@ -135,12 +135,15 @@ class PingPongReplanEnv(PingPongEnv):
             plan = self._plan  # the command the plan was made for: nothing to re-plan (a clipped plan stays as is)
         else:
             q, qd, qdd = self._plan.state(self._t)
-            plan = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
-                               q_seed=self._plan.q_c)
-            if "late" in plan.reasons and "late" not in self._plan.reasons:
+            on_time = "late" not in self._plan.reasons
+            new = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
+                              q_seed=self._plan.q_c, stretch=not on_time)
+            if new is None:
                 # from where the arm is now it cannot make the new contact in time: keep the plan it can make
                 self._refused += 1
                 plan = self._plan
+            else:
+                plan = new
         if plan is not self._plan or not self._plans:
             self._plans.append(plan)
         self._plan = plan

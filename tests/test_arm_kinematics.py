@@ -75,6 +75,10 @@ def test_ik_reports_unreachable_target():
     kin = Kinematics(ArmConfig())
     r = kin.ik(np.array([0.5, 0.0, 0.2]), np.array([-1.0, 0.0, 0.0]))  # 2 m in front of the base
     assert not r.ok and r.pos_error > 0.5
+    # the descent stalls there: it stops early, and 40 more iterations would not have come nearer
+    assert r.iterations < 40
+    more = kin.ik(np.array([0.5, 0.0, 0.2]), np.array([-1.0, 0.0, 0.0]), q_seed=r.q)
+    assert more.pos_error > r.pos_error - 0.01
 
 
 def test_config_rejects_base_in_front_of_end_line():

@@ -54,6 +54,24 @@ def test_unreachable_and_too_soon_commands_are_reported(arm):
     assert "time" in soon.reasons and soon.t_c >= 0.1
 
 
+def test_without_stretch_a_late_swing_is_none_and_every_other_plan_the_same(arm):
+    """stretch=False (the re-planner's refusal of late plans) skips only the stretch: None exactly where the
+    default planner reports 'late', the same plan elsewhere."""
+    kin, rng = arm.kin, np.random.default_rng(4)
+    late = 0
+    for _ in range(40):
+        cmd = PaddleCommand(rng.uniform(0.05, 0.5), np.array([1.6, rng.uniform(-0.8, 0.8), rng.uniform(-0.1, 0.5)]),
+                            N, rng.uniform(0.0, 8.0))
+        full, quick = plan_stroke(kin, cmd, 0.0), plan_stroke(kin, cmd, 0.0, stretch=False)
+        if "late" in full.reasons:
+            late += 1
+            assert quick is None
+        else:
+            assert quick is not None and quick.reasons == full.reasons and quick.t_c == full.t_c
+            np.testing.assert_array_equal(quick.qd_c, full.qd_c)
+    assert 0 < late < 40
+
+
 def test_motors_track_the_plan_at_1khz(arm):
     kin = arm.kin
     plan = plan_stroke(kin, PaddleCommand(0.35, np.array([1.6, -0.3, 0.25]), N, 3.0), 0.0)

@@ -314,7 +314,9 @@ class Kinematics:
 
         Damped least squares with joint-limit clamping; the free rotation about the normal and the redundancy
         are resolved towards the seed (default: the ready pose) while far from the target, so the answer is
-        deterministic. Converges to ``tol`` (m and rad) in a few iterations inside the workspace.
+        deterministic. Converges to ``tol`` (m and rad) in a few iterations inside the workspace; stops early when
+        the error falls by less than 5 % in 8 iterations (the pose is out of reach: the answer is the nearest the
+        descent found).
         """
         pos = np.asarray(pos, dtype=float)
         n_t = np.asarray(normal, dtype=float)
@@ -325,6 +327,7 @@ class Kinematics:
         ep, en = np.inf, np.inf
         eye6 = np.eye(6)
         W = self.vel_limit**2 / np.max(self.vel_limit**2)
+        hist: list[float] = []
         tx, ty, tz = (float(v) for v in n_t)
         for it in range(1, max_iter + 1):
             J, p, R = self._jac_fk(q)
@@ -344,6 +347,9 @@ class Kinematics:
             f = en / s if s > 1e-12 else 0.0
             e = np.array([*e_p, e_w[0] * f, e_w[1] * f, e_w[2] * f])
             err = ep + 0.2 * en
+            hist.append(err)
+            if len(hist) > 8 and err > 0.95 * hist[-9]:
+                break  # stalled (an unreachable pose): less than 5 % better in 8 iterations
             lam2 = min(1e-2, (0.5 * err) ** 2) + 1e-8
             # weighted DLS: joints share the motion in proportion to their speed (W = diag(qd_max^2))
             AW = A * W

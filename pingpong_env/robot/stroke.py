@@ -21,6 +21,7 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal, overload
 
 import numpy as np
 
@@ -216,6 +217,7 @@ class _Segments:
         return float(np.clip(min(ub.min(), uf.min()) * (1.0 - 1e-9), 0.0, 1.0))  # a hair inside the limit
 
 
+@overload
 def plan_stroke(
     kin: Kinematics,
     cmd: PaddleCommand,
@@ -227,12 +229,45 @@ def plan_stroke(
     qdd_start: np.ndarray | None = None,
     min_time: float | None = None,
     q_seed: np.ndarray | None = None,
-) -> StrokePlan:
+    stretch: Literal[True] = ...,
+) -> StrokePlan: ...
+
+
+@overload
+def plan_stroke(
+    kin: Kinematics,
+    cmd: PaddleCommand,
+    t_start: float,
+    q_start: np.ndarray | None = None,
+    config: StrokeConfig | None = None,
+    ball_radius: float = BALL_RADIUS,
+    qd_start: np.ndarray | None = None,
+    qdd_start: np.ndarray | None = None,
+    min_time: float | None = None,
+    q_seed: np.ndarray | None = None,
+    stretch: bool = ...,
+) -> StrokePlan | None: ...
+
+
+def plan_stroke(
+    kin: Kinematics,
+    cmd: PaddleCommand,
+    t_start: float,
+    q_start: np.ndarray | None = None,
+    config: StrokeConfig | None = None,
+    ball_radius: float = BALL_RADIUS,
+    qd_start: np.ndarray | None = None,
+    qdd_start: np.ndarray | None = None,
+    min_time: float | None = None,
+    q_seed: np.ndarray | None = None,
+    stretch: bool = True,
+) -> StrokePlan | None:
     """Plan the swing for ``cmd`` starting at ``q_start`` (default: ready pose) at time ``t_start`` [s], at rest or,
     re-planned, with joint velocity ``qd_start`` and acceleration ``qdd_start``; the contact comes no sooner than
     ``min_time`` [s] after the start (default ``config.min_swing``, the reaction time of a swing from rest). The
     contact pose's inverse kinematics starts from ``q_seed`` (default the start pose; a re-plan passes its last
-    contact pose, which is near the new one)."""
+    contact pose, which is near the new one). ``stretch=False``: None instead of a plan when the swing would have
+    to be stretched (the paddle late, reason ``late``); a re-planner that refuses late plans skips the stretch."""
     cfg = config or StrokeConfig()
     q0 = kin.home.copy() if q_start is None else np.asarray(q_start, dtype=float)
     qd0 = np.zeros_like(q0) if qd_start is None else np.asarray(qd_start, dtype=float)
@@ -272,6 +307,8 @@ def plan_stroke(
         k = seg.max_fraction(vmax)
         reasons.append("speed")
         qd_c, q_f, ratio, over = segments(k, seg)
+    if ratio > 1.0 and not stretch:
+        return None
     if ratio > 1.0:
         # even the move alone is too fast: stretch the swing by the least factor 1.1^j (j = 1..30) that is
         # feasible, the paddle arrives late; feasibility grows with the swing's duration, so j is found by
