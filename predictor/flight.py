@@ -229,6 +229,17 @@ def collision_time(s_z0, v_z0, p, q, r: float = BALL_RADIUS, iters: int = 30, to
     return np.where(bad, np.nan, t)
 
 
+#: A filtered state this far [m] under the contact height, moving down, is taken to be at the contact now: the
+#: frames' noise pulled the estimate under the table top (eq (24) itself has no root there).
+UNDER_CONTACT_TOL = 0.02
+
+
+def contact_now(z: float, v_z: float, r: float = BALL_RADIUS) -> bool:
+    """True if the ball centre at height z [m] moving at v_z [m/s] is just under the contact height r (within
+    :data:`UNDER_CONTACT_TOL`) and descending: its bounce is now, not never."""
+    return r - UNDER_CONTACT_TOL < z < r and v_z < 0.0
+
+
 def collision_time_scalar(s_z0: float, v_z0: float, p: float, q: float, r: float = BALL_RADIUS) -> float:
     """Scalar fast path of :func:`collision_time` (plain floats, same algorithm); NaN if no contact ahead."""
     if q >= 0.0:

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, ModelParams, collision_time_scalar
+from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, ModelParams, collision_time_scalar, contact_now
 
 
 @dataclass
@@ -224,6 +224,8 @@ class BallFilter:
         if self.x[2] - BALL_RADIUS > max(-self.x[5], 0.0) * dt + 0.5 * (abs(qz) + 5.0) * dt * dt + 0.01:
             return x, P, False, None, None
         tc = collision_time_scalar(self.x[2], self.x[5], pz, qz, BALL_RADIUS)
+        if not tc == tc and contact_now(self.x[2], self.x[5]):
+            tc = 0.0
         if not (tc == tc) or self.t + tc > t:
             return x, P, False, None, None
         # contact before this frame: propagate to the contact, rebound (20), fly on with the after-bounce model

@@ -26,6 +26,7 @@ from .flight import (
     FLOOR_Z,
     ModelParams,
     collision_time_scalar,
+    contact_now,
     over_table,
 )
 from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
@@ -177,6 +178,8 @@ def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hi
     bounce = None
     if not bounced:
         tc = collision_time_scalar(pos[2], vel[2], b[1], b[2], BALL_RADIUS)
+        if not tc == tc and contact_now(pos[2], vel[2]):
+            tc = 0.0
         if not tc == tc:
             return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height")
         pc, vin = _prop(pos, vel, b, tc)

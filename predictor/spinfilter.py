@@ -24,7 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, collision_time_scalar
+from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, collision_time_scalar, contact_now
 from .spin import K_MAGNUS, collision_time_spin, table_rebound
 
 N_STATE = 10
@@ -269,6 +269,8 @@ class SpinFilter:
             if self.x[6:9].any():
                 tc = collision_time_spin(self.x[0:3], self.x[3:6], lin, self.x[6:9], BALL_RADIUS, t_max=dt + 0.02,
                                          guess=tc)
+            if not tc == tc and contact_now(self.x[2], self.x[5]):
+                tc = 0.0
             if tc == tc and tc <= dt:
                 xc, Pc = self._propagate(self.x, self.P, tc, False, c.accel_psd)
                 if abs(xc[0]) <= TABLE_HALF_LENGTH and abs(xc[1]) <= TABLE_HALF_WIDTH:

@@ -21,7 +21,8 @@ import math
 
 import numpy as np
 
-from .flight import BALL_RADIUS, BOUNCE_EDGE_MARGIN, FLOOR_Z, ModelParams, collision_time_scalar, over_table
+from .flight import (BALL_RADIUS, BOUNCE_EDGE_MARGIN, FLOOR_Z, ModelParams, collision_time_scalar, contact_now,
+                     over_table)
 from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
 from .model import PredictorModel
 from .kalman import BallFilter, FilterConfig
@@ -202,6 +203,8 @@ class SpinPredictor(_ModelInput):
             guess = self._guess_tc - (t0 - self._guess_from) if self._guess_tc == self._guess_tc else \
                 collision_time_scalar(pos[2], vel[2], before[1], before[2], BALL_RADIUS)
             tc = collision_time_spin(pos, vel, before, m, BALL_RADIUS, guess=guess)
+            if not tc == tc and contact_now(pos[2], vel[2]):
+                tc = 0.0
             if not tc == tc:
                 self._guess_tc = math.nan
                 return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height",

@@ -279,3 +279,34 @@ def test_the_bayes_factors_are_savage_dickey_of_the_posterior():
         cond = f.x - f.P[:, sl] @ np.linalg.solve(S, mu)
         cond[sl] = 0.0
         assert np.allclose(f.zero_state(block), cond, atol=1e-12)
+
+
+def test_the_bounce_is_seen_when_the_frames_pull_the_estimate_under_the_table_top():
+    """The frame before the bounce measured 8 mm low puts the filtered ball under the contact height on its way
+    down, where eq (24) has no root: the bounce must still be recognised (by the adaptive and by the paper's
+    fixed predictor), and every later frame (until the ball
+    is near the hit plane) must give a hit prediction near the true crossing (the reference integration)."""
+    rng = np.random.default_rng(11)
+    k = 0
+    while k < 6:
+        spin = rng.uniform(-1, 1, 3) * np.array([150.0, 150.0, 250.0])
+        pos0, vel0 = np.array([-1.6, rng.uniform(-0.2, 0.2), 0.3]), np.array([5.5, rng.uniform(-0.3, 0.3), 0.6])
+        t, pos, _, bounce = simulate(pos0, vel0, spin)
+        if bounce is None or pos[:, 0].max() < 1.6 or pos[np.searchsorted(pos[:, 0], 1.5), 2] < 0.05:
+            continue  # a ball that falls short of the hit plane or reaches it under the table top: draw again
+        k += 1
+        tf, pf = camera(t, pos, sigma=0.001, rng=np.random.default_rng(k))
+        i_b = int(np.searchsorted(tf, bounce[0]))
+        pf[i_b - 1, 2] = pos[np.searchsorted(t, tf[i_b - 1]), 2] - 0.008
+        x_hit = np.interp(1.5, pos[pos[:, 0] < 1.7, 0], np.arange((pos[:, 0] < 1.7).sum()))
+        y_true = np.interp(x_hit, np.arange(len(pos)), pos[:, 1])
+        for method in ("adaptive", "fixed"):
+            p = make_predictor(method)
+            missing = []
+            for j, (tj, pj) in enumerate(zip(tf, pf)):
+                p.update(float(tj), pj)
+                if j >= i_b + 2 and pj[0] < 1.3:
+                    pr = p.predict()
+                    if pr.hit is None or abs(pr.hit.pos[1] - y_true) > 0.1:
+                        missing.append((j, pr.reason))
+            assert p.filter.bounced and not missing, (method, k, missing[:3])
