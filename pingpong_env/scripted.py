@@ -89,6 +89,21 @@ class ScriptedController:
         self._rk4_drag = make_rk4(aero.k_d, 0.0, aero.g_eff, 0.0, 0.0)
         self._rk4_free = make_rk4(0.0, 0.0, aero.g_eff, 0.0, 0.0)
         self._rk4_spin = make_rk4(aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay, 0.0)
+        # without an estimate: the nominal stroke in a one-step env (its only chance); in a re-planning env, which
+        # decides again when the estimate comes, hold the arm near its ready pose instead of swinging at a guess
+        self._no_estimate = self._hold_action() if hasattr(base, "replan") else np.zeros(6, dtype=np.float32)
+
+    def _hold_action(self) -> np.ndarray:
+        """The command nearest the ready pose: its face and height at the hit plane, the latest contact time the
+        nominal channels reach, paddle speed 0 (the arm creeps the few cm to the hit plane and waits there)."""
+        p, R = self.kin.fk(self.kin.home)
+        n = R[:, 2]
+        contact = p + (BALL_RADIUS + self.stroke_config.blade_half_thickness) * n
+        pitch, yaw = normal_angles(n)
+        sc = self.scale
+        a = [1.0, (contact[1] - sc.y_nominal) / sc.dy_raw, (contact[2] - sc.z_nominal) / sc.dz_raw,
+             pitch / sc.max_angle, yaw / sc.max_angle, -1.0]
+        return np.clip(np.array(a), -1.0, 1.0).astype(np.float32)
 
     def _estimate_from_raw(self):
         if self._pred is None:
@@ -274,7 +289,7 @@ class ScriptedController:
         if self.obs_mode == "raw":
             est = self._estimate_from_raw()
             if est is None:
-                return a
+                return self._no_estimate.copy()
             pos, v_in, dt_hit, w_in = est
             sc = self.scale
             t_nom = sc.t_nominal
@@ -284,7 +299,7 @@ class ScriptedController:
         else:
             phys = obs * PRED_SCALE + PRED_OFFSET
             if phys[9] < 0.5:
-                return a
+                return self._no_estimate.copy()
             pos = np.array([self.hit_plane_x, phys[3], phys[4]])
             v_in = phys[5:8]
             w_in = phys[SPIN_SLICE]
