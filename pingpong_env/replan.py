@@ -136,8 +136,14 @@ class PingPongReplanEnv(PingPongEnv):
         else:
             q, qd, qdd = self._plan.state(self._t)
             on_time = "late" not in self._plan.reasons
-            new = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
-                              q_seed=self._plan.q_c, stretch=not on_time)
+            # the contact pose's IK from the arm's pose now, else from the last contact pose: the two can land on
+            # different postures, and the one nearer the arm's path is the one it can still reach in time
+            new = None
+            for seed in (q, self._plan.q_c):
+                new = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
+                                  q_seed=seed, stretch=not on_time)
+                if new is not None:
+                    break
             if new is None:
                 # from where the arm is now it cannot make the new contact in time: keep the plan it can make
                 self._refused += 1
@@ -208,6 +214,11 @@ class PingPongReplanEnv(PingPongEnv):
     def decision_time(self) -> float:
         """The current decision's time [s]."""
         return self._t
+
+    def arm_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The arm's reference (q [rad, m], qd, qdd) at the current decision time on its current plan, the state a
+        re-plan starts from (the robot's own proprioception); None before the first plan (at rest, ready pose)."""
+        return None if self._plan is None else self._plan.state(self._t)
 
     def _arm_q(self, t: float) -> np.ndarray:
         """The arm at time t [s]: each plan from its start to the next one's, the ready pose before the first."""

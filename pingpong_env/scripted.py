@@ -217,10 +217,15 @@ class ScriptedController:
 
     def _swing_slowed(self, pos: np.ndarray, dt_hit: float, x: np.ndarray) -> bool:
         """True if the stroke planner would slow the paddle by more than 5 cm/s below the asked speed x[2] [m/s]
-        for a contact at ``pos`` dt_hit [s] after a start from the ready pose."""
-        plan = plan_stroke(self.kin, PaddleCommand(dt_hit, pos, face_normal(float(x[0]), float(x[1])),
-                                                   max(float(x[2]), 0.0)), 0.0, self.kin.home, self.stroke_config,
-                           BALL_RADIUS)
+        for a contact at ``pos`` dt_hit [s] after a start from the ready pose (in a re-planning env, once the arm
+        moves: from its state now, as the env re-plans)."""
+        cmd = PaddleCommand(dt_hit, pos, face_normal(float(x[0]), float(x[1])), max(float(x[2]), 0.0))
+        arm = self.env.arm_state() if hasattr(self.env, "arm_state") else None
+        if arm is None:
+            plan = plan_stroke(self.kin, cmd, 0.0, self.kin.home, self.stroke_config, BALL_RADIUS)
+        else:
+            plan = plan_stroke(self.kin, cmd, 0.0, arm[0], self.stroke_config, BALL_RADIUS, arm[1], arm[2],
+                               min_time=self.env.replan.commit)
         return "speed" in plan.reasons and plan.speed < float(x[2]) - 0.05
 
     def stroke(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, target: tuple[float, float],

@@ -185,3 +185,28 @@ def test_strokes_within_the_arms_limits_land_nearer_their_targets():
         stats[within] = (clipped, float(np.mean(errs)))
     env.close()
     assert stats[True][0] < stats[False][0] and stats[True][1] < 0.7 * stats[False][1], stats
+
+
+def test_without_an_estimate_the_replanning_controller_holds_the_arm_and_the_one_step_one_guesses():
+    """A first decision without a hit estimate (mixed serves the predictor cannot place yet): in the re-planning env
+    the command keeps the paddle near its ready pose at speed 0 (a later decision acts on the estimate); in the
+    one-step env it is the nominal stroke (zero action)."""
+    from pingpong_env.observations import PRED_OFFSET, PRED_SCALE
+
+    env = gym.make("PingPongReplan-v0", serve="mixed")
+    c = ScriptedController(env)
+    one = ScriptedController(gym.make("PingPong-v0", serve="mixed"))
+    for seed in range(200):
+        obs, _ = env.reset(seed=seed)
+        if obs[9] * PRED_SCALE[9] + PRED_OFFSET[9] < 0.5:
+            break
+    else:
+        pytest.fail("no mixed serve without an estimate at the first decision in 200 seeds")
+    env.step(c.act(obs))
+    u = env.unwrapped
+    p_ready, _ = u.task.kin.fk(u.task.kin.home)
+    plan = u._plan
+    assert plan.speed == 0.0 and np.linalg.norm(plan.contact_pos - p_ready) < 0.2
+    assert np.max(np.abs(u.arm_state()[1])) < 1.0  # creeping, not swinging
+    np.testing.assert_array_equal(one.act(obs[:18]), np.zeros(6))
+    env.close()
