@@ -36,13 +36,17 @@ any other option key. ``info["target"]`` holds the episode's target.
 ## Episode end
 Always after the one step (``terminated=True``) with ``info["outcome"]`` in
 return / net / out / miss / double_bounce, ``info["hit"]`` and ``info["landing_error_m"]`` (NaN without a
-landing after a hit). Stepping again before ``reset`` raises RuntimeError; so do ``reset`` and ``step`` after
+landing after a hit); ``info["prediction_error_m"]`` and ``info["prediction_bounce_error_m"]``: the distance [m]
+of the observation's hit-plane point and bounce point from the true ones at the decision (NaN where it has none:
+raw frames, or no bounce ahead). Stepping again before ``reset`` raises RuntimeError; so do ``reset`` and ``step`` after
 ``close``.
 
 ## Arguments
 ``obs_mode`` ('adaptive'), ``serve`` (preset, 'paper'), ``render_mode`` (None, 'rgb_array', 'human'),
 ``raw_frames`` (K = 8, an integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged),
-``config`` (a :class:`~pingpong_env.task.TaskConfig`; ``serve`` overrides its preset), ``action_scale``,
+``config`` (a :class:`~pingpong_env.task.TaskConfig`, or a mapping of settings applied to the default one by
+:func:`~pingpong_env.task.task_config_with`, as a YAML file's ``env_kwargs`` gives it: ``{camera.noise_std:
+0.005}`` or ``{camera: {noise_std: 0.005}}``; ``serve`` overrides its preset), ``action_scale``,
 ``render_size`` ((640, 480) px) and ``render_markers`` (True: the ball's trail, the predicted bounce and hit
 points and the landing target drawn over each frame; :mod:`pingpong_env.render`). ``render_mode="human"``
 without a display raises :class:`~pingpong_env.world.client.DisplayUnavailableError` at once.
@@ -76,7 +80,8 @@ from pingpong_env.observations import (
 from pingpong_env.render import Camera as RenderCamera
 from pingpong_env.render import Markers, RenderConfig, draw_markers, gui_markers
 from pingpong_env.robot.stroke import PaddleCommand
-from pingpong_env.task import Episode, HittingTask, StrokeResult, TaskConfig, check_target, landing_term
+from pingpong_env.task import (Episode, HittingTask, StrokeResult, TaskConfig, check_target, landing_term,
+                               task_config_with)
 from pingpong_env.world.checks import check_int
 from pingpong_env.world.client import require_display
 from pingpong_env.world.flight import OFF_TABLE, Serve
@@ -95,7 +100,7 @@ class PingPongEnv(gym.Env):
         render_mode: str | None = None,
         raw_frames: int = 8,
         predictor_model: Any = None,
-        config: TaskConfig | None = None,
+        config: TaskConfig | dict[str, Any] | None = None,
         action_scale: ActionScale | None = None,
         render_size: tuple[int, int] = (640, 480),
         render_markers: bool = True,
@@ -107,7 +112,7 @@ class PingPongEnv(gym.Env):
         if render_mode == "human":
             require_display("render_mode='human'")  # before anything is built: without a display PyBullet hangs
         check_int(raw_frames, "raw_frames", 1, 64)  # a bool, a float or a string is refused too
-        cfg = config or TaskConfig()
+        cfg = task_config_with(config) if isinstance(config, dict) else (config or TaskConfig())
         if serve is not None:
             cfg = dataclasses.replace(cfg, serve=serve)
         self.obs_mode = obs_mode
@@ -208,6 +213,7 @@ class PingPongEnv(gym.Env):
             "tracking_error_m": _f(res.tracking_error_m),
             "physics_steps": res.physics_steps,
             "prediction_error_m": _hit_error(self._estimate, tr),
+            "prediction_bounce_error_m": _bounce_error(self._estimate, tr),
         }
         return info
 
@@ -380,6 +386,12 @@ def _f(x: float) -> float:
     """Plain float, or :class:`NaN` for a missing value."""
     x = float(x)
     return NaN() if math.isnan(x) else x
+
+
+def _bounce_error(est: HitEstimate | None, truth: HitEstimate) -> float:
+    if est is None or est.bounce_pos is None or truth.bounce_pos is None:
+        return NaN()
+    return float(np.linalg.norm(np.asarray(est.bounce_pos) - truth.bounce_pos))
 
 
 def _hit_error(est: HitEstimate | None, truth: HitEstimate) -> float:

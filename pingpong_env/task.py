@@ -512,3 +512,83 @@ class HittingTask:
         if not r.hit:
             terms["miss_distance"] = -c.w_miss * min(r.closest_m / c.miss_scale, 1.0)
         return float(sum(terms.values())), terms
+
+
+# ------------------------------------------------------------------------------- settings by dotted path
+
+#: The sensing settings an accuracy sweep varies (each a dotted path into :class:`TaskConfig`).
+ACCURACY_KEYS: tuple[str, ...] = ("camera.noise_std", "camera.rate_hz", "camera.latency", "camera.dropout",
+                                  "camera.outlier_prob", "decision_x")
+
+
+def _is_config(value: Any) -> bool:
+    import dataclasses
+
+    return dataclasses.is_dataclass(value) and not isinstance(value, type)
+
+
+def task_config_keys(base: TaskConfig | None = None) -> list[str]:
+    """Every settable leaf of :class:`TaskConfig` as a dotted path (``camera.noise_std``, ``decision_x``, ...)."""
+    import dataclasses
+
+    def walk(obj: Any, prefix: str) -> list[str]:
+        out: list[str] = []
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            out.extend(walk(value, f"{prefix}{f.name}.") if _is_config(value) else [prefix + f.name])
+        return out
+
+    return walk(base or TaskConfig(), "")
+
+
+def task_config_with(settings: dict[str, Any], base: TaskConfig | None = None) -> TaskConfig:
+    """``base`` (default ``TaskConfig()``) with ``settings`` applied: a mapping of dotted paths
+    (``{"camera.noise_std": 0.002, "decision_x": -0.2}``), or of nested mappings (``{"camera": {"noise_std":
+    0.002}}``, as a YAML file's ``env_kwargs: {config: ...}`` gives it). Every changed config is rebuilt with
+    ``dataclasses.replace``, so its own ``__post_init__`` checks the value. ValueError naming the path and the
+    accepted names for an unknown key (or a key that names a group such as ``camera``), and the dataclass's own
+    message (field and range) for a value of the wrong type or out of range."""
+    import dataclasses
+
+    if not isinstance(settings, dict):
+        raise ValueError(f"task settings must be a mapping of dotted TaskConfig paths to values, got {settings!r}")
+    flat: dict[str, Any] = {}
+
+    def flatten(d: dict[str, Any], prefix: str) -> None:
+        for k, v in d.items():
+            if not isinstance(k, str) or not k:
+                raise ValueError(f"task setting keys must be non-empty strings, got {k!r}")
+            if isinstance(v, dict):
+                flatten(v, f"{prefix}{k}.")
+            else:
+                flat[prefix + k] = v
+
+    flatten(settings, "")
+
+    def apply(obj: Any, path: list[str], value: Any, done: str) -> Any:
+        names = [f.name for f in dataclasses.fields(obj)]
+        cls = type(obj).__name__
+        head = path[0]
+        if head not in names:
+            where = f"{done}{head}"
+            raise ValueError(f"unknown TaskConfig setting {where!r}: {cls} has {', '.join(names)}")
+        cur = getattr(obj, head)
+        if len(path) == 1:
+            if _is_config(cur):
+                raise ValueError(f"TaskConfig setting {done + head!r} is a group ({type(cur).__name__}); name one "
+                                 f"of its fields: {', '.join(done + head + '.' + f.name for f in dataclasses.fields(cur))}")
+            if isinstance(value, list):  # YAML gives lists; the configs keep tuples
+                value = tuple(value)
+            return dataclasses.replace(obj, **{head: value})
+        if not _is_config(cur):
+            raise ValueError(f"unknown TaskConfig setting {'.'.join([done + head, *path[1:]])!r}: "
+                             f"{done + head} is a value, not a group")
+        return dataclasses.replace(obj, **{head: apply(cur, path[1:], value, f"{done}{head}.")})
+
+    cfg = base or TaskConfig()
+    for key, value in flat.items():
+        try:
+            cfg = apply(cfg, key.split("."), value, "")
+        except TypeError as exc:  # a comparison inside a check on a value of the wrong type
+            raise ValueError(f"TaskConfig setting {key!r}: bad value {value!r} ({exc})") from None
+    return cfg

@@ -170,3 +170,48 @@ def test_defaults_build():
     assert isinstance(cfg.reward, RewardConfig) and isinstance(cfg.camera, CameraConfig)
     assert cfg.target is None and cfg.reach_hit_plane  # None: a target drawn per episode from the region
     np.testing.assert_allclose(cfg.target_region, (-1.22, -0.15, -0.6125, 0.6125), atol=1e-12)
+
+
+# --- settings by dotted path (the accuracy axes of an ablation sweep)
+
+def test_task_config_with_sets_nested_fields_and_checks_them():
+    from pingpong_env.task import ACCURACY_KEYS, task_config_keys, task_config_with
+
+    cfg = task_config_with({"camera.noise_std": 0.002, "decision_x": -0.2, "camera": {"rate_hz": 60}})
+    assert cfg.camera.noise_std == (0.002, 0.002, 0.002) and cfg.camera.rate_hz == 60 and cfg.decision_x == -0.2
+    assert cfg.camera.dropout == CameraConfig().dropout and cfg.arm == TaskConfig().arm  # the rest untouched
+    assert set(ACCURACY_KEYS) <= set(task_config_keys())
+    with pytest.raises(ValueError, match=r"unknown TaskConfig setting 'camera.nois'.*noise_std, dropout"):
+        task_config_with({"camera.nois": 0.1})
+    with pytest.raises(ValueError, match=r"unknown TaskConfig setting 'foo'.*decision_x"):
+        task_config_with({"foo": 1})
+    with pytest.raises(ValueError, match=r"'camera' is a group.*camera\.noise_std"):
+        task_config_with({"camera": 0.1})
+    with pytest.raises(ValueError, match=r"CameraConfig\.dropout must be in \[0, 1\)"):
+        task_config_with({"camera.dropout": 1.0})
+    with pytest.raises(ValueError, match=r"CameraConfig\.rate_hz must be in \[1, 10000\] Hz"):
+        task_config_with({"camera.rate_hz": "fast"})
+
+
+def test_env_takes_config_as_a_mapping_and_reports_both_prediction_errors():
+    import gymnasium as gym
+
+    import pingpong_env  # noqa: F401 - registers the ids
+
+    env = gym.make("PingPong-v0", config={"camera.noise_std": 0.02, "camera.latency": 0.01})
+    try:
+        assert env.unwrapped.config.camera.noise_std == (0.02,) * 3 and env.unwrapped.config.camera.latency == 0.01
+        env.reset(seed=3)
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        assert info["prediction_error_m"] > 0 and info["prediction_bounce_error_m"] > 0
+    finally:
+        env.close()
+    oracle = gym.make("PingPongOracle-v0")
+    try:
+        oracle.reset(seed=3)
+        _, _, _, _, info = oracle.step(np.zeros(oracle.action_space.shape, np.float32))
+        assert info["prediction_error_m"] == 0.0 and info["prediction_bounce_error_m"] == 0.0
+    finally:
+        oracle.close()
+    with pytest.raises(ValueError, match=r"CameraConfig\.outlier_prob must be in \[0, 1\)"):
+        gym.make("PingPong-v0", config={"camera.outlier_prob": 2})
