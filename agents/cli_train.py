@@ -78,30 +78,45 @@ def _evaluate(args: argparse.Namespace):
 
 
 def _ablate(args: argparse.Namespace):
-    from agents.ablation import MODE_ENV_IDS, AblationConfig, run_ablation
+    from agents.ablation import AblationConfig, load_sweep, parse_grid, run_ablation
     from agents.cli import CommandResult
     from agents.config import parse_overrides
 
-    modes = tuple(m.strip() for m in args.modes.split(",") if m.strip())
-    for m in modes:
-        if m not in MODE_ENV_IDS:
-            raise ValueError(f"--modes: unknown observation mode {m!r}; accepted {', '.join(MODE_ENV_IDS)}")
+    kw = load_sweep(args.sweep) if args.sweep else {}
+    if args.modes is not None:
+        kw["modes"] = tuple(m.strip() for m in args.modes.split(",") if m.strip())
     if args.seed_list:
         try:
-            seeds = tuple(int(s) for s in args.seed_list.split(","))
+            kw["seeds"] = tuple(int(s) for s in args.seed_list.split(","))
         except ValueError:
             raise ValueError(f"--seed-list must be comma-separated integers, got {args.seed_list!r}") from None
-    else:
+    elif args.seeds is not None:
         if not 1 <= args.seeds <= 100:
             raise ValueError(f"--seeds must be in 1..100, got {args.seeds}")
-        seeds = tuple(range(args.seeds))
-    cfg = AblationConfig(modes=modes, seeds=seeds, algo=args.algo, episodes=args.episodes, serve=args.serve,
-                         eval_episodes=args.eval_episodes, eval_seed=args.seed, jobs=args.jobs, out=args.out,
-                         curve_points=args.curve_points, curve_eval_episodes=args.curve_eval_episodes,
-                         hyperparams_file=args.config, overrides=parse_overrides(args.hp), replan=args.replan)
-    rep = run_ablation(cfg, progress=not args.json)
+        kw["seeds"] = tuple(range(args.seeds))
+    kw["grid"] = {**kw.get("grid", {}), **parse_grid(args.grid)}  # --grid KEY=... replaces the file's KEY
+    if args.hp:
+        kw["overrides"] = {**kw.get("overrides", {}), **parse_overrides(args.hp)}
+    for name, dest in (("algo", "algo"), ("episodes", "episodes"), ("serve", "serve"), ("eval_episodes", "eval_episodes"),
+                       ("seed", "eval_seed"), ("curve_points", "curve_points"),
+                       ("curve_eval_episodes", "curve_eval_episodes"), ("jobs", "jobs"), ("out", "out"),
+                       ("config", "hyperparams_file"), ("address", "address")):
+        if getattr(args, name) is not None:
+            kw[dest] = getattr(args, name)
+    if args.replan:
+        kw["replan"] = True
+    modes = kw.get("modes", ())
+    ids = AblationConfig(replan=kw.get("replan", False)).env_ids
+    for m in modes:
+        if m not in ids:
+            raise ValueError(f"--modes: unknown observation mode {m!r}; accepted {', '.join(ids)}")
+    cfg = AblationConfig(**kw)
+    rep = run_ablation(cfg, progress=not args.json, retry_failed=args.retry_failed)
     text = Path(rep["table"]).read_text() + f"\nfolder: {rep['folder']}\nplots: {', '.join(rep['plots'])}"
-    return CommandResult(data=rep, text=text)
+    if rep["interrupted"]:
+        text += (f"\nINTERRUPTED: {rep['trials_not_run']} of {rep['trials']} trials not run; the same command "
+                 f"resumes the sweep (Tune experiment {rep['tune_experiment']})")
+    return CommandResult(data=rep, text=text, exit_code=130 if rep["interrupted"] else 0)
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
@@ -141,20 +156,38 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--video", default=None, metavar="FILE", help="write the first episodes as a video (.gif/.mp4)")
     p.add_argument("--which", default="best", choices=("best", "final"), help="model of a run folder (default best)")
 
-    p = add("ablate", _ablate, "train and evaluate every observation mode over several seeds; table and plots")
-    p.add_argument("--modes", default=",".join(("adaptive", "fixed", "poly", "oracle", "raw")),
-                   help="comma-separated observation modes (default all five)")
-    p.add_argument("--seeds", type=int, default=3, help="number of seeds 0..N-1 (default 3)")
+    p = add("ablate", _ablate, "sweep observation modes x env settings x seeds on Ray Tune: train and evaluate "
+            "each trial; table and plots")
+    p.epilog = ("A sweep file (--sweep FILE, YAML) holds the same settings: modes, seeds (a list or a count), grid "
+                "(KEY: [values]), algo, episodes, serve, eval_episodes, eval_seed, curve_points, curve_eval_episodes, "
+                "jobs, out, config, hp (mapping), replan, address; flags given on the command line win. "
+                "An interrupted sweep (Ctrl-C) resumes with the same command (Tune's restore).")
+    p.add_argument("--modes", default=None,
+                   help="comma-separated observation modes (default all five: adaptive,fixed,poly,oracle,raw)")
+    p.add_argument("--seeds", type=int, default=None, help="number of seeds 0..N-1 (default 3)")
     p.add_argument("--seed-list", default=None, help="explicit comma-separated training seeds")
-    p.add_argument("--algo", default="sac", choices=ALGOS)
-    p.add_argument("--episodes", type=int, default=2000, help="training episodes per run (default 2000)")
-    p.add_argument("--serve", default="paper", help="serve preset (default paper)")
-    p.add_argument("--eval-episodes", type=int, default=200, help="final evaluation episodes per run (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="first evaluation seed (default 0)")
-    p.add_argument("--curve-points", type=int, default=10, help="periodic evaluations per run (default 10)")
-    p.add_argument("--curve-eval-episodes", type=int, default=100, help="episodes per periodic evaluation")
-    p.add_argument("--jobs", type=int, default=2, help="parallel training processes (default 2)")
-    p.add_argument("--out", default=None, help="results folder (default results/ablation_ALGO_Nep_Kseeds_SERVE)")
+    p.add_argument("--grid", action="append", metavar="KEY=V1,V2,...",
+                   help="sweep an env setting (repeatable; every combination is a trial): a dotted path into the "
+                   "env's TaskConfig, e.g. camera.noise_std=0,0.002,0.005 [m], camera.rate_hz=60,120 [Hz], "
+                   "camera.latency=0,0.01 [s], camera.dropout=0,0.1, camera.outlier_prob=0,0.05, "
+                   "decision_x=-0.5,-0.3,0 [m] (the decision plane); values parsed as YAML, or one YAML list")
+    p.add_argument("--sweep", default=None, metavar="FILE", help="YAML sweep file (see below)")
+    p.add_argument("--algo", default=None, choices=ALGOS, help="algorithm (default sac)")
+    p.add_argument("--episodes", type=int, default=None, help="training episodes per trial (default 2000)")
+    p.add_argument("--serve", default=None, help="serve preset (default paper)")
+    p.add_argument("--eval-episodes", type=int, default=None, help="final evaluation episodes per trial (default 200)")
+    p.add_argument("--seed", type=int, default=None, help="first evaluation seed (default 0)")
+    p.add_argument("--curve-points", type=int, default=None, help="periodic evaluations per trial (default 10)")
+    p.add_argument("--curve-eval-episodes", type=int, default=None,
+                   help="episodes per periodic evaluation (default 100)")
+    p.add_argument("--jobs", type=int, default=None, help="CPUs of the local Ray started for the sweep, one trial "
+                   "each (default 2; with --address the cluster's CPUs decide)")
+    p.add_argument("--address", default=None, metavar="ADDR", help="run the trials on this existing Ray cluster "
+                   "(HOST:PORT of its head, ray://HOST:PORT or auto) instead of a local Ray; the results folder "
+                   "must be on a file system all its nodes share")
+    p.add_argument("--retry-failed", action="store_true", help="on a resume, run the trials that failed again")
+    p.add_argument("--out", default=None, help="results folder (default results/ablation_ALGO_Nep_Kseeds_SERVE, "
+                   "_sweep_KEYS with --grid)")
     p.add_argument("--config", default=None, help="hyperparameter YAML (default agents/configs/ALGO.yaml)")
     p.add_argument("--hp", action="append", metavar="KEY=VALUE", help="override one hyperparameter (repeatable)")
     p.add_argument("--replan", action="store_true", help="train in the re-planning envs (PingPongReplan*-v0, one "

@@ -1,0 +1,41 @@
+"""The sweep's progress lines as a Ray Tune callback (imported only where Ray runs: it imports ``ray.tune``).
+
+Tune pickles its RunConfig, callbacks included, into the experiment folder and restores them with the
+experiment; so the callback keeps no state of its own: :data:`PROGRESS` (set by :func:`start` in the driver
+for each invocation of the sweep) says whether and what to print.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from ray import tune
+
+#: This invocation's progress: ``on`` (print or not), ``total`` trials, ``done`` so far, ``t0`` [s, perf_counter].
+PROGRESS: dict[str, Any] = {"on": False, "total": 0, "done": 0, "t0": 0.0}
+
+
+def start(on: bool, total: int, done: int) -> None:
+    """Reset the progress of this invocation (``done``: trials already finished before it)."""
+    PROGRESS.update(on=on, total=total, done=done, t0=time.perf_counter())
+
+
+class TrialProgress(tune.Callback):
+    """One line per finished or failed trial: ``[k/n] <run name>: return rate X % (T s)``."""
+
+    def _line(self, trial: Any, what: str) -> None:
+        from agents.ablation import run_name
+
+        PROGRESS["done"] += 1
+        if PROGRESS["on"]:
+            c = trial.config
+            print(f"[{PROGRESS['done']}/{PROGRESS['total']}] {run_name(c['mode'], c['seed'], c.get('settings'))}: "
+                  f"{what} ({time.perf_counter() - PROGRESS['t0']:.0f} s)", flush=True)
+
+    def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+        rr = (trial.last_result or {}).get("return_rate")
+        self._line(trial, "return rate " + ("n/a" if rr is None or rr != rr else f"{100 * rr:.1f} %"))
+
+    def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+        self._line(trial, "FAILED (see the table)")
