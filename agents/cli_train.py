@@ -77,9 +77,10 @@ def _evaluate(args: argparse.Namespace):
     return CommandResult(data=summary, text=format_summary(summary))
 
 
-def _ablate(args: argparse.Namespace):
-    from agents.ablation import AblationConfig, load_sweep, parse_grid, run_ablation
-    from agents.cli import CommandResult
+def ablation_config(args: argparse.Namespace):
+    """The :class:`agents.ablation.AblationConfig` of ``pingpong ablate``'s arguments: the sweep file's settings
+    (``--sweep``), then the flags given (each wins over the file; ``--grid KEY=...`` replaces the file's KEY)."""
+    from agents.ablation import AblationConfig, load_sweep, parse_grid
     from agents.config import parse_overrides
 
     kw = load_sweep(args.sweep) if args.sweep else {}
@@ -110,8 +111,14 @@ def _ablate(args: argparse.Namespace):
     for m in modes:
         if m not in ids:
             raise ValueError(f"--modes: unknown observation mode {m!r}; accepted {', '.join(ids)}")
-    cfg = AblationConfig(**kw)
-    rep = run_ablation(cfg, progress=not args.json, retry_failed=args.retry_failed)
+    return AblationConfig(**kw)
+
+
+def _ablate(args: argparse.Namespace):
+    from agents.ablation import run_ablation
+    from agents.cli import CommandResult
+
+    rep = run_ablation(ablation_config(args), progress=not args.json, retry_failed=args.retry_failed)
     text = Path(rep["table"]).read_text() + f"\nfolder: {rep['folder']}\nplots: {', '.join(rep['plots'])}"
     if rep["interrupted"]:
         text += (f"\nINTERRUPTED: {rep['trials_not_run']} of {rep['trials']} trials not run; the same command "
