@@ -485,7 +485,8 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
         else:
             tuner = tune.Tuner(
                 trainable, param_space=_param_space(cfg, root),
-                tune_config=tune.TuneConfig(max_concurrent_trials=None if cfg.address else cfg.jobs),
+                # reuse_actors: a worker trains trial after trial, importing torch & co. once (~5 s a trial less)
+                tune_config=tune.TuneConfig(max_concurrent_trials=None if cfg.address else cfg.jobs, reuse_actors=True),
                 run_config=tune.RunConfig(storage_path=str(exp.parent), name=TUNE_NAME, verbose=0,
                                           callbacks=[tune_progress.TrialProgress()], log_to_file=True,
                                           failure_config=tune.FailureConfig(max_failures=0, fail_fast=False)))

@@ -149,18 +149,27 @@ def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_pa
     assert not _ray_processes(port)
 
 
+def _finished(state: Path) -> bool:
+    try:
+        return bool(json.loads(state.read_text()).get("finished"))
+    except (OSError, ValueError):  # not there yet, or being written
+        return False
+
+
 @pytest.mark.slow
 def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
     root = tmp_path / "abl"
+    # 600 evaluation episodes: the first trial evaluates for seconds after its training has finished
     cmd = [sys.executable, "-m", "agents.cli", "ablate", "--modes", "oracle", "--seed-list", "0,1", "--jobs", "1",
-           "--out", str(root), "--json", *TINY_FLAGS]
+           "--out", str(root), "--json", *TINY_FLAGS, "--eval-episodes", "600"]
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    state = root / "runs" / "oracle_s0" / "state.json"
     try:
         deadline = time.monotonic() + 300
-        while not (root / "runs" / "oracle_s0" / "eval.json").is_file():
+        while not _finished(state):  # the first trial's training is done
             assert first.poll() is None and time.monotonic() < deadline, first.communicate()
-            time.sleep(0.1)
-        first.send_signal(signal.SIGINT)  # Ctrl-C while the second trial starts
+            time.sleep(0.05)
+        first.send_signal(signal.SIGINT)  # Ctrl-C while the first trial evaluates: the second never starts
         out, err = first.communicate(timeout=120)
     finally:
         if first.poll() is None:
@@ -168,18 +177,19 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
             first.wait()
     assert first.returncode == 130, (out, err)
     rep = json.loads(out)
-    assert rep["interrupted"] and rep["trials_not_run"] == 1
+    assert rep["interrupted"] and rep["trials_not_run"] >= 1
     assert not _ray_processes(rep["ray_address"].rsplit(":", 1)[1])
-    assert [(r["seed"], r["status"]) for r in _rows(root)] == [("0", "ok"), ("1", "not run")]
-    assert not (root / "runs" / "oracle_s1" / "eval.json").is_file()
-    done_at = (root / "runs" / "oracle_s0" / "state.json").stat().st_mtime_ns
+    assert ("1", "not run") in [(r["seed"], r["status"]) for r in _rows(root)]
+    assert not (root / "runs" / "oracle_s1").exists()
+    trained_at = state.stat().st_mtime_ns
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert second.returncode == 0, (second.stdout, second.stderr)
     rep = json.loads(second.stdout)
     assert not rep["interrupted"] and rep["runs"] == 2
     assert not _ray_processes(rep["ray_address"].rsplit(":", 1)[1])
-    assert (root / "runs" / "oracle_s0" / "state.json").stat().st_mtime_ns == done_at  # not trained again
+    assert state.stat().st_mtime_ns == trained_at  # the restarted trial kept its finished training
     assert [(r["seed"], r["status"]) for r in _rows(root)] == [("0", "ok"), ("1", "ok")]
+    assert json.loads((root / "runs" / "oracle_s1" / "eval.json").read_text())["episodes"] == 600
 
 
 @pytest.mark.parametrize("argv, message", [
