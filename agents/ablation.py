@@ -10,9 +10,11 @@ leaf of the config too), checked by building the config before any trial starts 
 
 The trials run on Ray Tune (``tune.Tuner`` with one ``tune.grid_search`` per axis, one CPU per trial): on a
 local Ray started for the sweep with ``jobs`` CPUs, or on an existing cluster (``address``; the results folder
-must then be on a file system all its nodes share). An interrupted sweep (Ctrl-C) resumes with the same
-command: Tune restores its experiment (``tune.Tuner.restore``) from the results folder; a trial it restarts
-continues its run folder's newest checkpoint. A trial that crashes is recorded as failed with its error, and the
+must then be on a file system all its nodes share). Tune reuses a trial's worker for the next trial (torch and
+the envs are imported once per worker). An interrupted sweep (Ctrl-C: Tune saves its state and stops the running
+trials, giving them up to 10 s) resumes with the same command: Tune restores its experiment
+(``tune.Tuner.restore``) from the results folder; a trial it restarts continues its run folder's newest
+checkpoint (or, trained already, is only evaluated). A trial that crashes is recorded as failed with its error, and the
 sweep goes on. One folder (named after what produced it) holds::
 
     manifest.json          the AblationConfig, versions, command line, start/end time, Ray address
@@ -475,7 +477,8 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
         exp = (root / TUNE_DIR / TUNE_NAME).resolve()
         from agents import tune_progress
 
-        tune_progress.start(progress, len(trials), done)
+        tune_progress.start(progress, len(trials), done,
+                            lambda c: run_name(c["mode"], c["seed"], c.get("settings")))
         t0 = time.perf_counter()
         if tune.Tuner.can_restore(str(exp)):
             if progress:

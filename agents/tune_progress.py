@@ -8,30 +8,29 @@ for each invocation of the sweep) says whether and what to print.
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Callable
 
 from ray import tune
 
-#: This invocation's progress: ``on`` (print or not), ``total`` trials, ``done`` so far, ``t0`` [s, perf_counter].
-PROGRESS: dict[str, Any] = {"on": False, "total": 0, "done": 0, "t0": 0.0}
+#: This invocation's progress: ``on`` (print or not), ``total`` trials, ``done`` so far, ``t0`` [s, perf_counter],
+#: ``name``: a trial's name from its config.
+PROGRESS: dict[str, Any] = {"on": False, "total": 0, "done": 0, "t0": 0.0, "name": str}
 
 
-def start(on: bool, total: int, done: int) -> None:
-    """Reset the progress of this invocation (``done``: trials already finished before it)."""
-    PROGRESS.update(on=on, total=total, done=done, t0=time.perf_counter())
+def start(on: bool, total: int, done: int, name: Callable[[dict[str, Any]], str]) -> None:
+    """Reset the progress of this invocation (``done``: trials already finished before it; ``name(config)``: the
+    trial's name in the lines)."""
+    PROGRESS.update(on=on, total=total, done=done, t0=time.perf_counter(), name=name)
 
 
 class TrialProgress(tune.Callback):
     """One line per finished or failed trial: ``[k/n] <run name>: return rate X % (T s)``."""
 
     def _line(self, trial: Any, what: str) -> None:
-        from agents.ablation import run_name
-
         PROGRESS["done"] += 1
         if PROGRESS["on"]:
-            c = trial.config
-            print(f"[{PROGRESS['done']}/{PROGRESS['total']}] {run_name(c['mode'], c['seed'], c.get('settings'))}: "
-                  f"{what} ({time.perf_counter() - PROGRESS['t0']:.0f} s)", flush=True)
+            print(f"[{PROGRESS['done']}/{PROGRESS['total']}] {PROGRESS['name'](trial.config)}: {what} "
+                  f"({time.perf_counter() - PROGRESS['t0']:.0f} s)", flush=True)
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         rr = (trial.last_result or {}).get("return_rate")
