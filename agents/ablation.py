@@ -661,6 +661,10 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
                     yerr=100 * np.abs(p[:, [4, 5]].T - p[:, 3]), fmt="o-", capsize=3, color=colours[m], label=m)
         if len(p) > 1:
             ax.fill_between(1000 * p[:, 0], 100 * p[:, 4], 100 * p[:, 5], color=colours[m], alpha=0.15)
+    errs = [r["hit_point_error_mean_m"] for r in ok if r.get("hit_point_error_mean_m")]
+    if errs and max(errs) > 30 * min(errs):  # errors over decades (a noise sweep): linear near 0, log beyond 1 mm
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set_xlim(left=-0.1)
     ax.set_xlabel("predictor hit-point error at the decision, mean [mm]")
     ax.set_ylabel("return rate [%]")
     ax.set_title(f"{cfg.algo.upper()}, {cfg.episodes} training episodes, serve {cfg.serve}")
@@ -675,7 +679,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     # swept settings, min-max band)
     if swept:
         plots.append(root / "return_vs_setting.png")
-        fig, axes = plt.subplots(1, len(swept), figsize=(4.6 * len(swept), 4.0), squeeze=False)
+        fig, axes = plt.subplots(1, len(swept), figsize=(max(6.5, 4.6 * len(swept)), 4.2), squeeze=False)
         for ax, k in zip(axes[0], swept):
             values = cfg.grid[k]
             num = _numeric(values)
@@ -699,7 +703,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
         fig.suptitle(f"{cfg.algo.upper()}, {cfg.episodes} training episodes: mean over {len(cfg.seeds)} seeds"
-                     + (" and the other swept settings" if len(swept) > 1 else "") + ", min-max band")
+                     + (" and the other swept settings" if len(swept) > 1 else "") + ", min-max band", fontsize=10)
         fig.tight_layout()
         fig.savefig(plots[-1], dpi=120)
         plt.close(fig)
