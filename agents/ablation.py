@@ -510,7 +510,8 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
     results = [_trial_record(root, t, errors) for t in trials]
     manifest["finished_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     manifest["wall_s_this_invocation"] = time.perf_counter() - t0
-    manifest["ray"] = {"address": "local" if not cfg.address else cfg.address, "started_here": own_ray}
+    manifest["ray"] = {"address": cfg.address or ("local" if own_ray else "the caller's Ray session"),
+                       "started_here": own_ray}
     manifest_path.write_text(json.dumps(manifest, indent=1))
     rep = write_report(root, cfg, results)
     not_run = sum(r["status"] == "not run" for r in results)
