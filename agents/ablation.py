@@ -67,10 +67,11 @@ REPLAN_MODE_ENV_IDS: dict[str, str] = {
     "raw": "PingPongReplanRaw-v0",
 }
 #: Per-episode info keys that hold the predictor's hit-point error [m], first found is used.
-HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_error_m", "pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
+#: (a re-planning env's first decision's before its last one's: the accuracy at the one-step env's decision)
+HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_first_error_m", "prediction_error_m", "pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
                                    "pred_hit_pos_error_m")
 #: ... and its bounce-point error [m] (the env's ``info["prediction_bounce_error_m"]``).
-BOUNCE_ERROR_KEYS: tuple[str, ...] = ("prediction_bounce_error_m",)
+BOUNCE_ERROR_KEYS: tuple[str, ...] = ("prediction_first_bounce_error_m", "prediction_bounce_error_m")
 #: The keys a sweep file may hold (:func:`load_sweep`): AblationConfig fields, ``hp`` for ``overrides`` and
 #: ``config`` for ``hyperparams_file`` (as the command line names them).
 SWEEP_FILE_KEYS: tuple[str, ...] = ("modes", "seeds", "grid", "algo", "episodes", "serve", "eval_episodes", "eval_seed",

@@ -33,7 +33,8 @@ reward, undiscounted.
 
 ## Episode end
 ``terminated=True`` at the commit, with the one-step ``info`` (outcome, hit, landing error, the last plan's
-clip reasons) plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the
+clip reasons; its ``prediction_error_m`` and ``prediction_bounce_error_m`` are the last decision's, and
+``prediction_first_error_m`` / ``prediction_first_bounce_error_m`` the first decision's, as the one-step env's) plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the
 plan: a command equal to the one the current plan was made for, to 1e-6, keeps that plan as it is) and
 ``replan_reasons`` (every plan's clip reasons) and ``replans_refused``: a re-plan that could only arrive late (the
 planner's ``late``) while the current plan is on time is refused, and the arm keeps its current plan. Stepping after the end raises RuntimeError.
@@ -51,7 +52,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from pingpong_env.envs import PingPongEnv, prediction_estimate
+from pingpong_env.envs import PingPongEnv, _bounce_error, _hit_error, prediction_estimate
 from pingpong_env.observations import (
     OBS_BOUND,
     PLAN_SCALE,
@@ -106,6 +107,7 @@ class PingPongReplanEnv(PingPongEnv):
         self._plans: list[StrokePlan] = []
         self._decisions = 0
         self._refused = 0
+        self._first_estimate: HitEstimate | None = None
 
     # -- gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -120,6 +122,7 @@ class PingPongReplanEnv(PingPongEnv):
         if self.predictor is not None:  # fed from scratch by the one-step reset; from here on frame by frame
             self._fed = ep.n_seen
         self._obs = self._observe()
+        self._first_estimate = self._estimate
         return self._obs.copy(), info
 
     def step(self, action):
@@ -173,6 +176,9 @@ class PingPongReplanEnv(PingPongEnv):
         info = self._outcome_info(ep, res, terms, a_clipped)
         info["decision_time"] = self._t  # the last decision's; the first was at info["first_decision_time"]
         info["first_decision_time"] = ep.t_d
+        # the one-step env's prediction errors, at the first decision (info's own are the last decision's)
+        info["prediction_first_error_m"] = _hit_error(self._first_estimate, ep.truth)
+        info["prediction_first_bounce_error_m"] = _bounce_error(self._first_estimate, ep.truth)
         info["decisions"] = self._decisions
         info["plans"] = len(self._plans)
         info["replans_refused"] = self._refused

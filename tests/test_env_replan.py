@@ -69,6 +69,21 @@ def test_a_constant_command_gives_the_one_step_outcome():
     rep.close()
 
 
+def test_the_first_decisions_prediction_errors_are_the_one_step_envs():
+    """Same seed, same frames by the decision time, same predictor: the re-planning env's first-decision errors
+    equal the one-step env's; its last decision's hit-point error is smaller (more frames, nearer the contact)."""
+    one, rep = gym.make("PingPong-v0", serve="topspin"), gym.make("PingPongReplan-v0", serve="topspin")
+    for seed in range(3):
+        one.reset(seed=seed)
+        i1 = one.step(np.zeros(6, np.float32))[4]
+        _, i2, _ = _play(rep, lambda o: np.zeros(6, np.float32), seed)
+        assert i2["prediction_first_error_m"] == pytest.approx(i1["prediction_error_m"], rel=1e-9)
+        assert i2["prediction_first_bounce_error_m"] == pytest.approx(i1["prediction_bounce_error_m"], rel=1e-9)
+        assert i2["prediction_error_m"] < i2["prediction_first_error_m"]
+    one.close()
+    rep.close()
+
+
 def test_the_reference_is_continuous_through_every_replan_and_within_limits():
     """Random commands (the hardest case): at each re-plan's start the new reference has the old one's position,
     velocity and acceleration; every plan that was not stretched ('late') keeps the joint velocity limits (to the
