@@ -3,10 +3,13 @@
 # 10,000 episodes of `mixed` serves (spin 0-600 rad/s about any axis) with random targets
 # (agents/configs/sac_residual_spin.yaml), evaluated with the scripted controller on 500 seeded episodes each of
 # topspin, backspin, sidespin, mixed and paper serves. ENV=PingPongOracle-v0 trains the true-state reference;
+# ENV=PingPongReplan-v0 (PingPongReplanOracle-v0) the same in the re-planning env, on the re-planning controller;
 # RUN, EPISODES, N_ENVS, EVAL_EPISODES, EVAL_SERVES as in scripts/main.sh.
 ENV="${ENV:-PingPong-v0}"
 case "$ENV" in
   PingPongOracle-v0) default_run=runs/spin_sac_oracle ;;
+  PingPongReplan-v0) default_run=runs/spin_sac_replan ;;
+  PingPongReplanOracle-v0) default_run=runs/spin_sac_replan_oracle ;;
   *) default_run=runs/spin_sac_adaptive ;;
 esac
 export ENV RUN="${RUN:-$default_run}" SERVE=mixed EPISODES="${EPISODES:-10000}"

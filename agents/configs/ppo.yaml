@@ -19,6 +19,28 @@ PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 
+# The re-planning envs: ~16 decisions an episode (every 3rd frame), the reward at the commit: a horizon now.
+PingPongReplan-v0: &replan
+  n_timesteps: 100000
+  env_kwargs:
+    replan: {every: 3}
+  policy: MlpPolicy
+  n_steps: 1024
+  batch_size: 128
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs:
+    net_arch: [128, 128]
+    log_std_init: -1.0
+PingPongReplanFixed-v0: *replan
+PingPongReplanPoly-v0: *replan
+PingPongReplanOracle-v0: *replan
+PingPongReplanRaw-v0: *replan
+
 Pendulum-v1:
   n_timesteps: 20000
   policy: MlpPolicy

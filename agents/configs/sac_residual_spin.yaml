@@ -31,3 +31,32 @@ PingPong-v0: &pingpong
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong
+
+# The re-planning envs (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
+# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~16 decisions of an episode.
+PingPongReplan-v0: &replan
+  n_timesteps: 100000
+  env_kwargs:
+    serve: mixed
+    replan: {every: 3}
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto_0.05
+  policy_kwargs:
+    net_arch: [256, 256]
+  env_wrapper:
+  - agents.wrappers.ResidualScripted:
+      scale: 0.3
+  - agents.wrappers.LandingShaping:
+      weight: 1.0
+      scale_m: 0.15
+PingPongReplanFixed-v0: *replan
+PingPongReplanPoly-v0: *replan
+PingPongReplanOracle-v0: *replan

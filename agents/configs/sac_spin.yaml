@@ -23,3 +23,29 @@ PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
+
+# The same in the re-planning envs (`pingpong ablate --replan --serve mixed` trains these; gamma, buffer and the
+# 40 Hz decisions as in sac.yaml's re-planning entries).
+PingPongReplan-v0: &replan
+  n_timesteps: 50000
+  env_kwargs:
+    serve: mixed
+    replan: {every: 3}
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto_0.05
+  policy_kwargs:
+    net_arch: [256, 256]
+  env_wrapper:
+    - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
+PingPongReplanFixed-v0: *replan
+PingPongReplanPoly-v0: *replan
+PingPongReplanOracle-v0: *replan
+PingPongReplanRaw-v0: *replan

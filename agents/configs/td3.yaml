@@ -19,6 +19,29 @@ PingPongPoly-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 
+# The re-planning envs: ~16 decisions an episode (every 3rd frame), the reward at the commit (see sac.yaml).
+PingPongReplan-v0: &replan
+  n_timesteps: 50000
+  env_kwargs:
+    replan: {every: 3}
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.2
+  policy_kwargs:
+    net_arch: [256, 256]
+PingPongReplanFixed-v0: *replan
+PingPongReplanPoly-v0: *replan
+PingPongReplanOracle-v0: *replan
+PingPongReplanRaw-v0: *replan
+
 Pendulum-v1:
   n_timesteps: 20000
   policy: MlpPolicy
