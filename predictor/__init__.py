@@ -4,7 +4,8 @@ Pure numpy / scipy / filterpy / torch: this package never imports the simulator,
 fed by any vision system that gives timestamped 3-D ball positions in the world frame (origin at the centre of
 the table surface, z up, x towards the robot; metres, seconds).
 
-Entry points: :func:`make_predictor` (update/predict/reset predictors: "adaptive", "fixed", "poly", "physics"),
+Entry points: :func:`make_predictor` (update/predict/reset predictors: "adaptive", "fixed", "poly", "physics",
+"learned"),
 :func:`predictor.batch.predict_batch` (many states at once), :func:`predictor.model.load_model`.
 """
 
@@ -24,7 +25,7 @@ from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Pre
 # 6.3 (x = -0.15) and 5.0 mm (x = 0): more frames and a shorter extrapolation. The model file records the plane
 # it was trained for.
 VIRTUAL_PLANE_X = 0.0
-METHODS = ("adaptive", "fixed", "poly", "physics")
+METHODS = ("adaptive", "fixed", "poly", "physics", "learned")
 
 __all__ = [
     "BALL_RADIUS", "DEFAULT_HIT_PLANE_X", "VIRTUAL_PLANE_X", "METHODS", "make_predictor", "FlightParams",
@@ -39,7 +40,9 @@ def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PL
     method: "adaptive" (the paper's method, extended: the parameters and the spin adapted from the frames, a
     spin-aware bounce; :class:`predictor.spinpredictor.SpinPredictor`), "fixed" (the paper without adapting, its
     per-axis filter), "poly" (the baseline [14]), "physics" (an EKF on drag + Magnus with the spin in its state,
-    :class:`predictor.physics.PhysicsPredictor`).
+    :class:`predictor.physics.PhysicsPredictor`), "learned" (a neural network from the last frames to the bounce
+    and hit-plane state, :class:`predictor.learned.LearnedPredictor`; its ``model`` is a learned model file or a
+    :class:`predictor.learned.LearnedModel`, None for the packaged ``models/learned.npz``).
     hit_plane_x: x of the hit plane [m], in (0, 4]. model: a model file (str or Path; FileNotFoundError if
     missing, ValueError if it is not a model file), a loaded :class:`predictor.model.PredictorModel`, or None
     for the packaged default (TypeError for anything else). config: keyword settings passed on: ``filter`` (for
@@ -67,6 +70,18 @@ def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PL
         from .physics import PhysicsPredictor
 
         return PhysicsPredictor(hit_plane_x, _spin_config(flt, SpinFilterConfig), **kw)
+    if method == "learned":
+        from .learned import LearnedModel, LearnedPredictor, load_learned
+
+        if isinstance(model, LearnedModel):
+            lm = model
+        elif model is None or isinstance(model, (str, Path)):
+            lm = load_learned(model)
+        else:
+            raise TypeError(f"model for the learned predictor must be a learned model file (str or pathlib.Path, "
+                            f"from `pingpong train-learned`), a predictor.learned.LearnedModel or None (the packaged "
+                            f"default), got {type(model).__name__}")
+        return LearnedPredictor(lm, hit_plane_x, **kw)
     if isinstance(model, PredictorModel):
         m = model
     elif model is None or isinstance(model, (str, Path)):
