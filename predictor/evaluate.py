@@ -29,14 +29,16 @@ def feed_and_predict(pred, t: np.ndarray, pos: np.ndarray, t_until: float) -> Pr
 
 
 def stats(err: np.ndarray) -> dict[str, Any]:
-    """{"mean_mm": [..], "var_mm": [..], "n": ..., "n_failed": ...} from absolute errors (n, k) [m] (NaN = failed)."""
+    """{"mean_mm": [..], "var_mm": [..], "median_mm": [..], "n": ..., "n_failed": ...} from absolute errors (n, k)
+    [m] (NaN = failed); ``median_mm`` is the median absolute error per axis."""
     err = np.asarray(err, dtype=float)
     ok = np.all(np.isfinite(err), axis=1)
     e = np.abs(err[ok]) * 1000.0
     if len(e) == 0:
-        return {"mean_mm": [math.nan] * err.shape[1], "var_mm": [math.nan] * err.shape[1], "n": 0, "n_failed": int((~ok).sum())}
-    return {"mean_mm": e.mean(0).round(3).tolist(), "var_mm": e.std(0).round(3).tolist(), "n": int(ok.sum()),
-            "n_failed": int((~ok).sum())}
+        return {"mean_mm": [math.nan] * err.shape[1], "var_mm": [math.nan] * err.shape[1],
+                "median_mm": [math.nan] * err.shape[1], "n": 0, "n_failed": int((~ok).sum())}
+    return {"mean_mm": e.mean(0).round(3).tolist(), "var_mm": e.std(0).round(3).tolist(),
+            "median_mm": np.median(e, 0).round(3).tolist(), "n": int(ok.sum()), "n_failed": int((~ok).sum())}
 
 
 def errors_at(make: Callable[[], Any], frames: Sequence[tuple[np.ndarray, np.ndarray]], t_until: Sequence[float],

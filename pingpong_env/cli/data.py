@@ -12,7 +12,7 @@ import numpy as np
 
 from predictor.interface import DEFAULT_HIT_PLANE_X
 
-METHODS = ("poly", "fixed", "adaptive")
+METHODS = ("poly", "fixed", "adaptive", "learned")  # learned: the neural network (predictor.learned)
 EVAL_N = 200  # serves per simulated set when no --data is given
 EVAL_SEED = 12345
 
@@ -52,15 +52,20 @@ def _similar_subset(ds, frac: float = 0.3) -> np.ndarray:
     return np.argsort(d)[: max(10, int(frac * len(d)))]
 
 
-def _method_factory(method: str, model, hit_plane_x: float, filter_preset: str = "default"):
+def _method_factory(method: str, model, hit_plane_x: float, filter_preset: str = "default", learned: Any = None):
+    """A predictor factory; ``model`` is the model of the methods on the paper's model, ``learned`` the learned
+    predictor's (a file or a LearnedModel; None: the packaged one)."""
     from predictor import make_predictor
 
+    if method == "learned":
+        return lambda: make_predictor("learned", hit_plane_x=hit_plane_x, model=learned)
     return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model, filter=filter_preset)
 
 
-def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dict[str, Any]:
+def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learned: Any = None) -> dict[str, Any]:
     """Table 2 (similar serves, parameters fixed and optimised to that set for both fixed methods) and Table 4
-    (varied serves, [14] vs fixed vs adaptive), predictions at the virtual plane."""
+    (varied serves, [14] vs fixed vs adaptive, and the learned predictor), predictions at the virtual plane. Table
+    4 also records the hit errors (``hit``) in its JSON."""
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import errors_at, stats
     from predictor.model import PredictorModel
@@ -84,11 +89,9 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dic
         frames = trajectories_from_dataset(ds)
         a = ds.arrays
         for m in METHODS:
-            e = errors_at(_method_factory(m, mdl, hpx), frames, a["v_t"], a["r_pos"], a["h_pos"])
+            e = errors_at(_method_factory(m, mdl, hpx, learned=learned), frames, a["v_t"], a["r_pos"], a["h_pos"])
             raw[name][m] = e
-            out[name][m] = {"bounce": stats(e["bounce"])}
-            if name == "table2":
-                out[name][m]["hit"] = stats(e["hit"])
+            out[name][m] = {"bounce": stats(e["bounce"]), "hit": stats(e["hit"])}
     out["table2_info"] = {"n_serves": int(len(idx)), "fixed_params": tuned.fixed.as_dict(),
                           "poly_params": tuned.poly.tolist()}
     out["table4_info"] = {"n_serves": len(table4_ds)}
@@ -97,9 +100,9 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None) -> dic
     return out
 
 
-REAL_METHODS = ("adaptive", "fixed", "poly", "physics", "naive")  # naive: the paper's flight model fitted, no filter
+REAL_METHODS = ("adaptive", "fixed", "poly", "physics", "learned", "naive")  # naive: the flight model fitted, no filter
 SPIN_PRESETS = ("topspin", "backspin", "sidespin", "mixed")
-SPIN_METHODS = ("adaptive", "fixed", "poly", "physics")
+SPIN_METHODS = ("adaptive", "fixed", "poly", "physics", "learned")
 SPIN_SEED = 4242
 AFTER_BOUNCE_S = 0.03  # the re-prediction of the hit sees the frames up to this long after the bounce [s]
 
@@ -124,7 +127,7 @@ def real_balls_csv(folder: Path) -> tuple[list[tuple[np.ndarray, np.ndarray]], l
     return balls, [f.name for f in files]
 
 
-def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path | None = None
+def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path | None = None, learned: Any = None
                   ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Bounce errors on recorded balls under the real-ball protocol (:func:`predictor.evaluate.real_protocol`:
     the predictor sees the first 60 % of the frames before the lowest frame; the true bounce is where a quadratic
@@ -144,7 +147,8 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
         balls, names = real_balls_csv(csv_dir)
         labels = ["csv"] * len(balls)
         source = str(csv_dir)
-    makers = {m: (None if m == "naive" else _method_factory(m, model, hit_plane_x)) for m in REAL_METHODS}
+    makers = {m: (None if m == "naive" else _method_factory(m, model, hit_plane_x, learned=learned))
+              for m in REAL_METHODS}
     out = real_table(makers, balls, labels)
     clear = [real_protocol(t, p) is not None for t, p in balls]
     info: dict[str, Any] = {}
@@ -157,7 +161,7 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
 
 
 def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
-                          hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> dict[str, Any]:
+                          hit_plane_x: float = DEFAULT_HIT_PLANE_X, learned: Any = None) -> dict[str, Any]:
     """Per spin preset (``n`` serves, ``seed``), the prediction at the virtual plane: bounce x/y and hit y/z errors
     of every method (:func:`predictor.evaluate.stats`: mean |error|, sd, failures), and for ``adaptive`` also the
     spin estimate against the truth (:func:`predictor.evaluate.spin_errors`, the part across the flight), the hit
@@ -180,7 +184,8 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         has_h = np.all(np.isfinite(a["h_pos"]), axis=1)
         res["n_with_bounce"], res["n_with_hit"] = int(has_b.sum()), int(has_h.sum())
         for m in SPIN_METHODS:
-            e = errors_at(_method_factory(m, model, hit_plane_x), frames, a["v_t"], a["r_pos"], a["h_pos"])
+            e = errors_at(_method_factory(m, model, hit_plane_x, learned=learned), frames, a["v_t"], a["r_pos"],
+                          a["h_pos"])
             res[m] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h])}
         recs = [ds[i] for i in range(len(ds))]
         tv = a["v_t"]
@@ -271,6 +276,7 @@ def _spin_presets(text: str) -> tuple[str, ...]:
 
 def _eval(args: argparse.Namespace):
 
+    from predictor.learned import load_learned
     from predictor.model import load_model
 
     from pingpong_env.world.dataset import collect, load_dataset
@@ -279,6 +285,7 @@ def _eval(args: argparse.Namespace):
         raise ValueError(f"--n and --spin-n must be in [1, 100000], got {args.n}, {args.spin_n}")
     presets = _spin_presets(args.spin_presets)
     model = load_model(args.model)
+    learned = load_learned(args.learned_model)
     if args.data:
         t4 = load_dataset(args.data)
         t2 = t4
@@ -286,19 +293,18 @@ def _eval(args: argparse.Namespace):
         t4 = collect(args.n, "paper", EVAL_SEED)
         t2 = t4
     hpx = float(t4.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
-    out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None)
-    out["spin_presets"] = evaluate_spin_presets(model, presets, args.spin_n, args.spin_seed, hpx)
-    out["real"], out["real_info"] = evaluate_real(model, hpx, Path(args.real_csv) if args.real_csv else None)
+    out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None, learned)
+    out["spin_presets"] = evaluate_spin_presets(model, presets, args.spin_n, args.spin_seed, hpx, learned)
+    out["real"], out["real_info"] = evaluate_real(model, hpx, Path(args.real_csv) if args.real_csv else None, learned)
     lines = []
     for tab in ("table2", "table4"):
         lines.append(f"{tab} ({out[tab + '_info']['n_serves']} serves)        bounce x/y mean (sd) [mm]"
-                     + ("        hit y/z mean (sd) [mm]" if tab == "table2" else ""))
+                     "        hit y/z mean (sd) [mm]")
         for m in METHODS:
             b = out[tab][m]["bounce"]
             s = f"  {m:9s} {b['mean_mm'][0]:7.2f} {b['mean_mm'][1]:7.2f}  ({b['var_mm'][0]:.2f}, {b['var_mm'][1]:.2f})"
-            if tab == "table2":
-                h = out[tab][m]["hit"]
-                s += f"   {h['mean_mm'][0]:7.2f} {h['mean_mm'][1]:7.2f}  ({h['var_mm'][0]:.2f}, {h['var_mm'][1]:.2f})"
+            h = out[tab][m]["hit"]
+            s += f"   {h['mean_mm'][0]:7.2f} {h['mean_mm'][1]:7.2f}  ({h['var_mm'][0]:.2f}, {h['var_mm'][1]:.2f})"
             lines.append(s)
     for preset, res in out["spin_presets"].items():
         lines.append(f"{preset} ({res['n_serves']} serves, seed {res['seed']}; {res['n_with_bounce']} bounce, "
@@ -339,6 +345,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     e.add_argument("--data", default=None, help="dataset file (default: collect paper serves with a fixed seed)")
     e.add_argument("--n", type=int, default=EVAL_N, help="serves to collect when no --data is given")
     e.add_argument("--model", default=None, help="predictor model (default: the packaged model)")
+    e.add_argument("--learned-model", default=None,
+                   help="the learned predictor's model (default: the packaged predictor/models/learned.npz)")
     e.add_argument("--plots", default=None, help="folder for the figures (Figs 5, 6, 7 analogs)")
     e.add_argument("--spin-presets", default=",".join(SPIN_PRESETS),
                    help=f"serve presets evaluated at the virtual plane with the spin estimate (comma-separated, or "
