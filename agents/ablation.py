@@ -33,6 +33,7 @@ MODE_ENV_IDS: dict[str, str] = {
     "adaptive": "PingPong-v0",
     "fixed": "PingPongFixed-v0",
     "poly": "PingPongPoly-v0",
+    "learned": "PingPongLearned-v0",
     "oracle": "PingPongOracle-v0",
     "raw": "PingPongRaw-v0",
 }
@@ -41,6 +42,7 @@ REPLAN_MODE_ENV_IDS: dict[str, str] = {
     "adaptive": "PingPongReplan-v0",
     "fixed": "PingPongReplanFixed-v0",
     "poly": "PingPongReplanPoly-v0",
+    "learned": "PingPongReplanLearned-v0",
     "oracle": "PingPongReplanOracle-v0",
     "raw": "PingPongReplanRaw-v0",
 }

@@ -8,7 +8,7 @@ command. The KR 6-class arm on its rail then swings, the ball is hit (or not) an
 rally. One step per episode.
 
 ## Observation space
-``Box(-10, 10, (18,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``) and ``oracle``:
+``Box(-10, 10, (18,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``, ``learned``) and ``oracle``:
 the predicted (or true) bounce point and time, the hit-plane state, the spin there with its sd, and the landing
 target; ``Box(-10, 10, (5 K + 2,))`` in ``raw`` mode: the last K camera frames and the target. Layouts and physical
 scaling: :mod:`pingpong_env.observations`. ``PingPongGoal-v0`` (:class:`PingPongGoalEnv`) splits the target off
@@ -41,7 +41,8 @@ landing after a hit). Stepping again before ``reset`` raises RuntimeError; so do
 
 ## Arguments
 ``obs_mode`` ('adaptive'), ``serve`` (preset, 'paper'), ``render_mode`` (None, 'rgb_array', 'human'),
-``raw_frames`` (K = 8, an integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged),
+``raw_frames`` (K = 8, an integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged;
+for ``learned`` a file from ``pingpong train-learned``),
 ``config`` (a :class:`~pingpong_env.task.TaskConfig`; ``serve`` overrides its preset), ``action_scale``,
 ``render_size`` ((640, 480) px) and ``render_markers`` (True: the ball's trail, the predicted bounce and hit
 points and the landing target drawn over each frame; :mod:`pingpong_env.render`). ``render_mode="human"``
@@ -409,6 +410,14 @@ class PingPongPolyEnv(PingPongEnv):
 
     def __init__(self, **kw: Any) -> None:
         kw.setdefault("obs_mode", "poly")
+        super().__init__(**kw)
+
+
+class PingPongLearnedEnv(PingPongEnv):
+    """``PingPongLearned-v0``: observation from the learned predictor (a neural network, :mod:`predictor.learned`)."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "learned")
         super().__init__(**kw)
 
 

@@ -2,7 +2,8 @@
 
 Observation modes (``obs_mode``):
 
-* ``adaptive`` | ``fixed`` | ``poly`` -- the predictor's answer at the decision time (predictor modes);
+* ``adaptive`` | ``fixed`` | ``poly`` | ``learned`` -- the predictor's answer at the decision time (predictor
+  modes; ``learned``: the neural network of :mod:`predictor.learned`);
 * ``oracle`` -- the true future of the ball (from the simulator), in the same layout;
 * ``raw`` -- the last K camera frames that arrived by the decision time, no predictor.
 
@@ -35,7 +36,8 @@ idx   quantity                        offset   scale
 No bounce ahead: entries 0-2 are 0; no hit predicted (valid = 0): entries 3-8 are 0. The spin (10-12) is the
 predictor's estimate carried through its predicted bounce to the hit plane (``oracle``: the true spin there);
 its sd (13-15) is the estimate's standard deviation, :data:`SPIN_SD_UNKNOWN` (600 rad/s, entry 2.0) for a
-component the frames do not reveal and for the predictors without a spin model (``fixed``, ``poly``: spin 0);
+component the frames do not reveal and for the predictors without a spin model (``fixed``, ``poly``, ``learned``:
+spin 0);
 ``oracle``'s sd is 0. The target (16-17) is the episode's landing target on the opponent's half.
 
 Raw layout (K x 5 + 2 values, oldest frame first): per frame (t - t_d) / 0.25 s, x / 1.5 m, y / 0.76 m,
@@ -76,8 +78,8 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-OBS_MODES = ("adaptive", "fixed", "poly", "oracle", "raw")
-PREDICTOR_MODES = ("adaptive", "fixed", "poly")
+OBS_MODES = ("adaptive", "fixed", "poly", "learned", "oracle", "raw")
+PREDICTOR_MODES = ("adaptive", "fixed", "poly", "learned")
 OBS_BOUND = 10.0
 ACTION_DIM = 6
 

@@ -1,9 +1,9 @@
 """Gymnasium ids of the hitting environments, one per observation mode (loop-registered).
 
-``PingPong-v0`` (adaptive predictor), ``PingPongFixed-v0``, ``PingPongPoly-v0``, ``PingPongOracle-v0``,
-``PingPongRaw-v0``, the goal-conditioned ``PingPongGoal-v0`` (dict observation for HER) and the re-planning
-``PingPongReplan-v0`` (adaptive), ``PingPongReplanFixed-v0``, ``PingPongReplanPoly-v0``, ``PingPongReplanOracle-v0``,
-``PingPongReplanRaw-v0`` (:mod:`pingpong_env.replan`). All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
+``PingPong-v0`` (adaptive predictor), ``PingPongFixed-v0``, ``PingPongPoly-v0``, ``PingPongLearned-v0`` (the
+neural-network predictor), ``PingPongOracle-v0``, ``PingPongRaw-v0``, the goal-conditioned ``PingPongGoal-v0`` (dict
+observation for HER) and the re-planning ``PingPongReplan-v0`` (adaptive), ``PingPongReplanFixed-v0``,
+``PingPongReplanPoly-v0``, ``PingPongReplanLearned-v0``, ``PingPongReplanOracle-v0``, ``PingPongReplanRaw-v0`` (:mod:`pingpong_env.replan`). All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
 (``obs_mode=``, ``serve=``, ``render_mode=``, ...). Registering imports nothing heavy.
 """
 
@@ -13,6 +13,7 @@ ENV_IDS: dict[str, str] = {
     "PingPong-v0": "adaptive",
     "PingPongFixed-v0": "fixed",
     "PingPongPoly-v0": "poly",
+    "PingPongLearned-v0": "learned",
     "PingPongOracle-v0": "oracle",
     "PingPongRaw-v0": "raw",
 }
@@ -20,6 +21,7 @@ _CLASSES = {
     "adaptive": "PingPongAdaptiveEnv",
     "fixed": "PingPongFixedEnv",
     "poly": "PingPongPolyEnv",
+    "learned": "PingPongLearnedEnv",
     "oracle": "PingPongOracleEnv",
     "raw": "PingPongRawEnv",
 }
@@ -31,6 +33,7 @@ REPLAN_ENV_IDS: dict[str, str] = {
     "PingPongReplan-v0": "adaptive",
     "PingPongReplanFixed-v0": "fixed",
     "PingPongReplanPoly-v0": "poly",
+    "PingPongReplanLearned-v0": "learned",
     "PingPongReplanOracle-v0": "oracle",
     "PingPongReplanRaw-v0": "raw",
 }

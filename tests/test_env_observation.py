@@ -1,6 +1,6 @@
 """Observation layouts against their sources, per mode (the table in ``pingpong_env.observations``).
 
-* predictor modes (adaptive, fixed, poly): the observation decoded with the documented offsets/scales equals what
+* predictor modes (adaptive, fixed, poly, learned): the observation decoded with the documented offsets/scales equals what
   a fresh predictor of that method answers when fed the episode's seen frames (its spin at the hit plane and the
   estimate's sd, 600 rad/s where unknown);
 * oracle: equals the true flight: the first table contact after the decision time and the hit-plane crossing
@@ -33,7 +33,7 @@ SD_UNKNOWN = 600.0  # rad/s, the sd entry of an unrevealed or unmodelled spin co
 RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
 RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
 SEEDS = range(6)
-MODE_IDS = {"adaptive": "PingPong-v0", "fixed": "PingPongFixed-v0", "poly": "PingPongPoly-v0"}
+MODE_IDS = {"adaptive": "PingPong-v0", "fixed": "PingPongFixed-v0", "poly": "PingPongPoly-v0", "learned": "PingPongLearned-v0"}
 
 
 def _f32_tol(obs, scale):

@@ -109,16 +109,18 @@ def test_a_replan_that_would_arrive_late_is_refused():
     env.close()
 
 
-def test_the_predictor_is_fed_each_frame_once():
+@pytest.mark.parametrize("env_id, method", [("PingPongReplan-v0", "adaptive"), ("PingPongReplanLearned-v0", "learned")])
+def test_the_predictor_is_fed_each_frame_once(env_id, method):
     """At each decision the observation equals a fresh predictor's answer for the frames arrived by then (the
     environment feeds frames incrementally)."""
-    env = gym.make("PingPongReplan-v0", serve="topspin", replan=ReplanConfig(every=5))
+    env = gym.make(env_id, serve="topspin", replan=ReplanConfig(every=5))
+    assert env.unwrapped.obs_mode == method and env.observation_space.shape == (23,)
     obs, _ = env.reset(seed=2)
     u = env.unwrapped
     checked = 0
     for _ in range(4):
         ep = u._episode
-        p = make_predictor("adaptive", hit_plane_x=1.5)
+        p = make_predictor(method, hit_plane_x=1.5)
         for t, xyz in zip(ep.seen_t, ep.seen_pos):
             p.update(float(t), xyz)
         h = p.predict().hit

@@ -16,6 +16,7 @@ PingPong-v0: &pingpong
     log_std_init: -1.0
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 

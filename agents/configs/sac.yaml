@@ -22,6 +22,7 @@ PingPong-v0: &pingpong
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 
@@ -49,6 +50,7 @@ PingPongReplan-v0: &replan
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
 PingPongReplanFixed-v0: *replan
 PingPongReplanPoly-v0: *replan
+PingPongReplanLearned-v0: *replan
 PingPongReplanOracle-v0: *replan
 PingPongReplanRaw-v0: *replan
 

@@ -30,4 +30,5 @@ PingPong-v0: &pingpong
       scale_m: 0.15
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong

@@ -21,5 +21,6 @@ PingPong-v0: &pingpong
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
