@@ -251,7 +251,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
                    "nan x, y, z: a missed frame (dropped)")
     p.add_argument("--until", type=float, default=None,
                    help="use only frames with t <= UNTIL [s] (finite, not before the first frame)")
-    p.add_argument("--model", default=None, help="model file (default: the packaged model)")
+    p.add_argument("--model", default=None, help="model file (default: the packaged model; for --method learned a "
+                   "file from `pingpong train-learned`)")
     p.add_argument("--method", default="adaptive", help=f"one of {', '.join(METHODS)} (default adaptive)")
     p.add_argument("--hit-plane-x", type=float, default=DEFAULT_HIT_PLANE_X, help="hit plane x [m], in (0, 4]")
     p.add_argument("--filter", default="default", choices=["default", "spin"],

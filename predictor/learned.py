@@ -68,11 +68,6 @@ MIN_AFTER = 3  # frames after a detected bounce for the fit of the rebound
 GUESS_AFTER = 8  # frames after a detected bounce for the first guess to start from the rebound's fit
 
 
-def n_features(n_frames: int) -> int:
-    """Input size of the front end (:data:`N_FEATURES`, whatever the window K = n_frames)."""
-    return N_FEATURES
-
-
 def bounce_index(z: np.ndarray) -> int | None:
     """Index of the frame of a table bounce among the heights z (n,) [m] (the lowest frame, below
     :data:`BOUNCE_Z`, that the two frames before came down into and the newest frame rose :data:`BOUNCE_RISE`
@@ -369,7 +364,8 @@ class LearnedConfig:
     ``epochs``), batch size, weight decay, the held-out fraction of flights, the truncation points (frames whose
     measured x is at least ``min_x`` [m], up to ``before_hit`` [s] before the true hit-plane crossing), noise
     re-draws per flight (``augment``: extra copies with fresh camera noise of the dataset's ``noise_std`` around the
-    true frame positions, and each frame dropped with probability ``dropout``), seed."""
+    true frame positions, and each frame dropped with probability ``dropout``), the loss ("l1": mean absolute
+    error of the standardised outputs, or "mse"), seed."""
 
     n_frames: int = 40
     hidden: tuple[int, ...] = (128, 128)
@@ -396,20 +392,22 @@ class LearnedConfig:
             raise ValueError(f"LearnedConfig.val_fraction must be in (0, 0.5), got {self.val_fraction}")
         if int(self.augment) < 0 or not 0.0 <= self.dropout < 0.5:
             raise ValueError("LearnedConfig: augment must be >= 0 and dropout in [0, 0.5)")
+        if self.loss not in ("l1", "mse"):
+            raise ValueError(f"LearnedConfig.loss must be 'l1' or 'mse', got {self.loss!r}")
 
 
 def flight_samples(t: np.ndarray, pos: np.ndarray, ev: dict[str, Any], cfg: LearnedConfig,
                    x_meas: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(X (m, 5 K + 3), Y (m, N_OUT)) of one flight's truncation points: frames t (n,), pos (n, 3), the truth ``ev``
+    """(X (m, N_FEATURES), Y (m, N_OUT)) of one flight's truncation points: frames t (n,), pos (n, 3), the truth ``ev``
     (``r_t``, ``r_pos``, ``r_vel_in``, ``r_vel_out``, ``h_t``, ``h_pos``, ``h_vel``, as in a dataset record's
     events); the truncation points are picked on ``x_meas`` (default pos[:, 0])."""
     k = cfg.n_frames
     xm = pos[:, 0] if x_meas is None else x_meas
     if not (np.isfinite(ev["r_t"]) and np.isfinite(ev["h_t"])):
-        return np.zeros((0, n_features(k))), np.zeros((0, N_OUT))
+        return np.zeros((0, N_FEATURES)), np.zeros((0, N_OUT))
     pick = np.nonzero((xm >= cfg.min_x) & (t <= ev["h_t"] - cfg.before_hit))[0]
     pick = pick[pick >= 4]
-    X = np.zeros((len(pick), n_features(k)))
+    X = np.zeros((len(pick), N_FEATURES))
     Y = np.zeros((len(pick), N_OUT))
     for j, i in enumerate(pick):
         X[j] = fit_features(t[:i + 1], pos[:i + 1], k)
@@ -437,7 +435,7 @@ def dataset_samples(ds, idx: np.ndarray, cfg: LearnedConfig, rng: np.random.Gene
             Xs.append(X)
             Ys.append(Y)
     if not Xs:
-        return np.zeros((0, n_features(cfg.n_frames))), np.zeros((0, N_OUT))
+        return np.zeros((0, N_FEATURES)), np.zeros((0, N_OUT))
     return np.concatenate(Xs), np.concatenate(Ys)
 
 
@@ -445,8 +443,8 @@ def train_learned(ds, cfg: LearnedConfig | None = None, hit_plane_x: float | Non
                   progress: Callable[[int, float, float], None] | None = None,
                   meta: dict[str, Any] | None = None) -> tuple[LearnedModel, dict[str, Any]]:
     """Train the network on a dataset of flights (:class:`predictor.data.Dataset`; flights without a bounce or a
-    hit-plane crossing are skipped), with a seeded held-out split of whole flights. ``progress(epoch, train_mse,
-    val_mse)`` after each epoch. Returns the model and a report (sizes, the held-out errors per output: median
+    hit-plane crossing are skipped), with a seeded held-out split of whole flights. ``progress(epoch, train_loss,
+    val_loss)`` after each epoch (the loss of the standardised outputs, :attr:`LearnedConfig.loss`). Returns the model and a report (sizes, the held-out errors per output: median
     absolute [mm, ms, mm/s as the unit]). Seeded: numpy Generator and torch.manual_seed from ``cfg.seed``."""
     import torch
 
@@ -546,7 +544,7 @@ def _train(ds, cfg: LearnedConfig, hpx: float, rng: np.random.Generator,
     unit = np.array([1000.0] * N_OUT)  # m -> mm, s -> ms, m/s -> mm/s
     report = {"n_flights": n, "n_train_flights": int(len(tr_idx)), "n_val_flights": int(len(val_idx)),
               "n_train_samples": int(len(Xt)), "n_val_samples": int(len(Xv)), "n_params": model.n_params,
-              "best_epoch": best_epoch, "val_mse_norm": best, "train_mse_norm": hist[best_epoch][0],
+              "best_epoch": best_epoch, "val_loss": best, "train_loss": hist[best_epoch][0],
               "val_median_abs": {name: float(v) for name, v in zip(OUTPUTS, np.median(err, 0) * unit)},
               "config": {**asdict(cfg), "hidden": list(cfg.hidden)}, "hit_plane_x": hpx}
     model.meta = {**(meta or {}), "train": report}
