@@ -170,7 +170,7 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
                 "jobs, out, config, hp (mapping), replan, address; flags given on the command line win. "
                 "An interrupted sweep (Ctrl-C) resumes with the same command (Tune's restore).")
     p.add_argument("--modes", default=None,
-                   help="comma-separated observation modes (default all five: adaptive,fixed,poly,oracle,raw)")
+                   help="comma-separated observation modes (default all six: adaptive,fixed,poly,learned,oracle,raw)")
     p.add_argument("--seeds", type=int, default=None, help="number of seeds 0..N-1 (default 3)")
     p.add_argument("--seed-list", default=None, help="explicit comma-separated training seeds")
     p.add_argument("--grid", action="append", metavar="KEY=V1,V2,...",

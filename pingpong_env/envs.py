@@ -8,7 +8,7 @@ command. The KR 6-class arm on its rail then swings, the ball is hit (or not) an
 rally. One step per episode.
 
 ## Observation space
-``Box(-10, 10, (18,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``) and ``oracle``:
+``Box(-10, 10, (18,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``, ``learned``) and ``oracle``:
 the predicted (or true) bounce point and time, the hit-plane state, the spin there with its sd, and the landing
 target; ``Box(-10, 10, (5 K + 2,))`` in ``raw`` mode: the last K camera frames and the target. Layouts and physical
 scaling: :mod:`pingpong_env.observations`. ``PingPongGoal-v0`` (:class:`PingPongGoalEnv`) splits the target off
@@ -43,7 +43,8 @@ raw frames, or no bounce ahead). Stepping again before ``reset`` raises RuntimeE
 
 ## Arguments
 ``obs_mode`` ('adaptive'), ``serve`` (preset, 'paper'), ``render_mode`` (None, 'rgb_array', 'human'),
-``raw_frames`` (K = 8, an integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged),
+``raw_frames`` (K = 8, an integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged;
+for ``learned`` a file from ``pingpong train-learned``),
 ``config`` (a :class:`~pingpong_env.task.TaskConfig`, or a mapping of settings applied to the default one by
 :func:`~pingpong_env.task.task_config_with`, as a YAML file's ``env_kwargs`` gives it: ``{camera.noise_std:
 0.005}`` or ``{camera: {noise_std: 0.005}}``; ``serve`` overrides its preset), ``action_scale``,
@@ -421,6 +422,14 @@ class PingPongPolyEnv(PingPongEnv):
 
     def __init__(self, **kw: Any) -> None:
         kw.setdefault("obs_mode", "poly")
+        super().__init__(**kw)
+
+
+class PingPongLearnedEnv(PingPongEnv):
+    """``PingPongLearned-v0``: observation from the learned predictor (a neural network, :mod:`predictor.learned`)."""
+
+    def __init__(self, **kw: Any) -> None:
+        kw.setdefault("obs_mode", "learned")
         super().__init__(**kw)
 
 

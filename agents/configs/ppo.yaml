@@ -16,6 +16,7 @@ PingPong-v0: &pingpong
     log_std_init: -1.0
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 
@@ -38,6 +39,7 @@ PingPongReplan-v0: &replan
     log_std_init: -1.0
 PingPongReplanFixed-v0: *replan
 PingPongReplanPoly-v0: *replan
+PingPongReplanLearned-v0: *replan
 PingPongReplanOracle-v0: *replan
 PingPongReplanRaw-v0: *replan
 

@@ -30,6 +30,7 @@ PingPong-v0: &pingpong
       scale_m: 0.15
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 
 # The re-planning envs (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
@@ -59,4 +60,5 @@ PingPongReplan-v0: &replan
       scale_m: 0.15
 PingPongReplanFixed-v0: *replan
 PingPongReplanPoly-v0: *replan
+PingPongReplanLearned-v0: *replan
 PingPongReplanOracle-v0: *replan

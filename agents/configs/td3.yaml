@@ -16,6 +16,7 @@ PingPong-v0: &pingpong
     net_arch: [256, 256]
 PingPongFixed-v0: *pingpong
 PingPongPoly-v0: *pingpong
+PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 PingPongRaw-v0: *pingpong
 
@@ -39,6 +40,7 @@ PingPongReplan-v0: &replan
     net_arch: [256, 256]
 PingPongReplanFixed-v0: *replan
 PingPongReplanPoly-v0: *replan
+PingPongReplanLearned-v0: *replan
 PingPongReplanOracle-v0: *replan
 PingPongReplanRaw-v0: *replan
 
