@@ -1,0 +1,74 @@
+"""What re-planning adds per predictor, with the scripted controller: the same seeded episodes in the one-step env
+(one decision before the net) and in the re-planning env (one per camera frame until the commit), for each
+observation mode the controller reads (adaptive, fixed, [14] = poly, the true state = oracle; in raw mode it runs
+the adaptive predictor itself, so raw is left out).
+
+    python scripts/replan_vs_onestep.py [--serve mixed] [--episodes 200] [--seed 0] [--out DIR]
+
+Writes DIR/results.md (the table) and DIR/results.json (every evaluation summary); default DIR
+results/replan_scripted_<serve>.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import warnings
+from pathlib import Path
+
+from agents.evaluation import evaluate
+
+MODES = {"adaptive": ("PingPong-v0", "PingPongReplan-v0"), "fixed": ("PingPongFixed-v0", "PingPongReplanFixed-v0"),
+         "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"), "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0")}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--serve", default="mixed")
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--modes", default=",".join(MODES), help="comma-separated, of " + ", ".join(MODES))
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    bad = [m for m in modes if m not in MODES]
+    if bad:
+        ap.error(f"unknown mode(s) {', '.join(bad)}: accepted {', '.join(MODES)}")
+    out = Path(args.out or f"results/replan_scripted_{args.serve}")
+    out.mkdir(parents=True, exist_ok=True)
+    warnings.simplefilter("ignore", RuntimeWarning)
+    rows, record = [], {}
+    for m in modes:
+        pair = []
+        for env_id in MODES[m]:
+            s, _ = evaluate(policy="scripted", env_id=env_id, serve=args.serve, episodes=args.episodes, seed=args.seed)
+            s.pop("policy", None)
+            record[env_id] = s
+            pair.append(s)
+            print(f"{env_id}: return rate {100 * s['return_rate']:.1f} %", flush=True)
+        one, rep = pair
+        err = one.get("prediction_error_m_mean")
+
+        def cell(s):
+            lo, hi = s["return_rate_ci95"]
+            le = s.get("landing_error_returned_mean_m")
+            return (f"{100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}), "
+                    + ("n/a" if le is None else f"{100 * le:.1f} cm"))
+
+        rows.append(f"| {m} | {'n/a' if err is None else f'{1000 * err:.0f}'} | {cell(one)} | {cell(rep)} | "
+                    f"{100 * (rep['return_rate'] - one['return_rate']):+.1f} |")
+    lines = [f"# The scripted controller, one decision vs re-planning ({args.serve} serves, random targets)", "",
+             f"{args.episodes} seeded episodes (seeds {args.seed}..{args.seed + args.episodes - 1}), the same in "
+             "both envs. Return rate [%] (95 % CI), landing error of the returns; hit-point error of the "
+             "observation at the one-step decision (the re-planning env's first decision is the same).", "",
+             f"Command: `python scripts/replan_vs_onestep.py --serve {args.serve} --episodes {args.episodes} "
+             f"--seed {args.seed}`", "",
+             "| mode | hit-point error at the decision [mm] | one decision | re-planning | gain [points] |",
+             "|---|---|---|---|---|", *rows]
+    (out / "results.md").write_text("\n".join(lines) + "\n")
+    (out / "results.json").write_text(json.dumps(record, indent=1, default=str))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
