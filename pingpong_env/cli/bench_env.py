@@ -8,6 +8,7 @@
   machine); ``scripted_act_ms``: the spin-aware scripted controller's own CPU time per decision [ms];
 - ``replan_episodes_per_s`` (``_cpu_s``): ``PingPongReplan-v0`` episodes per second on one core with random
   actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
+  ``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs');
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
   SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
@@ -146,10 +147,12 @@ def scripted_return_rate(env_id: str, serve: str, episodes: int,
     return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / episodes
 
 
-def replan_episodes(episodes: int, seed: int = 0) -> tuple[float, float, float]:
+def replan_episodes(episodes: int, seed: int = 0, every: int = 1) -> tuple[float, float, float]:
     """(episodes per wall second, per CPU second, mean decisions per episode) of ``PingPongReplan-v0`` on
-    ``paper`` serves with seeded random actions (a fresh command at every camera frame)."""
-    env = _make("PingPongReplan-v0", "paper")()
+    ``paper`` serves with seeded random actions (a fresh command at every ``every``-th camera frame)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        env = gym.make("PingPongReplan-v0", serve="paper", replan={"every": every})
     rng = np.random.default_rng(seed)
     decisions = 0
     c0, t0 = time.process_time(), time.perf_counter()
@@ -292,6 +295,9 @@ def bench(quick: bool = False) -> dict[str, float]:
         r_eps, r_eps_cpu, r_dec = replan_episodes(5 if quick else 30)
         out["replan_episodes_per_s"], out["replan_episodes_per_cpu_s"] = r_eps, r_eps_cpu
         out["replan_decisions_per_episode"] = r_dec
+        # the training configs' setting (agents/configs: replan every 3rd frame)
+        out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = \
+            replan_episodes(5 if quick else 30, every=3)
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
