@@ -270,3 +270,7 @@ class TrainConfig:
         if not 0 <= self.seed < 2**31:
             raise ValueError(f"seed must be in 0..2**31-1, got {self.seed}")
         validate_hyperparams(self.algo, self.hyperparams, where=f"{self.algo} hyperparameters for {self.env_id}")
+        tf = self.hyperparams.get("train_freq")
+        if self.n_envs > 1 and isinstance(tf, (list, tuple)) and len(tf) == 2 and tf[1] == "episode":
+            raise ValueError(f"train_freq {list(tf)} counts episodes, which stable-baselines3 trains on one env only: "
+                             f"use --n-envs 1 (got {self.n_envs}) or a train_freq in steps")

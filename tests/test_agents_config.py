@@ -7,7 +7,9 @@ import yaml
 
 from agents.config import ALGOS, CONFIG_DIR, TrainConfig, load_hyperparams, parse_overrides, validate_hyperparams
 
-PINGPONG_IDS = ("PingPong-v0", "PingPongFixed-v0", "PingPongPoly-v0", "PingPongOracle-v0", "PingPongRaw-v0")
+PINGPONG_IDS = ("PingPong-v0", "PingPongFixed-v0", "PingPongPoly-v0", "PingPongLearned-v0", "PingPongOracle-v0",
+                "PingPongRaw-v0", "PingPongReplan-v0", "PingPongReplanFixed-v0", "PingPongReplanPoly-v0",
+                "PingPongReplanLearned-v0", "PingPongReplanOracle-v0", "PingPongReplanRaw-v0")
 
 
 @pytest.mark.parametrize("algo", ALGOS)
@@ -83,6 +85,8 @@ def test_train_config_ranges():
         TrainConfig(env_id="X-v0", episodes=0, hyperparams=hp).validate()
     with pytest.raises(ValueError, match=r"unknown key\(s\) bogus"):
         TrainConfig.from_dict({"env_id": "X-v0", "bogus": 1})
+    with pytest.raises(ValueError, match=r"counts episodes.*--n-envs 1"):
+        TrainConfig(env_id="X-v0", algo="sac", n_envs=2, hyperparams=dict(hp, train_freq=[1, "episode"])).validate()
 
 
 def test_residual_file_validates_for_the_predictor_ids_and_wraps_the_scripted_controller():
