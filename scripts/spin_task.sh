@@ -12,7 +12,10 @@ case "$ENV" in
   PingPongReplanOracle-v0) default_run=runs/spin_sac_replan_oracle ;;
   *) default_run=runs/spin_sac_adaptive ;;
 esac
-export ENV RUN="${RUN:-$default_run}" SERVE=mixed EPISODES="${EPISODES:-10000}"
+case "$ENV" in
+  PingPongReplan*) N_ENVS="${N_ENVS:-1}" ;;  # its config draws the exploration noise per episode: one env
+esac
+export ENV RUN="${RUN:-$default_run}" SERVE=mixed EPISODES="${EPISODES:-10000}" N_ENVS="${N_ENVS:-2}"
 export CONFIG="${CONFIG:-agents/configs/sac_residual_spin.yaml}"
 export EVAL_SERVES="${EVAL_SERVES:-topspin backspin sidespin mixed paper}"
 exec bash "$(dirname "${BASH_SOURCE[0]}")/main.sh"

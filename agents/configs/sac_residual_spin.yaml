@@ -34,9 +34,14 @@ PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 
 # The re-planning envs (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
-# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~16 decisions of an episode.
+# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~16 decisions of an episode. The
+# exploration must not shake the plan from one decision to the next: gSDE (use_sde) with its noise drawn once per
+# episode (train_freq [1, episode], one env: n_envs 1) and a residual of 0.1 action units. With independent noise
+# at every decision and scale 0.3 the policy fell from the controller's 81 % to 25 % and was at 55 % after 3,000
+# episodes; with these settings 84.5 % after 2,000 (docs/benchmarks.md).
 PingPongReplan-v0: &replan
   n_timesteps: 100000
+  n_envs: 1
   env_kwargs:
     serve: mixed
     replan: {every: 3}
@@ -47,14 +52,15 @@ PingPongReplan-v0: &replan
   batch_size: 256
   gamma: 0.99
   tau: 0.01
-  train_freq: 1
-  gradient_steps: 1
+  train_freq: [1, episode]
+  gradient_steps: -1
+  use_sde: true
   ent_coef: auto_0.05
   policy_kwargs:
     net_arch: [256, 256]
   env_wrapper:
   - agents.wrappers.ResidualScripted:
-      scale: 0.3
+      scale: 0.1
   - agents.wrappers.LandingShaping:
       weight: 1.0
       scale_m: 0.15
