@@ -137,7 +137,7 @@ class PingPongReplanEnv(PingPongEnv):
         elif _same_command(cmd, self._plan.command):
             plan = self._plan  # the command the plan was made for: nothing to re-plan (a clipped plan stays as is)
         else:
-            q, qd, qdd = self._plan.state(self._t)
+            q, qd, qdd = self.arm_state()
             on_time = "late" not in self._plan.reasons
             # the contact pose's IK from the arm's pose now, else from the last contact pose: the two can land on
             # different postures, and the one nearer the arm's path is the one it can still reach in time

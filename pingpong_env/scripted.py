@@ -215,12 +215,11 @@ class ScriptedController:
         u = (v_out @ n + e * (v_in @ n)) / (1.0 + e)
         return np.array([*normal_angles(n), u])
 
-    def _swing_slowed(self, pos: np.ndarray, dt_hit: float, x: np.ndarray) -> bool:
+    def _swing_slowed(self, pos: np.ndarray, dt_hit: float, x: np.ndarray, arm=None) -> bool:
         """True if the stroke planner would slow the paddle by more than 5 cm/s below the asked speed x[2] [m/s]
-        for a contact at ``pos`` dt_hit [s] after a start from the ready pose (in a re-planning env, once the arm
-        moves: from its state now, as the env re-plans)."""
+        for a contact at ``pos`` dt_hit [s] after a start from the ready pose, or, with ``arm`` (a re-planning
+        env's (q, qd, qdd) now, :meth:`~pingpong_env.replan.PingPongReplanEnv.arm_state`), from that state."""
         cmd = PaddleCommand(dt_hit, pos, face_normal(float(x[0]), float(x[1])), max(float(x[2]), 0.0))
-        arm = self.env.arm_state() if hasattr(self.env, "arm_state") else None
         if arm is None:
             plan = plan_stroke(self.kin, cmd, 0.0, self.kin.home, self.stroke_config, BALL_RADIUS)
         else:
@@ -241,6 +240,7 @@ class ScriptedController:
         d = goal - pos
         x = None
         first = None  # the shortest clearing stroke, the fallback when none is within the arm's limits
+        arm = self.env.arm_state() if hasattr(self.env, "arm_state") else None  # once, for every flight time
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
             v_aim = self._parabola(d, T)
             x = self._mirror(v_in, v_aim) if x is None else x
@@ -255,7 +255,7 @@ class ScriptedController:
                 continue
             if first is None:
                 first = x.copy()
-            if dt_hit is None or not c.within_limits or not self._swing_slowed(pos, dt_hit, x):
+            if dt_hit is None or not c.within_limits or not self._swing_slowed(pos, dt_hit, x, arm):
                 break
         else:
             x = first if first is not None else x
