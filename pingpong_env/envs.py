@@ -194,7 +194,7 @@ class PingPongEnv(gym.Env):
 
     def _outcome_info(self, ep: Episode, res: StrokeResult, terms: dict[str, float], a_clipped: bool) -> dict[str, Any]:
         """The ``info`` of the step that ends an episode (see the module docstring)."""
-        tr = ep.truth
+        hit_err, bounce_err = prediction_errors(self._estimate, ep.truth)
         info: dict[str, Any] = {
             "outcome": res.outcome,
             "hit": bool(res.hit),
@@ -213,8 +213,8 @@ class PingPongEnv(gym.Env):
             "ball_speed_out": None if res.contact is None else float(np.linalg.norm(res.contact.vel_out)),
             "tracking_error_m": _f(res.tracking_error_m),
             "physics_steps": res.physics_steps,
-            "prediction_error_m": _hit_error(self._estimate, tr),
-            "prediction_bounce_error_m": _bounce_error(self._estimate, tr),
+            "prediction_error_m": hit_err,
+            "prediction_bounce_error_m": bounce_err,
         }
         return info
 
@@ -389,16 +389,12 @@ def _f(x: float) -> float:
     return NaN() if math.isnan(x) else x
 
 
-def _bounce_error(est: HitEstimate | None, truth: HitEstimate) -> float:
-    if est is None or est.bounce_pos is None or truth.bounce_pos is None:
-        return NaN()
-    return float(np.linalg.norm(np.asarray(est.bounce_pos) - truth.bounce_pos))
-
-
-def _hit_error(est: HitEstimate | None, truth: HitEstimate) -> float:
-    if est is None or est.hit_pos is None or truth.hit_pos is None:
-        return NaN()
-    return float(np.linalg.norm(np.asarray(est.hit_pos) - truth.hit_pos))
+def prediction_errors(est: HitEstimate | None, truth: HitEstimate) -> tuple[float, float]:
+    """(hit-plane point error, bounce point error) [m] of an estimate against the truth at the decision, each
+    :class:`NaN` where either side has none (no estimate: both)."""
+    if est is None:
+        return NaN(), NaN()
+    return _f(est.hit_error(truth)), _f(est.bounce_error(truth))
 
 
 class PingPongAdaptiveEnv(PingPongEnv):

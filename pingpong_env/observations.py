@@ -123,6 +123,18 @@ class HitEstimate:
     hit_spin: np.ndarray | None = None  # spin at the hit plane [rad/s] (None: no spin model)
     spin_sd: np.ndarray | None = None  # its sd per world axis [rad/s], NaN where unrevealed (oracle: zeros)
 
+    def hit_error(self, truth: "HitEstimate") -> float:
+        """Distance [m] of this hit-plane point from ``truth``'s; NaN where either has none."""
+        if self.hit_pos is None or truth.hit_pos is None:
+            return float("nan")
+        return float(np.linalg.norm(np.asarray(self.hit_pos) - truth.hit_pos))
+
+    def bounce_error(self, truth: "HitEstimate") -> float:
+        """Distance [m] of this bounce point from ``truth``'s; NaN where either has none."""
+        if self.bounce_pos is None or truth.bounce_pos is None:
+            return float("nan")
+        return float(np.linalg.norm(np.asarray(self.bounce_pos) - truth.bounce_pos))
+
 
 def observation_space(mode: str, raw_frames: int) -> spaces.Box:
     """Box of the given observation mode."""

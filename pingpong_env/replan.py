@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from pingpong_env.envs import PingPongEnv, _bounce_error, _hit_error, prediction_estimate
+from pingpong_env.envs import PingPongEnv, prediction_errors, prediction_estimate
 from pingpong_env.observations import (
     OBS_BOUND,
     PLAN_SCALE,
@@ -177,8 +177,8 @@ class PingPongReplanEnv(PingPongEnv):
         info["decision_time"] = self._t  # the last decision's; the first was at info["first_decision_time"]
         info["first_decision_time"] = ep.t_d
         # the one-step env's prediction errors, at the first decision (info's own are the last decision's)
-        info["prediction_first_error_m"] = _hit_error(self._first_estimate, ep.truth)
-        info["prediction_first_bounce_error_m"] = _bounce_error(self._first_estimate, ep.truth)
+        info["prediction_first_error_m"], info["prediction_first_bounce_error_m"] = \
+            prediction_errors(self._first_estimate, ep.truth)
         info["decisions"] = self._decisions
         info["plans"] = len(self._plans)
         info["replans_refused"] = self._refused
