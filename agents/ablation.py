@@ -300,7 +300,12 @@ def _trial_summary(job: dict[str, Any], mode: str, seed: int, settings: dict[str
         return json.loads(eval_path.read_text())
     t0 = time.perf_counter()
     env_id = job["env_ids"][mode]
-    state = read_state(run_dir)  # ValueError naming the file if it is corrupt
+    try:
+        state = read_state(run_dir)  # ValueError naming the file if it is corrupt
+    except ValueError as exc:  # the hint for `pingpong train` (--overwrite) is not ablate's way to redo a trial
+        msg = str(exc).replace("or start the run again with --overwrite",
+                               f"or delete {run_dir} and run the same ablate command with --retry-failed")
+        raise ValueError(msg) from None
     if state and (run_dir / "checkpoints").is_dir():  # a trial Tune restarts continues its newest checkpoint
         if not state.get("finished"):
             res = train(resume=run_dir)

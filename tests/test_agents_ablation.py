@@ -134,6 +134,7 @@ def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_pa
         rows = {r["mode"]: r for r in _rows(root)}
         assert rows["oracle"]["status"] == "ok" and float(rows["oracle"]["hit_point_error_mean_m"]) == 0.0
         assert rows["raw"]["status"] == "failed" and "state.json is corrupt" in rows["raw"]["error"]
+        assert "--retry-failed" in rows["raw"]["error"] and "--overwrite" not in rows["raw"]["error"]
         assert "raw_s0: ValueError: run state" in (root / "results.md").read_text()
         assert json.loads((root / "manifest.json").read_text())["ray"]["address"] == f"127.0.0.1:{port}"
     finally:
