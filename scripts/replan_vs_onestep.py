@@ -3,7 +3,7 @@
 observation mode the controller reads (adaptive, fixed, [14] = poly, the true state = oracle; in raw mode it runs
 the adaptive predictor itself, so raw is left out).
 
-    python scripts/replan_vs_onestep.py [--serve mixed] [--episodes 200] [--seed 0] [--out DIR]
+    python scripts/replan_vs_onestep.py [--serve mixed] [--episodes 200] [--seed 0] [--jobs 2] [--out DIR]
 
 Writes DIR/results.md (the table) and DIR/results.json (every evaluation summary); default DIR
 results/replan_scripted_<serve>.
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import warnings
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from agents.evaluation import evaluate
@@ -22,14 +23,25 @@ MODES = {"adaptive": ("PingPong-v0", "PingPongReplan-v0"), "fixed": ("PingPongFi
          "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"), "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0")}
 
 
+def _evaluate(env_id: str, serve: str, episodes: int, seed: int) -> dict:
+    """One scripted evaluation's summary (its own process with ``--jobs`` > 1)."""
+    warnings.simplefilter("ignore", RuntimeWarning)
+    s, _ = evaluate(policy="scripted", env_id=env_id, serve=serve, episodes=episodes, seed=seed)
+    s.pop("policy", None)
+    return s
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--serve", default="mixed")
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--modes", default=",".join(MODES), help="comma-separated, of " + ", ".join(MODES))
+    ap.add_argument("--jobs", type=int, default=1, help="evaluations run at once, one process each (default 1)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
+    if args.jobs < 1:
+        ap.error(f"--jobs must be an integer >= 1, got {args.jobs}")
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in MODES]
     if bad:
@@ -38,15 +50,14 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     warnings.simplefilter("ignore", RuntimeWarning)
     rows, record = [], {}
+    env_ids = [e for m in modes for e in MODES[m]]
+    with ProcessPoolExecutor(args.jobs) as pool:  # the same seeded episodes whichever process runs them
+        futures = {e: pool.submit(_evaluate, e, args.serve, args.episodes, args.seed) for e in env_ids}
+        for e in env_ids:
+            record[e] = futures[e].result()
+            print(f"{e}: return rate {100 * record[e]['return_rate']:.1f} %", flush=True)
     for m in modes:
-        pair = []
-        for env_id in MODES[m]:
-            s, _ = evaluate(policy="scripted", env_id=env_id, serve=args.serve, episodes=args.episodes, seed=args.seed)
-            s.pop("policy", None)
-            record[env_id] = s
-            pair.append(s)
-            print(f"{env_id}: return rate {100 * s['return_rate']:.1f} %", flush=True)
-        one, rep = pair
+        one, rep = (record[e] for e in MODES[m])
         err = one.get("prediction_error_m_mean")
 
         def cell(s):
@@ -62,7 +73,7 @@ def main() -> None:
              "both envs. Return rate [%] (95 % CI), landing error of the returns; hit-point error of the "
              "observation at the one-step decision (the re-planning env's first decision is the same).", "",
              f"Command: `python scripts/replan_vs_onestep.py --serve {args.serve} --episodes {args.episodes} "
-             f"--seed {args.seed}`", "",
+             f"--seed {args.seed} --jobs {args.jobs}`", "",
              "| mode | hit-point error at the decision [mm] | one decision | re-planning | gain [points] |",
              "|---|---|---|---|---|", *rows]
     (out / "results.md").write_text("\n".join(lines) + "\n")
