@@ -29,7 +29,10 @@ STEP = 0.002  # RK4 step of the prediction [s]
 
 class PhysicsFilter(SpinFilter):
     """:class:`~predictor.spinfilter.SpinFilter` with quadratic drag (see the module docstring); d is the relative
-    offset of k_d."""
+    offset of k_d. Used alone, it narrows its spin prior about the horizontal direction of flight itself
+    (``SHAPE_PRIOR``)."""
+
+    SHAPE_PRIOR = True
 
     def __init__(self, config: SpinFilterConfig | None = None, k_drag: float = K_DRAG, g_eff: float = G_EFF) -> None:
         self.k_drag, self.g_eff = float(k_drag), float(g_eff)

@@ -35,9 +35,16 @@ class SpinFilterConfig:
     """Noise and gating of :class:`SpinFilter`.
 
     meas_sigma: camera position noise (1 sigma) per axis [m]; accel_psd: white-acceleration process noise density
-    [m^2/s^3]; init_vel_sigma [m/s]; spin_sigma: prior spread of each spin component across the flight [rad/s],
-    spin_along_sigma: of the component along it (the third frame's velocity direction; it bends nothing before the
-    bounce, so without this prior it would only soak up model error); spin_psd: its
+    [m^2/s^3]; init_vel_sigma [m/s]; spin_sigma: prior spread of each spin component [rad/s];
+    spin_along_sigma: the prior spread of the corkscrew spin, the component about the horizontal direction of flight
+    (the third frame's velocity projected on the table), in the nested models that narrow it
+    (:meth:`SpinFilter.along_null`; a filter used alone, ``SHAPE_PRIOR``, narrows its own prior): along a
+    near-horizontal flight it bends nothing before the bounce and would only soak up model error, yet ``mixed``
+    serves carry it. (Narrowed about the 3-D velocity instead, as before, a ball launched upward at 30-40 deg
+    had most of a sidespin's vertical axis held to this spread: 41.8 mm mean bounce y error on 100 simulated
+    sidespin serves.) along_log_prior: the log prior odds of those narrow models against the wide ones (tried
+    0, 2, 4, 8 on 100 serves each of seed 777, not the evaluation's 4242: the sum of the mean bounce x and y errors
+    over mixed, sidespin and topspin 94.1, 86.2, 90.2, 98.3 mm; 2 taken); spin_psd: the spin's
     random-walk density [(rad/s)^2/s]; drag_sigma, drag_psd: the same for the drag-rate offset [1/s], [1/s^3];
     gate_chi2: innovation gate (3 dof); max_outliers: consecutive gated frames before the track restarts;
     bounce_accel_psd: extra process noise over a frame with a bounce [m^2/s^3] (the rebound's own error: 0.5 gives
@@ -63,6 +70,7 @@ class SpinFilterConfig:
     max_outliers: int = 4
     bounce_accel_psd: float = 0.5
     paper_log_prior: float = 5.0
+    along_log_prior: float = 2.0
     k_magnus: float = K_MAGNUS
     friction: float = 0.26
     tangential_restitution: float = 0.25
@@ -73,8 +81,10 @@ class SpinFilterConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                 raise ValueError(f"SpinFilterConfig.{name} must be a finite number > 0, got {v!r}")
-        if not (isinstance(self.paper_log_prior, (int, float)) and math.isfinite(self.paper_log_prior)):
-            raise ValueError(f"SpinFilterConfig.paper_log_prior must be a finite number, got {self.paper_log_prior!r}")
+        for name in ("paper_log_prior", "along_log_prior"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+                raise ValueError(f"SpinFilterConfig.{name} must be a finite number, got {v!r}")
         for name in ("spin_psd", "drag_psd", "friction"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
@@ -146,6 +156,7 @@ class SpinFilter:
         self._consecutive = 0
         self.loglik = 0.0  # log-likelihood of the accepted frames' innovations (from the fourth frame on)
         self.prior_m = np.eye(3)
+        self.along_axis: np.ndarray | None = None  # the flight axis the spin prior was shaped about (third frame)
         self._bf_cache: dict = {}
         self._prior_ld: dict[str, float] = {}
 
@@ -272,7 +283,8 @@ class SpinFilter:
             if not tc == tc and contact_now(self.x[2], self.x[5]):
                 tc = 0.0
             if tc == tc and tc <= dt:
-                xc, Pc = self._propagate(self.x, self.P, tc, False, c.accel_psd)
+                xs, Ps = self._corkscrew_decided()
+                xc, Pc = self._propagate(xs, Ps, tc, False, c.accel_psd)
                 if abs(xc[0]) <= TABLE_HALF_LENGTH and abs(xc[1]) <= TABLE_HALF_WIDTH:
                     xb, Pb = self._bounce(xc, Pc)
                     xb, Pb = self._propagate(xb, Pb, dt - tc, True, c.accel_psd + c.bounce_accel_psd)
@@ -315,15 +327,20 @@ class SpinFilter:
             self.bounced, self.bounce_t = True, alt[2]
         return True
 
+    #: a filter used alone (no nested models weighing the corkscrew spin) narrows its own prior about the flight
+    #: axis to ``spin_along_sigma`` at the third frame (:class:`predictor.physics.PhysicsFilter`)
+    SHAPE_PRIOR = False
+
     def _shape_spin_prior(self) -> None:
-        """Once the velocity's direction is known (third frame), the spin's prior spread along it becomes
-        ``spin_along_sigma``, across it ``spin_sigma`` (the spin has not been seen yet: its cross-covariances are
-        still 0)."""
-        v = self.x[3:6]
-        sp = float(np.linalg.norm(v))
-        if sp < 0.5:
+        """Once the direction of flight is known (third frame): the axis of the corkscrew spin, the horizontal
+        direction of flight (:meth:`flight_axis`), for the nested models of :meth:`along_null`. This filter's own
+        prior stays ``spin_sigma`` about every axis, unless ``SHAPE_PRIOR``: then its spread about that axis becomes
+        ``spin_along_sigma`` (the spin has not been seen yet: its cross-covariances are still 0)."""
+        u = self.flight_axis()
+        self.along_axis = u
+        self._bf_cache = {}
+        if not self.SHAPE_PRIOR or u is None:
             return
-        u = v / sp
         c = self.config
         km = self._km
         cov = (c.spin_sigma * km) ** 2 * np.eye(3) + ((c.spin_along_sigma * km) ** 2 - (c.spin_sigma * km) ** 2) * np.outer(u, u)
@@ -331,8 +348,14 @@ class SpinFilter:
         self.P[:, 6:9] = 0.0
         self.P[6:9, 6:9] = cov
         self.prior_m = cov.copy()
-        self._bf_cache = {}
         self._prior_ld = {}
+
+    def flight_axis(self) -> np.ndarray | None:
+        """The unit horizontal direction of flight (the velocity estimate projected on the table), the axis of the
+        spin the flight before the bounce hardly reveals; None while the ball moves slower than 0.5 m/s across it."""
+        vx, vy = float(self.x[3]), float(self.x[4])
+        sp = math.hypot(vx, vy)
+        return None if sp < 0.5 else np.array([vx / sp, vy / sp, 0.0])
 
     def state(self) -> tuple[float | None, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
         """(t [s], position [m], velocity [m/s], Magnus rate m [1/s], drag offset d [1/s], covariance (10, 10))."""
@@ -397,6 +420,8 @@ class SpinFilter:
 
     def zero_state(self, block: str) -> np.ndarray:
         """The state estimate given ``block`` = 0 (the Gaussian's conditional mean: the smaller model's estimate)."""
+        if block in ("along", "along_drag"):
+            return self.along_null(block)[1]
         self.log_bayes_zero(block)
         Si_mu = self._bf_cache[block][1]
         sl = self._BLOCKS[block]
@@ -404,22 +429,85 @@ class SpinFilter:
         x[sl] = 0.0
         return x
 
+    def _corkscrew_decided(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state and covariance a bounce starts from: at the rebound the corkscrew spin mixes into the others,
+        so its model is decided there, by the Bayes factor of its narrow prior (:meth:`along_null`, with
+        ``along_log_prior``): narrow if favoured, then the state and covariance that prior gives; else as they are."""
+        u = self.along_axis
+        if self.SHAPE_PRIOR or u is None:
+            return self.x, self.P
+        lbf, xs = self.along_null("along")
+        if not lbf + self.config.along_log_prior > 0.0:
+            return self.x, self.P
+        km = self._km
+        s_w = float(u @ self.prior_m @ u)
+        s_n = (self.config.spin_along_sigma * km) ** 2
+        ph = self.P[:, 6:9] @ u
+        lam = 1.0 / s_n - 1.0 / s_w
+        k = ph * (lam / (1.0 + lam * float(u @ ph[6:9])))
+        Ps = self.P - np.outer(k, ph)
+        return xs, 0.5 * (Ps + Ps.T)
+
+    def along_null(self, block: str) -> tuple[float, np.ndarray]:
+        """The nested models whose prior holds the corkscrew spin, the component about :attr:`along_axis`, to
+        ``spin_along_sigma`` instead of this filter's ``spin_sigma``, alone (``block`` "along") or with the drag
+        offset held at 0 as well ("along_drag"): (log Bayes factor against this filter's model, the state estimate
+        under that prior). -inf and the filter's state before the axis is set (third frame).
+
+        The narrower prior N(0, s_n) on a = h.x in place of N(0, s_w) multiplies the posterior N(mu, S) of a by
+        exp(-a^2 lam / 2), lam = 1/s_n - 1/s_w: a pseudo-measurement a = 0 of variance 1/lam (its Kalman update gives
+        the state), and the Bayes factor is the integral of the prior ratio over the posterior,
+        sqrt(s_w / s_n) / sqrt(1 + lam S) exp(-lam mu^2 / (2 (1 + lam S))) (Savage-Dickey's point null as s_n -> 0).
+        The drag offset then as in :meth:`log_bayes_zero`. Cached until the next frame."""
+        key = "x_" + block
+        cache = self._bf_cache
+        if key in cache:
+            return cache[key]
+        u = self.along_axis
+        x, P = self.x, self.P
+        km = self._km
+        s_w = float(u @ self.prior_m @ u) if u is not None else 0.0
+        s_n = (self.config.spin_along_sigma * km) ** 2
+        ph = P[:, 6:9] @ u if u is not None else None  # P h^T of the corkscrew row h = (0, .., 0, u, 0)
+        S = float(u @ ph[6:9]) if u is not None else 0.0
+        if u is None or not (S > 0.0 and s_w > s_n):
+            cache[key] = (-math.inf, x.copy())
+            return cache[key]
+        mu = float(u @ x[6:9])
+        lam = 1.0 / s_n - 1.0 / s_w
+        g = 1.0 + lam * S
+        lbf = 0.5 * math.log(s_w / s_n) - 0.5 * math.log(g) - 0.5 * lam * mu * mu / g
+        k = ph * (lam / g)  # Kalman gain of the pseudo-measurement 0 = h.x with variance 1/lam: P h^T / (S + 1/lam)
+        xs = x - k * mu
+        if block == "along_drag":  # and the drag offset held at 0 under that prior (Savage-Dickey)
+            c = float(P[9, 9] - k[9] * ph[9])
+            d = float(xs[9])
+            if not c > 0.0:
+                cache[key] = (-math.inf, x.copy())
+                return cache[key]
+            ps9 = P[:, 9] - k * ph[9]
+            lbf += -0.5 * d * d / c - 0.5 * (math.log(c) - 2.0 * math.log(self.config.drag_sigma))
+            xs = xs - ps9 * (d / c)
+            xs[9] = 0.0
+        cache[key] = (lbf, xs)
+        return cache[key]
+
     def spin_reported(self) -> tuple[np.ndarray, np.ndarray]:
         """(spin [rad/s], sd [rad/s]) per world axis as a prediction reports them: the sd is NaN for a component
-        the frames do not reveal. The spin about the direction of flight bends nothing: while its posterior spread
-        along the current velocity is over half its prior spread, the world axis closest to that direction gets a
-        NaN sd (the prior there is ``spin_along_sigma``); an axis whose own spread the frames have not halved gets
-        one too."""
+        the frames do not reveal. The spin about the horizontal direction of flight bends nothing while the flight
+        stays near-horizontal: while its posterior spread is over half its prior spread, or over
+        ``spin_along_sigma`` (the narrow models' prior: the frames tell no more than that prior assumes), the
+        world axis closest to that direction gets a NaN sd; an axis whose own spread the
+        frames have not halved gets one too."""
         w, sd = self.spin()
         km = self.config.k_magnus
         prior_sd = np.sqrt(np.maximum(np.diag(self.prior_m), 0.0)) / km
         sd = np.where(sd < 0.5 * prior_sd, sd, np.nan)
-        v = self.x[3:6]
-        sp = float(np.linalg.norm(v))
-        if sp > 0.5:
-            u = v / sp
+        u = self.flight_axis()
+        if u is not None:
             post = math.sqrt(max(float(u @ self.P[6:9, 6:9] @ u), 0.0)) / km
-            if post > 0.5 * self.config.spin_along_sigma:  # not narrowed below half the prior along the flight
+            prior = math.sqrt(max(float(u @ self.prior_m @ u), 0.0)) / km
+            if post > min(0.5 * prior, self.config.spin_along_sigma):  # not narrowed enough along the flight
                 sd[int(np.argmax(np.abs(u)))] = np.nan
         return w, sd
 

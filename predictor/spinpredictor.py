@@ -133,18 +133,25 @@ class SpinPredictor(_ModelInput):
         """Posterior probabilities of the models the frames are weighed under: "full" (this filter:
         spin and drag offset free), "spin0", "drag0", "both0" (it with the spin, the drag offset or both held at 0:
         the filter's likelihood times its Savage-Dickey Bayes factor,
-        :meth:`predictor.spinfilter.SpinFilter.log_bayes_zero`) and "paper" (the paper's per-axis filter without
+        :meth:`predictor.spinfilter.SpinFilter.log_bayes_zero`), "along0", "along_drag0" (the corkscrew spin about
+        the horizontal direction of flight held at 0, alone or with the drag offset:
+        :meth:`predictor.spinfilter.SpinFilter.along_null`; the flight before the bounce shows it only faintly, so a
+        ball without it is predicted best with it held at 0, and a ball that carries it, e.g. a ``mixed`` serve,
+        with it free) and "paper" (the paper's per-axis filter without
         either: its own innovation likelihood; prior odds e^``paper_log_prior`` against each other model, equal priors
         among those). Cached until the next frame. After the filter's bounce, "full"
         alone: the rebound gives every ball spin, and only the spin filter carries it (the models that hold the
         spin at 0, and the per-axis filter, would predict the flight after the bounce without it)."""
         if self._weights is None and self.filter.bounced:
-            self._weights = {"full": 1.0, "spin0": 0.0, "drag0": 0.0, "both0": 0.0, "paper": 0.0}
+            self._weights = {"full": 1.0, "spin0": 0.0, "drag0": 0.0, "both0": 0.0, "along0": 0.0, "along_drag0": 0.0,
+                             "paper": 0.0}
         if self._weights is None:
             f = self.filter
             base = f.loglik
             logp = {"full": base, "spin0": base + f.log_bayes_zero("spin"), "drag0": base + f.log_bayes_zero("drag"),
                     "both0": base + f.log_bayes_zero("both"),
+                    "along0": base + f.along_null("along")[0] + f.config.along_log_prior,
+                    "along_drag0": base + f.along_null("along_drag")[0] + f.config.along_log_prior,
                     "paper": self.ball.loglik + f.config.paper_log_prior}
             top = max(logp.values())
             w = {k: math.exp(v - top) for k, v in logp.items()}
@@ -155,13 +162,13 @@ class SpinPredictor(_ModelInput):
     def p_spinning(self) -> float:
         """Posterior probability that the ball spins (the models with the spin free, :meth:`model_weights`)."""
         w = self.model_weights()
-        return w["full"] + w["drag0"]
+        return w["full"] + w["drag0"] + w["along0"] + w["along_drag0"]
 
     def spin_estimate(self) -> tuple[np.ndarray, np.ndarray]:
-        """(spin [rad/s], sd [rad/s]) per world axis, the posterior mean over the models; sd NaN where the flight
-        does not reveal the component."""
-        w, sd = self.filter.spin_reported()
-        return self.p_spinning() * w, sd
+        """(spin [rad/s], sd [rad/s]) per world axis, the posterior mean over the models (:meth:`_state`); sd NaN
+        where the flight does not reveal the component."""
+        _, sd = self.filter.spin_reported()
+        return np.array(self._state()[3]) / self.filter.config.k_magnus, sd
 
     def _state(self) -> tuple[float, list[float], list[float], list[float], float]:
         """(t, position, velocity, Magnus rate, drag offset) that predicts: the posterior mean over the models of
@@ -173,7 +180,8 @@ class SpinPredictor(_ModelInput):
         if self._cached is not None and self._cached[0] is w:  # the same frame: the same weights and estimates
             return self._cached[1]
         x = w["full"] * f.x
-        for name, block in (("spin0", "spin"), ("drag0", "drag"), ("both0", "both")):
+        for name, block in (("spin0", "spin"), ("drag0", "drag"), ("both0", "both"), ("along0", "along"),
+                            ("along_drag0", "along_drag")):
             if w[name] > 1e-9:
                 x = x + w[name] * f.zero_state(block)
         if w["paper"] > 1e-9:

@@ -281,6 +281,64 @@ def test_the_bayes_factors_are_savage_dickey_of_the_posterior():
         assert np.allclose(f.zero_state(block), cond, atol=1e-12)
 
 
+def test_the_narrow_corkscrew_models_replace_the_prior_in_closed_form():
+    """The nested models with the corkscrew spin's prior narrowed (SpinFilter.along_null) against independent
+    numerics on the same posterior: the Bayes factor as the quadrature of the prior ratio over the posterior of
+    a = u.m, the state as numpy's conditioning on the pseudo-measurement; with the drag offset also held at 0, its
+    Savage-Dickey ratio on that state."""
+    from scipy.integrate import quad
+    from scipy.stats import norm
+
+    t, pos, vel, bounce, tf, pf = _robot_half_flight((40.0, 120.0, 150.0), 4)
+    p = make_predictor("adaptive")
+    for tt, xyz in zip(tf[:25], pf[:25]):
+        p.update(tt, xyz)
+    f = p.filter
+    u = f.along_axis
+    assert u is not None and u[2] == 0.0 and np.isclose(np.linalg.norm(u), 1.0)
+    h = np.zeros(10)
+    h[6:9] = u
+    mu, S = float(h @ f.x), float(h @ f.P @ h)
+    s_w, s_n = float(u @ f.prior_m @ u), (f.config.spin_along_sigma * f.config.k_magnus) ** 2
+    ratio = quad(lambda a: norm.pdf(a, mu, np.sqrt(S)) * norm.pdf(a, 0, np.sqrt(s_n)) / norm.pdf(a, 0, np.sqrt(s_w)),
+                 mu - 12 * np.sqrt(S), mu + 12 * np.sqrt(S), points=[0.0], limit=200)[0]
+    lbf, xs = f.along_null("along")
+    assert lbf == pytest.approx(np.log(ratio), rel=1e-6, abs=1e-6)
+    r = 1.0 / (1.0 / s_n - 1.0 / s_w)  # the pseudo-measurement 0 = h.x with variance r
+    K = f.P @ h / (S + r)
+    assert np.allclose(xs, f.x - K * mu, atol=1e-12)
+    Ps = f.P - np.outer(K, h @ f.P)
+    lbf2, xs2 = f.along_null("along_drag")
+    d, c = xs[9], Ps[9, 9]
+    ref = np.log(ratio) + norm.logpdf(0.0, d, np.sqrt(c)) - norm.logpdf(0.0, 0.0, f.config.drag_sigma)
+    assert lbf2 == pytest.approx(ref, rel=1e-6, abs=1e-6)
+    cond = xs - Ps[:, 9] * d / c
+    assert np.allclose(xs2, cond, atol=1e-12) and xs2[9] == 0.0
+
+
+def test_sidespin_on_a_rising_launch_is_estimated_and_its_bounce_predicted():
+    """Reference flights with 200-350 rad/s of sidespin (about z) launched upward at 25-35 deg: the vertical spin
+    axis is not the corkscrew axis (the horizontal direction of flight), so the spin comes out within 10 % and the
+    bounce within 2 cm (median of 8). Narrowed about the launch's 3-D velocity instead (as before), the prior held
+    most of that spin: 71 mm median."""
+    rng = np.random.default_rng(5)
+    errs, spins = [], []
+    for k in range(60):
+        wz = rng.choice([-1, 1]) * rng.uniform(200, 350)
+        vel0 = [rng.uniform(4.0, 5.5), -np.sign(wz) * rng.uniform(0.8, 1.8), rng.uniform(2.5, 3.5)]
+        t, pos, vel, bounce, tf, pf = _frames_of([-1.6, rng.uniform(-0.2, 0.2), 0.3], vel0, (0.0, 0.0, wz), seed=k)
+        if bounce is None or not (0.2 < bounce[1][0] < 1.3 and abs(bounce[1][1]) < 0.7):
+            continue
+        pr = _up_to_the_net("adaptive", tf, pf).predict()
+        errs.append(np.inf if pr.bounce is None else np.linalg.norm(pr.bounce.pos[:2] - bounce[1][:2]))
+        spins.append(abs(pr.spin[2] - wz) / abs(wz))
+        if len(errs) == 8:
+            break
+    assert len(errs) == 8
+    assert np.median(errs) < 0.02, errs
+    assert np.median(spins) < 0.1, spins
+
+
 def test_the_bounce_is_seen_when_the_frames_pull_the_estimate_under_the_table_top():
     """The frame before the bounce measured 8 mm low puts the filtered ball under the contact height on its way
     down, where eq (24) has no root: the bounce must still be recognised (by the adaptive and by the paper's
