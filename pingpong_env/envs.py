@@ -47,7 +47,8 @@ raw frames, or no bounce ahead). Stepping again before ``reset`` raises RuntimeE
 for ``learned`` a file from ``pingpong train-learned``),
 ``config`` (a :class:`~pingpong_env.task.TaskConfig`, or a mapping of settings applied to the default one by
 :func:`~pingpong_env.task.task_config_with`, as a YAML file's ``env_kwargs`` gives it: ``{camera.noise_std:
-0.005}`` or ``{camera: {noise_std: 0.005}}``; ``serve`` overrides its preset), ``action_scale``,
+0.005}`` or ``{camera: {noise_std: 0.005}}``; ``serve`` overrides its preset; the predictor's Kalman filters take
+the camera's noise, :func:`predictor_settings`), ``action_scale``,
 ``render_size`` ((640, 480) px) and ``render_markers`` (True: the ball's trail, the predicted bounce and hit
 points and the landing target drawn over each frame; :mod:`pingpong_env.render`). ``render_mode="human"``
 without a display raises :class:`~pingpong_env.world.client.DisplayUnavailableError` at once.
@@ -84,6 +85,7 @@ from pingpong_env.robot.stroke import PaddleCommand
 from pingpong_env.task import (Episode, HittingTask, StrokeResult, TaskConfig, check_target, landing_term,
                                task_config_with)
 from pingpong_env.world.checks import check_int
+from pingpong_env.world.camera import CameraConfig
 from pingpong_env.world.client import require_display
 from pingpong_env.world.flight import OFF_TABLE, Serve
 from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
@@ -128,7 +130,8 @@ class PingPongEnv(gym.Env):
         if obs_mode in PREDICTOR_MODES:
             from predictor import make_predictor
 
-            self.predictor = make_predictor(obs_mode, hit_plane_x=cfg.hit_plane_x, model=predictor_model)
+            self.predictor = make_predictor(obs_mode, hit_plane_x=cfg.hit_plane_x, model=predictor_model,
+                                            **predictor_settings(obs_mode, cfg.camera))
         self.render_config = RenderConfig(size=tuple(render_size), markers=bool(render_markers))
         self._camera: RenderCamera | None = None
         self._trail: list[np.ndarray] = []
@@ -381,6 +384,23 @@ def prediction_estimate(pr: Any) -> HitEstimate:
         hit_spin=spin,
         spin_sd=None if spin is None or pr.spin_sd is None else np.asarray(pr.spin_sd, float),
     )
+
+
+#: the least measurement noise [m] the Kalman filters assume: their tuned default, kept where the camera is at least
+#: as good (noise-free camera, 40 paper serves: the hit point at the decision 3.7 mm off on average with 0.5 mm,
+#: 3.8 with 3 mm)
+MIN_MEAS_SIGMA = 0.003
+
+
+def predictor_settings(obs_mode: str, camera: CameraConfig) -> dict[str, Any]:
+    """The predictor settings that match the env's camera, as a robot's calibration would set them: the Kalman
+    filters of ``adaptive`` and ``fixed`` take the camera's position noise (its largest axis, at least
+    :data:`MIN_MEAS_SIGMA`) as their measurement noise; the others have none to set. (With the default 3 mm at
+    a 10 mm camera the filters gate most frames as outliers: the hit point at the decision was 227 mm off for
+    adaptive, against 11.5 mm matched.)"""
+    if obs_mode not in ("adaptive", "fixed"):
+        return {}
+    return {"filter": {"meas_sigma": max(max(float(v) for v in camera.noise_std), MIN_MEAS_SIGMA)}}
 
 
 def _f(x: float) -> float:

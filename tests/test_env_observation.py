@@ -291,3 +291,28 @@ def test_decision_time_and_seen_frames_with_latency(envs):
         assert o[-1, 0] == pytest.approx(-lat / 0.25, abs=1e-7)
         want, _ = _expected_raw(ep, 4)
         assert np.all(np.abs(o - want) <= 1e-7 * np.maximum(1.0, np.abs(o)))
+
+
+def test_the_predictors_filters_take_the_cameras_noise():
+    """A 10 mm camera: the adaptive and fixed predictors' Kalman filters are set to its noise (their default 3 mm is
+    the least they assume), and the adaptive hit point at the decision stays near the truth, where a predictor
+    left at 3 mm and fed the same frames gates most of them as outliers."""
+    warnings.simplefilter("ignore", RuntimeWarning)
+    env = gym.make("PingPong-v0", config={"camera.noise_std": 0.01})
+    assert env.unwrapped.predictor.filter.config.meas_sigma == 0.01
+    assert env.unwrapped.predictor.ball.config.meas_sigma == 0.01
+    assert gym.make("PingPongFixed-v0", config={"camera.noise_std": 0.01}).unwrapped.predictor.filter.config.meas_sigma == 0.01
+    assert gym.make("PingPong-v0", config={"camera.noise_std": 0.001}).unwrapped.predictor.filter.config.meas_sigma == 0.003
+    matched, default = [], []
+    for seed in range(8):
+        _, info = env.reset(seed=10000 + seed)
+        ep = env.unwrapped._episode
+        _, _, _, _, info = env.step(np.zeros(6, np.float32))
+        matched.append(info["prediction_error_m"])
+        p = make_predictor("adaptive", hit_plane_x=env.unwrapped.config.hit_plane_x)
+        for t, xyz in zip(ep.seen_t, ep.seen_pos):
+            p.update(float(t), np.asarray(xyz))
+        h = p.predict().hit
+        default.append(np.inf if h is None else float(np.linalg.norm(h.pos - ep.truth.hit_pos)))
+    assert np.median(matched) < 0.03, matched
+    assert np.median(default) > 3 * np.median(matched), (default, matched)
