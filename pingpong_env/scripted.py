@@ -109,7 +109,10 @@ class ScriptedController:
         if self._pred is None:
             from predictor import make_predictor
 
-            self._pred = make_predictor("adaptive", hit_plane_x=self.hit_plane_x)
+            from pingpong_env.envs import predictor_settings
+
+            self._pred = make_predictor("adaptive", hit_plane_x=self.hit_plane_x,
+                                        **predictor_settings("adaptive", self.env.config.camera))
         ep = self.env._episode
         p = self._pred
         p.reset()
