@@ -363,9 +363,11 @@ class LearnedConfig:
     """Network and training: K frames of input, hidden tanh layers, Adam (lr [1/step], cosine decay to 1 % over
     ``epochs``), batch size, weight decay, the held-out fraction of flights, the truncation points (frames whose
     measured x is at least ``min_x`` [m], up to ``before_hit`` [s] before the true hit-plane crossing), noise
-    re-draws per flight (``augment``: extra copies with fresh camera noise of the dataset's ``noise_std`` around the
-    true frame positions, and each frame dropped with probability ``dropout``), the loss ("l1": mean absolute
-    error of the standardised outputs, or "mse"), seed."""
+    re-draws per flight (``augment``: extra copies with fresh camera noise around the true frame positions, its
+    sd per copy drawn uniformly from ``noise_range`` [m] (None: the dataset's own ``noise_std``), and each frame
+    dropped with probability ``dropout``; trained on the dataset's 3 mm alone, the network was 12.4 mm off the hit
+    point at a noise-free camera against 7.0 at a 2 mm one), the loss ("l1": mean absolute error of the
+    standardised outputs, or "mse"), seed."""
 
     n_frames: int = 40
     hidden: tuple[int, ...] = (128, 128)
@@ -376,7 +378,8 @@ class LearnedConfig:
     val_fraction: float = 0.1
     min_x: float = -0.8
     before_hit: float = 0.01
-    augment: int = 1
+    augment: int = 2
+    noise_range: tuple[float, float] | None = (0.0, 0.012)
     dropout: float = 0.02
     loss: str = "l1"
     seed: int = 0
@@ -392,6 +395,11 @@ class LearnedConfig:
             raise ValueError(f"LearnedConfig.val_fraction must be in (0, 0.5), got {self.val_fraction}")
         if int(self.augment) < 0 or not 0.0 <= self.dropout < 0.5:
             raise ValueError("LearnedConfig: augment must be >= 0 and dropout in [0, 0.5)")
+        if self.noise_range is not None:
+            lo, hi = (float(v) for v in self.noise_range)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi <= 0.1):
+                raise ValueError(f"LearnedConfig.noise_range must be (lo, hi) with 0 <= lo <= hi <= 0.1 m, "
+                                 f"got {self.noise_range!r}")
         if self.loss not in ("l1", "mse"):
             raise ValueError(f"LearnedConfig.loss must be 'l1' or 'mse', got {self.loss!r}")
 
@@ -420,7 +428,8 @@ def flight_samples(t: np.ndarray, pos: np.ndarray, ev: dict[str, Any], cfg: Lear
 def dataset_samples(ds, idx: np.ndarray, cfg: LearnedConfig, rng: np.random.Generator,
                     augment: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The truncation samples of trajectories ``idx`` of a :class:`predictor.data.Dataset`: the recorded frames and
-    ``augment`` copies with fresh noise (the dataset's camera ``noise_std``) and dropped frames (cfg.dropout)."""
+    ``augment`` copies with fresh noise (sd drawn from cfg.noise_range per copy, or the dataset's camera
+    ``noise_std``) and dropped frames (cfg.dropout)."""
     noise = np.asarray(ds.meta.get("camera", {}).get("noise_std", [0.003] * 3), float)
     Xs, Ys = [], []
     for i in idx:
@@ -430,7 +439,8 @@ def dataset_samples(ds, idx: np.ndarray, cfg: LearnedConfig, rng: np.random.Gene
         Ys.append(Y)
         for _ in range(augment):
             keep = rng.random(len(r.frame_t)) >= cfg.dropout
-            p = r.frame_true + rng.normal(0.0, 1.0, r.frame_true.shape) * noise
+            sd = noise if cfg.noise_range is None else rng.uniform(*cfg.noise_range)
+            p = r.frame_true + rng.normal(0.0, 1.0, r.frame_true.shape) * sd
             X, Y = flight_samples(r.frame_t[keep], p[keep], r.events, cfg)
             Xs.append(X)
             Ys.append(Y)

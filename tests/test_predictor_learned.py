@@ -54,6 +54,37 @@ def test_learned_hit_point_within_twice_the_adaptive_error_on_held_out_paper_ser
         assert learned < 2.0 * adaptive and learned < 0.015, (kind, learned, adaptive)
 
 
+def test_learned_hit_point_holds_from_a_noise_free_to_a_10_mm_camera(paper_serves):
+    """The same held-out serves re-observed with fresh camera noise (0, 3 and 10 mm about the true frames): a better
+    camera never makes the shipped network worse (within 20 %), and a 10 mm one keeps its median hit-point error
+    under 4 cm (trained on the dataset's 3 mm alone it was 12.4 mm off at 0 mm against 7.0 at 2 mm)."""
+    ds = paper_serves
+    a = ds.arrays
+    rng = np.random.default_rng(5)
+    med = {}
+    for sd in (0.0, 0.003, 0.01):
+        frames = [(ds[i].frame_t, ds[i].frame_true + rng.normal(0.0, sd, ds[i].frame_true.shape)) for i in range(len(ds))]
+        med[sd] = _median_2d(errors_at(lambda: make_predictor("learned"), frames, a["v_t"], a["r_pos"], a["h_pos"])["hit"])
+    assert med[0.0] < 1.2 * med[0.003] and med[0.01] < 0.04, med
+
+
+def test_noise_augmentation_draws_its_sd_from_the_range():
+    """A noise range of (0, 0) makes each augmented copy the true frames themselves; a bad range is refused."""
+    from predictor.learned import dataset_samples, flight_samples
+    from pingpong_env.world.dataset import collect
+
+    ds = collect(3, "paper", 3)
+    cfg = LearnedConfig(noise_range=(0.0, 0.0), dropout=0.0)
+    X, Y = dataset_samples(ds, np.arange(len(ds)), cfg, np.random.default_rng(0), augment=1)
+    want = [flight_samples(ds[i].frame_t, p, ds[i].events, cfg)[0] for i in range(len(ds))
+            for p in (ds[i].frame_pos, ds[i].frame_true)]
+    np.testing.assert_array_equal(X, np.concatenate(want))
+    assert len(X) > 0 and not np.array_equal(want[0], want[1])  # the recorded frames carry noise, the copy none
+    for bad in ((0.01, 0.0), (-0.001, 0.01), (0.0, math.nan), (0.0, 0.2)):
+        with pytest.raises(ValueError, match="noise_range"):
+            LearnedConfig(noise_range=bad)
+
+
 def test_learned_prediction_is_consistent_in_time(paper_serves):
     """Frame by frame (as in the re-planning envs): the predicted hit time stays near the truth from the decision
     plane on, the bounce disappears once the frames show it, and the hit stays predicted after it."""
