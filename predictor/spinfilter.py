@@ -433,20 +433,35 @@ class SpinFilter:
         """The state and covariance a bounce starts from: at the rebound the corkscrew spin mixes into the others,
         so its model is decided there, by the Bayes factor of its narrow prior (:meth:`along_null`, with
         ``along_log_prior``): narrow if favoured, then the state and covariance that prior gives; else as they are."""
-        u = self.along_axis
-        if self.SHAPE_PRIOR or u is None:
+        if self.SHAPE_PRIOR or self.along_axis is None:
             return self.x, self.P
         lbf, xs = self.along_null("along")
         if not lbf + self.config.along_log_prior > 0.0:
             return self.x, self.P
-        km = self._km
-        s_w = float(u @ self.prior_m @ u)
-        s_n = (self.config.spin_along_sigma * km) ** 2
-        ph = self.P[:, 6:9] @ u
-        lam = 1.0 / s_n - 1.0 / s_w
-        k = ph * (lam / (1.0 + lam * float(u @ ph[6:9])))
+        ph, k = self._corkscrew_update()[0:2]
         Ps = self.P - np.outer(k, ph)
         return xs, 0.5 * (Ps + Ps.T)
+
+    def _corkscrew_update(self) -> tuple[np.ndarray, np.ndarray, float, float, float, float] | None:
+        """The narrow corkscrew prior as a pseudo-measurement 0 = h.x of variance 1/lam (:meth:`along_null`):
+        (P h^T, its Kalman gain, mu = h.x, lam, g = 1 + lam h P h^T, log sqrt(s_w / s_n)); None before the axis is set or where the
+        prior would not narrow. Cached until the next frame."""
+        cache = self._bf_cache
+        if "corkscrew" not in cache:
+            u = self.along_axis
+            out = None
+            if u is not None:
+                s_w = float(u @ self.prior_m @ u)
+                s_n = (self.config.spin_along_sigma * self._km) ** 2
+                ph = self.P[:, 6:9] @ u  # P h^T of the corkscrew row h = (0, .., 0, u, 0)
+                S = float(u @ ph[6:9])
+                if S > 0.0 and s_w > s_n:
+                    lam = 1.0 / s_n - 1.0 / s_w
+                    g = 1.0 + lam * S
+                    # the gain P h^T / (S + 1/lam); the Bayes factor's log sqrt(s_w / s_n) kept with lam
+                    out = (ph, ph * (lam / g), float(u @ self.x[6:9]), lam, g, 0.5 * math.log(s_w / s_n))
+            cache["corkscrew"] = out
+        return cache["corkscrew"]
 
     def along_null(self, block: str) -> tuple[float, np.ndarray]:
         """The nested models whose prior holds the corkscrew spin, the component about :attr:`along_axis`, to
@@ -463,21 +478,13 @@ class SpinFilter:
         cache = self._bf_cache
         if key in cache:
             return cache[key]
-        u = self.along_axis
         x, P = self.x, self.P
-        km = self._km
-        s_w = float(u @ self.prior_m @ u) if u is not None else 0.0
-        s_n = (self.config.spin_along_sigma * km) ** 2
-        ph = P[:, 6:9] @ u if u is not None else None  # P h^T of the corkscrew row h = (0, .., 0, u, 0)
-        S = float(u @ ph[6:9]) if u is not None else 0.0
-        if u is None or not (S > 0.0 and s_w > s_n):
+        cu = self._corkscrew_update()
+        if cu is None:
             cache[key] = (-math.inf, x.copy())
             return cache[key]
-        mu = float(u @ x[6:9])
-        lam = 1.0 / s_n - 1.0 / s_w
-        g = 1.0 + lam * S
-        lbf = 0.5 * math.log(s_w / s_n) - 0.5 * math.log(g) - 0.5 * lam * mu * mu / g
-        k = ph * (lam / g)  # Kalman gain of the pseudo-measurement 0 = h.x with variance 1/lam: P h^T / (S + 1/lam)
+        ph, k, mu, lam, g, half_log_ratio = cu
+        lbf = half_log_ratio - 0.5 * math.log(g) - 0.5 * lam * mu * mu / g
         xs = x - k * mu
         if block == "along_drag":  # and the drag offset held at 0 under that prior (Savage-Dickey)
             c = float(P[9, 9] - k[9] * ph[9])
