@@ -303,17 +303,11 @@ class LearnedPredictor(_FrameInput):
         self.reset()
 
     def reset(self) -> None:
-        self._t: list[float] = []
-        self._p: list[tuple[float, float, float]] = []
-        self._reset_frames()
+        self._reset_buffer()
 
     def update(self, t: float, xyz) -> None:
         """Feed one frame (t [s] strictly increasing, xyz [m]; NaN/inf -> dropped frame)."""
-        t, z = self._accept(t, xyz)
-        if z is None:
-            return
-        self._t.append(t)
-        self._p.append(z)
+        self._keep(t, xyz)
 
     def predict(self) -> Prediction:
         n = len(self._t)

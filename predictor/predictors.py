@@ -90,6 +90,21 @@ class _FrameInput:
             self.n_dropped += 1
         return t, z
 
+    def _reset_buffer(self) -> None:
+        """Forget the kept frames (for the predictors that fit the frames themselves) and the time check."""
+        self._t: list[float] = []
+        self._p: list[tuple[float, float, float]] = []
+        self._reset_frames()
+
+    def _keep(self, t: float, xyz) -> bool:
+        """:meth:`_accept` a frame and keep it in ``_t``, ``_p``; False for a dropped frame."""
+        t, z = self._accept(t, xyz)
+        if z is None:
+            return False
+        self._t.append(t)
+        self._p.append(z)
+        return True
+
 
 class _ModelInput(_FrameInput):
     """What the predictors on a learned model share (the paper's and the spin-aware one): the model, the checks of
@@ -353,19 +368,14 @@ class PolyPredictor(_FrameInput):
         self.reset()
 
     def reset(self) -> None:
-        self._t: list[float] = []
-        self._p: list[tuple[float, float, float]] = []
+        self._reset_buffer()
         self._seg0 = 0  # index of the first frame of the current segment (after a detected bounce)
         self.bounced = False
-        self._reset_frames()
         self.n_outliers = 0
 
     def update(self, t: float, xyz) -> None:
-        t, z = self._accept(t, xyz)
-        if z is None:
+        if not self._keep(t, xyz):
             return
-        self._t.append(t)
-        self._p.append(z)
         if not self.bounced and len(self._t) >= 3:
             zs = [p[2] for p in self._p]
             i = int(np.argmin(zs))
