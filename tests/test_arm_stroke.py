@@ -110,3 +110,54 @@ def test_speed_clip_keeps_the_largest_feasible_contact_speed(arm):
         more = plan_stroke(kin, PaddleCommand(0.35, pos, n, 1.01 * plan.speed), 0.0)
         assert "speed" in more.reasons and more.speed < 1.01 * plan.speed
     assert n_cut >= 5
+
+
+# a fast topspin ball met high at the side (an oracle topspin episode's command): the inverse kinematics' posture
+# is too far from the ready pose for the swing's 0.407 s, the fastest posture is not
+FAR = PaddleCommand(0.407, np.array([1.5, -0.56, 0.565]), np.array([-0.964, 0.253, -0.079]), 0.54)
+
+
+def test_fastest_pose_meets_the_constraints_and_is_a_local_minimum_of_the_swing_time(arm):
+    """Kinematics.fastest_pose: the same paddle point and normal as the IK (checked by forward kinematics), a
+    lower max_i |dq_i| / qd_max_i from the ready pose, and no better pose among random nearby ones put back on
+    the constraints by the IK (an independent random search)."""
+    kin = arm.kin
+    n = FAR.normal
+    target = FAR.pos - 0.023 * n
+    ik = kin.ik(target, n)
+    assert ik.ok
+    fast = kin.fastest_pose(target, n, ik.q, kin.home)
+    assert fast.ok and fast.iterations > 0
+    p, R = kin.fk(fast.q)
+    np.testing.assert_allclose(p, target, atol=2e-3)
+    assert R[:, 2] @ n > np.cos(0.02)
+    assert np.all(fast.q >= kin.lower - 1e-12) and np.all(fast.q <= kin.upper + 1e-12)
+    c_ik, c_fast = kin.swing_cost(ik.q, kin.home), kin.swing_cost(fast.q, kin.home)
+    assert c_fast < 0.85 * c_ik, (c_ik, c_fast)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        trial = kin.ik(target, n, q_seed=fast.q + rng.normal(0.0, 0.05, fast.q.size))
+        if trial.ok:
+            assert kin.swing_cost(trial.q, kin.home) > c_fast - 2e-3
+
+
+def test_the_planner_takes_the_fastest_posture_when_the_swing_would_be_late(arm):
+    """With StrokeConfig.fastest_posture (default) the command above is met on time at the asked speed, with the
+    contact point, the paddle's velocity along the normal and the joint limits as for any plan; without it the
+    paddle arrives late and slowed. A command the IK posture meets on time gets the same plan either way."""
+    kin = arm.kin
+    old = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False))
+    new = plan_stroke(kin, FAR, 0.0)
+    assert "late" in old.reasons and old.t_c > FAR.t
+    assert new.reasons == [] and new.t_c == FAR.t and new.speed == FAR.speed
+    q, qd = new.at(new.t_c)
+    p, R = kin.fk(q)
+    np.testing.assert_allclose(p + 0.023 * R[:, 2], FAR.pos, atol=2e-3)
+    np.testing.assert_allclose((kin.jacobian(q) @ qd)[:3], FAR.speed * FAR.normal, atol=1e-3)
+    _, QD = new.at(np.linspace(0.0, new.t_f, 600))
+    assert np.all(np.abs(QD) <= kin.vel_limit + 1e-9)
+    easy = PaddleCommand(0.40, np.array([1.6, 0.2, 0.15]), N, 1.5)
+    a, b = plan_stroke(kin, easy, 0.0), plan_stroke(kin, easy, 0.0, config=StrokeConfig(fastest_posture=False))
+    np.testing.assert_array_equal(a.q_c, b.q_c)
+    with pytest.raises(ValueError, match="fastest_posture"):
+        StrokeConfig(fastest_posture=1)

@@ -363,6 +363,61 @@ class Kinematics:
             q = np.clip(q + dq, self.lower, self.upper)
         return IKResult(q=q, pos_error=ep, normal_error=en, iterations=it)
 
+    def swing_cost(self, q: np.ndarray, q_from: np.ndarray) -> float:
+        """max_i |q_i - q_from_i| / qd_max_i [s]: the time a joint at its velocity limit needs for the move q_from
+        -> q; a rest-to-rest quintic peaks at 15/8 of its mean velocity, so it needs 15/8 of this."""
+        return float(np.max(np.abs(np.asarray(q, float) - np.asarray(q_from, float)) / self.vel_limit))
+
+    def fastest_pose(self, pos: np.ndarray, normal: np.ndarray, q: np.ndarray, q_from: np.ndarray,
+                     rounds: int = 6, power: int = 16, max_step: float = 0.3) -> IKResult:
+        """Among the joint vectors that put the paddle centre at ``pos`` [m] with face normal ``normal`` (the 5
+        constraints of :meth:`ik`; the arm has 7 joints, so 2 are free), the one that the arm reaches soonest from
+        ``q_from``: the least :meth:`swing_cost`, found from a solution ``q`` of those constraints.
+
+        Each round descends a smooth stand-in of that max norm, sum_i ((q_i - q_from_i) / qd_max_i)^power, in the
+        two coordinates of the constraints' null space at q (a few Newton steps, each at most ``max_step`` rad on a
+        joint), then puts the pose back on the constraints with :meth:`ik` seeded there. Returns the best pose met
+        (``q``'s own if no round improves on it); the redundancy :meth:`ik` resolves towards its seed is resolved
+        here for the swing's time instead."""
+        pos = np.asarray(pos, dtype=float)
+        n_t = np.asarray(normal, dtype=float)
+        n_t = n_t / np.linalg.norm(n_t)
+        q_from = np.asarray(q_from, dtype=float)
+        vmax = self.vel_limit
+        p, R = self.fk(q)
+        best = IKResult(q=np.asarray(q, float).copy(), pos_error=float(np.linalg.norm(pos - p)),
+                        normal_error=float(math.acos(min(max(float(R[:, 2] @ n_t), -1.0), 1.0))), iterations=0)
+        best_cost = self.swing_cost(best.q, q_from)
+        cur = best.q
+        proj = np.eye(3) - np.outer(n_t, n_t)
+        for r in range(1, rounds + 1):
+            J = self.jacobian(cur)
+            A = np.vstack([J[:3], proj @ J[3:]])
+            N = np.linalg.svd(A)[2][5:].T  # (7, 2): the joint motions that keep the paddle's centre and normal
+            M = N / vmax[:, None]
+            d = (cur - q_from) / vmax
+            z = np.zeros(2)
+            for _ in range(4):  # Newton on the p-norm, scaled by the current max so nothing overflows
+                e = d + M @ z
+                s = float(np.max(np.abs(e)))
+                if s <= 0.0:
+                    break
+                u = e / s
+                g = M.T @ u ** (power - 1)
+                H = (M * ((power - 1) * u ** (power - 2))[:, None]).T @ M + 1e-9 * np.eye(2)
+                z = z - np.linalg.solve(H, g) * s
+                step = float(np.max(np.abs(N @ z)))
+                if step > max_step:
+                    z *= max_step / step
+            if not np.any(z):
+                break
+            ik = self.ik(pos, n_t, q_seed=np.clip(cur + N @ z, self.lower, self.upper))
+            cost = self.swing_cost(ik.q, q_from)
+            if not ik.ok or cost >= best_cost - 1e-6:
+                break
+            best, best_cost, cur = IKResult(ik.q, ik.pos_error, ik.normal_error, r), cost, ik.q
+        return best
+
 
 class _ClientById:
     """Adapter: call ``pybullet`` functions with a fixed ``physicsClientId``."""

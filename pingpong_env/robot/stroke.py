@@ -5,7 +5,9 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
 :class:`StrokePlan`:
 
 1. inverse kinematics for the contact pose: paddle centre at ``pos - (r_ball + h/2) normal`` (the ball touches
-   the face), face normal ``normal`` (:meth:`pingpong_env.robot.arm.Kinematics.ik`);
+   the face), face normal ``normal`` (:meth:`pingpong_env.robot.arm.Kinematics.ik`); if the swing there would be
+   too fast even at zero paddle speed, the posture with the same paddle point and normal that the arm reaches
+   soonest instead (:meth:`~pingpong_env.robot.arm.Kinematics.fastest_pose`; ``StrokeConfig.fastest_posture``);
 2. joint velocity at contact from the limit-weighted Jacobian pseudo-inverse (:meth:`Kinematics.joint_velocity`);
 3. a swing: a quintic from the start state (rest at the ready pose, or, when the stroke is re-planned, the
    position, velocity and acceleration the arm has at that moment, so nothing jumps) to (q_c, qd_c, zero
@@ -26,7 +28,7 @@ from typing import Literal, overload
 import numpy as np
 
 from pingpong_env.robot.arm import Kinematics
-from pingpong_env.world.checks import check_int, check_real
+from pingpong_env.world.checks import check_bool, check_int, check_real
 
 BALL_RADIUS = 0.02
 
@@ -64,6 +66,10 @@ class StrokeConfig:
     in (0, 0.01] (as :class:`~pingpong_env.robot.paddle.PaddleConfig`'s half_thickness).
     limit_margin: fraction of each joint velocity limit the planner may use, in (0, 1].
     samples: points per quintic at which limits are checked, an integer >= 2 (both ends included).
+    fastest_posture (a bool): when the swing to the inverse kinematics' contact posture is too fast even at zero
+    paddle speed, use instead the posture with the same paddle point and normal that the arm reaches soonest
+    (:meth:`pingpong_env.robot.arm.Kinematics.fastest_pose`, the arm's two redundant joints chosen for the swing's
+    time); False keeps the inverse kinematics' posture (the planner before this option).
     """
 
     follow_through: float = 0.15
@@ -71,6 +77,7 @@ class StrokeConfig:
     blade_half_thickness: float = 0.003
     limit_margin: float = 0.98
     samples: int = 41
+    fastest_posture: bool = True
 
     def __post_init__(self) -> None:
         """ValueError naming the field and its range for a value out of range, NaN, or of a wrong type."""
@@ -79,6 +86,7 @@ class StrokeConfig:
         check_real(self.blade_half_thickness, "StrokeConfig.blade_half_thickness", 0.0, 0.01, lo_open=True, unit="m")
         check_real(self.limit_margin, "StrokeConfig.limit_margin", 0.0, 1.0, lo_open=True)
         check_int(self.samples, "StrokeConfig.samples", 2)
+        check_bool(self.fastest_posture, "StrokeConfig.fastest_posture")
 
 
 def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
@@ -280,18 +288,31 @@ def plan_stroke(
         reasons.append("time")
     n = cmd.normal
     offset = ball_radius + cfg.blade_half_thickness
-    ik = kin.ik(cmd.pos - offset * n, n, q_seed=q0 if q_seed is None else q_seed)
+    target = cmd.pos - offset * n
+    ik = kin.ik(target, n, q_seed=q0 if q_seed is None else q_seed)
     if not ik.ok:
         reasons.append("ik")
-    q_c = ik.q
-    p_c, R_c = kin.fk(q_c)
-    n_c = R_c[:, 2]
-    contact_pos = p_c + offset * n_c
-    qd_unit = kin.joint_velocity(q_c, n_c)  # joint velocity per 1 m/s along the normal
     vmax = kin.vel_limit * cfg.limit_margin
     speed = max(float(cmd.speed), 0.0)
     T1 = t_c - t_start
     Tf = cfg.follow_through
+
+    def contact(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, _Segments]:
+        """The contact pose's ball-centre point, its joint velocity per 1 m/s along the normal, and its swing."""
+        p_c, R_c = kin.fk(q)
+        unit = kin.joint_velocity(q, R_c[:, 2])
+        return p_c + offset * R_c[:, 2], unit, _Segments(q0, q, unit * speed, T1, Tf, cfg.samples, qd0, qdd0)
+
+    q_c = ik.q
+    contact_pos, qd_unit, seg = contact(q_c)
+    if cfg.fastest_posture and ik.ok and seg.check(0.0, vmax, kin.lower, kin.upper)[0] > 1.0:
+        # the move alone is too fast from here to this posture: the contact posture the arm reaches soonest (the
+        # same paddle point and normal, the arm's two redundant joints chosen for the swing's time), if better
+        fast = kin.fastest_pose(target, n, q_c, q0)
+        if fast.iterations > 0:
+            alt = contact(fast.q)
+            if alt[2].check(0.0, vmax, kin.lower, kin.upper)[0] < seg.check(0.0, vmax, kin.lower, kin.upper)[0]:
+                q_c, (contact_pos, qd_unit, seg), ik = fast.q, alt, fast
 
     def segments(k: float, seg: _Segments):
         qd_c = qd_unit * speed * k
@@ -299,7 +320,6 @@ def plan_stroke(
         return qd_c, q_c + 0.5 * Tf * qd_c, ratio, over
 
     k = 1.0
-    seg = _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples, qd0, qdd0)
     qd_c, q_f, ratio, over = segments(1.0, seg)
     if ratio > 1.0 and speed > 0.0:
         # reduce the contact speed to the largest feasible fraction k of it; exactly, since both segments'
