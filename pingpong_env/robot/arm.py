@@ -369,7 +369,7 @@ class Kinematics:
         return float(np.max(np.abs(np.asarray(q, float) - np.asarray(q_from, float)) / self.vel_limit))
 
     def fastest_pose(self, pos: np.ndarray, normal: np.ndarray, q: np.ndarray, q_from: np.ndarray,
-                     rounds: int = 6, power: int = 16, max_step: float = 0.3) -> IKResult:
+                     rounds: int = 6, power: int = 16, max_step: float = 0.3, goal: float = 0.0) -> IKResult:
         """Among the joint vectors that put the paddle centre at ``pos`` [m] with face normal ``normal`` (the 5
         constraints of :meth:`ik`; the arm has 7 joints, so 2 are free), the one that the arm reaches soonest from
         ``q_from``: the least :meth:`swing_cost`, found from a solution ``q`` of those constraints.
@@ -378,7 +378,8 @@ class Kinematics:
         two coordinates of the constraints' null space at q (a few Newton steps, each at most ``max_step`` rad on a
         joint), then puts the pose back on the constraints with :meth:`ik` seeded there. Returns the best pose met
         (``q``'s own if no round improves on it); the redundancy :meth:`ik` resolves towards its seed is resolved
-        here for the swing's time instead."""
+        here for the swing's time instead. ``goal`` [s]: stop as soon as the cost is at most this (the swing is
+        feasible: no need to look further)."""
         pos = np.asarray(pos, dtype=float)
         n_t = np.asarray(normal, dtype=float)
         n_t = n_t / np.linalg.norm(n_t)
@@ -391,6 +392,8 @@ class Kinematics:
         cur = best.q
         proj = np.eye(3) - np.outer(n_t, n_t)
         for r in range(1, rounds + 1):
+            if best_cost <= goal:
+                break
             J = self.jacobian(cur)
             A = np.vstack([J[:3], proj @ J[3:]])
             N = np.linalg.svd(A)[2][5:].T  # (7, 2): the joint motions that keep the paddle's centre and normal
