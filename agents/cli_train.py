@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from agents.config import ALGOS
 
@@ -73,8 +73,26 @@ def _evaluate(args: argparse.Namespace):
         csv_path = Path(args.target) / f"eval_{args.serve or 'default'}_s{args.seed}_n{args.episodes}.csv"
     summary, _ = evaluate(args.target, policy=args.policy, env_id=args.env, obs_mode=args.obs, serve=args.serve,
                           episodes=args.episodes, seed=args.seed, csv_path=csv_path, video=args.video,
-                          which=args.which)
+                          which=args.which, task_settings=task_settings(args.set))
     return CommandResult(data=summary, text=format_summary(summary))
+
+
+def task_settings(items: list[str] | None) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items (the env's task settings, ``stroke.fastest_posture=false``) as a flat mapping, each
+    value parsed as YAML; ValueError naming a malformed item or an unknown key (with the keys accepted)."""
+    from agents.config import parse_overrides
+    from pingpong_env.task import task_config_keys, task_config_with
+
+    for item in items or []:
+        if "=" not in item or not item.split("=", 1)[0].strip():
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE with a task setting as KEY (e.g. "
+                             f"stroke.fastest_posture=false)")
+    settings = parse_overrides(items)
+    unknown = sorted(set(settings) - set(task_config_keys()))
+    if unknown:
+        raise ValueError(f"--set: unknown task setting(s) {', '.join(unknown)}; accepted: {', '.join(task_config_keys())}")
+    task_config_with(settings)  # each value checked against its field's range before anything is simulated
+    return settings
 
 
 def ablation_config(args: argparse.Namespace):
@@ -162,6 +180,9 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--csv", default=None, help="per-episode CSV (default RUN/eval_SERVE_sSEED_nEPISODES.csv for a run)")
     p.add_argument("--video", default=None, metavar="FILE", help="write the first episodes as a video (.gif/.mp4)")
     p.add_argument("--which", default="best", choices=("best", "final"), help="model of a run folder (default best)")
+    p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                   help="a task setting for the episodes (repeatable; e.g. stroke.fastest_posture=false, "
+                        "camera.noise_std=0.005; the keys are pingpong_env.task.task_config_keys())")
 
     p = add("ablate", _ablate, "sweep observation modes x env settings x seeds on Ray Tune: train and evaluate "
             "each trial; table and plots")

@@ -239,10 +239,13 @@ def evaluate(
     video: str | Path | None = None,
     which: str = "best",
     env_kwargs: dict[str, Any] | None = None,
+    task_settings: dict[str, Any] | None = None,
 ) -> tuple[dict[str, Any], EvalResult]:
     """Evaluate a run folder / model zip (``policy="model"``) or the scripted controller on seeded episodes.
 
     Env id, obs mode and serve preset default to the run's own (for a model) or :data:`DEFAULT_ENV_ID`.
+    ``task_settings``: flat task settings (``{"stroke.fastest_posture": False}``) over the env's (and the run's)
+    ``config``.
     Returns the JSON summary (with ``csv`` = the per-episode file when written) and the full result.
     """
     import gymnasium as gym
@@ -267,6 +270,12 @@ def evaluate(
     else:
         env_id = env_id or DEFAULT_ENV_ID
     kw.update(env_kwargs or {})
+    if task_settings:
+        base = kw.get("config")
+        if base is not None and not isinstance(base, dict):
+            raise ValueError("task_settings need the env's config as a mapping of settings, got a "
+                             f"{type(base).__name__}")
+        kw["config"] = {**(base or {}), **task_settings}
     if obs_mode is not None:
         kw["obs_mode"] = obs_mode
     if serve is not None:

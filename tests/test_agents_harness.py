@@ -282,3 +282,37 @@ def test_the_shipped_yaml_trains_and_evaluates_a_replanning_id(tmp_path):
     assert env.unwrapped.replan.every == 3
     with pytest.raises(ValueError, match="unknown key.*'evry'"):
         gym.make("PingPongReplan-v0", replan={"evry": 3})
+
+
+def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, capsys):
+    """``pingpong evaluate --set KEY=VALUE``: the episodes are those of the env made with that setting directly
+    (the scripted controller on it, seed by seed), the setting is in the summary, and a bad key or value is a
+    clear error before anything runs. Oracle topspin seed 20: the planner's fastest posture meets the ball on
+    time; without it the swing is late (different contact, different landing)."""
+    from pingpong_env.scripted import ScriptedController
+
+    def run(extra):
+        out_csv = tmp_path / f"e{len(extra)}.csv"
+        rc = cli_main(["evaluate", "--policy", "scripted", "--env", "PingPongOracle-v0", "--serve", "topspin",
+                       "--episodes", "2", "--seed", "19", "--csv", str(out_csv), "--json", *extra])
+        out = json.loads(capsys.readouterr().out)
+        assert rc == 0, out
+        return out, list(csv.DictReader(open(out_csv)))
+
+    off, rows_off = run(["--set", "stroke.fastest_posture=false"])
+    on, rows_on = run([])
+    assert off["env_kwargs"]["config"] == {"stroke.fastest_posture": False} and "config" not in on["env_kwargs"]
+    env = gym.make("PingPongOracle-v0", serve="topspin", config={"stroke": {"fastest_posture": False}})
+    ctl = ScriptedController(env)
+    for row in rows_off:
+        obs, _ = env.reset(seed=int(row["seed"]))
+        _, _, _, _, info = env.step(ctl.act(obs))
+        assert info["outcome"] == row["outcome"]
+        assert abs(info["landing_error_m"] - float(row["landing_error_m"])) < 1e-9
+    env.close()
+    assert float(rows_on[1]["landing_error_m"]) != float(rows_off[1]["landing_error_m"])
+    for bad, msg in ((["--set", "stroke.fastest=1"], "unknown task setting(s) stroke.fastest"),
+                     (["--set", "stroke.limit_margin=2"], "StrokeConfig.limit_margin"),
+                     (["--set", "oops"], "expected KEY=VALUE")):
+        rc = cli_main(["evaluate", "--policy", "scripted", "--episodes", "1", "--json", *bad])
+        assert rc == 2 and msg in capsys.readouterr().out, bad
