@@ -307,7 +307,7 @@ def plan_stroke(
     contact_pos, qd_unit, seg = contact(q_c)
     goal = cfg.limit_margin * T1 / 1.875  # the swing cost a rest-to-rest quintic (peak 15/8 of its mean) allows
     if (cfg.fastest_posture and ik.ok and kin.swing_cost(q_c, q0) < 2.0 * goal
-            and seg.check(0.0, vmax, kin.lower, kin.upper)[0] > 1.0):
+            and (move_ratio := seg.check(0.0, vmax, kin.lower, kin.upper)[0]) > 1.0):
         # the move alone is too fast from here to this posture: the contact posture the arm reaches soonest (the
         # same paddle point and normal, the arm's two redundant joints chosen for the swing's time), if better.
         # Not tried for a posture over twice too far (the redundancy bought at most ~30 % on oracle topspin
@@ -316,7 +316,7 @@ def plan_stroke(
         fast = kin.fastest_pose(target, n, q_c, q0, goal=0.85 * goal)
         if fast.iterations > 0:
             alt = contact(fast.q)
-            if alt[2].check(0.0, vmax, kin.lower, kin.upper)[0] < seg.check(0.0, vmax, kin.lower, kin.upper)[0]:
+            if alt[2].check(0.0, vmax, kin.lower, kin.upper)[0] < move_ratio:
                 q_c, (contact_pos, qd_unit, seg), ik = fast.q, alt, fast
 
     def segments(k: float, seg: _Segments):
