@@ -212,3 +212,31 @@ def test_clear_steps_are_checked():
                 w.fly(s0, 0.0, 0.5, dt=dt, clear_steps=bad)
         with pytest.raises(ValueError, match="fast path"):
             w.fly(s0, 0.0, 0.1, clear_steps=2, on_step=lambda *a: None)
+
+
+def test_the_world_model_fitted_to_frames_predicts_the_bounce_of_a_strongly_spinning_serve():
+    """pingpong_env.world.calibration.predict_by_fit (eval-predictor's ``bound`` row): on serve 4 of backspin seed
+    4242 (257 rad/s of backspin, launched slightly downwards) the fit from the frames' quadratic alone falls in the
+    mirrored minimum (launched upwards with topspin; its bounce 1.3 m short, on the opponent's half); with the
+    spinless fit as a second start the bounce of the camera's noisy frames up to the virtual plane is within 3 cm
+    of the world's and, from noise-free frames, within 1 mm."""
+    from predictor.commands import trajectories_from_dataset
+
+    from pingpong_env.world.calibration import fit_state, predict_by_fit
+    from pingpong_env.world.dataset import collect
+    from pingpong_env.world.flight import FlightIntegrator
+
+    ds = collect(5, "backspin", 4242)
+    a, rec = ds.arrays, ds[4]
+    t, p = trajectories_from_dataset(ds)[4]
+    m = t <= a["v_t"][4]
+    flight = FlightIntegrator()
+    true_bounce = a["r_pos"][4]
+    quad_only = fit_state(t[m], p[m], flight)
+    assert quad_only[5] > 0.0 > rec.true_vel[0][2]  # the mirrored minimum this test guards against
+    bounce, hit = predict_by_fit(t[m], p[m], flight, 1.37)
+    assert np.linalg.norm(bounce[:2] - true_bounce[:2]) < 0.03
+    assert hit is not None and abs(hit[0] - 1.37) < 1e-6
+    exact = rec.frame_true[m]
+    bounce, _ = predict_by_fit(t[m], exact, flight, 1.37)
+    assert np.linalg.norm(bounce[:2] - true_bounce[:2]) < 1e-3

@@ -160,13 +160,39 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
                              "the 6 frames before it at z = 0.02 m; median 2-D error, mean |ex|, |ey|"}
 
 
+def bound_errors(frames: list[tuple[np.ndarray, np.ndarray]], t_until: np.ndarray, bounce_true: np.ndarray,
+                 hit_true: np.ndarray, hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> dict[str, np.ndarray]:
+    """Signed bounce (x, y) and hit (y, z) errors [m] (NaN where none) of the world's own model fitted to each
+    recording's frames up to ``t_until`` (:func:`pingpong_env.world.calibration.predict_by_fit`), laid out as
+    :func:`predictor.evaluate.errors_at`'s."""
+    from pingpong_env.world.calibration import predict_by_fit
+    from pingpong_env.world.flight import FlightIntegrator
+
+    flight = FlightIntegrator()
+    eb = np.full((len(frames), 2), np.nan)
+    eh = np.full((len(frames), 2), np.nan)
+    for i, ((t, p), tu) in enumerate(zip(frames, t_until)):
+        m = t <= tu
+        if not (np.isfinite(tu) and m.sum() >= 6):
+            continue
+        b, h = predict_by_fit(t[m], p[m], flight, hit_plane_x)
+        if b is not None and np.all(np.isfinite(bounce_true[i])):
+            eb[i] = b[:2] - bounce_true[i][:2]
+        if h is not None and np.all(np.isfinite(hit_true[i])):
+            eh[i] = h[1:3] - hit_true[i][1:3]
+    return {"bounce": eb, "hit": eh}
+
+
 def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
-                          hit_plane_x: float = DEFAULT_HIT_PLANE_X, learned: Any = None) -> dict[str, Any]:
+                          hit_plane_x: float = DEFAULT_HIT_PLANE_X, learned: Any = None,
+                          bound: bool = False) -> dict[str, Any]:
     """Per spin preset (``n`` serves, ``seed``), the prediction at the virtual plane: bounce x/y and hit y/z errors
     of every method (:func:`predictor.evaluate.stats`: mean |error|, sd, failures), and for ``adaptive`` also the
     spin estimate against the truth (:func:`predictor.evaluate.spin_errors`, the part across the flight), the hit
     error once the one spin component that the flight before the bounce reveals least (about the direction of
-    flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up to 30 ms after the bounce."""
+    flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up to 30 ms after the bounce.
+    ``bound``: also the world's own model fitted to the same frames (:func:`bound_errors`, key ``"bound"``), the
+    reference of what the frames up to the virtual plane allow (a few seconds of fitting per 10 serves)."""
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
 
@@ -209,6 +235,9 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         res["adaptive"]["hit_oracle_along"] = stats(eh[has_h])
         after = errors_at(make, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
         res["adaptive"]["hit_after_bounce"] = stats(after["hit"][has_h & has_b])
+        if bound:
+            eb = bound_errors(frames, tv, a["r_pos"], a["h_pos"], hit_plane_x)
+            res["bound"] = {"bounce": stats(eb["bounce"][has_b]), "hit": stats(eb["hit"][has_h])}
         out[preset] = res
     return out
 
@@ -294,7 +323,8 @@ def _eval(args: argparse.Namespace):
         t2 = t4
     hpx = float(t4.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
     out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None, learned)
-    out["spin_presets"] = evaluate_spin_presets(model, presets, args.spin_n, args.spin_seed, hpx, learned)
+    out["spin_presets"] = evaluate_spin_presets(model, presets, args.spin_n, args.spin_seed, hpx, learned,
+                                                bound=args.bound)
     out["real"], out["real_info"] = evaluate_real(model, hpx, Path(args.real_csv) if args.real_csv else None, learned)
     lines = []
     for tab in ("table2", "table4"):
@@ -310,7 +340,7 @@ def _eval(args: argparse.Namespace):
         lines.append(f"{preset} ({res['n_serves']} serves, seed {res['seed']}; {res['n_with_bounce']} bounce, "
                      f"{res['n_with_hit']} reach the hit plane) at the virtual plane: bounce x/y, hit y/z mean [mm] "
                      "(failed)")
-        for m in SPIN_METHODS:
+        for m in SPIN_METHODS + (("bound",) if "bound" in res else ()):
             b, h = res[m]["bounce"], res[m]["hit"]
             lines.append(f"  {m:9s} {b['mean_mm'][0]:7.1f} {b['mean_mm'][1]:7.1f} ({b['n_failed']})   "
                          f"{h['mean_mm'][0]:7.1f} {h['mean_mm'][1]:7.1f} ({h['n_failed']})")
@@ -353,6 +383,11 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
                         f"none; default {','.join(SPIN_PRESETS)})")
     e.add_argument("--spin-n", type=int, default=EVAL_N, help=f"serves per spin preset (default {EVAL_N})")
     e.add_argument("--spin-seed", type=int, default=SPIN_SEED, help=f"seed of the spin presets' serves (default {SPIN_SEED})")
+    e.add_argument("--bound", action="store_true",
+                   help="also fit the world's own flight model (exact drag, Magnus and contacts) to each spin-preset "
+                        "serve's frames up to the virtual plane by least squares (spin along the horizontal "
+                        "direction of flight held at 0) and predict from it: the reference of what those frames "
+                        "allow (row 'bound'; about 1 s per serve)")
     e.add_argument("--real-csv", default=None,
                    help="folder of your own recorded balls, one t,x,y,z world-frame csv per ball (as for pingpong "
                         "predict): the real-ball protocol runs on them instead of the shared MPI balls")

@@ -38,36 +38,69 @@ def fly_at(flight: FlightIntegrator, x: np.ndarray, times: np.ndarray, t_end: fl
     return _to_trajectory(ts, ss, ev, reason).at(np.minimum(times, ts[-1]))[0]
 
 
-def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool = True) -> np.ndarray:
+def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool = True,
+              start: np.ndarray | None = None) -> np.ndarray:
     """Least-squares launch state (pos0, vel0, spin0) (9,) at t[0] from frames (t, pos) of one free flight (no
     contact among them). ``spin``: also fit the spin components across the flight (about the vertical and the
     horizontal axis normal to the launch direction; the component along the flight does not bend it and stays
-    0). Start: a quadratic fit per axis, no spin; unweighted residuals of the 3-D positions (scipy)."""
+    0). Start: ``start`` (a state (9,)) or a quadratic fit per axis, no spin; unweighted residuals of the 3-D
+    positions (scipy)."""
+    return _fit(t, pos, flight, spin, start)[0]
+
+
+def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool,
+         start: np.ndarray | None) -> tuple[np.ndarray, float]:
+    """:func:`fit_state` and its cost (half the sum of squared residuals [m^2])."""
     from scipy.optimize import least_squares
 
     t = np.asarray(t, float) - float(t[0])
     p = np.asarray(pos, float)
     A = np.stack([np.ones_like(t), t, t**2], axis=1)
     coef, *_ = np.linalg.lstsq(A, p, rcond=None)
-    x0 = np.concatenate([coef[0], coef[1], np.zeros(3)])
-    d = coef[1] * np.array([1.0, 1.0, 0.0])
+    x0 = np.concatenate([coef[0], coef[1], np.zeros(3)]) if start is None else np.asarray(start, float).copy()
+    d = x0[3:6] * np.array([1.0, 1.0, 0.0])
     d = d / (np.linalg.norm(d) or 1.0)
     side = np.cross([0.0, 0.0, 1.0], d)  # topspin axis for this direction
 
     def state(q: np.ndarray) -> np.ndarray:
         x = x0.copy()
         x[0:6] = q[0:6]
-        if spin:
-            x[6:9] = q[6] * side + q[7] * np.array([0.0, 0.0, 1.0])
+        x[6:9] = q[6] * side + q[7] * np.array([0.0, 0.0, 1.0]) if spin else 0.0
         return x
 
     def resid(q: np.ndarray) -> np.ndarray:
         return (fly_at(flight, state(q), t) - p).ravel()
 
-    q0 = np.concatenate([x0[0:6], [0.0, 0.0]]) if spin else x0[0:6]
+    q0 = np.concatenate([x0[0:6], [float(x0[6:9] @ side), float(x0[8])]]) if spin else x0[0:6]
     scale = [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else [])
     sol = least_squares(resid, q0, x_scale=scale, diff_step=1e-6, xtol=1e-10, ftol=1e-10)
-    return state(sol.x)
+    return state(sol.x), float(sol.cost)
+
+
+def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit_plane_x: float,
+                   max_s: float = 3.0) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The world's own model as a predictor: the state fitted to the frames (t, pos) (:func:`fit_state`, spin
+    across the flight), flown on through the world (contacts included, up to ``max_s`` [s] after the first
+    frame). Returns (first table contact's ball-centre position, position where the flight then crosses x =
+    ``hit_plane_x`` moving +x), each None where the flight has none. With the world's exact force laws and
+    contacts, a batch least-squares fit of all the frames: on simulated serves whose spin has no component along
+    the horizontal direction of flight (topspin, backspin, sidespin), the reference a filter fed the same frames
+    can at best reach."""
+    from pingpong_env.world.dataset import crossing_after
+
+    t = np.asarray(t, float)
+    # two starts, the better fit kept: from the quadratic (as fit_state), and from the spinless fit of the
+    # flight, whose velocity keeps a strong spin's fit from the mirrored minimum (a ball launched upwards
+    # with the opposite spin: 6 of the first 20 backspin serves of seed 4242 from the quadratic alone)
+    fits = [_fit(t, pos, flight, True, None)]
+    fits.append(_fit(t, pos, flight, True, _fit(t, pos, flight, False, None)[0]))
+    x = min(fits, key=lambda f: f[1])[0]
+    ts, ss, ev, reason = flight.run(tuple(float(v) for v in x), 0.0, max_s, ("floor",))
+    bounce = next((e for e in ev if e.kind == "table"), None)
+    if bounce is None:
+        return None, None
+    hit = crossing_after(_to_trajectory(ts, ss, ev, reason), hit_plane_x, bounce.t)
+    return np.asarray(bounce.pos, float), (None if hit is None else hit[1])
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from predictor.data import (  # noqa: F401  (re-exported)
 )
 
 
-def _crossing(traj, x_plane: float, t_from: float) -> tuple[float, np.ndarray, np.ndarray] | None:
+def crossing_after(traj, x_plane: float, t_from: float) -> tuple[float, np.ndarray, np.ndarray] | None:
     """First time after t_from the true flight crosses x = x_plane moving +x (bisection on Trajectory.at)."""
     t, p = traj.t, traj.pos
     m = np.nonzero((t >= t_from) & (p[:, 0] >= x_plane))[0]
@@ -110,7 +110,7 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
                 cols[k].append(np.array([getattr(e, attr) for e in ev], dtype=float).reshape(-1, 3))
             nan3 = np.full(3, np.nan)
             bounce = next((e for e in ev if e.kind == "table"), None)
-            cv = _crossing(traj, vpx, 0.0)
+            cv = crossing_after(traj, vpx, 0.0)
             if cv is not None and bounce is not None and cv[0] > bounce.t:
                 cv = None
             cols["v_t"].append(cv[0] if cv else math.nan)
@@ -120,7 +120,7 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
             cols["r_pos"].append(np.asarray(bounce.pos, float) if bounce else nan3)
             cols["r_vel_in"].append(np.asarray(bounce.vel_in, float) if bounce else nan3)
             cols["r_vel_out"].append(np.asarray(bounce.vel_out, float) if bounce else nan3)
-            ch = _crossing(traj, hpx, bounce.t) if bounce else None
+            ch = crossing_after(traj, hpx, bounce.t) if bounce else None
             cols["h_t"].append(ch[0] if ch else math.nan)
             cols["h_pos"].append(ch[1] if ch else nan3)
             cols["h_vel"].append(ch[2] if ch else nan3)
