@@ -89,11 +89,17 @@ def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit
     from pingpong_env.world.dataset import crossing_after
 
     t = np.asarray(t, float)
-    # two starts, the better fit kept: from the quadratic (as fit_state), and from the spinless fit of the
-    # flight, whose velocity keeps a strong spin's fit from the mirrored minimum (a ball launched upwards
-    # with the opposite spin: 6 of the first 20 backspin serves of seed 4242 from the quadratic alone)
+    # several starts, the best fit kept: the quadratic (as fit_state), and the spinless fit of the flight with no
+    # spin and with 150 rad/s of topspin and of backspin. A strong spin's fit from one start can end in the
+    # mirrored minimum (a ball launched upwards with the opposite spin, its rms residual 45-55 mm against the
+    # camera's 3): from the quadratic alone on 6 of the first 20 backspin serves of seed 4242, from the first
+    # two starts on 3 of its 200
+    spinless = _fit(t, pos, flight, False, None)[0]
+    d = spinless[3:6] * np.array([1.0, 1.0, 0.0])
+    side = np.cross([0.0, 0.0, 1.0], d / (np.linalg.norm(d) or 1.0))
     fits = [_fit(t, pos, flight, True, None)]
-    fits.append(_fit(t, pos, flight, True, _fit(t, pos, flight, False, None)[0]))
+    for w in (0.0, 150.0, -150.0):
+        fits.append(_fit(t, pos, flight, True, np.concatenate([spinless[0:6], w * side])))
     x = min(fits, key=lambda f: f[1])[0]
     ts, ss, ev, reason = flight.run(tuple(float(v) for v in x), 0.0, max_s, ("floor",))
     bounce = next((e for e in ev if e.kind == "table"), None)
