@@ -30,7 +30,7 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
 
     assert ft["n_used"] >= 30 and abs(ft["fixed_params"]["eta_z"] + TABLE_REBOUND.restitution) < 1e-6
     assert main(["eval-predictor", "--data", str(data), "--model", str(model), "--plots", str(tmp_path / "p"),
-                 "--spin-presets", "topspin", "--spin-n", "12", "--bound", "--json"]) == 0
+                 "--spin-presets", "topspin", "--spin-n", "12", "--world-fit", "--json"]) == 0
     e = json.loads(capsys.readouterr().out)
     for tab, kinds in (("table2", ("bounce", "hit")), ("table4", ("bounce",))):
         for meth in ("poly", "fixed", "adaptive"):
@@ -49,7 +49,7 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     # this model was fitted on spin-free serves: its spin filter still reads the topspin off the curvature
     assert sp["adaptive"]["spin"]["n"] == 12 and sp["adaptive"]["spin"]["median_rel_err"] < 0.2
     # the world's own model fitted to the same frames predicts every bounce, within a few mm of the truth
-    bd = sp["bound"]["bounce"]
+    bd = sp["world_fit"]["bounce"]
     assert bd["n"] == 12 and bd["n_failed"] == 0 and max(bd["mean_mm"]) < 15.0
     assert {p.name for p in (tmp_path / "p").iterdir()} >= {"fig5_table2_errors.png", "fig6_successive.png",
                                                          "fig7_table4_bounce_errors.png"}

@@ -215,7 +215,7 @@ def test_clear_steps_are_checked():
 
 
 def test_the_world_model_fitted_to_frames_predicts_the_bounce_of_a_strongly_spinning_serve():
-    """pingpong_env.world.calibration.predict_by_fit (eval-predictor's ``bound`` row): on serve 4 of backspin seed
+    """pingpong_env.world.calibration.predict_by_fit (eval-predictor's ``world_fit`` rows): on serve 4 of backspin seed
     4242 (257 rad/s of backspin, launched slightly downwards) the fit from the frames' quadratic alone falls in the
     mirrored minimum (launched upwards with topspin; its bounce 1.3 m short, on the opponent's half); with the
     spinless fit's starts as well, the bounce of the camera's noisy frames up to the virtual plane is within 3 cm

@@ -127,13 +127,39 @@ def real_balls_csv(folder: Path) -> tuple[list[tuple[np.ndarray, np.ndarray]], l
     return balls, [f.name for f in files]
 
 
-def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path | None = None, learned: Any = None
-                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+def real_world_fit(balls: list[tuple[np.ndarray, np.ndarray]], labels: list[str]) -> dict[str, Any]:
+    """The real-ball protocol's table (:func:`predictor.evaluate.real_table`'s layout, overall and per set) for the
+    world's force laws fitted to the seen frames, the ball's drag coefficient with its state and spin
+    (:func:`pingpong_env.world.calibration.predict_by_fit` with ``drag``)."""
+    from predictor.evaluate import real_protocol, real_stats
+
+    from pingpong_env.world.calibration import predict_by_fit
+    from pingpong_env.world.flight import FlightIntegrator
+
+    flight = FlightIntegrator()
+    err = np.full((len(balls), 2), np.nan)
+    clear = np.zeros(len(balls), dtype=bool)
+    for i, (t, p) in enumerate(balls):
+        proto = real_protocol(t, p)
+        if proto is None:
+            continue
+        clear[i] = True
+        seen = np.asarray(t) <= proto[0]
+        b, _ = predict_by_fit(np.asarray(t)[seen], np.asarray(p)[seen], flight, DEFAULT_HIT_PLANE_X, drag=True)
+        if b is not None:
+            err[i] = b[:2] - proto[1]
+    lab = np.asarray(labels, dtype=object)
+    return {"all": real_stats(err, clear), **{str(k): real_stats(err, clear & (lab == k)) for k in sorted(set(labels))}}
+
+
+def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path | None = None, learned: Any = None,
+                  world_fit: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
     """Bounce errors on recorded balls under the real-ball protocol (:func:`predictor.evaluate.real_protocol`:
     the predictor sees the first 60 % of the frames before the lowest frame; the true bounce is where a quadratic
     fit of the 6 frames before it reaches contact height), every method with its default settings. Without
     ``csv_dir``: the shared MPI launcher balls, per spin set (none, topspin, backspin); with it: the user's csv
-    files, one set. Returns ({METHOD: {"all": stats, SET: stats}}, info)."""
+    files, one set. ``world_fit``: also the world's force laws fitted to the seen frames (:func:`real_world_fit`,
+    key ``"world_fit"``). Returns ({METHOD: {"all": stats, SET: stats}}, info)."""
     from predictor.evaluate import real_protocol, real_table
 
     if csv_dir is None:
@@ -150,6 +176,8 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
     makers = {m: (None if m == "naive" else _method_factory(m, model, hit_plane_x, learned=learned))
               for m in REAL_METHODS}
     out = real_table(makers, balls, labels)
+    if world_fit:
+        out["world_fit"] = real_world_fit(balls, labels)
     clear = [real_protocol(t, p) is not None for t, p in balls]
     info: dict[str, Any] = {}
     if csv_dir is not None:
@@ -160,7 +188,7 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
                              "the 6 frames before it at z = 0.02 m; median 2-D error, mean |ex|, |ey|"}
 
 
-def bound_errors(frames: list[tuple[np.ndarray, np.ndarray]], t_until: np.ndarray, bounce_true: np.ndarray,
+def world_fit_errors(frames: list[tuple[np.ndarray, np.ndarray]], t_until: np.ndarray, bounce_true: np.ndarray,
                  hit_true: np.ndarray, hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> dict[str, np.ndarray]:
     """Signed bounce (x, y) and hit (y, z) errors [m] (NaN where none) of the world's own model fitted to each
     recording's frames up to ``t_until`` (:func:`pingpong_env.world.calibration.predict_by_fit`), laid out as
@@ -185,14 +213,14 @@ def bound_errors(frames: list[tuple[np.ndarray, np.ndarray]], t_until: np.ndarra
 
 def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
                           hit_plane_x: float = DEFAULT_HIT_PLANE_X, learned: Any = None,
-                          bound: bool = False) -> dict[str, Any]:
+                          world_fit: bool = False) -> dict[str, Any]:
     """Per spin preset (``n`` serves, ``seed``), the prediction at the virtual plane: bounce x/y and hit y/z errors
     of every method (:func:`predictor.evaluate.stats`: mean |error|, sd, failures), and for ``adaptive`` also the
     spin estimate against the truth (:func:`predictor.evaluate.spin_errors`, the part across the flight), the hit
     error once the one spin component that the flight before the bounce reveals least (about the direction of
     flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up to 30 ms after the bounce.
-    ``bound``: also the world's own model fitted to the same frames (:func:`bound_errors`, key ``"bound"``), the
-    reference of what the frames up to the virtual plane allow (a few seconds of fitting per 10 serves)."""
+    ``world_fit``: also the world's own model fitted to the same frames (:func:`world_fit_errors`, key
+    ``"world_fit"``), the reference of what the frames up to the virtual plane allow (about 1 s per serve)."""
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
 
@@ -235,9 +263,9 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         res["adaptive"]["hit_oracle_along"] = stats(eh[has_h])
         after = errors_at(make, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
         res["adaptive"]["hit_after_bounce"] = stats(after["hit"][has_h & has_b])
-        if bound:
-            eb = bound_errors(frames, tv, a["r_pos"], a["h_pos"], hit_plane_x)
-            res["bound"] = {"bounce": stats(eb["bounce"][has_b]), "hit": stats(eb["hit"][has_h])}
+        if world_fit:
+            eb = world_fit_errors(frames, tv, a["r_pos"], a["h_pos"], hit_plane_x)
+            res["world_fit"] = {"bounce": stats(eb["bounce"][has_b]), "hit": stats(eb["hit"][has_h])}
         out[preset] = res
     return out
 
@@ -324,8 +352,9 @@ def _eval(args: argparse.Namespace):
     hpx = float(t4.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
     out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None, learned)
     out["spin_presets"] = evaluate_spin_presets(model, presets, args.spin_n, args.spin_seed, hpx, learned,
-                                                bound=args.bound)
-    out["real"], out["real_info"] = evaluate_real(model, hpx, Path(args.real_csv) if args.real_csv else None, learned)
+                                                world_fit=args.world_fit)
+    out["real"], out["real_info"] = evaluate_real(model, hpx, Path(args.real_csv) if args.real_csv else None, learned,
+                                                  world_fit=args.world_fit)
     lines = []
     for tab in ("table2", "table4"):
         lines.append(f"{tab} ({out[tab + '_info']['n_serves']} serves)        bounce x/y mean (sd) [mm]"
@@ -340,7 +369,7 @@ def _eval(args: argparse.Namespace):
         lines.append(f"{preset} ({res['n_serves']} serves, seed {res['seed']}; {res['n_with_bounce']} bounce, "
                      f"{res['n_with_hit']} reach the hit plane) at the virtual plane: bounce x/y, hit y/z mean [mm] "
                      "(failed)")
-        for m in SPIN_METHODS + (("bound",) if "bound" in res else ()):
+        for m in SPIN_METHODS + (("world_fit",) if "world_fit" in res else ()):
             b, h = res[m]["bounce"], res[m]["hit"]
             lines.append(f"  {m:9s} {b['mean_mm'][0]:7.1f} {b['mean_mm'][1]:7.1f} ({b['n_failed']})   "
                          f"{h['mean_mm'][0]:7.1f} {h['mean_mm'][1]:7.1f} ({h['n_failed']})")
@@ -355,7 +384,7 @@ def _eval(args: argparse.Namespace):
     lines.append(f"real balls, {ri['source']} ({ri['n_balls']} of {ri['n_total']} with a clear bounce): "
                  "median 2-D, mean |ex| |ey| [mm] (failed)")
     sets = [s for s in out["real"]["adaptive"] if s != "all"]
-    for m in REAL_METHODS:
+    for m in REAL_METHODS + (("world_fit",) if "world_fit" in out["real"] else ()):
         r = out["real"][m]
         cells = [f"{k} {r[k]['median_2d_mm']:6.1f}" for k in ["all"] + sets]
         a = r["all"]
@@ -383,11 +412,12 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
                         f"none; default {','.join(SPIN_PRESETS)})")
     e.add_argument("--spin-n", type=int, default=EVAL_N, help=f"serves per spin preset (default {EVAL_N})")
     e.add_argument("--spin-seed", type=int, default=SPIN_SEED, help=f"seed of the spin presets' serves (default {SPIN_SEED})")
-    e.add_argument("--bound", action="store_true",
-                   help="also fit the world's own flight model (exact drag, Magnus and contacts) to each spin-preset "
-                        "serve's frames up to the virtual plane by least squares (spin along the horizontal "
-                        "direction of flight held at 0) and predict from it: the reference of what those frames "
-                        "allow (row 'bound'; about 1 s per serve)")
+    e.add_argument("--world-fit", action="store_true",
+                   help="also fit the world's own flight model (its drag, Magnus and contacts) to each ball's seen "
+                        "frames by least squares (state and spin across the flight) and predict from it (row "
+                        "world_fit, about 1 s per ball): on the spin presets, where it is the exact model, the "
+                        "reference of what the frames up to the virtual plane allow; on the real balls, with the "
+                        "ball's drag fitted too, a batch physics baseline")
     e.add_argument("--real-csv", default=None,
                    help="folder of your own recorded balls, one t,x,y,z world-frame csv per ball (as for pingpong "
                         "predict): the real-ball protocol runs on them instead of the shared MPI balls")

@@ -48,9 +48,10 @@ def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bo
     return _fit(t, pos, flight, spin, start)[0]
 
 
-def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool,
-         start: np.ndarray | None) -> tuple[np.ndarray, float]:
-    """:func:`fit_state` and its cost (half the sum of squared residuals [m^2])."""
+def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, start: np.ndarray | None,
+         drag: bool = False) -> tuple[np.ndarray, float, FlightIntegrator]:
+    """:func:`fit_state`, its cost (half the sum of squared residuals [m^2]) and the flight it was fitted through:
+    ``flight`` itself, or with ``drag`` its drag coefficient scaled by a fitted factor too."""
     from scipy.optimize import least_squares
 
     t = np.asarray(t, float) - float(t[0])
@@ -68,24 +69,31 @@ def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool,
         x[6:9] = q[6] * side + q[7] * np.array([0.0, 0.0, 1.0]) if spin else 0.0
         return x
 
-    def resid(q: np.ndarray) -> np.ndarray:
-        return (fly_at(flight, state(q), t) - p).ravel()
+    def flight_of(q: np.ndarray) -> FlightIntegrator:
+        if not drag:
+            return flight
+        cfg = flight.config
+        return FlightIntegrator(replace(cfg, aero=replace(cfg.aero, c_d=cfg.aero.c_d * float(q[-1]))))
 
-    q0 = np.concatenate([x0[0:6], [float(x0[6:9] @ side), float(x0[8])]]) if spin else x0[0:6]
-    scale = [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else [])
+    def resid(q: np.ndarray) -> np.ndarray:
+        return (fly_at(flight_of(q), state(q), t) - p).ravel()
+
+    q0 = np.concatenate([x0[0:6], [float(x0[6:9] @ side), float(x0[8])] if spin else [], [1.0] if drag else []])
+    scale = [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else []) + ([0.1] if drag else [])
     sol = least_squares(resid, q0, x_scale=scale, diff_step=1e-6, xtol=1e-10, ftol=1e-10)
-    return state(sol.x), float(sol.cost)
+    return state(sol.x), float(sol.cost), flight_of(sol.x)
 
 
 def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit_plane_x: float,
-                   max_s: float = 3.0) -> tuple[np.ndarray | None, np.ndarray | None]:
+                   max_s: float = 3.0, drag: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The world's own model as a predictor: the state fitted to the frames (t, pos) (:func:`fit_state`, spin
     across the flight), flown on through the world (contacts included, up to ``max_s`` [s] after the first
     frame). Returns (first table contact's ball-centre position, position where the flight then crosses x =
-    ``hit_plane_x`` moving +x), each None where the flight has none. With the world's exact force laws and
-    contacts, a batch least-squares fit of all the frames: on simulated serves whose spin has no component along
-    the horizontal direction of flight (topspin, backspin, sidespin), the reference a filter fed the same frames
-    can at best reach."""
+    ``hit_plane_x`` moving +x), each None where the flight has none. ``drag``: the ball's drag coefficient
+    fitted too (a factor on the world's: real balls' drag differs from ball to ball). On simulated serves whose
+    spin has no component along the horizontal direction of flight (topspin, backspin, sidespin) this is a batch
+    least-squares fit of all the frames through the exact model: the reference a filter fed the same frames can
+    at best reach."""
     from pingpong_env.world.dataset import crossing_after
 
     t = np.asarray(t, float)
@@ -97,11 +105,11 @@ def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit
     spinless = _fit(t, pos, flight, False, None)[0]
     d = spinless[3:6] * np.array([1.0, 1.0, 0.0])
     side = np.cross([0.0, 0.0, 1.0], d / (np.linalg.norm(d) or 1.0))
-    fits = [_fit(t, pos, flight, True, None)]
+    fits = [_fit(t, pos, flight, True, None, drag)]
     for w in (0.0, 150.0, -150.0):
-        fits.append(_fit(t, pos, flight, True, np.concatenate([spinless[0:6], w * side])))
-    x = min(fits, key=lambda f: f[1])[0]
-    ts, ss, ev, reason = flight.run(tuple(float(v) for v in x), 0.0, max_s, ("floor",))
+        fits.append(_fit(t, pos, flight, True, np.concatenate([spinless[0:6], w * side]), drag))
+    x, _, fitted = min(fits, key=lambda f: f[1])
+    ts, ss, ev, reason = fitted.run(tuple(float(v) for v in x), 0.0, max_s, ("floor",))
     bounce = next((e for e in ev if e.kind == "table"), None)
     if bounce is None:
         return None, None
