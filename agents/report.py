@@ -53,6 +53,12 @@ def report(run: str | Path, policy_eval: dict[str, Any], scripted_eval: dict[str
     if state:
         lines.append(f"Training: {state.get('episodes')} episodes, {state.get('num_timesteps')} steps, "
                      f"{state.get('wall_s', 0):.0f} s wall.")
+        best = state.get("best_episode")
+        if best is not None:
+            lines.append(f"The trained policy evaluated is the best of the periodic evaluations (best_model.zip), "
+                         f"saved after {best} training episodes"
+                         + (": none of the later evaluations beat the policy before training."
+                            if best == 0 else "."))
     if timing.get("total_s"):
         tot = timing["total_s"]
         lines.append("Time in training: " + ", ".join(

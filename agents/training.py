@@ -331,6 +331,7 @@ class _Run:
         self.episodes = int(state.get("episodes", 0))
         self.returns = int(state.get("train_returns", 0))
         self.best_score: float | None = state.get("best_score")
+        self.best_episode: int | None = state.get("best_episode")  # training episodes behind best_model.zip
         self.last_eval: dict[str, Any] | None = state.get("last_eval")
         self.last_eval_step = int(state.get("last_eval_step", -10**12))
         self.last_eval_episode = int(state.get("last_eval_episode", -10**12))
@@ -402,6 +403,7 @@ class _Run:
         score = _score(s)
         if self.best_score is None or score > self.best_score:
             self.best_score = score
+            self.best_episode = self.episodes
             model.save(self.dir / "best_model.zip")
         self.last_eval = row
         self.timing["eval_s"] += time.perf_counter() - t0
@@ -447,6 +449,8 @@ class _Run:
                  "train_returns": self.returns, "best_score": self.best_score, "last_eval": self.last_eval,
                  "last_eval_step": self.last_eval_step, "last_eval_episode": self.last_eval_episode, "finished": finished, "interrupted": interrupted,
                  "wall_s": self.wall_s(), "timing": self.timing}
+        if self.best_episode is not None:
+            state["best_episode"] = self.best_episode
         tmp = self.dir / "state.json.tmp"
         tmp.write_text(json.dumps(state, indent=1))
         tmp.replace(self.dir / "state.json")
@@ -559,6 +563,7 @@ _STATE_KEYS: dict[str, tuple[tuple[type, ...], bool, bool, str]] = {
     "interrupted": ((bool,), True, False, "true or false"),
     "train_returns": ((int,), False, True, "an int >= 0"),
     "best_score": ((int, float, type(None)), False, False, "a number or null"),
+    "best_episode": ((int,), False, True, "an int >= 0"),
     "last_eval": ((dict, type(None)), False, False, "a mapping or null"),
     "last_eval_step": ((int,), False, False, "an int"),
     "last_eval_episode": ((int,), False, False, "an int"),

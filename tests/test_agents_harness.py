@@ -80,6 +80,16 @@ def test_train_writes_its_files_and_resume_continues_steps_and_replay_buffer(tmp
         assert key in v
     evals = list(csv.DictReader((run / "evaluations.csv").open()))
     assert [int(r["timesteps"]) for r in evals] == [0, 100, 200, 300]
+    # best_model.zip is the evaluation with the best score; the state says after how many episodes
+    st = json.loads((run / "state.json").read_text())
+    scores = [float(r["return_rate"]) for r in evals]
+    assert st["best_episode"] in [int(r["episodes"]) for r in evals]
+    assert float(evals[[int(r["episodes"]) for r in evals].index(st["best_episode"])]["return_rate"]) == max(scores)
+    from agents.evaluation import evaluate
+    from agents.report import report
+
+    summary, _ = evaluate(run, episodes=3)  # best_model.zip, as the main job evaluates it
+    assert f"saved after {st['best_episode']} training episodes" in report(run, summary, summary)
     rows = list(csv.DictReader((run / "train_episodes.csv").open()))
     assert len(rows) == 300 and {r["outcome"] for r in rows} <= {"return", "out", "miss"}
     # timing.json: other_s is the total less the measured parts (clamped at 0), so check the measured parts
