@@ -41,7 +41,13 @@ planner's ``late``) while the current plan is on time is refused, and the arm ke
 
 ## Arguments
 Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`, or a mapping of its
-fields, as a YAML file's ``env_kwargs`` gives it: ``{replan: {every: 2}}``).
+fields, as a YAML file's ``env_kwargs`` gives it: ``{replan: {every: 2}}``). The first decision comes earlier
+than the one-step environment's: at :data:`REPLAN_DECISION_X` (x = -1.0 m, just past the opponent's end) unless
+``config`` sets ``decision_x`` (a mapping with that key, or a :class:`~pingpong_env.task.TaskConfig`, which is
+taken as it is). An environment that re-plans can start the swing early on a rough prediction and correct it:
+100 seeded episodes of the scripted controller per decision plane x = -0.3 / -0.6 / -0.8 / -1.0 m: `topspin`
+77 / 85 / 91 / 95 % returned, `mixed` 91 / - / 95 / 94 (the arm has ~0.33 s from x = -0.3 to a topspin ball's
+hit plane crossing, and its swing from the ready pose takes up to ~0.43 s).
 """
 
 from __future__ import annotations
@@ -69,6 +75,10 @@ from pingpong_env.world.checks import check_int, check_real
 from pingpong_env.world.scene import BALL_RADIUS
 
 
+#: x [m] of the re-planning envs' first decision (the one-step env's is :data:`pingpong_env.task.DEFAULT_DECISION_X`)
+REPLAN_DECISION_X = -1.0
+
+
 @dataclass(frozen=True)
 class ReplanConfig:
     """every: decide at every ``every``-th camera frame (an integer in [1, 100]; 1: each frame, 120 Hz by
@@ -88,6 +98,9 @@ class PingPongReplanEnv(PingPongEnv):
     """Multi-decision hitting environment (see the module docstring)."""
 
     def __init__(self, replan: ReplanConfig | dict[str, Any] | None = None, **kw: Any) -> None:
+        cfg = kw.get("config")
+        if cfg is None or (isinstance(cfg, dict) and "decision_x" not in cfg):
+            kw["config"] = {**(cfg or {}), "decision_x": REPLAN_DECISION_X}
         super().__init__(**kw)
         if isinstance(replan, dict):  # from a YAML file's env_kwargs: {replan: {every: 2}}
             unknown = sorted(set(replan) - {"every", "commit"})

@@ -10,9 +10,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import pingpong_env  # noqa: F401
-from pingpong_env.replan import ReplanConfig
+from pingpong_env.replan import REPLAN_DECISION_X, ReplanConfig
 from pingpong_env.scripted import ScriptedController
-from pingpong_env.task import TaskConfig
+from pingpong_env.task import DEFAULT_DECISION_X, TaskConfig
 from predictor import make_predictor
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
@@ -47,7 +47,7 @@ def test_a_constant_command_gives_the_one_step_outcome():
     one-step planner had to clip the stroke, a re-plan from the moving arm may find another feasible one: those
     seeds are left out.)"""
     one = gym.make("PingPongOracle-v0", serve="mixed")
-    rep = gym.make("PingPongReplanOracle-v0", serve="mixed")
+    rep = gym.make("PingPongReplanOracle-v0", serve="mixed", config={"decision_x": DEFAULT_DECISION_X})
     ctl = ScriptedController(one)
     compared = 0
     for seed in range(12):
@@ -72,7 +72,8 @@ def test_a_constant_command_gives_the_one_step_outcome():
 def test_the_first_decisions_prediction_errors_are_the_one_step_envs():
     """Same seed, same frames by the decision time, same predictor: the re-planning env's first-decision errors
     equal the one-step env's; its last decision's hit-point error is smaller (more frames, nearer the contact)."""
-    one, rep = gym.make("PingPong-v0", serve="topspin"), gym.make("PingPongReplan-v0", serve="topspin")
+    one = gym.make("PingPong-v0", serve="topspin")
+    rep = gym.make("PingPongReplan-v0", serve="topspin", config={"decision_x": DEFAULT_DECISION_X})
     for seed in range(3):
         one.reset(seed=seed)
         i1 = one.step(np.zeros(6, np.float32))[4]
@@ -82,6 +83,29 @@ def test_the_first_decisions_prediction_errors_are_the_one_step_envs():
         assert i2["prediction_error_m"] < i2["prediction_first_error_m"]
     one.close()
     rep.close()
+
+
+def test_the_first_decision_comes_early_and_more_topspin_balls_are_returned():
+    """By default the re-planning env decides first at the first frame at or beyond x = -1.0 m (the one-step env
+    at -0.3, unless the config sets decision_x). Topspin balls reach the hit plane ~0.33 s after x = -0.3 while
+    the swing from the ready pose takes up to ~0.43 s: on seeds 9-18 the scripted controller starting at -0.3
+    fails (no return) on 5, starting early on 2."""
+    early = gym.make("PingPongReplan-v0", serve="topspin")
+    late = gym.make("PingPongReplan-v0", serve="topspin", config={"decision_x": DEFAULT_DECISION_X})
+    assert early.unwrapped.config.decision_x == REPLAN_DECISION_X == -1.0
+    assert late.unwrapped.config.decision_x == DEFAULT_DECISION_X
+    fails = {"early": 0, "late": 0}
+    for env, key in ((early, "early"), (late, "late")):
+        ctl = ScriptedController(env)
+        for seed in range(9, 19):
+            fails[key] += _play(env, ctl.act, seed)[1]["outcome"] != "return"
+        # the first decision's frames end at the first one at or beyond the decision plane
+        env.reset(seed=0)
+        x_d = env.unwrapped._episode.seen_pos[:, 0]
+        assert x_d[-1] >= env.unwrapped.config.decision_x > x_d[:-1].max()
+    assert fails["late"] >= 4 and fails["early"] <= fails["late"] - 2, fails
+    early.close()
+    late.close()
 
 
 def test_the_reference_is_continuous_through_every_replan_and_within_limits():

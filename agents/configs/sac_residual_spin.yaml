@@ -34,7 +34,8 @@ PingPongLearned-v0: *pingpong
 PingPongOracle-v0: *pingpong
 
 # The re-planning envs (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
-# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~16 decisions of an episode. The
+# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~22 decisions of an episode (~16
+# before the first decision moved from x = -0.3 to -1.0 m, pingpong_env.replan.REPLAN_DECISION_X). The
 # exploration must not shake the plan from one decision to the next: gSDE (use_sde) with its noise drawn once per
 # episode (train_freq [1, episode], one env: n_envs 1) and a residual of 0.1 action units. With independent noise
 # at every decision and scale 0.3 the policy fell from the controller's 81 % to 25 % and was at 55 % after 3,000
