@@ -11,11 +11,21 @@ the variance) so that units match.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .interface import Prediction
+
+
+@dataclass(frozen=True)
+class BatchFit:
+    """A method that fits a ball's seen frames at once instead of filtering them frame by frame (for
+    :func:`errors_at` and :func:`real_errors` in place of a predictor factory): ``predict(t, pos)`` -> (bounce
+    position (3,) or None, hit-plane position (3,) or None) [m] from the frames (t, pos) seen so far."""
+
+    predict: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray | None, np.ndarray | None]]
 
 
 def feed_and_predict(pred, t: np.ndarray, pos: np.ndarray, t_until: float) -> Prediction:
@@ -41,20 +51,28 @@ def stats(err: np.ndarray) -> dict[str, Any]:
             "median_mm": np.median(e, 0).round(3).tolist(), "n": int(ok.sum()), "n_failed": int((~ok).sum())}
 
 
-def errors_at(make: Callable[[], Any], frames: Sequence[tuple[np.ndarray, np.ndarray]], t_until: Sequence[float],
-              bounce_true: np.ndarray, hit_true: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Signed errors per trajectory: bounce (n, 2) [x, y], hit (n, 2) [y, z] (NaN where no prediction)."""
-    pred = make()
+def errors_at(make: Callable[[], Any] | BatchFit, frames: Sequence[tuple[np.ndarray, np.ndarray]],
+              t_until: Sequence[float], bounce_true: np.ndarray, hit_true: np.ndarray | None = None
+              ) -> dict[str, np.ndarray]:
+    """Signed errors per trajectory: bounce (n, 2) [x, y], hit (n, 2) [y, z] (NaN where no prediction), of a
+    predictor (``make``: its factory) or a :class:`BatchFit` fed the frames with t <= t_until."""
+    pred = None if isinstance(make, BatchFit) else make()
     eb = np.full((len(frames), 2), np.nan)
     eh = np.full((len(frames), 2), np.nan)
     for i, ((t, p), tu) in enumerate(zip(frames, t_until)):
         if not np.isfinite(tu):
             continue
-        pr = feed_and_predict(pred, t, p, tu)
-        if pr.bounce is not None and np.all(np.isfinite(bounce_true[i])):
-            eb[i] = pr.bounce.pos[:2] - bounce_true[i][:2]
-        if hit_true is not None and pr.hit is not None and np.all(np.isfinite(hit_true[i])):
-            eh[i] = pr.hit.pos[1:3] - hit_true[i][1:3]
+        if pred is None:
+            seen = np.asarray(t) <= tu
+            bounce, hit = make.predict(np.asarray(t)[seen], np.asarray(p)[seen])
+        else:
+            pr = feed_and_predict(pred, t, p, tu)
+            bounce = None if pr.bounce is None else pr.bounce.pos
+            hit = None if pr.hit is None else pr.hit.pos
+        if bounce is not None and np.all(np.isfinite(bounce_true[i])):
+            eb[i] = bounce[:2] - bounce_true[i][:2]
+        if hit_true is not None and hit is not None and np.all(np.isfinite(hit_true[i])):
+            eh[i] = hit[1:3] - hit_true[i][1:3]
     return {"bounce": eb, "hit": eh}
 
 
@@ -176,12 +194,12 @@ def naive_fit_bounce(t: np.ndarray, pos: np.ndarray) -> np.ndarray | None:
     return np.asarray(pc)[:2]
 
 
-def real_errors(make: Callable[[], Any] | None, balls: Sequence[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+def real_errors(make: Callable[[], Any] | BatchFit | None, balls: Sequence[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     """Signed bounce errors (n, 2) [m] (predicted minus true, x and y; NaN where no prediction or no clear
-    bounce) of a predictor (``make``; None: :func:`naive_fit_bounce`) on recorded balls (t, pos) under
-    :func:`real_protocol`."""
+    bounce) of a predictor (``make``: its factory; a :class:`BatchFit`; None: :func:`naive_fit_bounce`) on
+    recorded balls (t, pos) under :func:`real_protocol`."""
     out = np.full((len(balls), 2), np.nan)
-    pred = make() if make is not None else None
+    pred = make() if make is not None and not isinstance(make, BatchFit) else None
     for i, (t, p) in enumerate(balls):
         proto = real_protocol(t, p)
         if proto is None:
@@ -189,9 +207,10 @@ def real_errors(make: Callable[[], Any] | None, balls: Sequence[tuple[np.ndarray
         t_until, xy = proto
         if pred is None:
             seen = np.asarray(t) <= t_until
-            b = naive_fit_bounce(np.asarray(t)[seen], np.asarray(p)[seen])
+            ts, ps = np.asarray(t)[seen], np.asarray(p)[seen]
+            b = naive_fit_bounce(ts, ps) if make is None else make.predict(ts, ps)[0]
             if b is not None:
-                out[i] = b - xy
+                out[i] = b[:2] - xy
             continue
         pr = feed_and_predict(pred, t, p, t_until)
         if pr.bounce is not None:
@@ -213,7 +232,8 @@ def real_table(makers: dict[str, Callable[[], Any] | None], balls: Sequence[tupl
                labels: Sequence[str]) -> dict[str, Any]:
     """The real-ball protocol per method and per set: {method: {"all": stats, label: stats, ...}} with
     :func:`real_stats` over the balls that have a clear bounce (:func:`real_protocol`); ``makers`` maps a method
-    name to a predictor factory (None: :func:`naive_fit_bounce`); ``labels`` gives each ball's set (e.g. its spin)."""
+    name to a predictor factory, a :class:`BatchFit` or None (:func:`naive_fit_bounce`); ``labels`` gives each
+    ball's set (e.g. its spin)."""
     labels = np.asarray(labels, dtype=object)
     clear = np.array([real_protocol(t, p) is not None for t, p in balls], dtype=bool)
     out: dict[str, Any] = {}

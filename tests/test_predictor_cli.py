@@ -51,6 +51,10 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     # the world's own model fitted to the same frames predicts every bounce, within a few mm of the truth
     bd = sp["world_fit"]["bounce"]
     assert bd["n"] == 12 and bd["n_failed"] == 0 and max(bd["mean_mm"]) < 15.0
+    # and on the real balls, with each ball's drag fitted too (a BatchFit through the real-ball protocol)
+    wf = e["real"]["world_fit"]
+    assert wf["all"]["n"] >= 60 and wf["all"]["failed"] == 0 and wf["all"]["median_2d_mm"] < 30.0
+    assert set(wf) == {"all", "none", "topspin", "backspin"}
     assert {p.name for p in (tmp_path / "p").iterdir()} >= {"fig5_table2_errors.png", "fig6_successive.png",
                                                          "fig7_table4_bounce_errors.png"}
 

@@ -127,29 +127,21 @@ def real_balls_csv(folder: Path) -> tuple[list[tuple[np.ndarray, np.ndarray]], l
     return balls, [f.name for f in files]
 
 
-def real_world_fit(balls: list[tuple[np.ndarray, np.ndarray]], labels: list[str]) -> dict[str, Any]:
-    """The real-ball protocol's table (:func:`predictor.evaluate.real_table`'s layout, overall and per set) for the
-    world's force laws fitted to the seen frames, the ball's drag coefficient with its state and spin
-    (:func:`pingpong_env.world.calibration.predict_by_fit` with ``drag``)."""
-    from predictor.evaluate import real_protocol, real_stats
+def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False):
+    """The world's own model fitted to a ball's seen frames as a :class:`predictor.evaluate.BatchFit`
+    (:func:`pingpong_env.world.calibration.predict_by_fit`; ``drag``: the ball's drag coefficient fitted too, for
+    real balls); no prediction from fewer than 6 frames."""
+    from predictor.evaluate import BatchFit
 
     from pingpong_env.world.calibration import predict_by_fit
     from pingpong_env.world.flight import FlightIntegrator
 
     flight = FlightIntegrator()
-    err = np.full((len(balls), 2), np.nan)
-    clear = np.zeros(len(balls), dtype=bool)
-    for i, (t, p) in enumerate(balls):
-        proto = real_protocol(t, p)
-        if proto is None:
-            continue
-        clear[i] = True
-        seen = np.asarray(t) <= proto[0]
-        b, _ = predict_by_fit(np.asarray(t)[seen], np.asarray(p)[seen], flight, DEFAULT_HIT_PLANE_X, drag=True)
-        if b is not None:
-            err[i] = b[:2] - proto[1]
-    lab = np.asarray(labels, dtype=object)
-    return {"all": real_stats(err, clear), **{str(k): real_stats(err, clear & (lab == k)) for k in sorted(set(labels))}}
+
+    def predict(t: np.ndarray, pos: np.ndarray):
+        return predict_by_fit(t, pos, flight, hit_plane_x, drag=drag) if len(t) >= 6 else (None, None)
+
+    return BatchFit(predict)
 
 
 def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path | None = None, learned: Any = None,
@@ -158,8 +150,8 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
     the predictor sees the first 60 % of the frames before the lowest frame; the true bounce is where a quadratic
     fit of the 6 frames before it reaches contact height), every method with its default settings. Without
     ``csv_dir``: the shared MPI launcher balls, per spin set (none, topspin, backspin); with it: the user's csv
-    files, one set. ``world_fit``: also the world's force laws fitted to the seen frames (:func:`real_world_fit`,
-    key ``"world_fit"``). Returns ({METHOD: {"all": stats, SET: stats}}, info)."""
+    files, one set. ``world_fit``: also the world's force laws fitted to the seen frames with the ball's drag
+    (:func:`world_fit_method`, key ``"world_fit"``). Returns ({METHOD: {"all": stats, SET: stats}}, info)."""
     from predictor.evaluate import real_protocol, real_table
 
     if csv_dir is None:
@@ -175,9 +167,9 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
         source = str(csv_dir)
     makers = {m: (None if m == "naive" else _method_factory(m, model, hit_plane_x, learned=learned))
               for m in REAL_METHODS}
-    out = real_table(makers, balls, labels)
     if world_fit:
-        out["world_fit"] = real_world_fit(balls, labels)
+        makers["world_fit"] = world_fit_method(hit_plane_x, drag=True)
+    out = real_table(makers, balls, labels)
     clear = [real_protocol(t, p) is not None for t, p in balls]
     info: dict[str, Any] = {}
     if csv_dir is not None:
@@ -188,29 +180,6 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
                              "the 6 frames before it at z = 0.02 m; median 2-D error, mean |ex|, |ey|"}
 
 
-def world_fit_errors(frames: list[tuple[np.ndarray, np.ndarray]], t_until: np.ndarray, bounce_true: np.ndarray,
-                 hit_true: np.ndarray, hit_plane_x: float = DEFAULT_HIT_PLANE_X) -> dict[str, np.ndarray]:
-    """Signed bounce (x, y) and hit (y, z) errors [m] (NaN where none) of the world's own model fitted to each
-    recording's frames up to ``t_until`` (:func:`pingpong_env.world.calibration.predict_by_fit`), laid out as
-    :func:`predictor.evaluate.errors_at`'s."""
-    from pingpong_env.world.calibration import predict_by_fit
-    from pingpong_env.world.flight import FlightIntegrator
-
-    flight = FlightIntegrator()
-    eb = np.full((len(frames), 2), np.nan)
-    eh = np.full((len(frames), 2), np.nan)
-    for i, ((t, p), tu) in enumerate(zip(frames, t_until)):
-        m = t <= tu
-        if not (np.isfinite(tu) and m.sum() >= 6):
-            continue
-        b, h = predict_by_fit(t[m], p[m], flight, hit_plane_x)
-        if b is not None and np.all(np.isfinite(bounce_true[i])):
-            eb[i] = b[:2] - bounce_true[i][:2]
-        if h is not None and np.all(np.isfinite(hit_true[i])):
-            eh[i] = h[1:3] - hit_true[i][1:3]
-    return {"bounce": eb, "hit": eh}
-
-
 def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
                           hit_plane_x: float = DEFAULT_HIT_PLANE_X, learned: Any = None,
                           world_fit: bool = False) -> dict[str, Any]:
@@ -219,7 +188,7 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
     spin estimate against the truth (:func:`predictor.evaluate.spin_errors`, the part across the flight), the hit
     error once the one spin component that the flight before the bounce reveals least (about the direction of
     flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up to 30 ms after the bounce.
-    ``world_fit``: also the world's own model fitted to the same frames (:func:`world_fit_errors`, key
+    ``world_fit``: also the world's own model fitted to the same frames (:func:`world_fit_method`, key
     ``"world_fit"``), the reference of what the frames up to the virtual plane allow (about 1 s per serve)."""
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
@@ -264,8 +233,8 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         after = errors_at(make, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
         res["adaptive"]["hit_after_bounce"] = stats(after["hit"][has_h & has_b])
         if world_fit:
-            eb = world_fit_errors(frames, tv, a["r_pos"], a["h_pos"], hit_plane_x)
-            res["world_fit"] = {"bounce": stats(eb["bounce"][has_b]), "hit": stats(eb["hit"][has_h])}
+            e = errors_at(world_fit_method(hit_plane_x), frames, tv, a["r_pos"], a["h_pos"])
+            res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h])}
         out[preset] = res
     return out
 
