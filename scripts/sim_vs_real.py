@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pingpong_env.world.realdata import RealBall, load_mpi  # noqa: E402
 from pingpong_env.world.calibration import (calibrate_table, compare, fit_state, fly_at,  # noqa: E402
-                                            recorded_bounces)
+                                            recorded_bounces, topspin_axis)
 from pingpong_env.world.flight import FlightIntegrator, WorldConfig  # noqa: E402
 
 HORIZONS = (0.1, 0.2, 0.3)
@@ -91,9 +91,7 @@ def spin_along_flight(balls: list[RealBall], frac: float = 0.6, config: WorldCon
         if len(t) < 20:
             continue
         n = max(10, int(round(frac * len(t))))
-        d = pos[min(5, len(t) - 1)] - pos[0]
-        d = np.array([d[0], d[1], 0.0]) / (np.linalg.norm(d[:2]) or 1.0)
-        side = np.cross([0.0, 0.0, 1.0], d)
+        side = topspin_axis(pos[min(5, len(t) - 1)] - pos[0])
         first = float(fit_state(t[:n], pos[:n], flight, True)[6:9] @ side)
         whole = float(fit_state(t, pos, flight, True)[6:9] @ side)
         per.append({"name": b.name, "spin": b.spin, "topspin_first_rad_s": first, "topspin_whole_rad_s": whole,

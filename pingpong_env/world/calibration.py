@@ -38,6 +38,13 @@ def fly_at(flight: FlightIntegrator, x: np.ndarray, times: np.ndarray, t_end: fl
     return _to_trajectory(ts, ss, ev, reason).at(np.minimum(times, ts[-1]))[0]
 
 
+def topspin_axis(v: np.ndarray) -> np.ndarray:
+    """The unit topspin axis z x d for a flight whose horizontal direction is d, that of v (3,) [any units]
+    projected on the table (z x 0 = 0 for a vertical v)."""
+    d = np.asarray(v, float) * np.array([1.0, 1.0, 0.0])
+    return np.cross([0.0, 0.0, 1.0], d / (np.linalg.norm(d) or 1.0))
+
+
 def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool = True,
               start: np.ndarray | None = None) -> np.ndarray:
     """Least-squares launch state (pos0, vel0, spin0) (9,) at t[0] from frames (t, pos) of one free flight (no
@@ -59,9 +66,7 @@ def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, s
     A = np.stack([np.ones_like(t), t, t**2], axis=1)
     coef, *_ = np.linalg.lstsq(A, p, rcond=None)
     x0 = np.concatenate([coef[0], coef[1], np.zeros(3)]) if start is None else np.asarray(start, float).copy()
-    d = x0[3:6] * np.array([1.0, 1.0, 0.0])
-    d = d / (np.linalg.norm(d) or 1.0)
-    side = np.cross([0.0, 0.0, 1.0], d)  # topspin axis for this direction
+    side = topspin_axis(x0[3:6])
 
     def state(q: np.ndarray) -> np.ndarray:
         x = x0.copy()
@@ -103,8 +108,7 @@ def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit
     # camera's 3): from the quadratic alone on 6 of the first 20 backspin serves of seed 4242, from the first
     # two starts on 3 of its 200
     spinless = _fit(t, pos, flight, False, None)[0]
-    d = spinless[3:6] * np.array([1.0, 1.0, 0.0])
-    side = np.cross([0.0, 0.0, 1.0], d / (np.linalg.norm(d) or 1.0))
+    side = topspin_axis(spinless[3:6])
     fits = [_fit(t, pos, flight, True, None, drag)]
     for w in (0.0, 150.0, -150.0):
         fits.append(_fit(t, pos, flight, True, np.concatenate([spinless[0:6], w * side]), drag))
