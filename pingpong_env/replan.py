@@ -7,7 +7,8 @@ at or beyond the decision plane) and then at every ``every``-th camera frame's a
 frames that arrived by then tell. The first command is planned from rest at the ready pose; each later one is
 re-planned from the arm's state on its current plan at that moment (position, velocity and acceleration
 continuous, the joint limits checked by the same planner, :func:`pingpong_env.robot.stroke.plan_stroke`); a
-command equal to the current plan's keeps it, and so does one the arm could only meet late from where it is. The
+command equal to the current plan's keeps it, and so does one the arm could only meet late from where it is,
+or only with more acceleration than its motors give. The
 stroke is committed ``commit`` seconds before the planned contact (or the ball's crossing of the hit plane, if
 sooner): from there the last plan is executed by :meth:`pingpong_env.task.HittingTask.execute`, the one-step
 environment's physics (its stroke window starts after the last re-plan). The predictor is fed each frame once,
@@ -36,8 +37,10 @@ reward, undiscounted.
 clip reasons; its ``prediction_error_m`` and ``prediction_bounce_error_m`` are the last decision's, and
 ``prediction_first_error_m`` / ``prediction_first_bounce_error_m`` the first decision's, as the one-step env's) plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the
 plan: a command equal to the one the current plan was made for, to 1e-6, keeps that plan as it is) and
-``replan_reasons`` (every plan's clip reasons) and ``replans_refused``: a re-plan that could only arrive late (the
-planner's ``late``) while the current plan is on time is refused, and the arm keeps its current plan. Stepping after the end raises RuntimeError.
+``replan_reasons`` (every plan's clip reasons) and ``replans_refused``: while the current plan is on time, a
+re-plan that could only arrive late (the planner's ``late``) or that asks a joint for more acceleration than its
+motor gives (:data:`ACCEL_LIMIT`, ``ReplanConfig.accel_limit``) is refused, and the arm keeps its current plan
+(``replans_refused_accel``: how many of them for the acceleration). Stepping after the end raises RuntimeError.
 
 ## Arguments
 Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`, or a mapping of its
@@ -52,6 +55,7 @@ hit plane crossing, and its swing from the ready pose takes up to ~0.43 s).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -78,6 +82,15 @@ from pingpong_env.world.scene import BALL_RADIUS
 #: x [m] of the re-planning envs' first decision (the one-step env's is :data:`pingpong_env.task.DEFAULT_DECISION_X`)
 REPLAN_DECISION_X = -1.0
 
+#: The joint accelerations a re-plan may ask of the arm (rail [m/s^2], A1-A6 [rad/s^2]): what each motor can give
+#: its joint alone, the URDF's effort over the diagonal of PyBullet's joint-space mass matrix
+#: (``calculateMassMatrix``), measured at the ready pose and at two contact postures (rail 46, A1 66-107, A2 66-103,
+#: A3 241, A4 4377-4960, A5 3568, A6 31250), rounded down to the least; gravity and the other joints' coupling take
+#: part of it, so a swing at these limits is tracked, one far beyond is not: a re-plan 50 ms before contact that
+#: turned the wrist 0.3 rad about the face normal asked 512 rad/s^2 of A6 and 123 m/s^2 of the rail, and the
+#: paddle met the ball 22 mm off its plan.
+ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
+
 
 @dataclass(frozen=True)
 class ReplanConfig:
@@ -88,10 +101,16 @@ class ReplanConfig:
 
     every: int = 1
     commit: float = 0.04
+    accel_limit: tuple[float, ...] = ACCEL_LIMIT
 
     def __post_init__(self) -> None:
         check_int(self.every, "ReplanConfig.every", 1, 100)
         check_real(self.commit, "ReplanConfig.commit", 0.03, 0.2, unit="s")
+        lim = tuple(self.accel_limit) if isinstance(self.accel_limit, (tuple, list)) else None
+        if lim is None or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in lim):
+            raise ValueError(f"ReplanConfig.accel_limit must be a sequence of finite numbers > 0 (one per joint, "
+                             f"rail first: m/s^2, then rad/s^2), got {self.accel_limit!r}")
+        object.__setattr__(self, "accel_limit", tuple(float(v) for v in lim))
 
 
 class PingPongReplanEnv(PingPongEnv):
@@ -103,13 +122,18 @@ class PingPongReplanEnv(PingPongEnv):
             kw["config"] = {**(cfg or {}), "decision_x": REPLAN_DECISION_X}
         super().__init__(**kw)
         if isinstance(replan, dict):  # from a YAML file's env_kwargs: {replan: {every: 2}}
-            unknown = sorted(set(replan) - {"every", "commit"})
+            unknown = sorted(set(replan) - {"every", "commit", "accel_limit"})
             if unknown:
-                raise ValueError(f"replan: unknown key(s) {', '.join(map(repr, unknown))}; accepted 'every', 'commit'")
+                raise ValueError(f"replan: unknown key(s) {', '.join(map(repr, unknown))}; accepted 'every', 'commit', "
+                                 "'accel_limit'")
             replan = ReplanConfig(**replan)
         self.replan = replan or ReplanConfig()
         if not isinstance(self.replan, ReplanConfig):
             raise ValueError(f"replan must be a ReplanConfig or a mapping with 'every' / 'commit', got {self.replan!r}")
+        if len(self.replan.accel_limit) != self.task.kin.n:
+            raise ValueError(f"ReplanConfig.accel_limit needs one limit per joint of the arm ({self.task.kin.n}: "
+                             f"{', '.join(self.task.kin.names)}), got {len(self.replan.accel_limit)}")
+        self._accel_limit = np.array(self.replan.accel_limit)
         if self.replan.commit < self.config.window_pre:
             raise ValueError(f"ReplanConfig.commit ({self.replan.commit} s) must be at least TaskConfig.window_pre "
                              f"({self.config.window_pre} s): the stroke window must start after the last re-plan")
@@ -120,6 +144,7 @@ class PingPongReplanEnv(PingPongEnv):
         self._plans: list[StrokePlan] = []
         self._decisions = 0
         self._refused = 0
+        self._refused_accel = 0
         self._first_estimate: HitEstimate | None = None
 
     # -- gymnasium API ------------------------------------------------------------------------------------
@@ -132,6 +157,7 @@ class PingPongReplanEnv(PingPongEnv):
         self._plans = []
         self._decisions = 0
         self._refused = 0
+        self._refused_accel = 0
         if self.predictor is not None:  # fed from scratch by the one-step reset; from here on frame by frame
             self._fed = ep.n_seen
         self._obs = self._observe()
@@ -152,17 +178,25 @@ class PingPongReplanEnv(PingPongEnv):
         else:
             q, qd, qdd = self.arm_state()
             on_time = "late" not in self._plan.reasons
-            # the contact pose's IK from the arm's pose now, else from the last contact pose: the two can land on
-            # different postures, and the one nearer the arm's path is the one it can still reach in time
-            new = None
-            for seed in (q, self._plan.q_c):
+            # the contact pose's IK from the current plan's contact pose, else from the arm's pose now: the two can
+            # land on different postures (the arm has 2 redundant joints); the first keeps the plan's posture, so a
+            # small change of the command is a small change of the swing (from the pose now, a posture a few
+            # frames before contact can differ by ~0.3 rad of wrist roll, which no motor follows in time), the
+            # second is the one nearer the arm's path when the first could only be met late
+            # While the current plan is on time, a re-plan is refused if it could only arrive late or if it asks
+            # a joint for more acceleration than its motor gives (ACCEL_LIMIT): the arm would not follow it.
+            new, too_fast = None, False
+            for seed in (self._plan.q_c, q):
                 new = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
                                   q_seed=seed, stretch=not on_time)
+                if new is not None and on_time and np.any(new.peak_accel() > self._accel_limit):
+                    new, too_fast = None, True
                 if new is not None:
                     break
             if new is None:
                 # from where the arm is now it cannot make the new contact in time: keep the plan it can make
                 self._refused += 1
+                self._refused_accel += too_fast
                 plan = self._plan
             else:
                 plan = new
@@ -195,6 +229,7 @@ class PingPongReplanEnv(PingPongEnv):
         info["decisions"] = self._decisions
         info["plans"] = len(self._plans)
         info["replans_refused"] = self._refused
+        info["replans_refused_accel"] = self._refused_accel
         info["replan_reasons"] = sorted({r for p in self._plans for r in p.reasons})
         if self.render_mode is not None:
             self._render_episode(since=ep.t_d)
@@ -233,6 +268,11 @@ class PingPongReplanEnv(PingPongEnv):
     def decision_time(self) -> float:
         """The current decision's time [s]."""
         return self._t
+
+    @property
+    def plan(self) -> StrokePlan | None:
+        """The arm's current plan (None before the first decision's)."""
+        return self._plan
 
     def arm_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The arm's reference (q [rad, m], qd, qdd) at the current decision time on its current plan, the state a

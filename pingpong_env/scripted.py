@@ -261,7 +261,7 @@ class ScriptedController:
             plan = plan_stroke(self.kin, cmd, 0.0, self.kin.home, self.stroke_config, BALL_RADIUS)
         else:
             plan = plan_stroke(self.kin, cmd, 0.0, arm[0], self.stroke_config, BALL_RADIUS, arm[1], arm[2],
-                               min_time=self.env.replan.commit)
+                               min_time=self.env.replan.commit, q_seed=self.env.plan.q_c)
         return float(plan.speed) if "speed" in plan.reasons else asked
 
     def stroke(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, target: tuple[float, float],

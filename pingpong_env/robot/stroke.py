@@ -171,6 +171,13 @@ class StrokePlan:
         np.clip(q, self.lower, self.upper, out=q)
         return (q[0], qd[0]) if scalar else (q, qd)
 
+    def peak_accel(self, samples: int = 21) -> np.ndarray:
+        """Largest |joint acceleration| [rad/s^2, m/s^2] per joint over the swing and the follow-through (both
+        quintics sampled at ``samples`` points each, ends included)."""
+        a1 = quintic_accel(self._c1, np.linspace(0.0, self.t_c - self.t0, samples))
+        a2 = quintic_accel(self._c2, np.linspace(0.0, self.t_f - self.t_c, samples))
+        return np.maximum(np.abs(a1).max(axis=0), np.abs(a2).max(axis=0))
+
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) of the reference at one time t in [t0, t_f] [s, rad, rad/s, rad/s^2]:
         the state a re-planned stroke starts from."""
