@@ -89,6 +89,25 @@ def test_motors_track_the_plan_at_1khz(arm):
     assert np.all(np.abs(tau) <= kin.effort + 1e-6)
 
 
+def test_peak_acceleration_is_the_reference_velocitys_slope():
+    """StrokePlan.peak_accel against central differences of the reference velocity (plan.at), for a swing from
+    rest and one re-planned from a moving arm."""
+    from pingpong_env.robot.arm import Kinematics
+
+    kin = Kinematics()
+    first = plan_stroke(kin, PaddleCommand(0.4, np.array([1.6, -0.3, 0.25]), N, 2.5), 0.0)
+    t = 0.2
+    q, qd, qdd = first.state(t)
+    again = plan_stroke(kin, PaddleCommand(0.4, np.array([1.6, -0.25, 0.3]), N, 2.0), t, q, None, qd_start=qd,
+                        qdd_start=qdd, min_time=0.04, q_seed=first.q_c)
+    for plan in (first, again):
+        h = 1e-5
+        ts = np.concatenate([np.linspace(plan.t0 + 2 * h, plan.t_c - h, 2001),
+                             np.linspace(plan.t_c + 2 * h, plan.t_f - 2 * h, 2001)])
+        acc = (plan.at(ts + h)[1] - plan.at(ts - h)[1]) / (2 * h)
+        np.testing.assert_allclose(plan.peak_accel(), np.abs(acc).max(axis=0), rtol=0.01, atol=1e-3)
+
+
 def test_speed_clip_keeps_the_largest_feasible_contact_speed(arm):
     """A command faster than the joints allow is cut to the largest fraction of its speed that respects the
     velocity limits: the executed plan stays within them, and asking 1 % more than the plan's speed (same pose

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import pingpong_env  # noqa: F401
-from pingpong_env.replan import REPLAN_DECISION_X, ReplanConfig
+from pingpong_env.replan import ACCEL_LIMIT, REPLAN_DECISION_X, ReplanConfig
 from pingpong_env.scripted import ScriptedController
 from pingpong_env.task import DEFAULT_DECISION_X, TaskConfig
 from predictor import make_predictor
@@ -131,6 +131,40 @@ def test_the_reference_is_continuous_through_every_replan_and_within_limits():
             assert np.all(np.abs(qd) <= vmax * 1.002), p.reasons
         for old, new in zip(plans, plans[1:]):  # a re-plan that could only arrive late was refused
             assert "late" not in new.reasons or "late" in old.reasons
+            # and so was one asking a joint more acceleration than its motor gives
+            assert "late" in old.reasons or np.all(new.peak_accel() <= np.array(ACCEL_LIMIT)), new.peak_accel()
+    env.close()
+
+
+def test_the_acceleration_limits_are_within_what_the_motors_give():
+    """ACCEL_LIMIT is no more than each joint's motor gives it alone at the ready pose: the URDF's effort over the
+    diagonal of PyBullet's joint-space mass matrix (the physics the arm is simulated with)."""
+    import pybullet as pb
+
+    from pingpong_env.robot.arm import Arm
+
+    cid = pb.connect(pb.DIRECT)
+    try:
+        arm = Arm(cid)
+        q = [float(v) for v in arm.kin.home]
+        M = np.array(pb.calculateMassMatrix(arm.body, q, physicsClientId=cid))
+        alone = arm.kin.effort / np.diag(M)
+        assert np.all(np.array(ACCEL_LIMIT) <= alone), alone
+        assert np.all(np.array(ACCEL_LIMIT) >= 0.5 * np.minimum(alone, 1e5)), alone  # not a needless brake
+    finally:
+        pb.disconnect(cid)
+
+
+def test_the_paddle_meets_the_ball_where_it_was_planned():
+    """Backspin serves with the true state: the scripted controller's last re-plans keep the contact posture, so
+    the motors follow the plan to contact (before the re-plan's inverse kinematics started from the contact
+    pose, the wrist rolled 0.3 rad about the face normal 50 ms before contact on seed 11, 512 rad/s^2, and the
+    paddle met the ball 22 mm off its plan, into the net; seed 13: 26 mm)."""
+    env = gym.make("PingPongReplanOracle-v0", serve="backspin")
+    c = ScriptedController(env)
+    for seed in (11, 13):
+        _, info, _ = _play(env, c.act, seed)
+        assert info["tracking_error_m"] < 0.005 and info["outcome"] == "return", info
     env.close()
 
 
@@ -207,5 +241,9 @@ def test_bad_input():
         ReplanConfig(every=0)
     with pytest.raises(ValueError, match=r"ReplanConfig\.commit"):
         ReplanConfig(commit=0.01)
+    with pytest.raises(ValueError, match=r"ReplanConfig\.accel_limit must be a sequence of finite numbers > 0"):
+        ReplanConfig(accel_limit=(45.0, -1.0))
+    with pytest.raises(ValueError, match=r"one limit per joint of the arm \(7: rail, A1"):
+        gym.make("PingPongReplan-v0", replan={"accel_limit": [45.0, 65.0]})
     with pytest.raises(ValueError, match="must be at least TaskConfig.window_pre"):
         gym.make("PingPongReplan-v0", config=TaskConfig(window_pre=0.08), replan=ReplanConfig(commit=0.05))
