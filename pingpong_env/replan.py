@@ -87,8 +87,8 @@ REPLAN_DECISION_X = -1.0
 #: (``calculateMassMatrix``), measured at the ready pose and at two contact postures (rail 46, A1 66-107, A2 66-103,
 #: A3 241, A4 4377-4960, A5 3568, A6 31250), rounded down to the least; gravity and the other joints' coupling take
 #: part of it, so a swing at these limits is tracked, one far beyond is not: a re-plan 50 ms before contact that
-#: turned the wrist 0.3 rad about the face normal asked 512 rad/s^2 of A6 and 123 m/s^2 of the rail, and the
-#: paddle met the ball 22 mm off its plan.
+#: moved the rail 7 cm and rolled the wrist 0.28 rad about the face normal asked 123 m/s^2 of the rail and
+#: 177 rad/s^2 of A1, and the paddle met the ball 22 mm off its plan.
 ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
 
 
@@ -180,9 +180,9 @@ class PingPongReplanEnv(PingPongEnv):
             on_time = "late" not in self._plan.reasons
             # the contact pose's IK from the current plan's contact pose, else from the arm's pose now: the two can
             # land on different postures (the arm has 2 redundant joints); the first keeps the plan's posture, so a
-            # small change of the command is a small change of the swing (from the pose now, a posture a few
-            # frames before contact can differ by ~0.3 rad of wrist roll, which no motor follows in time), the
-            # second is the one nearer the arm's path when the first could only be met late
+            # small change of the command is a small change of the swing (from the pose now, a posture a few frames
+            # before contact can differ by 7 cm of rail and 0.28 rad of wrist roll, more than the motors follow),
+            # the second is the one nearer the arm's path when the first could only be met late
             # While the current plan is on time, a re-plan is refused if it could only arrive late or if it asks
             # a joint for more acceleration than its motor gives (ACCEL_LIMIT): the arm would not follow it.
             new, too_fast = None, False

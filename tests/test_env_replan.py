@@ -158,7 +158,7 @@ def test_the_acceleration_limits_are_within_what_the_motors_give():
 def test_the_paddle_meets_the_ball_where_it_was_planned():
     """Backspin serves with the true state: the scripted controller's last re-plans keep the contact posture, so
     the motors follow the plan to contact (before the re-plan's inverse kinematics started from the contact
-    pose, the wrist rolled 0.3 rad about the face normal 50 ms before contact on seed 11, 512 rad/s^2, and the
+    pose, the rail moved 7 cm and the wrist rolled 0.28 rad 50 ms before contact on seed 11, 123 m/s^2, and the
     paddle met the ball 22 mm off its plan, into the net; seed 13: 26 mm)."""
     env = gym.make("PingPongReplanOracle-v0", serve="backspin")
     c = ScriptedController(env)
