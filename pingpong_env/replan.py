@@ -97,7 +97,10 @@ class ReplanConfig:
     """every: decide at every ``every``-th camera frame (an integer in [1, 100]; 1: each frame, 120 Hz by
     default). commit: the stroke is committed this long [s] before the planned contact (or the ball's hit-plane
     crossing, if sooner), in [0.03, 0.2]; at least the task's ``window_pre`` (the stroke window must start after
-    the last re-plan, which the environment checks). A re-plan's contact comes no sooner than ``commit`` after it."""
+    the last re-plan, which the environment checks). A re-plan's contact comes no sooner than ``commit`` after it.
+    accel_limit: the most acceleration a re-plan may ask of each joint while the current plan is on time (one
+    finite number > 0 per joint of the arm, rail first [m/s^2], then A1-A6 [rad/s^2]; default :data:`ACCEL_LIMIT`,
+    what the motors give)."""
 
     every: int = 1
     commit: float = 0.04
@@ -129,7 +132,8 @@ class PingPongReplanEnv(PingPongEnv):
             replan = ReplanConfig(**replan)
         self.replan = replan or ReplanConfig()
         if not isinstance(self.replan, ReplanConfig):
-            raise ValueError(f"replan must be a ReplanConfig or a mapping with 'every' / 'commit', got {self.replan!r}")
+            raise ValueError(f"replan must be a ReplanConfig or a mapping with 'every' / 'commit' / 'accel_limit', "
+                             f"got {self.replan!r}")
         if len(self.replan.accel_limit) != self.task.kin.n:
             raise ValueError(f"ReplanConfig.accel_limit needs one limit per joint of the arm ({self.task.kin.n}: "
                              f"{', '.join(self.task.kin.names)}), got {len(self.replan.accel_limit)}")
