@@ -75,7 +75,7 @@ from pingpong_env.observations import (
 )
 from pingpong_env.robot.stroke import PaddleCommand, StrokePlan, plan_stroke
 from pingpong_env.task import Episode
-from pingpong_env.world.checks import check_int, check_real
+from pingpong_env.world.checks import check_int, check_real, is_real
 from pingpong_env.world.scene import BALL_RADIUS
 
 
@@ -110,7 +110,7 @@ class ReplanConfig:
         check_int(self.every, "ReplanConfig.every", 1, 100)
         check_real(self.commit, "ReplanConfig.commit", 0.03, 0.2, unit="s")
         lim = tuple(self.accel_limit) if isinstance(self.accel_limit, (tuple, list)) else None
-        if lim is None or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in lim):
+        if lim is None or not all(is_real(v) and math.isfinite(float(v)) and v > 0 for v in lim):
             raise ValueError(f"ReplanConfig.accel_limit must be a sequence of finite numbers > 0 (one per joint, "
                              f"rail first: m/s^2, then rad/s^2), got {self.accel_limit!r}")
         object.__setattr__(self, "accel_limit", tuple(float(v) for v in lim))
