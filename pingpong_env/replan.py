@@ -35,12 +35,14 @@ reward, undiscounted.
 ## Episode end
 ``terminated=True`` at the commit, with the one-step ``info`` (outcome, hit, landing error, the last plan's
 clip reasons; its ``prediction_error_m`` and ``prediction_bounce_error_m`` are the last decision's, and
-``prediction_first_error_m`` / ``prediction_first_bounce_error_m`` the first decision's, as the one-step env's) plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the
-plan: a command equal to the one the current plan was made for, to 1e-6, keeps that plan as it is) and
-``replan_reasons`` (every plan's clip reasons) and ``replans_refused``: while the current plan is on time, a
-re-plan that could only arrive late (the planner's ``late``) or that asks a joint for more acceleration than its
-motor gives (:data:`ACCEL_LIMIT`, ``ReplanConfig.accel_limit``) is refused, and the arm keeps its current plan
-(``replans_refused_accel``: how many of them for the acceleration). Stepping after the end raises RuntimeError.
+``prediction_first_error_m`` / ``prediction_first_bounce_error_m`` the first decision's, as the one-step env's)
+plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the plan: a command
+equal to the one the current plan was made for, to 1e-6, keeps that plan as it is) and ``replan_reasons`` (every
+plan's clip reasons) and ``replans_refused``: while the current plan is on time, a re-plan that could only arrive
+late (the planner's ``late``) or that asks a joint for more acceleration than its motor gives
+(:data:`pingpong_env.robot.stroke.ACCEL_LIMIT`, ``ReplanConfig.accel_limit``) is refused, and the arm keeps its
+current plan (``replans_refused_accel``: how many of them for the acceleration). Stepping after the end raises
+RuntimeError.
 
 ## Arguments
 Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`, or a mapping of its
@@ -73,7 +75,7 @@ from pingpong_env.observations import (
     plan_obs,
     raw_obs,
 )
-from pingpong_env.robot.stroke import PaddleCommand, StrokePlan, plan_stroke
+from pingpong_env.robot.stroke import ACCEL_LIMIT, PaddleCommand, StrokePlan, plan_stroke
 from pingpong_env.task import Episode
 from pingpong_env.world.checks import check_int, check_real, is_real
 from pingpong_env.world.scene import BALL_RADIUS
@@ -82,14 +84,6 @@ from pingpong_env.world.scene import BALL_RADIUS
 #: x [m] of the re-planning envs' first decision (the one-step env's is :data:`pingpong_env.task.DEFAULT_DECISION_X`)
 REPLAN_DECISION_X = -1.0
 
-#: The joint accelerations a re-plan may ask of the arm (rail [m/s^2], A1-A6 [rad/s^2]): what each motor can give
-#: its joint alone, the URDF's effort over the diagonal of PyBullet's joint-space mass matrix
-#: (``calculateMassMatrix``), measured at the ready pose and at two contact postures (rail 46, A1 66-107, A2 66-103,
-#: A3 241, A4 4377-4960, A5 3568, A6 31250), rounded down to the least; gravity and the other joints' coupling take
-#: part of it, so a swing at these limits is tracked, one far beyond is not: a re-plan 50 ms before contact that
-#: moved the rail 7 cm and rolled the wrist 0.28 rad about the face normal asked 123 m/s^2 of the rail and
-#: 177 rad/s^2 of A1, and the paddle met the ball 22 mm off its plan.
-ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
 
 
 @dataclass(frozen=True)

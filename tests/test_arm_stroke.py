@@ -165,7 +165,7 @@ def test_the_planner_takes_the_fastest_posture_when_the_swing_would_be_late(arm)
     contact point, the paddle's velocity along the normal and the joint limits as for any plan; without it the
     paddle arrives late and slowed. A command the IK posture meets on time gets the same plan either way."""
     kin = arm.kin
-    old = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False))
+    old = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False, flat_top=False))
     new = plan_stroke(kin, FAR, 0.0)
     assert "late" in old.reasons and old.t_c > FAR.t
     assert new.reasons == [] and new.t_c == FAR.t and new.speed == FAR.speed

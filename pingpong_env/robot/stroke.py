@@ -22,15 +22,36 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal, overload
 
 import numpy as np
 
 from pingpong_env.robot.arm import Kinematics
-from pingpong_env.world.checks import check_bool, check_int, check_real
+from pingpong_env.world.checks import check_bool, check_int, check_real, is_real
 
 BALL_RADIUS = 0.02
+
+#: The flat-top swing's shape factor alpha (:func:`quintic_coeffs`' ``flat``): its velocity profile
+#: tau^2 (1 - tau)^2 (30 + alpha ((tau - 1/2)^2 - 1/28)) per unit of the move over its duration, tau = s / T, peaks at
+#: 1.432 times its mean (the quintic, alpha = 0: 15/8 = 1.875), so a joint at its velocity limit makes the move in
+#: 0.764 of the quintic's time, at a peak acceleration of 6.64 (quintic 5.77) times the move over the duration squared.
+FLAT_TOP = 200.0
+#: peak over mean velocity of the flat-top swing (FLAT_TOP) and of the quintic
+FLAT_TOP_PEAK, QUINTIC_PEAK = 1.4324, 1.875
+
+#: The joint accelerations the arm's motors give (rail [m/s^2], A1-A6 [rad/s^2]): each joint alone, the URDF's effort
+#: over the diagonal of PyBullet's joint-space mass matrix (``calculateMassMatrix``), measured at the ready pose and
+#: at two contact postures (rail 46, A1 66-107, A2 66-103, A3 241, A4 4377-4960, A5 3568, A6 31250), rounded down to
+#: the least; gravity and the other joints' coupling take part of it, so a swing at these limits is tracked, one far
+#: beyond is not: a re-plan 50 ms before contact that moved the rail 7 cm and rolled the wrist 0.28 rad about the
+#: face normal asked 123 m/s^2 of the rail and 177 rad/s^2 of A1, and the paddle met the ball 22 mm off its plan.
+ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
+
+# the flat-top term's polynomial in tau: W(tau) = tau^3/14 - 5 tau^4/14 + 9 tau^5/14 - tau^6/2 + tau^7/7, the
+# integral of tau^2 (1 - tau)^2 ((tau - 1/2)^2 - 1/28): zero position, velocity and acceleration at both ends
+_FLAT_W = (1.0 / 14.0, -5.0 / 14.0, 9.0 / 14.0, -0.5, 1.0 / 7.0)
 
 
 @dataclass(frozen=True)
@@ -70,6 +91,12 @@ class StrokeConfig:
     paddle speed, use instead the posture with the same paddle point and normal that the arm reaches soonest
     (:meth:`pingpong_env.robot.arm.Kinematics.fastest_pose`, the arm's two redundant joints chosen for the swing's
     time); False keeps the inverse kinematics' posture (the planner before this option).
+    flat_top (a bool): a swing that the quintic time law could only make late is made with the flat-top swing
+    instead (:data:`FLAT_TOP`: the same boundary values, its peak velocity 1.43 times its mean instead of 1.875, so
+    at the joints' velocity limits it arrives in 0.76 of the time) if that one is within the velocity limits and
+    asks no joint for more acceleration than ``accel_limit`` (one finite number > 0 per joint, rail first
+    [m/s^2], then A1-A6 [rad/s^2]; default :data:`ACCEL_LIMIT`, what the motors give); False: the quintic always
+    (the planner before this option).
     """
 
     follow_through: float = 0.15
@@ -78,6 +105,8 @@ class StrokeConfig:
     limit_margin: float = 0.98
     samples: int = 41
     fastest_posture: bool = True
+    flat_top: bool = True
+    accel_limit: tuple[float, ...] = ACCEL_LIMIT
 
     def __post_init__(self) -> None:
         """ValueError naming the field and its range for a value out of range, NaN, or of a wrong type."""
@@ -87,10 +116,20 @@ class StrokeConfig:
         check_real(self.limit_margin, "StrokeConfig.limit_margin", 0.0, 1.0, lo_open=True)
         check_int(self.samples, "StrokeConfig.samples", 2)
         check_bool(self.fastest_posture, "StrokeConfig.fastest_posture")
+        check_bool(self.flat_top, "StrokeConfig.flat_top")
+        lim = tuple(self.accel_limit) if isinstance(self.accel_limit, (tuple, list)) else None
+        if lim is None or not lim or not all(is_real(v) and math.isfinite(float(v)) and v > 0 for v in lim):
+            raise ValueError(f"StrokeConfig.accel_limit must be a sequence of finite numbers > 0 (one per joint, "
+                             f"rail first: m/s^2, then rad/s^2), got {self.accel_limit!r}")
+        object.__setattr__(self, "accel_limit", tuple(float(v) for v in lim))
 
 
-def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
-    """Coefficients c[0..5] (rows) of p(s) = sum c_k s^k, s in [0, T], meeting position/velocity/acceleration."""
+def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float, flat: float = 0.0) -> np.ndarray:
+    """Coefficients c[0..5] (rows) of p(s) = sum c_k s^k, s in [0, T], meeting position/velocity/acceleration.
+
+    ``flat`` > 0 (:data:`FLAT_TOP`): the flat-top swing, c[0..7], the same boundary values with ``flat`` d W(s / T)
+    added, d the move beyond the start state's own drift (d = p1 - p0 - v0 T - a0 T^2 / 2): its middle is flattened,
+    its peak velocity lower."""
     p1 = np.asarray(p1, dtype=float)
     zero = np.zeros(p1.shape)
     p0, v0, a0, v1, a1 = (zero + np.asarray(x, dtype=float) for x in (p0, v0, a0, v1, a1))  # scalars broadcast
@@ -102,12 +141,24 @@ def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float) -> np.ndarray:
     c3 = (10 * d - 4 * dv * T + 0.5 * da * T2) / T3
     c4 = (-15 * d + 7 * dv * T - da * T2) / T4
     c5 = (6 * d - 3 * dv * T + 0.5 * da * T2) / T5
-    return np.array([c0, c1, c2, c3, c4, c5])
+    if flat == 0.0:
+        return np.array([c0, c1, c2, c3, c4, c5])
+    f = flat * d
+    w3, w4, w5, w6, w7 = _FLAT_W
+    return np.array([c0, c1, c2, c3 + f * w3 / T3, c4 + f * w4 / T4, c5 + f * w5 / T5, f * w6 / T**6, f * w7 / T**7])
 
 
 def quintic_eval(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position and velocity of a quintic at local times s (shape (m,)) -> arrays (m, n)."""
     s = np.asarray(s, dtype=float)[:, None]
+    if len(c) > 6:  # the flat-top swing's degree 7: Horner's rule over every coefficient
+        P = c[-1] + 0.0 * s
+        V = (len(c) - 1) * c[-1] + 0.0 * s
+        for k in range(len(c) - 2, -1, -1):
+            P = c[k] + s * P
+            if k > 0:
+                V = k * c[k] + s * V
+        return P, V
     P = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
     V = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
     return P, V
@@ -116,6 +167,12 @@ def quintic_eval(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def quintic_accel(c: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Acceleration of a quintic at local times s (shape (m,)) -> array (m, n)."""
     s = np.asarray(s, dtype=float)[:, None]
+    if len(c) > 6:
+        n = len(c) - 1
+        A = n * (n - 1) * c[-1] + 0.0 * s
+        for k in range(n - 1, 1, -1):
+            A = k * (k - 1) * c[k] + s * A
+        return A
     return 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
 
 
@@ -140,11 +197,12 @@ class StrokePlan:
     reasons: list[str] = field(default_factory=list)
     qd0: np.ndarray | None = None  # joint velocity and acceleration at t0 (None: at rest)
     qdd0: np.ndarray | None = None
+    flat: float = 0.0  # the swing's flat-top factor (0: a quintic; FLAT_TOP: the flat-top swing, quintic_coeffs)
 
     def __post_init__(self) -> None:
         qd0 = 0 if self.qd0 is None else self.qd0
         qdd0 = 0 if self.qdd0 is None else self.qdd0
-        self._c1 = quintic_coeffs(self.q0, qd0, qdd0, self.q_c, self.qd_c, 0, self.t_c - self.t0)
+        self._c1 = quintic_coeffs(self.q0, qd0, qdd0, self.q_c, self.qd_c, 0, self.t_c - self.t0, self.flat)
         self._c2 = quintic_coeffs(self.q_c, self.qd_c, 0, self.q_f, 0, 0, self.t_f - self.t_c)
 
     @property
@@ -201,10 +259,10 @@ class _Segments:
     (follow-through): one evaluation serves every k (the limit check at k = 1, the largest feasible k, the
     check at that k)."""
 
-    def __init__(self, q0, q_c, qd_full, T: float, Tf: float, samples: int, qd0=0, qdd0=0) -> None:
+    def __init__(self, q0, q_c, qd_full, T: float, Tf: float, samples: int, qd0=0, qdd0=0, flat: float = 0.0) -> None:
         s1 = np.linspace(0.0, T, samples)
         s2 = np.linspace(0.0, Tf, samples)
-        self.P_move, self.A = quintic_eval(quintic_coeffs(q0, qd0, qdd0, q_c, 0, 0, T), s1)
+        self.P_move, self.A = quintic_eval(quintic_coeffs(q0, qd0, qdd0, q_c, 0, 0, T, flat), s1)
         qd_full = np.asarray(qd_full, dtype=float)
         self.P_unit, self.B = quintic_eval(quintic_coeffs(0, 0, 0, np.zeros_like(qd_full), qd_full, 0, T), s1)
         self.PF, self.F = quintic_eval(quintic_coeffs(0, qd_full, 0, 0.5 * Tf * qd_full, 0, 0, Tf), s2)
@@ -326,9 +384,9 @@ def plan_stroke(
             if alt[2].check(0.0, vmax, kin.lower, kin.upper)[0] < move_ratio:
                 q_c, (contact_pos, qd_unit, seg), ik = fast.q, alt, fast
 
-    def segments(k: float, seg: _Segments):
+    def segments(k: float, seg: _Segments, room: float = 0.0):
         qd_c = qd_unit * speed * k
-        ratio, over = seg.check(k, vmax, kin.lower, kin.upper)
+        ratio, over = seg.check(k, vmax * (1.0 - room), kin.lower, kin.upper)
         return qd_c, q_c + 0.5 * Tf * qd_c, ratio, over
 
     k = 1.0
@@ -339,6 +397,33 @@ def plan_stroke(
         k = seg.max_fraction(vmax)
         reasons.append("speed")
         qd_c, q_f, ratio, over = segments(k, seg)
+
+    def plan(t_c: float, qd_c, q_f, k: float, reasons: list[str], flat: float = 0.0) -> StrokePlan:
+        return StrokePlan(t0=float(t_start), t_c=float(t_c), t_f=float(t_c + Tf), q0=q0, q_c=q_c, qd_c=qd_c,
+                          q_f=np.clip(q_f, kin.lower, kin.upper), lower=kin.lower, upper=kin.upper, command=cmd,
+                          speed=speed * k, contact_pos=contact_pos, ik_error_m=float(ik.pos_error), reasons=reasons,
+                          qd0=None if qd_start is None else qd0, qdd0=None if qdd_start is None else qdd0, flat=flat)
+
+    if ratio > 1.0 and cfg.flat_top:
+        # the quintic can only make it late: the flat-top swing to the same contact (lower peak velocity, higher
+        # acceleration), at the largest feasible fraction of the paddle speed, if the motors give its accelerations.
+        # Its velocity can peak between the samples (by up to 0.03 % of the limit at 41 samples; a quintic's peaks
+        # lie on them): it is checked against 0.1 % less
+        fseg = _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples, qd0, qdd0, FLAT_TOP)
+        fk = 1.0
+        f_res = segments(1.0, fseg, 1e-3)
+        if f_res[2] > 1.0 and speed > 0.0:
+            fk = fseg.max_fraction(vmax * (1.0 - 1e-3))
+            f_res = segments(fk, fseg, 1e-3)
+        if f_res[2] <= 1.0:
+            if len(cfg.accel_limit) != kin.n:
+                raise ValueError(f"StrokeConfig.accel_limit needs one limit per joint of the arm ({kin.n}: "
+                                 f"{', '.join(kin.names)}), got {len(cfg.accel_limit)}")
+            f_reasons = [r for r in reasons if r != "speed"] + (["speed"] if fk < 1.0 else [])
+            f_reasons += ["joint_limit"] if f_res[3] else []
+            alt = plan(t_c, f_res[0], f_res[1], fk, f_reasons, FLAT_TOP)
+            if np.all(alt.peak_accel() <= np.asarray(cfg.accel_limit)):
+                return alt
     if ratio > 1.0 and not stretch:
         return None
     if ratio > 1.0:
@@ -365,21 +450,4 @@ def plan_stroke(
         reasons.append("late")
     if over:
         reasons.append("joint_limit")
-    return StrokePlan(
-        t0=float(t_start),
-        t_c=float(t_c),
-        t_f=float(t_c + Tf),
-        q0=q0,
-        q_c=q_c,
-        qd_c=qd_c,
-        q_f=np.clip(q_f, kin.lower, kin.upper),
-        lower=kin.lower,
-        upper=kin.upper,
-        command=cmd,
-        speed=speed * k,
-        contact_pos=contact_pos,
-        ik_error_m=float(ik.pos_error),
-        reasons=reasons,
-        qd0=None if qd_start is None else qd0,
-        qdd0=None if qdd_start is None else qdd0,
-    )
+    return plan(t_c, qd_c, q_f, k, reasons)
