@@ -180,3 +180,80 @@ def test_the_planner_takes_the_fastest_posture_when_the_swing_would_be_late(arm)
     np.testing.assert_array_equal(a.q_c, b.q_c)
     with pytest.raises(ValueError, match="fastest_posture"):
         StrokeConfig(fastest_posture=1)
+
+
+def test_flat_top_swing_meets_the_boundary_values_and_peaks_lower():
+    """quintic_coeffs(..., flat=FLAT_TOP): the same start and end position, velocity and acceleration as the
+    quintic (random boundary values); its velocity integrates (trapezoid rule) to its position and its
+    acceleration is the velocity's slope (central differences); rest to rest, its velocity peaks at 1.432 of its
+    mean (the quintic's at 15/8), its acceleration at 6.64 times the move over the duration squared (5.77)."""
+    from pingpong_env.robot.stroke import FLAT_TOP, FLAT_TOP_PEAK, QUINTIC_PEAK, quintic_accel, quintic_coeffs, \
+        quintic_eval
+
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        p0, v0, a0, p1, v1, a1 = rng.normal(size=(6, 7))
+        T = rng.uniform(0.05, 0.6)
+        c = quintic_coeffs(p0, v0, a0, p1, v1, a1, T, FLAT_TOP)
+        P, V = quintic_eval(c, [0.0, T])
+        A = quintic_accel(c, [0.0, T])
+        for got, want in ((P, (p0, p1)), (V, (v0, v1)), (A, (a0, a1))):
+            np.testing.assert_allclose(got, np.array(want), atol=1e-8 * max(1.0, 1.0 / T**2))
+        s = np.linspace(0.0, T, 20001)
+        P, V = quintic_eval(c, s)
+        steps = np.cumsum(0.5 * (V[1:] + V[:-1]) * np.diff(s)[:, None], axis=0)
+        np.testing.assert_allclose(P[1:] - P[0], steps, atol=1e-6 * np.abs(P).max())
+        h = 1e-6
+        mid = s[100:-100:500]
+        acc = (quintic_eval(c, mid + h)[1] - quintic_eval(c, mid - h)[1]) / (2 * h)
+        np.testing.assert_allclose(quintic_accel(c, mid), acc, rtol=1e-5, atol=1e-4 * np.abs(acc).max())
+    s = np.linspace(0.0, 1.0, 100001)
+    for flat, peak, accel in ((FLAT_TOP, FLAT_TOP_PEAK, 6.64), (0.0, QUINTIC_PEAK, 5.77)):
+        c = quintic_coeffs(0.0, 0.0, 0.0, np.ones(1), 0.0, 0.0, 1.0, flat)
+        assert quintic_eval(c, s)[1].max() == pytest.approx(peak, abs=1e-3)
+        assert np.abs(quintic_accel(c, s)).max() == pytest.approx(accel, abs=0.01)
+
+
+def test_a_swing_the_quintic_makes_late_is_met_on_time_with_the_flat_top(arm):
+    """The far command above without the fastest posture: the quintic's swing is late; with
+    StrokeConfig.flat_top (default) it is on time at the asked speed, within the joint velocity limits (densely
+    sampled, to the planner's 0.1 % between samples) and the motors' accelerations (ACCEL_LIMIT), at the asked
+    contact point and velocity, and PyBullet's motors track it to 5 mm around contact; with accelerations it may
+    not ask, late again."""
+    from pingpong_env.robot.stroke import ACCEL_LIMIT, FLAT_TOP
+
+    kin = arm.kin
+    quintic = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False, flat_top=False))
+    flat = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False))
+    assert "late" in quintic.reasons and quintic.flat == 0.0
+    assert flat.reasons == [] and flat.flat == FLAT_TOP and flat.t_c == FAR.t and flat.speed == FAR.speed
+    np.testing.assert_array_equal(flat.q_c, quintic.q_c)  # the same posture, a faster time law
+    q, qd = flat.at(flat.t_c)
+    p, R = kin.fk(q)
+    np.testing.assert_allclose(p + 0.023 * R[:, 2], FAR.pos, atol=2e-3)
+    np.testing.assert_allclose((kin.jacobian(q) @ qd)[:3], FAR.speed * FAR.normal, atol=1e-3)
+    _, QD = flat.at(np.linspace(0.0, flat.t_f, 4001))
+    assert np.all(np.abs(QD) <= kin.vel_limit * StrokeConfig().limit_margin)
+    assert np.all(flat.peak_accel() <= np.array(ACCEL_LIMIT))
+    t = 0.0
+    arm.reset(*flat.at(t))
+    worst = 0.0
+    while t < flat.t_c + 0.03 - 1e-9:
+        arm.command(*flat.at(t + 0.001))
+        arm.p.stepSimulation()
+        t += 0.001
+        if t > flat.t_c - 0.05:
+            worst = max(worst, float(np.linalg.norm(arm.paddle_state()[0] - kin.fk(flat.at(t)[0])[0])))
+    assert worst < 0.005
+    weak = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False, accel_limit=(1.0,) * 7))
+    assert "late" in weak.reasons and weak.flat == 0.0
+
+
+def test_stroke_config_rejects_bad_acceleration_limits(arm):
+    for bad in ((45.0, -1.0), (), (float("nan"),) * 7, "fast", (True,) * 7):
+        with pytest.raises(ValueError, match=r"StrokeConfig\.accel_limit must be a sequence of finite numbers > 0"):
+            StrokeConfig(accel_limit=bad)
+    with pytest.raises(ValueError, match=r"StrokeConfig.flat_top"):
+        StrokeConfig(flat_top="yes")
+    with pytest.raises(ValueError, match=r"accel_limit needs one limit per joint of the arm \(7"):
+        plan_stroke(arm.kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False, accel_limit=(45.0, 65.0)))

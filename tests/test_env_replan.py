@@ -168,6 +168,24 @@ def test_the_paddle_meets_the_ball_where_it_was_planned():
     env.close()
 
 
+def test_a_swing_too_far_for_the_quintic_is_met_with_the_flat_top():
+    """Topspin serves wide and high (y -0.74 / -0.35 m, z 0.58 / 0.55 m at the hit plane, seeds 10 and 52): the
+    rail must travel ~0.7 m in ~0.4 s, which the quintic time law could only make late (with StrokeConfig.flat_top
+    off the scripted controller misses both); the flat-top swing meets them on time and returns them, the paddle
+    within 5 mm of its plan."""
+    for flat in (True, False):
+        env = gym.make("PingPongReplan-v0", serve="topspin", config={"stroke": {"flat_top": flat}})
+        c = ScriptedController(env)
+        for seed in (10, 52):
+            _, info, _ = _play(env, c.act, seed)
+            if flat:
+                assert info["outcome"] == "return" and info["tracking_error_m"] < 0.005, info
+                assert any(p.flat > 0 for p in env.unwrapped._plans) and "late" not in info["stroke_clip_reasons"]
+            else:
+                assert info["outcome"] == "miss" and "late" in info["stroke_clip_reasons"], info
+        env.close()
+
+
 def test_a_replan_that_would_arrive_late_is_refused():
     """Random commands late in the swing ask for contacts the moving arm cannot make in time: those re-plans are
     refused (counted in info), the arm keeps its plan, and the decisions outnumber the plans."""

@@ -1,4 +1,4 @@
-"""Stroke controller: a paddle command -> a joint trajectory within the arm's limits (IK + quintic time law).
+"""Stroke controller: a paddle command -> a joint trajectory within the arm's limits (IK + polynomial time law).
 
 A :class:`PaddleCommand` asks for the ball centre to meet the paddle at ``pos`` at time ``t`` with the paddle's
 face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke` turns it into a
@@ -14,9 +14,12 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
    acceleration) at ``t`` (it winds up by itself when the paddle must arrive fast), then a follow-through quintic
    to rest over ``follow_through`` s;
 4. the joint position and velocity limits are checked along both quintics. If they are exceeded the paddle
-   speed is reduced (reason ``speed``); if even a zero-speed arrival is too fast the swing is stretched and the
-   paddle arrives late (reason ``late``); an unreachable pose is replaced by the closest reachable one (reason
-   ``ik``); a contact time too soon after the start is delayed (reason ``time``). ``StrokePlan.clipped`` and
+   speed is reduced (reason ``speed``); if even a zero-speed arrival is too fast, the flat-top swing (a degree-7
+   polynomial with the same boundary values whose velocity peaks at 1.43 times its mean instead of the
+   quintic's 1.875, :data:`FLAT_TOP`; ``StrokeConfig.flat_top``) is taken if it is within the velocity limits
+   and the motors' accelerations (:data:`ACCEL_LIMIT`), else the swing is stretched and the paddle arrives late
+   (reason ``late``); an unreachable pose is replaced by the closest reachable one (reason ``ik``); a contact
+   time too soon after the start is delayed (reason ``time``). ``StrokePlan.clipped`` and
    ``StrokePlan.reasons`` say what was changed; the environment puts them in ``info``.
 """
 
