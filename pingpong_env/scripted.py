@@ -288,14 +288,23 @@ class ScriptedController:
                 x = self._invert_rubber(v_in, w_in, v_aim, x)
                 w_out = self._rebound(v_in, w_in, x)[1]
             x = self._polish(pos, v_in, w_in, goal, T, x)
+            T_fly = float(T)
+            if x[2] < 0.0:
+                # the stroke would need the paddle moving back (a fast ball to a near target), which a command
+                # cannot ask (its speed is >= 0, a negative one executes as 0 and the ball lands long): the face
+                # and the flight time that reach the target with the paddle still instead
+                y, T_fly, err = self._polish_at_speed(pos, v_in, w_in, goal, T_fly, x, 0.0)
+                if err > 0.05:
+                    continue
+                x = y
             v_real, w_out = self._rebound(v_in, w_in, x)
-            if not self._clears(self._fly(pos, v_real, T, True, spin=w_out)):
+            if not self._clears(self._fly(pos, v_real, T_fly, True, spin=w_out)):
                 continue
             if dt_hit is None or not c.within_limits:
                 break
             speed = self._swing_speed(pos, dt_hit, x, arm)
             if first is None:
-                first, T_first, speed_first = x.copy(), float(T), speed
+                first, T_first, speed_first = x.copy(), T_fly, speed
             if speed >= float(x[2]) - 0.05:  # not slowed by more than 5 cm/s
                 break
         else:
