@@ -146,6 +146,34 @@ def test_spin_aware_stroke_lands_on_the_target_through_an_independent_flight(ser
     env.close()
 
 
+def test_a_fast_ball_to_a_near_target_is_met_with_the_paddle_still_and_lands_on_it():
+    """Topspin serves (fast, ~8 m/s at the hit plane) to targets 30-50 cm behind the net: a stroke would need
+    the paddle moving back, which a command cannot ask (speed >= 0; before, the negative speed was executed as 0 and
+    the ball landed up to 70 cm long). The controller's stroke keeps a speed >= 0, the paddle still where it must,
+    and the rebound flown by scipy lands within 2 cm of the target."""
+    from pingpong_env.observations import face_normal
+    from pingpong_env.world.bounce import rebound
+
+    env = gym.make("PingPongOracle-v0", serve="topspin")
+    ctl = ScriptedController(env)
+    u = env.unwrapped
+    still = 0
+    for seed, target in enumerate([(-0.3, 0.2), (-0.35, -0.3), (-0.5, 0.0), (-0.3, -0.1), (-0.4, 0.4), (-0.3, 0.0)]):
+        env.reset(seed=seed, options={"target": target})
+        tr = u.estimate
+        pitch, yaw, speed = ctl.stroke(tr.hit_pos, tr.hit_vel, tr.hit_spin, target)
+        assert speed >= 0.0
+        still += speed == 0.0
+        n = face_normal(pitch, yaw)
+        vn = float((tr.hit_vel - speed * n) @ n)
+        v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02,
+                               surface_vel=speed * n)
+        land = _landing_scipy(tr.hit_pos, v_out, w_out, u.config.world.aero)
+        assert np.linalg.norm(land - np.array(target)) < 0.02, (seed, land, target, speed)
+    assert still >= 2
+    env.close()
+
+
 def test_spin_aware_controller_returns_spin_serves_the_spin_free_one_cannot():
     """With the true hit state and spin (oracle), 30 serves of each spin preset: the spin-aware controller returns
     most of them; the spin-free mirror law (the controller before spin entered the task) returns far fewer."""
