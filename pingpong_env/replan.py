@@ -57,7 +57,6 @@ hit plane crossing, and its swing from the ready pose takes up to ~0.43 s).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -75,9 +74,9 @@ from pingpong_env.observations import (
     plan_obs,
     raw_obs,
 )
-from pingpong_env.robot.stroke import ACCEL_LIMIT, PaddleCommand, StrokePlan, plan_stroke
+from pingpong_env.robot.stroke import ACCEL_LIMIT, PaddleCommand, StrokePlan, check_accel_limit, plan_stroke
 from pingpong_env.task import Episode
-from pingpong_env.world.checks import check_int, check_real, is_real
+from pingpong_env.world.checks import check_int, check_real
 from pingpong_env.world.scene import BALL_RADIUS
 
 
@@ -103,11 +102,7 @@ class ReplanConfig:
     def __post_init__(self) -> None:
         check_int(self.every, "ReplanConfig.every", 1, 100)
         check_real(self.commit, "ReplanConfig.commit", 0.03, 0.2, unit="s")
-        lim = tuple(self.accel_limit) if isinstance(self.accel_limit, (tuple, list)) else None
-        if lim is None or not all(is_real(v) and math.isfinite(float(v)) and v > 0 for v in lim):
-            raise ValueError(f"ReplanConfig.accel_limit must be a sequence of finite numbers > 0 (one per joint, "
-                             f"rail first: m/s^2, then rad/s^2), got {self.accel_limit!r}")
-        object.__setattr__(self, "accel_limit", tuple(float(v) for v in lim))
+        object.__setattr__(self, "accel_limit", check_accel_limit(self.accel_limit, "ReplanConfig.accel_limit"))
 
 
 class PingPongReplanEnv(PingPongEnv):

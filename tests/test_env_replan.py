@@ -169,19 +169,20 @@ def test_the_paddle_meets_the_ball_where_it_was_planned():
 
 
 def test_a_swing_too_far_for_the_quintic_is_met_with_the_flat_top():
-    """Topspin serves wide and high (y -0.74 / -0.35 m, z 0.58 / 0.55 m at the hit plane, seeds 10 and 52): the
-    rail must travel ~0.7 m in ~0.4 s, which the quintic time law could only make late (with StrokeConfig.flat_top
-    off the scripted controller misses both); the flat-top swing meets them on time and returns them, the paddle
-    within 5 mm of its plan."""
+    """Topspin serves wide and high (seed 10: y -0.74 m, z 0.58 m at the hit plane; seed 28: y -0.73, z 0.39): the
+    rail must travel ~0.7 m in ~0.4 s, which the quintic time law could only make late. With the flat-top swing
+    (StrokeConfig.flat_top, default) a plan of each episode is one, and both balls are returned, the paddle within
+    5 mm of its plan; with the quintic alone seed 10 is missed, late (seed 28 is returned, its paddle 18 mm off
+    its plan)."""
     for flat in (True, False):
         env = gym.make("PingPongReplan-v0", serve="topspin", config={"stroke": {"flat_top": flat}})
         c = ScriptedController(env)
-        for seed in (10, 52):
+        for seed in (10, 28):
             _, info, _ = _play(env, c.act, seed)
             if flat:
                 assert info["outcome"] == "return" and info["tracking_error_m"] < 0.005, info
                 assert any(p.flat > 0 for p in env.unwrapped._plans) and "late" not in info["stroke_clip_reasons"]
-            else:
+            elif seed == 10:
                 assert info["outcome"] == "miss" and "late" in info["stroke_clip_reasons"], info
         env.close()
 

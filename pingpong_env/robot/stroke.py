@@ -52,6 +52,16 @@ FLAT_TOP_PEAK, QUINTIC_PEAK = 1.4324, 1.875
 #: face normal asked 123 m/s^2 of the rail and 177 rad/s^2 of A1, and the paddle met the ball 22 mm off its plan.
 ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
 
+def check_accel_limit(value, name: str) -> tuple[float, ...]:
+    """Joint acceleration limits (:data:`ACCEL_LIMIT`'s form) as a tuple of floats, else ValueError naming the field
+    and what it accepts: a non-empty list or tuple of finite numbers > 0."""
+    lim = tuple(value) if isinstance(value, (tuple, list)) else None
+    if not lim or not all(is_real(v) and math.isfinite(float(v)) and v > 0 for v in lim):
+        raise ValueError(f"{name} must be a sequence of finite numbers > 0 (one per joint, rail first: m/s^2, then "
+                         f"rad/s^2), got {value!r}")
+    return tuple(float(v) for v in lim)
+
+
 # the flat-top term's polynomial in tau: W(tau) = tau^3/14 - 5 tau^4/14 + 9 tau^5/14 - tau^6/2 + tau^7/7, the
 # integral of tau^2 (1 - tau)^2 ((tau - 1/2)^2 - 1/28): zero position, velocity and acceleration at both ends
 _FLAT_W = (1.0 / 14.0, -5.0 / 14.0, 9.0 / 14.0, -0.5, 1.0 / 7.0)
@@ -120,11 +130,7 @@ class StrokeConfig:
         check_int(self.samples, "StrokeConfig.samples", 2)
         check_bool(self.fastest_posture, "StrokeConfig.fastest_posture")
         check_bool(self.flat_top, "StrokeConfig.flat_top")
-        lim = tuple(self.accel_limit) if isinstance(self.accel_limit, (tuple, list)) else None
-        if lim is None or not lim or not all(is_real(v) and math.isfinite(float(v)) and v > 0 for v in lim):
-            raise ValueError(f"StrokeConfig.accel_limit must be a sequence of finite numbers > 0 (one per joint, "
-                             f"rail first: m/s^2, then rad/s^2), got {self.accel_limit!r}")
-        object.__setattr__(self, "accel_limit", tuple(float(v) for v in lim))
+        object.__setattr__(self, "accel_limit", check_accel_limit(self.accel_limit, "StrokeConfig.accel_limit"))
 
 
 def quintic_coeffs(p0, v0, a0, p1, v1, a1, T: float, flat: float = 0.0) -> np.ndarray:
