@@ -72,19 +72,24 @@ def test_without_stretch_a_late_swing_is_none_and_every_other_plan_the_same(arm)
     assert 0 < late < 40
 
 
-def test_motors_track_the_plan_at_1khz(arm):
-    kin = arm.kin
-    plan = plan_stroke(kin, PaddleCommand(0.35, np.array([1.6, -0.3, 0.25]), N, 3.0), 0.0)
-    t = plan.t_c - 0.05
+def _tracking_error(arm, plan, t: float) -> float:
+    """The arm reset onto the plan at time t [s] and driven along it by PyBullet's motors at 1 kHz to 30 ms past
+    contact: the largest distance [m] of the paddle from the plan's in the last 50 ms before contact and after."""
     arm.reset(*plan.at(t))
     worst = 0.0
     while t < plan.t_c + 0.03 - 1e-9:
         arm.command(*plan.at(t + 0.001))
         arm.p.stepSimulation()
         t += 0.001
-        p, _, _, _ = arm.paddle_state()
-        worst = max(worst, float(np.linalg.norm(p - kin.fk(plan.at(t)[0])[0])))
-    assert worst < 0.005  # paddle within 5 mm of the plan around contact
+        if t > plan.t_c - 0.05 - 1e-9:
+            worst = max(worst, float(np.linalg.norm(arm.paddle_state()[0] - arm.kin.fk(plan.at(t)[0])[0])))
+    return worst
+
+
+def test_motors_track_the_plan_at_1khz(arm):
+    kin = arm.kin
+    plan = plan_stroke(kin, PaddleCommand(0.35, np.array([1.6, -0.3, 0.25]), N, 3.0), 0.0)
+    assert _tracking_error(arm, plan, plan.t_c - 0.05) < 0.005  # paddle within 5 mm of the plan around contact
     _, _, tau = arm.joint_state()
     assert np.all(np.abs(tau) <= kin.effort + 1e-6)
 
@@ -235,16 +240,7 @@ def test_a_swing_the_quintic_makes_late_is_met_on_time_with_the_flat_top(arm):
     _, QD = flat.at(np.linspace(0.0, flat.t_f, 4001))
     assert np.all(np.abs(QD) <= kin.vel_limit * StrokeConfig().limit_margin)
     assert np.all(flat.peak_accel() <= np.array(ACCEL_LIMIT))
-    t = 0.0
-    arm.reset(*flat.at(t))
-    worst = 0.0
-    while t < flat.t_c + 0.03 - 1e-9:
-        arm.command(*flat.at(t + 0.001))
-        arm.p.stepSimulation()
-        t += 0.001
-        if t > flat.t_c - 0.05:
-            worst = max(worst, float(np.linalg.norm(arm.paddle_state()[0] - kin.fk(flat.at(t)[0])[0])))
-    assert worst < 0.005
+    assert _tracking_error(arm, flat, 0.0) < 0.005  # the whole swing from rest driven
     weak = plan_stroke(kin, FAR, 0.0, config=StrokeConfig(fastest_posture=False, accel_limit=(1.0,) * 7))
     assert "late" in weak.reasons and weak.flat == 0.0
 
