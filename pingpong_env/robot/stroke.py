@@ -52,6 +52,7 @@ FLAT_TOP_PEAK, QUINTIC_PEAK = 1.4324, 1.875
 #: face normal asked 123 m/s^2 of the rail and 177 rad/s^2 of A1, and the paddle met the ball 22 mm off its plan.
 ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
 
+
 def check_accel_limit(value, name: str) -> tuple[float, ...]:
     """Joint acceleration limits (:data:`ACCEL_LIMIT`'s form) as a tuple of floats, else ValueError naming the field
     and what it accepts: a non-empty list or tuple of finite numbers > 0."""
@@ -379,7 +380,7 @@ def plan_stroke(
 
     q_c = ik.q
     contact_pos, qd_unit, seg = contact(q_c)
-    goal = cfg.limit_margin * T1 / 1.875  # the swing cost a rest-to-rest quintic (peak 15/8 of its mean) allows
+    goal = cfg.limit_margin * T1 / QUINTIC_PEAK  # the swing cost a rest-to-rest quintic (peak 15/8 of its mean) allows
     if (cfg.fastest_posture and ik.ok and kin.swing_cost(q_c, q0) < 2.0 * goal
             and (move_ratio := seg.check(0.0, vmax, kin.lower, kin.upper)[0]) > 1.0):
         # the move alone is too fast from here to this posture: the contact posture the arm reaches soonest (the
