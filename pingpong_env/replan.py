@@ -84,7 +84,6 @@ from pingpong_env.world.scene import BALL_RADIUS
 REPLAN_DECISION_X = -1.0
 
 
-
 @dataclass(frozen=True)
 class ReplanConfig:
     """every: decide at every ``every``-th camera frame (an integer in [1, 100]; 1: each frame, 120 Hz by

@@ -123,25 +123,31 @@ def _landing_scipy(p, v, w, aero):
     return sol.y_events[0][0][:2]
 
 
+def _stroke_landing(u, tr, pitch: float, yaw: float, speed: float) -> np.ndarray:
+    """Where the true incoming ball ``tr`` (the env's estimate in oracle mode), met by the stroke (pitch, yaw [rad],
+    paddle speed [m/s]), comes down: the world's rubber model (pingpong_env.world.bounce.rebound with the paddle's
+    speed-dependent parameters), then the flight by scipy (:func:`_landing_scipy`)."""
+    from pingpong_env.observations import face_normal
+    from pingpong_env.world.bounce import rebound
+
+    n = face_normal(pitch, yaw)
+    vn = float((tr.hit_vel - speed * n) @ n)
+    v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02,
+                           surface_vel=speed * n)
+    return _landing_scipy(tr.hit_pos, v_out, w_out, u.config.world.aero)
+
+
 @pytest.mark.parametrize("serve", ["topspin", "backspin", "sidespin"])
 def test_spin_aware_stroke_lands_on_the_target_through_an_independent_flight(serve):
     """The stroke the controller solves (face and paddle speed through the rubber model) sends the true incoming
     ball, with its true spin, to the target: the rebound's outgoing state flown by scipy lands within 2 cm."""
-    from pingpong_env.observations import face_normal
-    from pingpong_env.world.bounce import rebound
-
     env = gym.make("PingPongOracle-v0", serve=serve)
     ctl = ScriptedController(env)
     u = env.unwrapped
     for seed in range(4):
         _, info = env.reset(seed=seed)
         tr = u.estimate
-        pitch, yaw, speed = ctl.stroke(tr.hit_pos, tr.hit_vel, tr.hit_spin, info["target"])
-        n = face_normal(pitch, yaw)
-        vn = float((tr.hit_vel - speed * n) @ n)
-        v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02,
-                               surface_vel=speed * n)
-        land = _landing_scipy(tr.hit_pos, v_out, w_out, u.config.world.aero)
+        land = _stroke_landing(u, tr, *ctl.stroke(tr.hit_pos, tr.hit_vel, tr.hit_spin, info["target"]))
         assert np.linalg.norm(land - info["target"]) < 0.02, (seed, land, info["target"])
     env.close()
 
@@ -151,9 +157,6 @@ def test_a_fast_ball_to_a_near_target_is_met_with_the_paddle_still_and_lands_on_
     the paddle moving back, which a command cannot ask (speed >= 0; before, the negative speed was executed as 0 and
     the ball landed up to 70 cm long). The controller's stroke keeps a speed >= 0, the paddle still where it must,
     and the rebound flown by scipy lands within 2 cm of the target."""
-    from pingpong_env.observations import face_normal
-    from pingpong_env.world.bounce import rebound
-
     env = gym.make("PingPongOracle-v0", serve="topspin")
     ctl = ScriptedController(env)
     u = env.unwrapped
@@ -164,11 +167,7 @@ def test_a_fast_ball_to_a_near_target_is_met_with_the_paddle_still_and_lands_on_
         pitch, yaw, speed = ctl.stroke(tr.hit_pos, tr.hit_vel, tr.hit_spin, target)
         assert speed >= 0.0
         still += speed == 0.0
-        n = face_normal(pitch, yaw)
-        vn = float((tr.hit_vel - speed * n) @ n)
-        v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02,
-                               surface_vel=speed * n)
-        land = _landing_scipy(tr.hit_pos, v_out, w_out, u.config.world.aero)
+        land = _stroke_landing(u, tr, pitch, yaw, speed)
         assert np.linalg.norm(land - np.array(target)) < 0.02, (seed, land, target, speed)
     assert still >= 2
     env.close()

@@ -421,17 +421,17 @@ def plan_stroke(
         # lie on them): it is checked against 0.1 % less
         fseg = _Segments(q0, q_c, qd_unit * speed, T1, Tf, cfg.samples, qd0, qdd0, FLAT_TOP)
         fk = 1.0
-        f_res = segments(1.0, fseg, 1e-3)
-        if f_res[2] > 1.0 and speed > 0.0:
+        f_qd_c, f_q_f, f_ratio, f_over = segments(1.0, fseg, 1e-3)
+        if f_ratio > 1.0 and speed > 0.0:
             fk = fseg.max_fraction(vmax * (1.0 - 1e-3))
-            f_res = segments(fk, fseg, 1e-3)
-        if f_res[2] <= 1.0:
+            f_qd_c, f_q_f, f_ratio, f_over = segments(fk, fseg, 1e-3)
+        if f_ratio <= 1.0:
             if len(cfg.accel_limit) != kin.n:
                 raise ValueError(f"StrokeConfig.accel_limit needs one limit per joint of the arm ({kin.n}: "
                                  f"{', '.join(kin.names)}), got {len(cfg.accel_limit)}")
             f_reasons = [r for r in reasons if r != "speed"] + (["speed"] if fk < 1.0 else [])
-            f_reasons += ["joint_limit"] if f_res[3] else []
-            alt = plan(t_c, f_res[0], f_res[1], fk, f_reasons, FLAT_TOP)
+            f_reasons += ["joint_limit"] if f_over else []
+            alt = plan(t_c, f_qd_c, f_q_f, fk, f_reasons, FLAT_TOP)
             if np.all(alt.peak_accel() <= np.asarray(cfg.accel_limit)):
                 return alt
     if ratio > 1.0 and not stretch:
