@@ -3,7 +3,9 @@
 Hyperparameters live in ``agents/configs/<algo>.yaml`` in the rl-baselines3-zoo layout: one top-level key per
 environment id, whose mapping holds the zoo's harness keys (``n_timesteps``, ``policy``, ``n_envs``,
 ``noise_type``, ``noise_std``, ``env_wrapper``, ``env_kwargs``: keyword arguments of the environment, such as
-``{serve: mixed}``; ``--serve`` / ``--obs`` on the command line override them) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
+``{serve: mixed}``; ``--serve`` / ``--obs`` on the command line override them), ``zero_init_actor`` (true: the
+actor's output layer starts at zero, so the untrained policy's deterministic action is 0, a residual policy's
+base stroke exactly) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
 Every key is checked against the algorithm's constructor: an unknown key, a missing key or a value of the wrong
 type raises :class:`ValueError` naming the file, the environment id and the key.
 """
@@ -31,6 +33,7 @@ HARNESS_KEYS: dict[str, tuple[type, ...]] = {
     "noise_std": (int, float),
     "env_wrapper": (str, list, dict),
     "env_kwargs": (dict,),
+    "zero_init_actor": (bool,),
 }
 REQUIRED_KEYS: tuple[str, ...] = ("n_timesteps", "policy")
 NOISE_TYPES: tuple[str, ...] = ("normal", "ornstein-uhlenbeck")
@@ -117,7 +120,7 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
     for key, value in hp.items():
         if key in HARNESS_KEYS:
             types = HARNESS_KEYS[key]
-            if isinstance(value, bool) or not isinstance(value, types):
+            if (isinstance(value, bool) and bool not in types) or not isinstance(value, types):
                 raise ValueError(f"{where}: key {key!r} must be {_type_names(types)}, got {value!r}")
             continue
         if key not in params or key in _RESERVED:

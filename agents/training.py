@@ -495,7 +495,8 @@ class _Linear:
 
 def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
     hp = dict(cfg.hyperparams)
-    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper", "env_kwargs"):
+    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper", "env_kwargs",
+                "zero_init_actor"):
         hp.pop(key, None)
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
         if key in hp:
@@ -527,6 +528,22 @@ def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
         cls = NormalActionNoise if noise == "normal" else OrnsteinUhlenbeckActionNoise
         hp["action_noise"] = cls(mean=np.zeros(n), sigma=sigma)
     return hp
+
+
+def zero_action_head(model: Any) -> None:
+    """Zero the weights and bias of the actor's output layer (SAC, TD3 and its target, PPO), so that the untrained
+    policy's deterministic action is 0 for every observation: a residual policy (:class:`agents.wrappers.
+    ResidualScripted`) then starts at exactly its base controller, as residual policy learning initialises it
+    (Silver et al. 2018). The action space must be centred on 0 (the envs' [-1, 1] boxes)."""
+    import torch.nn as nn
+
+    heads = [model.policy.action_net] if hasattr(model.policy, "action_net") else [model.actor.mu]
+    if getattr(model, "actor_target", None) is not None:
+        heads.append(model.actor_target.mu)
+    for head in heads:
+        linear = [m for m in head.modules() if isinstance(m, nn.Linear)][-1]
+        nn.init.zeros_(linear.weight)
+        nn.init.zeros_(linear.bias)
 
 
 def prepare_run_dir(cfg: TrainConfig, overwrite: bool = False) -> Path:
@@ -674,6 +691,8 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
     else:
         model = cls(cfg.hyperparams["policy"], venv, seed=cfg.seed, device=cfg.device,
                     tensorboard_log=str(run_dir / "tb"), verbose=0, **_algo_kwargs(cfg, venv))
+        if cfg.hyperparams.get("zero_init_actor", False):
+            zero_action_head(model)
     model.tensorboard_log = str(run_dir / "tb")
     callback = _callbacks_module()(run)
     remaining = run.target_steps - model.num_timesteps

@@ -39,7 +39,9 @@ PingPongOracle-v0: *pingpong
 # exploration must not shake the plan from one decision to the next: gSDE (use_sde) with its noise drawn once per
 # episode (train_freq [1, episode], one env: n_envs 1) and a residual of 0.1 action units. With independent noise
 # at every decision and scale 0.3 the policy fell from the controller's 81 % to 25 % and was at 55 % after 3,000
-# episodes; with these settings 84.5 % after 2,000 (docs/benchmarks.md).
+# episodes; with these settings 84.5 % after 2,000 (docs/benchmarks.md). The actor's output layer starts at zero
+# (zero_init_actor), so the untrained policy is the controller exactly, not the controller plus the initial
+# actor's small residual (which cost its returns 1-5 cm of landing error).
 PingPongReplan-v0: &replan
   n_timesteps: 100000
   n_envs: 1
@@ -57,6 +59,7 @@ PingPongReplan-v0: &replan
   gradient_steps: -1
   use_sde: true
   ent_coef: auto_0.05
+  zero_init_actor: true
   policy_kwargs:
     net_arch: [256, 256]
   env_wrapper:
