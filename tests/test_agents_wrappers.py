@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -88,3 +89,56 @@ def test_residual_with_zero_action_replays_the_replanning_scripted_controller():
             obs, r2, done2, _, i2 = plain.step(ctl.act(obs))
             assert done == done2 and r1 == r2
         assert i1["outcome"] == i2["outcome"] and i1["decisions"] == i2["decisions"] > 3
+
+
+def test_zero_init_actor_starts_a_residual_policy_at_exactly_its_base(tmp_path):
+    """``zero_init_actor``: a residual SAC run that has not updated its actor acts as the scripted controller, seed
+    by seed; without it the initial actor's residual moves the stroke. TD3 (and its target actor) and PPO too."""
+    import warnings
+
+    import pingpong_env  # noqa: F401
+    from pingpong_env.scripted import ScriptedController
+    from stable_baselines3 import PPO, TD3
+
+    from agents.config import TrainConfig, load_hyperparams
+    from agents.models import load_model
+    from agents.training import train, zero_action_head
+    from agents.wrappers import ResidualScripted
+
+    wrapper = [{"agents.wrappers.ResidualScripted": {"scale": 0.3}}]
+    models = {}
+    for zero in (True, False):
+        hp = load_hyperparams("sac", "PingPong-v0")
+        hp.update({"learning_starts": 1000, "batch_size": 16, "policy_kwargs": {"net_arch": [16, 16]},
+                   "env_wrapper": wrapper, "zero_init_actor": zero})
+        cfg = TrainConfig(env_id="PingPong-v0", algo="sac", seed=3, timesteps=4, out=str(tmp_path / str(zero)),
+                          hyperparams=hp, eval_episodes=0, progress=False)
+        models[zero] = load_model(Path(train(cfg).run_dir) / "model.zip")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        plain = gym.make("PingPong-v0")
+        ctl = ScriptedController(plain)
+        wrapped = ResidualScripted(gym.make("PingPong-v0"), scale=0.3)
+        for seed in (0, 1, 2):
+            o, _ = plain.reset(seed=seed)
+            *_, info_a = plain.step(ctl.act(o))
+            o2, _ = wrapped.reset(seed=seed)
+            assert np.array_equal(models[True].predict(o2, deterministic=True)[0], np.zeros(6, np.float32))
+            assert np.abs(models[False].predict(o2, deterministic=True)[0]).max() > 1e-3
+            *_, info_b = wrapped.step(models[True].predict(o2, deterministic=True)[0])
+            assert info_b["outcome"] == info_a["outcome"]
+            assert info_b["landing_error_m"] == info_a["landing_error_m"] or (
+                math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"]))
+        obs = np.stack([plain.observation_space.sample() for _ in range(8)])
+        for cls in (TD3, PPO):
+            model = cls("MlpPolicy", plain, seed=0, policy_kwargs={"net_arch": [16, 16]})
+            assert np.abs(model.predict(obs, deterministic=True)[0]).max() > 1e-3
+            zero_action_head(model)
+            assert np.array_equal(model.predict(obs, deterministic=True)[0], np.zeros((8, 6), np.float32))
+            if cls is TD3:
+                import torch
+
+                with torch.no_grad():
+                    assert torch.count_nonzero(model.actor_target(torch.as_tensor(obs))) == 0
+    with pytest.raises(ValueError, match="key 'zero_init_actor' must be bool"):
+        validate_hyperparams("sac", {"n_timesteps": 1, "policy": "MlpPolicy", "zero_init_actor": 1})
