@@ -20,7 +20,8 @@ oracle mode the true, hit-plane position, velocity, time and spin, and the landi
 4. (``within_limits``) takes the shortest flight time whose stroke the arm can swing at its paddle speed (the
    robot's stroke planner); where none can, it aims with the speed the planner gives instead: the face and the
    flight time re-solved for the target at that speed, or for a point nearer the net where the slower ball cannot
-   reach the target (a short return, not a stroke slowed into the net).
+   reach the target (a short return, not a stroke slowed into the net); each flight time's stroke is tried so,
+   the one the planner slows least first, until one lands.
 
 ``ScriptedConfig(spin_aware=False)`` is the controller before spin entered the task: the spin-free mirror law with
 a constant restitution, a flight with drag only where it lobs; it is kept as a reference. In raw mode there is no
@@ -276,8 +277,7 @@ class ScriptedController:
         goal = np.array([target[0], target[1], BALL_RADIUS])
         d = goal - pos
         x = None
-        first = None  # the shortest clearing stroke, the fallback when none is within the arm's limits
-        T_first, speed_first = c.flight_time, 0.0  # its flight time and the paddle speed the planner gives it
+        slowed = []  # each clearing flight time's (stroke, flight time, the speed the planner gives it), if slowed
         arm = self.env.arm_state() if hasattr(self.env, "arm_state") else None  # once, for every flight time
         for T in np.arange(c.flight_time, c.max_flight_time + 1e-9, 0.05):
             v_aim = self._parabola(d, T)
@@ -303,14 +303,25 @@ class ScriptedController:
             if dt_hit is None or not c.within_limits:
                 break
             speed = self._swing_speed(pos, dt_hit, x, arm)
-            if first is None:
-                first, T_first, speed_first = x.copy(), T_fly, speed
             if speed >= float(x[2]) - 0.05:  # not slowed by more than 5 cm/s
                 break
+            slowed.append((x.copy(), T_fly, speed))
         else:
-            x = first if first is not None else x
-            if first is not None and dt_hit is not None:
-                x = self._aim_at_arm_speed(pos, v_in, w_in, goal, T_first, x, dt_hit, speed_first, arm)
+            if slowed:
+                # every clearing flight time's stroke is slowed: aim each at the speed the planner gives it, the
+                # least slowed first, and take the first that the arm can swing and that lands (at the target or
+                # nearer the net); else the shortest clearing stroke as aimed at its speed. Which flight time's
+                # swing is fastest depends on the arm's state: a re-plan from a moving arm can be slowed most on
+                # the shortest
+                aimed = {}  # by index in ``slowed``; slowed[0] is the shortest clearing stroke
+                for i in sorted(range(len(slowed)), key=lambda j: -slowed[j][2]):
+                    xs, Ts, ss = slowed[i]
+                    aimed[i] = self._aim_at_arm_speed(pos, v_in, w_in, goal, Ts, xs, dt_hit, ss, arm)
+                    if aimed[i][1]:
+                        x = aimed[i][0]
+                        break
+                else:
+                    x = aimed[0][0]
         return float(x[0]), float(x[1]), float(x[2])
 
     #: where a stroke too slow for the target aims instead: fractions of the way from the target to x = SHORT_X [m]
@@ -318,18 +329,22 @@ class ScriptedController:
     SHORT_X = -0.35
 
     def _aim_at_arm_speed(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, goal: np.ndarray, T: float,
-                          x: np.ndarray, dt_hit: float, speed: float, arm=None, rounds: int = 3) -> np.ndarray:
+                          x: np.ndarray, dt_hit: float, speed: float, arm=None,
+                          rounds: int = 3) -> tuple[np.ndarray, bool]:
         """No flight time's stroke is within the arm's limits at the asked speed: aim with the speed the planner
         gives instead (``speed`` [m/s] for x, :meth:`_swing_speed`), the face (pitch, yaw) and the flight time
         re-solved for the target at that speed (:meth:`_polish_at_speed`; the speed of the new face is checked
         again, ``rounds`` times).
-        Where the slower ball cannot reach the target, it aims nearer the net (``SHORTEN``); x is returned
-        unchanged where no such stroke lands within 5 cm of its aim and clears."""
+        Where the slower ball cannot reach the target, it aims nearer the net (``SHORTEN``). Returns (stroke, ok):
+        ok when the stroke was re-aimed and the planner gives it the speed it asks; x unchanged where no stroke at
+        that speed lands within 5 cm of its aim and clears."""
         s = speed
+        ok = False
         for i in range(rounds):
             if i > 0:
                 s = self._swing_speed(pos, dt_hit, x, arm)
             if s >= float(x[2]) - 0.05:
+                ok = i > 0
                 break
             short = self._polish_at_speed(pos, v_in, w_in, self._shortened(goal, self.SHORTEN[-1]), T, x, s)
             if short[2] > 0.05:  # not even the shortest aim: no return at this speed
@@ -344,7 +359,7 @@ class ScriptedController:
             if not self._clears(self._fly(pos, v_real, T_new, True, spin=w_out)):
                 break
             x, T = y, T_new
-        return x
+        return x, ok
 
     def _shortened(self, goal: np.ndarray, f: float) -> np.ndarray:
         """The point the fraction f of the way from ``goal`` to x = SHORT_X at the goal's y and height [m]."""
