@@ -187,6 +187,22 @@ def test_a_swing_too_far_for_the_quintic_is_met_with_the_flat_top():
         env.close()
 
 
+def test_a_stroke_the_arm_slows_is_aimed_at_the_flight_time_it_can_swing():
+    """Backspin serves wide of the table's centre line (seeds 53 and 79, y +0.50 / -0.48 m at the hit plane): from
+    the moving arm every flight time's stroke is slowed, the shortest most (1.63 m/s of 2.60 asked on seed 53), and
+    that stroke aimed at its own speed reaches no point past the net: the ball went into the net. The controller
+    now aims each flight time's stroke at the speed the planner gives it, the least slowed first: both balls are
+    returned (short of their targets), the executed stroke within 5 cm/s of the speed it asks."""
+    env = gym.make("PingPongReplan-v0", serve="backspin")
+    c = ScriptedController(env)
+    for seed in (53, 79):
+        _, info, _ = _play(env, c.act, seed)
+        plan = env.unwrapped._plan
+        assert info["outcome"] == "return", (seed, info)
+        assert plan.speed >= plan.command.speed - 0.05, (seed, plan.speed, plan.command.speed)
+    env.close()
+
+
 def test_a_replan_that_would_arrive_late_is_refused():
     """Random commands late in the swing ask for contacts the moving arm cannot make in time: those re-plans are
     refused (counted in info), the arm keeps its plan, and the decisions outnumber the plans."""
