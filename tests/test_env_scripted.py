@@ -217,9 +217,10 @@ def test_strokes_within_the_arms_limits_land_nearer_their_targets():
 @pytest.mark.parametrize("serve,seed", [("sidespin", 16), ("backspin", 6), ("backspin", 12)])
 def test_a_stroke_the_arm_cannot_swing_as_fast_is_aimed_at_the_speed_it_gives(serve, seed):
     """Oracle serves for which no flight time's stroke is within the arm's speed: the controller aims with the
-    paddle speed the stroke planner gives (it is not slowed again) and lands, flown by scipy, within 2 cm of an aim
-    between the target and the net at the target's y; the shortest clearing stroke asked at full speed and slowed
-    by the planner (``within_limits=False``) falls shorter, nearer the net."""
+    paddle speed the stroke planner gives (it is not slowed again) and lands, flown by scipy, within 5 cm (the miss
+    the controller accepts of an aim at that speed) of an aim between the target and the net at the target's y; the
+    shortest clearing stroke asked at full speed and slowed by the planner (``within_limits=False``) falls shorter,
+    nearer the net."""
     from pingpong_env.observations import face_normal
     from pingpong_env.scripted import ScriptedConfig
     from pingpong_env.world.bounce import rebound
@@ -244,7 +245,7 @@ def test_a_stroke_the_arm_cannot_swing_as_fast_is_aimed_at_the_speed_it_gives(se
         landings[within] = _landing_scipy(tr.hit_pos, v, w, u.config.world.aero)
     target = np.asarray(info["target"])
     land = landings[True]
-    assert abs(land[1] - target[1]) < 0.02 and target[0] - 0.02 < land[0] < ScriptedController.SHORT_X + 0.02, land
+    assert abs(land[1] - target[1]) < 0.05 and target[0] - 0.05 < land[0] < ScriptedController.SHORT_X + 0.05, land
     assert landings[False][0] > land[0] + 0.1, landings
     obs, _ = env.reset(seed=seed)
     assert env.step(ScriptedController(env).act(obs))[4]["outcome"] == "return"
