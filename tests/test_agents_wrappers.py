@@ -40,7 +40,9 @@ def test_bad_wrapper_specs_are_named():
         apply_wrappers(gym.make(ENV_ID), {"agents.wrappers.LandingShaping": {"scale_m": 0.0}})
 
 
-def test_residual_scripted_with_zero_action_is_the_scripted_controller():
+def _residual_replays_scripted(action, seeds=(0, 1, 2)) -> None:
+    """One-step episodes of PingPong-v0 played by the scripted controller and by :class:`ResidualScripted` (scale
+    0.3) with the residual ``action(obs)``: the same outcome and landing error, seed by seed."""
     import warnings
 
     import pingpong_env  # noqa: F401
@@ -53,16 +55,22 @@ def test_residual_scripted_with_zero_action_is_the_scripted_controller():
         plain = gym.make("PingPong-v0")
         ctl = ScriptedController(plain)
         wrapped = ResidualScripted(gym.make("PingPong-v0"), scale=0.3)
-        for seed in (0, 1, 2):
+        for seed in seeds:
             o, _ = plain.reset(seed=seed)
             *_, info_a = plain.step(ctl.act(o))
             o2, _ = wrapped.reset(seed=seed)
-            *_, info_b = wrapped.step(np.zeros(6, np.float32))
+            *_, info_b = wrapped.step(action(o2))
             assert info_b["outcome"] == info_a["outcome"]
             assert info_b["landing_error_m"] == info_a["landing_error_m"] or (
                 math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"]))
-        with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
-            ResidualScripted(gym.make("PingPong-v0"), scale=0.0)
+
+
+def test_residual_scripted_with_zero_action_is_the_scripted_controller():
+    from agents.wrappers import ResidualScripted
+
+    _residual_replays_scripted(lambda obs: np.zeros(6, np.float32))
+    with pytest.raises(ValueError, match=r"scale must be in \(0, 2\]"):
+        ResidualScripted(gym.make("PingPong-v0"), scale=0.0)
 
 
 def test_residual_with_zero_action_replays_the_replanning_scripted_controller():
@@ -94,16 +102,12 @@ def test_residual_with_zero_action_replays_the_replanning_scripted_controller():
 def test_zero_init_actor_starts_a_residual_policy_at_exactly_its_base(tmp_path):
     """``zero_init_actor``: a residual SAC run that has not updated its actor acts as the scripted controller, seed
     by seed; without it the initial actor's residual moves the stroke. TD3 (and its target actor) and PPO too."""
-    import warnings
-
-    import pingpong_env  # noqa: F401
-    from pingpong_env.scripted import ScriptedController
+    import torch
     from stable_baselines3 import PPO, TD3
 
     from agents.config import TrainConfig, load_hyperparams
     from agents.models import load_model
     from agents.training import train, zero_action_head
-    from agents.wrappers import ResidualScripted
 
     wrapper = [{"agents.wrappers.ResidualScripted": {"scale": 0.3}}]
     models = {}
@@ -114,31 +118,23 @@ def test_zero_init_actor_starts_a_residual_policy_at_exactly_its_base(tmp_path):
         cfg = TrainConfig(env_id="PingPong-v0", algo="sac", seed=3, timesteps=4, out=str(tmp_path / str(zero)),
                           hyperparams=hp, eval_episodes=0, progress=False)
         models[zero] = load_model(Path(train(cfg).run_dir) / "model.zip")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        plain = gym.make("PingPong-v0")
-        ctl = ScriptedController(plain)
-        wrapped = ResidualScripted(gym.make("PingPong-v0"), scale=0.3)
-        for seed in (0, 1, 2):
-            o, _ = plain.reset(seed=seed)
-            *_, info_a = plain.step(ctl.act(o))
-            o2, _ = wrapped.reset(seed=seed)
-            assert np.array_equal(models[True].predict(o2, deterministic=True)[0], np.zeros(6, np.float32))
-            assert np.abs(models[False].predict(o2, deterministic=True)[0]).max() > 1e-3
-            *_, info_b = wrapped.step(models[True].predict(o2, deterministic=True)[0])
-            assert info_b["outcome"] == info_a["outcome"]
-            assert info_b["landing_error_m"] == info_a["landing_error_m"] or (
-                math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"]))
-        obs = np.stack([plain.observation_space.sample() for _ in range(8)])
-        for cls in (TD3, PPO):
-            model = cls("MlpPolicy", plain, seed=0, policy_kwargs={"net_arch": [16, 16]})
-            assert np.abs(model.predict(obs, deterministic=True)[0]).max() > 1e-3
-            zero_action_head(model)
-            assert np.array_equal(model.predict(obs, deterministic=True)[0], np.zeros((8, 6), np.float32))
-            if cls is TD3:
-                import torch
 
-                with torch.no_grad():
-                    assert torch.count_nonzero(model.actor_target(torch.as_tensor(obs))) == 0
+    def act(obs):
+        a = models[True].predict(obs, deterministic=True)[0]
+        assert np.array_equal(a, np.zeros(6, np.float32))
+        assert np.abs(models[False].predict(obs, deterministic=True)[0]).max() > 1e-3
+        return a
+
+    _residual_replays_scripted(act)
+    env = gym.make("PingPong-v0")
+    obs = np.stack([env.observation_space.sample() for _ in range(8)])
+    for cls in (TD3, PPO):
+        model = cls("MlpPolicy", env, seed=0, policy_kwargs={"net_arch": [16, 16]})
+        assert np.abs(model.predict(obs, deterministic=True)[0]).max() > 1e-3
+        zero_action_head(model)
+        assert np.array_equal(model.predict(obs, deterministic=True)[0], np.zeros((8, 6), np.float32))
+        if cls is TD3:
+            with torch.no_grad():
+                assert torch.count_nonzero(model.actor_target(torch.as_tensor(obs))) == 0
     with pytest.raises(ValueError, match="key 'zero_init_actor' must be bool"):
         validate_hyperparams("sac", {"n_timesteps": 1, "policy": "MlpPolicy", "zero_init_actor": 1})
