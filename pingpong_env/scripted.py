@@ -21,7 +21,7 @@ oracle mode the true, hit-plane position, velocity, time and spin, and the landi
    robot's stroke planner); where none can, it aims with the speed the planner gives instead: the face and the
    flight time re-solved for the target at that speed, or for a point nearer the net where the slower ball cannot
    reach the target (a short return, not a stroke slowed into the net); each flight time's stroke is tried so,
-   the one the planner slows least first, until one lands.
+   the one the planner gives the most speed first, until one lands.
 
 ``ScriptedConfig(spin_aware=False)`` is the controller before spin entered the task: the spin-free mirror law with
 a constant restitution, a flight with drag only where it lobs; it is kept as a reference. In raw mode there is no
@@ -309,7 +309,7 @@ class ScriptedController:
         else:
             if slowed:
                 # every clearing flight time's stroke is slowed: aim each at the speed the planner gives it, the
-                # least slowed first, and take the first that the arm can swing and that lands (at the target or
+                # fastest first, and take the first that the arm can swing and that lands (at the target or
                 # nearer the net); else the shortest clearing stroke as aimed at its speed. Which flight time's
                 # swing is fastest depends on the arm's state: a re-plan from a moving arm can be slowed most on
                 # the shortest
