@@ -313,15 +313,14 @@ class ScriptedController:
                 # nearer the net); else the shortest clearing stroke as aimed at its speed. Which flight time's
                 # swing is fastest depends on the arm's state: a re-plan from a moving arm can be slowed most on
                 # the shortest
-                aimed = {}  # by index in ``slowed``; slowed[0] is the shortest clearing stroke
                 for i in sorted(range(len(slowed)), key=lambda j: -slowed[j][2]):
                     xs, Ts, ss = slowed[i]
-                    aimed[i] = self._aim_at_arm_speed(pos, v_in, w_in, goal, Ts, xs, dt_hit, ss, arm)
-                    if aimed[i][1]:
-                        x = aimed[i][0]
+                    y, ok = self._aim_at_arm_speed(pos, v_in, w_in, goal, Ts, xs, dt_hit, ss, arm)
+                    if i == 0:  # slowed[0] is the shortest clearing stroke
+                        x = y
+                    if ok:
+                        x = y
                         break
-                else:
-                    x = aimed[0][0]
         return float(x[0]), float(x[1]), float(x[2])
 
     #: where a stroke too slow for the target aims instead: fractions of the way from the target to x = SHORT_X [m]
