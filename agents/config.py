@@ -5,7 +5,8 @@ environment id, whose mapping holds the zoo's harness keys (``n_timesteps``, ``p
 ``noise_type``, ``noise_std``, ``env_wrapper``, ``env_kwargs``: keyword arguments of the environment, such as
 ``{serve: mixed}``; ``--serve`` / ``--obs`` on the command line override them), ``zero_init_actor`` (true: the
 actor's output layer starts at zero, so the untrained policy's deterministic action is 0, a residual policy's
-base stroke exactly) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
+base stroke exactly), ``actor_burn_in_steps`` (SAC, TD3: the actor is held fixed, only the critic learns, until
+the run has collected that many env steps) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
 Every key is checked against the algorithm's constructor: an unknown key, a missing key or a value of the wrong
 type raises :class:`ValueError` naming the file, the environment id and the key.
 """
@@ -34,6 +35,7 @@ HARNESS_KEYS: dict[str, tuple[type, ...]] = {
     "env_wrapper": (str, list, dict),
     "env_kwargs": (dict,),
     "zero_init_actor": (bool,),
+    "actor_burn_in_steps": (int,),
 }
 REQUIRED_KEYS: tuple[str, ...] = ("n_timesteps", "policy")
 NOISE_TYPES: tuple[str, ...] = ("normal", "ornstein-uhlenbeck")
@@ -143,6 +145,12 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
         parse_wrapper_spec(out["env_wrapper"], where=f"{where}: key 'env_wrapper'")
     if "noise_type" in out and algo.lower() == "ppo":
         raise ValueError(f"{where}: key 'noise_type' is for off-policy algorithms (sac, td3), not ppo")
+    if "actor_burn_in_steps" in out:
+        if algo.lower() == "ppo":
+            raise ValueError(f"{where}: key 'actor_burn_in_steps' is for off-policy algorithms (sac, td3), not ppo")
+        if out["actor_burn_in_steps"] < 0:
+            raise ValueError(f"{where}: key 'actor_burn_in_steps' must be >= 0 env steps, "
+                             f"got {out['actor_burn_in_steps']!r}")
     return out
 
 

@@ -257,6 +257,10 @@ def _callbacks_module():
                 run.checkpoint(self.model)
 
         def _on_rollout_end(self) -> None:
+            # the learner's update follows: the actor takes part in it only after its burn-in
+            burn_in = int(self.run.cfg.hyperparams.get("actor_burn_in_steps", 0))
+            if burn_in > 0:
+                set_actor_trainable(self.model, self.model.num_timesteps >= burn_in)
             self._t_rollout_end = time.perf_counter()
 
         def _on_step(self) -> bool:
@@ -496,7 +500,7 @@ class _Linear:
 def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
     hp = dict(cfg.hyperparams)
     for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper", "env_kwargs",
-                "zero_init_actor"):
+                "zero_init_actor", "actor_burn_in_steps"):
         hp.pop(key, None)
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
         if key in hp:
@@ -544,6 +548,15 @@ def zero_action_head(model: Any) -> None:
         linear = [m for m in head.modules() if isinstance(m, nn.Linear)][-1]
         nn.init.zeros_(linear.weight)
         nn.init.zeros_(linear.bias)
+
+
+def set_actor_trainable(model: Any, trainable: bool) -> None:
+    """Let the actor of an off-policy model (SAC, TD3) learn or hold it fixed while its critic learns: a critic
+    burn-in, as residual policy learning trains it before the residual moves off its base (Silver et al. 2018).
+    The actor's loss still back-propagates into the critic's graph, whose optimizer zeroes those gradients before
+    its own step; a frozen parameter gets no gradient, so Adam leaves it unchanged."""
+    for p in model.actor.parameters():
+        p.requires_grad_(trainable)
 
 
 def prepare_run_dir(cfg: TrainConfig, overwrite: bool = False) -> Path:

@@ -138,3 +138,33 @@ def test_zero_init_actor_starts_a_residual_policy_at_exactly_its_base(tmp_path):
                 assert torch.count_nonzero(model.actor_target(torch.as_tensor(obs))) == 0
     with pytest.raises(ValueError, match="key 'zero_init_actor' must be bool"):
         validate_hyperparams("sac", {"n_timesteps": 1, "policy": "MlpPolicy", "zero_init_actor": 1})
+
+
+def test_actor_burn_in_holds_the_actor_while_the_critic_learns(tmp_path):
+    """``actor_burn_in_steps``: until the run has that many env steps the SAC actor is the initial one, weight for
+    weight, while the critic learns; past it the actor learns. PPO and a negative count are refused."""
+    import torch
+
+    from agents.config import TrainConfig, load_hyperparams
+    from agents.models import load_model
+    from agents.training import train
+
+    def run(name: str, steps: int, burn_in: int):
+        hp = load_hyperparams("sac", "PingPong-v0")
+        hp.update({"learning_starts": 10, "batch_size": 8, "policy_kwargs": {"net_arch": [16, 16]},
+                   "actor_burn_in_steps": burn_in, "env_wrapper": [{"agents.wrappers.ResidualScripted": {}}]})
+        cfg = TrainConfig(env_id="PingPong-v0", algo="sac", seed=5, timesteps=steps, out=str(tmp_path / name),
+                          hyperparams=hp, eval_episodes=0, progress=False)
+        return load_model(Path(train(cfg).run_dir) / "model.zip")
+
+    def params(module: torch.nn.Module) -> torch.Tensor:
+        return torch.cat([p.detach().flatten() for p in module.parameters()])
+
+    start, held, released = run("start", 10, 0), run("held", 40, 1000), run("released", 40, 25)
+    assert torch.equal(params(held.actor), params(start.actor))
+    assert not torch.equal(params(held.critic), params(start.critic))
+    assert not torch.equal(params(released.actor), params(start.actor))
+    with pytest.raises(ValueError, match="'actor_burn_in_steps' is for off-policy algorithms"):
+        validate_hyperparams("ppo", {"n_timesteps": 1, "policy": "MlpPolicy", "actor_burn_in_steps": 5})
+    with pytest.raises(ValueError, match="'actor_burn_in_steps' must be >= 0"):
+        validate_hyperparams("sac", {"n_timesteps": 1, "policy": "MlpPolicy", "actor_burn_in_steps": -1})
