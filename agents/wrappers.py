@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import importlib
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -88,16 +88,26 @@ class ResidualScripted(gym.Wrapper):
     The environment receives ``clip(scripted(obs) + scale * a, -1, 1)`` at every decision (one per episode, or
     each re-plan of :mod:`pingpong_env.replan`), so a zero action is the scripted stroke and learning starts from the controller's return rate instead of from a random stroke. The
     controller reads only the observation (in ``raw`` mode it runs its own predictor on the frames, so do not use
-    this wrapper to compare observation modes). ``scale`` in action units, (0, 2].
+    this wrapper to compare observation modes). ``scale`` in action units, (0, 2]: one number for every channel, or
+    one per channel (the face's pitch and yaw move the landing most: 0.02 units of either moves a return's
+    landing ~7 cm, of the paddle speed ~3.5 cm, of the contact point ~0.1 cm).
     """
 
-    def __init__(self, env: gym.Env, scale: float = 0.3):
+    def __init__(self, env: gym.Env, scale: float | Sequence[float] = 0.3):
         super().__init__(env)
-        if not 0.0 < scale <= 2.0:
-            raise ValueError(f"ResidualScripted scale must be in (0, 2], got {scale}")
+        n = int(np.prod(env.action_space.shape))
+        try:
+            arr = np.asarray(scale, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = np.full(1, np.nan)
+        if arr.ndim == 0:
+            arr = np.full(n, float(arr))
+        if arr.shape != (n,) or not np.all((arr > 0.0) & (arr <= 2.0)):
+            raise ValueError(f"ResidualScripted scale must be in (0, 2], one number or {n} (one per action channel), "
+                             f"got {scale!r}")
         from pingpong_env.scripted import ScriptedController
 
-        self.scale = float(scale)
+        self.scale = arr
         self.controller = ScriptedController(env)
         self._base_action = None
 
