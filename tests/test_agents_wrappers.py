@@ -168,3 +168,29 @@ def test_actor_burn_in_holds_the_actor_while_the_critic_learns(tmp_path):
         validate_hyperparams("ppo", {"n_timesteps": 1, "policy": "MlpPolicy", "actor_burn_in_steps": 5})
     with pytest.raises(ValueError, match="'actor_burn_in_steps' must be >= 0"):
         validate_hyperparams("sac", {"n_timesteps": 1, "policy": "MlpPolicy", "actor_burn_in_steps": -1})
+
+
+def test_residual_scale_per_channel_reaches_the_env_channel_by_channel():
+    """A per-channel ``scale``: the env receives the scripted action plus scale_k times the agent's action on
+    channel k (recorded below the wrapper, in the real env), clipped to [-1, 1]; a wrong count is refused."""
+    from pingpong_env.scripted import ScriptedController
+
+    from agents.wrappers import ResidualScripted
+
+    class Record(gym.Wrapper):
+        def step(self, action):
+            self.last = np.asarray(action, np.float64).copy()
+            return self.env.step(action)
+
+    scale = np.array([0.1, 0.2, 0.05, 0.01, 0.02, 0.03])
+    inner = Record(gym.make("PingPong-v0"))
+    env = ResidualScripted(inner, scale=scale.tolist())
+    ctl = ScriptedController(gym.make("PingPong-v0"))
+    act = np.array([1.0, -1.0, 0.5, -0.5, 1.0, 0.25])
+    obs, _ = env.reset(seed=4)
+    base = np.asarray(ctl.act(obs), np.float64)
+    env.step(act)
+    assert np.allclose(inner.last, np.clip(base + scale * act, -1.0, 1.0), atol=1e-6)
+    assert not np.allclose(inner.last, np.clip(base + 0.1 * act, -1.0, 1.0), atol=1e-4)
+    with pytest.raises(ValueError, match=r"scale must be in \(0, 2\], one number or 6"):
+        ResidualScripted(gym.make("PingPong-v0"), scale=[0.1] * 5)
