@@ -6,7 +6,8 @@ environment id, whose mapping holds the zoo's harness keys (``n_timesteps``, ``p
 ``{serve: mixed}``; ``--serve`` / ``--obs`` on the command line override them), ``zero_init_actor`` (true: the
 actor's output layer starts at zero, so the untrained policy's deterministic action is 0, a residual policy's
 base stroke exactly), ``actor_burn_in_steps`` (SAC, TD3: the actor is held fixed, only the critic learns, until
-the run has collected that many env steps) and the algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
+the run has collected that many env steps) and the algorithm's constructor arguments (``learning_rate``,
+``batch_size``, ...).
 Every key is checked against the algorithm's constructor: an unknown key, a missing key or a value of the wrong
 type raises :class:`ValueError` naming the file, the environment id and the key.
 """

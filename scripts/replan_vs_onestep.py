@@ -1,7 +1,7 @@
 """What re-planning adds per predictor, with the scripted controller: the same seeded episodes in the one-step env
 (one decision before the net) and in the re-planning env (one per camera frame until the commit), for each
-observation mode the controller reads (adaptive, fixed, [14] = poly, the true state = oracle; in raw mode it runs
-the adaptive predictor itself, so raw is left out).
+observation mode the controller reads (adaptive, fixed, [14] = poly, the learned predictor = learned, the true state
+= oracle; in raw mode it runs the adaptive predictor itself, so raw is left out).
 
     python scripts/replan_vs_onestep.py [--serve mixed] [--episodes 200] [--seed 0] [--jobs 2] [--out DIR]
 
@@ -20,7 +20,9 @@ from pathlib import Path
 from agents.evaluation import evaluate
 
 MODES = {"adaptive": ("PingPong-v0", "PingPongReplan-v0"), "fixed": ("PingPongFixed-v0", "PingPongReplanFixed-v0"),
-         "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"), "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0")}
+         "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"),
+         "learned": ("PingPongLearned-v0", "PingPongReplanLearned-v0"),
+         "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0")}
 
 
 def _evaluate(env_id: str, serve: str, episodes: int, seed: int) -> dict:
