@@ -70,12 +70,13 @@ def main() -> None:
 
         rows.append(f"| {m} | {'n/a' if err is None else f'{1000 * err:.0f}'} | {cell(one)} | {cell(rep)} | "
                     f"{100 * (rep['return_rate'] - one['return_rate']):+.1f} |")
+    modes_arg = "" if modes == list(MODES) else f" --modes {','.join(modes)}"
     lines = [f"# The scripted controller, one decision vs re-planning ({args.serve} serves, random targets)", "",
              f"{args.episodes} seeded episodes (seeds {args.seed}..{args.seed + args.episodes - 1}), the same in "
              "both envs. Return rate [%] (95 % CI), landing error of the returns; hit-point error of the "
              "observation at the one-step decision (the re-planning env's first decision is the same).", "",
              f"Command: `python scripts/replan_vs_onestep.py --serve {args.serve} --episodes {args.episodes} "
-             f"--seed {args.seed} --jobs {args.jobs}`", "",
+             f"--seed {args.seed}{modes_arg} --jobs {args.jobs}`", "",
              "| mode | hit-point error at the decision [mm] | one decision | re-planning | gain [points] |",
              "|---|---|---|---|---|", *rows]
     (out / "results.md").write_text("\n".join(lines) + "\n")
