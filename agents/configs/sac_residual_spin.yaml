@@ -41,7 +41,12 @@ PingPongOracle-v0: *pingpong
 # at every decision and scale 0.3 the policy fell from the controller's 81 % to 25 % and was at 55 % after 3,000
 # episodes; with these settings 84.5 % after 2,000 (docs/benchmarks.md). The actor's output layer starts at zero
 # (zero_init_actor), so the untrained policy is the controller exactly, not the controller plus the initial
-# actor's small residual (which cost its returns 1-5 cm of landing error).
+# actor's small residual (which cost its returns 1-5 cm of landing error). The residual's scale is per channel:
+# 0.1 on the contact point, 0.01 on the face's pitch and yaw and 0.02 on the paddle speed, the channels that move a
+# return's landing ~7 / 7 / 3.5 cm per 0.02 action units; the critic learns alone for the first 10,000 decisions
+# (actor_burn_in_steps, ~450 episodes). With 0.1 on every channel the policy fell from 93 % to 85 % of its
+# periodic evaluation and its landing error tripled within 150 episodes of the actor's release; with these
+# settings it held 91-94 % and 6.2-7.0 cm over 1,500 episodes (docs/benchmarks.md).
 PingPongReplan-v0: &replan
   n_timesteps: 100000
   n_envs: 1
@@ -60,11 +65,12 @@ PingPongReplan-v0: &replan
   use_sde: true
   ent_coef: auto_0.05
   zero_init_actor: true
+  actor_burn_in_steps: 10000
   policy_kwargs:
     net_arch: [256, 256]
   env_wrapper:
   - agents.wrappers.ResidualScripted:
-      scale: 0.1
+      scale: [0.1, 0.1, 0.1, 0.01, 0.01, 0.02]
   - agents.wrappers.LandingShaping:
       weight: 1.0
       scale_m: 0.15
