@@ -7,7 +7,8 @@
 # Environment: RUN (default runs/main_sac_adaptive), ENV (default PingPong-v0; PingPongOracle-v0 for the
 # true-state reference), SERVE (training serves, default paper), EVAL_SERVES (default SERVE), EPISODES (default
 # 5000), N_ENVS (default 2), EVAL_EPISODES (default 500), CONFIG (default agents/configs/sac_residual.yaml;
-# agents/configs/sac.yaml trains SAC from scratch). scripts/spin_task.sh sets them for the task with spin.
+# agents/configs/sac.yaml trains SAC from scratch), TRAIN_ARGS (more `pingpong train` options, e.g.
+# "--eval-every-episodes 300 --eval-episodes 100"). scripts/spin_task.sh sets them for the task with spin.
 source "$(dirname "${BASH_SOURCE[0]}")/_venv.sh"
 RUN="${RUN:-runs/main_sac_adaptive}"
 ENV="${ENV:-PingPong-v0}"
@@ -21,7 +22,7 @@ export PYTHONWARNINGS="${PYTHONWARNINGS:-ignore::RuntimeWarning}"
 
 echo "== training SAC ($CONFIG) on $ENV ($SERVE serves, random targets): $EPISODES episodes, $N_ENVS envs -> $RUN"
 pingpong train --env "$ENV" --serve "$SERVE" --algo sac --config "$CONFIG" --episodes "$EPISODES" \
-  --n-envs "$N_ENVS" --seed 0 --out "$RUN" --overwrite
+  --n-envs "$N_ENVS" --seed 0 --out "$RUN" --overwrite ${TRAIN_ARGS:-}
 pairs=()
 for s in $EVAL_SERVES; do
   echo "== evaluating the trained policy and the scripted controller on $EVAL_EPISODES seeded $s episodes"
