@@ -165,13 +165,17 @@ class ScriptedController:
         and the Magnus force; else gravity and, if ``drag``, air drag (without drag: the exact parabola)."""
         rk4 = self._rk4_spin if spin is not None else (self._rk4_drag if drag else self._rk4_free)
         w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
-        h = T / n
         s = (*p0.tolist(), *v0.tolist(), *w)
         out = [s[:3]]
-        for _ in range(n):
-            s = rk4(s, h)
-            out.append(s[:3])
+        rk4(s, T / n, n, out)
         return np.array(out)
+
+    def _land(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool = True,
+              spin: np.ndarray | None = None) -> np.ndarray:
+        """The end point [m] of :meth:`_fly` (the same floats), without the path."""
+        rk4 = self._rk4_spin if spin is not None else (self._rk4_drag if drag else self._rk4_free)
+        w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
+        return np.array(rk4((*p0.tolist(), *v0.tolist(), *w), T / 25, 25)[:3])
 
     def _clears(self, path: np.ndarray) -> bool:
         """True if the path passes the robot's end edge and the net ``clearance`` [m] above them."""
@@ -193,7 +197,7 @@ class ScriptedController:
                spin: np.ndarray | None) -> np.ndarray:
         """v_out corrected by three fixed-point steps so that the flight (:meth:`_fly`) is at ``goal`` after T."""
         for _ in range(3):
-            v_out = v_out + (goal - self._fly(pos, v_out, T, drag, spin=spin)[-1]) / T
+            v_out = v_out + (goal - self._land(pos, v_out, T, drag, spin)) / T
         return v_out
 
     def _v_out(self, pos: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -374,7 +378,7 @@ class ScriptedController:
 
         def miss(z: np.ndarray) -> np.ndarray:
             v, w = self._rebound(v_in, w_in, np.array([z[0], z[1], speed]))
-            return self._fly(pos, v, float(z[2]), True, spin=w)[-1] - goal
+            return self._land(pos, v, float(z[2]), spin=w) - goal
 
         def step(dz: np.ndarray) -> float:  # at most ~17 deg of face and 0.2 s of flight per step
             return max(1.0, float(np.max(np.abs(dz[:2]))) / 0.3, abs(float(dz[2])) / 0.2)
@@ -390,7 +394,7 @@ class ScriptedController:
 
         def miss(xx: np.ndarray) -> np.ndarray:
             v, w = self._rebound(v_in, w_in, xx)
-            return self._fly(pos, v, T, True, spin=w)[-1] - goal
+            return self._land(pos, v, T, spin=w) - goal
 
         return _newton(miss, x, eps, 4, tol)[0]
 

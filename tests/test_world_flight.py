@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from pingpong_env.world.aero import AeroParams, acceleration, buoyancy_force, drag_force, magnus_force
 from pingpong_env.world.scene import HALF_WIDTH, ROBOT_END_X, TABLE_Z
 from pingpong_env.world.scene import NET_HEIGHT as NET_HEIGHT_
-from pingpong_env.world.flight import OFF_TABLE, BallState, BallWorld, WorldConfig
+from pingpong_env.world.flight import OFF_TABLE, BallState, BallWorld, WorldConfig, make_rk4
 
 RHO, CD, CL, R, M, G = 1.18, 0.47, 1.47, 0.02, 0.0027, 9.81
 A = math.pi * R**2
@@ -56,6 +56,26 @@ def test_free_flight_matches_solve_ivp(drag, magnus, buoy):
         assert err < 1e-3 * 1e-3, f"position error {err} m at {t} s"  # far below the 1 mm requirement
     assert np.linalg.norm(final.pos - ref.y[0:3, -1]) < 1e-3
     assert np.linalg.norm(final.vel - ref.y[3:6, -1]) < 1e-3
+
+
+def test_rk4_steps_in_one_call_are_the_single_steps_and_the_flight():
+    """rk4(s, h, n, path) (the scripted controller's aiming flights) gives exactly the floats of n single steps,
+    with every step's position on the path, and stays on an independent integration of the same law."""
+    a = AeroParams()
+    rk4 = make_rk4(a.k_d, a.k_m, a.g_eff, a.spin_decay, 0.0)
+    s0 = (1.5, 0.1, 0.2, -6.0, 0.8, 1.5, 50.0, -300.0, 120.0)
+    h, n = 0.8 / 25, 25
+    path: list = []
+    end = rk4(s0, h, n, path)
+    s, steps = s0, []
+    for _ in range(n):
+        s = rk4(s, h)
+        steps.append(s[:3])
+    assert end == s and path == steps
+    ref = solve_ivp(reference_rhs(True, True, True, a.spin_decay), (0, 0.8), np.array(s0), method="DOP853",
+                    rtol=1e-12, atol=1e-13)
+    assert np.linalg.norm(np.array(end[:3]) - ref.y[0:3, -1]) < 2e-5  # 32 ms steps: ~3 um off over the flight
+    assert np.allclose(end[6:], np.array(s0[6:]) * math.exp(-a.spin_decay * 0.8), rtol=1e-12)
 
 
 def test_drag_free_flight_is_a_parabola():

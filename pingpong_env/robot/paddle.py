@@ -62,7 +62,7 @@ class PaddleConfig:
 
     def restitution(self, normal_speed: float) -> float:
         """Rubber restitution for a normal impact speed [m/s] (relative to the paddle)."""
-        f = np.clip((abs(normal_speed) - self.speed_slow) / (self.speed_fast - self.speed_slow), 0.0, 1.0)
+        f = min(max((abs(normal_speed) - self.speed_slow) / (self.speed_fast - self.speed_slow), 0.0), 1.0)
         return float(self.restitution_slow + f * (self.restitution_fast - self.restitution_slow))
 
     def rebound_params(self, normal_speed: float) -> ReboundParams:

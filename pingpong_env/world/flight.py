@@ -281,65 +281,67 @@ class WorldConfig:
 _State = tuple  # (x, y, z, vx, vy, vz, wx, wy, wz)
 
 
-def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[[tuple, float], tuple]:
-    """One RK4 step of dv/dt = -k_d |v| v + k_m (w x v) - g z_hat with w(t) = w0 e^{-c t} (exact), for a
-    state tuple (x, y, z, vx, vy, vz, wx, wy, wz) and step h [s]. The constants live in the closure (the hot
-    path of every flight: plain floats, no attribute look-ups)."""
+def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[..., tuple]:
+    """``rk4(s, h, n=1, path=None)``: n RK4 steps of size h [s] of dv/dt = -k_d |v| v + k_m (w x v) - g z_hat with
+    w(t) = w0 e^{-c t} (exact), for a state tuple (x, y, z, vx, vy, vz, wx, wy, wz); with a list ``path``, each
+    step's (x, y, z) is appended to it. The constants live in the closure and the n steps run in one call on local
+    floats (the hot path of every flight and of the scripted controller's aiming: no attribute look-ups, no
+    state tuple per step); n steps give exactly the floats of n calls of one step."""
     sqrt, exp = math.sqrt, math.exp
+    nkd = -kd  # -kd * sp * v is (-kd * sp) * v: the same floats with the product taken once per stage
     decay_half = exp(-c * dt / 2)
     decay_full = decay_half * decay_half
 
-    def rk4(s: tuple, h: float) -> tuple:
+    def rk4(s: tuple, h: float, n: int = 1, path: list | None = None) -> tuple:
         x, y, z, vx, vy, vz, wx, wy, wz = s
         if h == dt:
             dh, df = decay_half, decay_full
         else:
             dh = exp(-c * h / 2)
             df = dh * dh
-        mx, my, mz = wx * dh, wy * dh, wz * dh
-        ex, ey, ez = wx * df, wy * df, wz * df
         hh = 0.5 * h
-        # stage 1
-        sp = sqrt(vx * vx + vy * vy + vz * vz)
-        a1x = -kd * sp * vx + km * (wy * vz - wz * vy)
-        a1y = -kd * sp * vy + km * (wz * vx - wx * vz)
-        a1z = -kd * sp * vz + km * (wx * vy - wy * vx) - g
-        # stage 2
-        v2x = vx + hh * a1x
-        v2y = vy + hh * a1y
-        v2z = vz + hh * a1z
-        sp = sqrt(v2x * v2x + v2y * v2y + v2z * v2z)
-        a2x = -kd * sp * v2x + km * (my * v2z - mz * v2y)
-        a2y = -kd * sp * v2y + km * (mz * v2x - mx * v2z)
-        a2z = -kd * sp * v2z + km * (mx * v2y - my * v2x) - g
-        # stage 3
-        v3x = vx + hh * a2x
-        v3y = vy + hh * a2y
-        v3z = vz + hh * a2z
-        sp = sqrt(v3x * v3x + v3y * v3y + v3z * v3z)
-        a3x = -kd * sp * v3x + km * (my * v3z - mz * v3y)
-        a3y = -kd * sp * v3y + km * (mz * v3x - mx * v3z)
-        a3z = -kd * sp * v3z + km * (mx * v3y - my * v3x) - g
-        # stage 4
-        v4x = vx + h * a3x
-        v4y = vy + h * a3y
-        v4z = vz + h * a3z
-        sp = sqrt(v4x * v4x + v4y * v4y + v4z * v4z)
-        a4x = -kd * sp * v4x + km * (ey * v4z - ez * v4y)
-        a4y = -kd * sp * v4y + km * (ez * v4x - ex * v4z)
-        a4z = -kd * sp * v4z + km * (ex * v4y - ey * v4x) - g
         h6 = h / 6.0
-        return (
-            x + h6 * (vx + 2.0 * (v2x + v3x) + v4x),
-            y + h6 * (vy + 2.0 * (v2y + v3y) + v4y),
-            z + h6 * (vz + 2.0 * (v2z + v3z) + v4z),
-            vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x),
-            vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y),
-            vz + h6 * (a1z + 2.0 * (a2z + a3z) + a4z),
-            ex,
-            ey,
-            ez,
-        )
+        for _ in range(n):
+            mx, my, mz = wx * dh, wy * dh, wz * dh
+            ex, ey, ez = wx * df, wy * df, wz * df
+            # stage 1
+            ks = nkd * sqrt(vx * vx + vy * vy + vz * vz)
+            a1x = ks * vx + km * (wy * vz - wz * vy)
+            a1y = ks * vy + km * (wz * vx - wx * vz)
+            a1z = ks * vz + km * (wx * vy - wy * vx) - g
+            # stage 2
+            v2x = vx + hh * a1x
+            v2y = vy + hh * a1y
+            v2z = vz + hh * a1z
+            ks = nkd * sqrt(v2x * v2x + v2y * v2y + v2z * v2z)
+            a2x = ks * v2x + km * (my * v2z - mz * v2y)
+            a2y = ks * v2y + km * (mz * v2x - mx * v2z)
+            a2z = ks * v2z + km * (mx * v2y - my * v2x) - g
+            # stage 3
+            v3x = vx + hh * a2x
+            v3y = vy + hh * a2y
+            v3z = vz + hh * a2z
+            ks = nkd * sqrt(v3x * v3x + v3y * v3y + v3z * v3z)
+            a3x = ks * v3x + km * (my * v3z - mz * v3y)
+            a3y = ks * v3y + km * (mz * v3x - mx * v3z)
+            a3z = ks * v3z + km * (mx * v3y - my * v3x) - g
+            # stage 4
+            v4x = vx + h * a3x
+            v4y = vy + h * a3y
+            v4z = vz + h * a3z
+            ks = nkd * sqrt(v4x * v4x + v4y * v4y + v4z * v4z)
+            a4x = ks * v4x + km * (ey * v4z - ez * v4y)
+            a4y = ks * v4y + km * (ez * v4x - ex * v4z)
+            a4z = ks * v4z + km * (ex * v4y - ey * v4x) - g
+            x = x + h6 * (vx + 2.0 * (v2x + v3x) + v4x)
+            y = y + h6 * (vy + 2.0 * (v2y + v3y) + v4y)
+            z = z + h6 * (vz + 2.0 * (v2z + v3z) + v4z)
+            vx, vy, vz = (vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x), vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y),
+                          vz + h6 * (a1z + 2.0 * (a2z + a3z) + a4z))
+            wx, wy, wz = ex, ey, ez
+            if path is not None:
+                path.append((x, y, z))
+        return x, y, z, vx, vy, vz, wx, wy, wz
 
     return rk4
 
