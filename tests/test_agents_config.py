@@ -131,6 +131,20 @@ def test_spin_files_train_on_mixed_serves_with_the_settings_of_their_paper_files
     assert TrainConfig(env_id="PingPong-v0", hyperparams=hp, serve="topspin").make_env_kwargs() == {"serve": "topspin"}
 
 
+def test_the_residual_spin_file_has_every_replan_mode_and_raw_frames_train_sac_alone():
+    """sac_residual_spin.yaml serves `pingpong ablate --replan` for all six modes: the five with a prediction train
+    the residual on the scripted controller; raw frames (no prediction for the controller) train SAC alone with
+    sac_spin.yaml's re-planning settings."""
+    from agents.ablation import REPLAN_MODE_ENV_IDS
+
+    path = CONFIG_DIR / "sac_residual_spin.yaml"
+    for mode, env_id in REPLAN_MODE_ENV_IDS.items():
+        wrappers = [next(iter(w)) for w in load_hyperparams("sac", env_id, path)["env_wrapper"]]
+        assert ("agents.wrappers.ResidualScripted" in wrappers) == (mode != "raw"), (mode, wrappers)
+    assert load_hyperparams("sac", "PingPongReplanRaw-v0", path) == \
+        load_hyperparams("sac", "PingPongReplanRaw-v0", CONFIG_DIR / "sac_spin.yaml")
+
+
 def test_env_kwargs_must_be_a_mapping_of_keyword_names():
     with pytest.raises(ValueError, match=r"key 'env_kwargs' must be dict, got"):
         validate_hyperparams("sac", {"n_timesteps": 10, "policy": "MlpPolicy", "env_kwargs": ["serve", "mixed"]})

@@ -3,7 +3,9 @@
 # half (the env's default). The observation carries the predictor's spin estimate, its sd and the target
 # (pingpong_env.observations). Used by `bash scripts/main.sh` (CONFIG=agents/configs/sac_residual_spin.yaml, the
 # README's hard-task command); same SAC settings as sac_residual.yaml otherwise.
-# Not for the observation-mode ablation: in raw mode the controller runs its own predictor on the frames.
+# In raw mode the controller would run its own predictor on the frames, so the raw ids have no residual: the
+# re-planning one (PingPongReplanRaw-v0, the raw row of `pingpong ablate --replan` with this file) is SAC alone with
+# sac_spin.yaml's re-planning settings.
 PingPong-v0: &pingpong
   n_timesteps: 10000
   env_kwargs:
@@ -78,3 +80,26 @@ PingPongReplanFixed-v0: *replan
 PingPongReplanPoly-v0: *replan
 PingPongReplanLearned-v0: *replan
 PingPongReplanOracle-v0: *replan
+
+# raw camera frames: no prediction for a scripted base, SAC alone (agents/configs/sac_spin.yaml's re-planning entry)
+PingPongReplanRaw-v0:
+  n_timesteps: 50000
+  env_kwargs:
+    serve: mixed
+    replan: {every: 3}
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 300000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto_0.05
+  policy_kwargs:
+    net_arch: [256, 256]
+  env_wrapper:
+  - agents.wrappers.LandingShaping:
+      weight: 1.0
+      scale_m: 0.15
