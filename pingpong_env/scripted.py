@@ -31,6 +31,7 @@ still a fair, non-learning baseline.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -39,7 +40,7 @@ import numpy as np
 from pingpong_env.observations import (PRED_OFFSET, PRED_SCALE, SPIN_SLICE, decode_target, face_normal, normal_angles,
                                        observation_space)
 from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
-from pingpong_env.world.bounce import rebound
+from pingpong_env.world.bounce import SHELL_INERTIA, rebound_scalar
 from pingpong_env.world.flight import make_rk4
 from pingpong_env.world.scene import BALL_RADIUS, NET_HEIGHT, ROBOT_END_X
 
@@ -220,10 +221,17 @@ class ScriptedController:
     def _rebound(self, v_in: np.ndarray, w_in: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(v_out, w_out) of the ball after a paddle with face (pitch, yaw) = x[:2] [rad] moving at x[2] [m/s]
         along its normal (the world's rubber model)."""
-        n = face_normal(float(x[0]), float(x[1]))
-        u = float(x[2]) * n
-        vn = float((v_in - u) @ n)
-        return rebound(v_in, w_in, n, self.paddle.rebound_params(vn), BALL_RADIUS, surface_vel=u)
+        pitch, yaw, speed = float(x[0]), float(x[1]), float(x[2])
+        cp = math.cos(pitch)
+        nx, ny, nz = -cp * math.cos(yaw), cp * math.sin(yaw), math.sin(pitch)  # observations.face_normal
+        ux, uy, uz = speed * nx, speed * ny, speed * nz
+        vx, vy, vz = v_in.tolist()
+        rx, ry, rz = vx - ux, vy - uy, vz - uz  # in the paddle's frame: the rubber at rest
+        vn = rx * nx + ry * ny + rz * nz
+        pad = self.paddle
+        out = rebound_scalar(rx, ry, rz, *w_in.tolist(), nx, ny, nz, pad.restitution(vn), pad.friction,
+                             SHELL_INERTIA, BALL_RADIUS)
+        return np.array([out[0] + ux, out[1] + uy, out[2] + uz]), np.array(out[3:])
 
     def _invert_rubber(self, v_in: np.ndarray, w_in: np.ndarray, v_out: np.ndarray, x: np.ndarray) -> np.ndarray:
         """(pitch, yaw, speed) whose rebound sends the ball off at v_out: Newton's method from x with a forward-

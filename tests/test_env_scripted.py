@@ -152,6 +152,29 @@ def test_spin_aware_stroke_lands_on_the_target_through_an_independent_flight(ser
     env.close()
 
 
+def test_the_controllers_rubber_is_the_worlds_paddle_rebound():
+    """The controller's plain-float rubber (its aiming's inner loop) gives the world's paddle rebound
+    (pingpong_env.world.bounce.rebound on the moving face, the paddle's restitution law) to 1e-12 over slipping
+    and gripping impacts, slow and fast paddles."""
+    from pingpong_env.observations import face_normal
+    from pingpong_env.world.bounce import rebound
+
+    env = gym.make("PingPong-v0")
+    ctl = ScriptedController(env)
+    paddle = env.unwrapped.config.paddle
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        v_in = rng.uniform([2.0, -2.0, -3.0], [9.0, 2.0, 3.0])
+        w_in = rng.uniform(-600.0, 600.0, 3)
+        x = np.array([rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2), rng.uniform(0.0, 8.0)])
+        n = face_normal(x[0], x[1])
+        u = x[2] * n
+        v_ref, w_ref = rebound(v_in, w_in, n, paddle.rebound_params(float((v_in - u) @ n)), 0.02, surface_vel=u)
+        v, w = ctl._rebound(v_in, w_in, x)
+        assert np.allclose(v, v_ref, rtol=0, atol=1e-12) and np.allclose(w, w_ref, rtol=1e-12, atol=1e-9)
+    env.close()
+
+
 def test_a_fast_ball_to_a_near_target_is_met_with_the_paddle_still_and_lands_on_it():
     """Topspin serves (fast, ~8 m/s at the hit plane) to targets 30-50 cm behind the net: a stroke would need
     the paddle moving back, which a command cannot ask (speed >= 0; before, the negative speed was executed as 0 and

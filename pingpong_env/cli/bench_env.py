@@ -9,6 +9,8 @@
 - ``replan_episodes_per_s`` (``_cpu_s``): ``PingPongReplan-v0`` episodes per second on one core with random
   actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
   ``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs');
+- ``scripted_replan_act_ms``: the scripted controller's CPU ms per decision in ``PingPongReplan-v0`` on ``mixed``
+  serves at every 3rd frame (the spin task's residual base; :func:`scripted_replan_act_ms`);
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
   SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
@@ -145,6 +147,30 @@ def scripted_return_rate(env_id: str, serve: str, episodes: int,
         returns += info["outcome"] == "return"
     env.close()
     return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / episodes
+
+
+def scripted_replan_act_ms(episodes: int, seed: int = 0, every: int = 3) -> float:
+    """The scripted controller's CPU ms per decision in ``PingPongReplan-v0`` on ``mixed`` serves at every
+    ``every``-th frame (the spin task's residual base, agents/configs/sac_residual_spin.yaml): each decision aims
+    the stroke anew from the arm's state on its current plan, the cost that dominates a re-planning episode."""
+    from pingpong_env.scripted import ScriptedController
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        env = gym.make("PingPongReplan-v0", serve="mixed", replan={"every": every})
+    ctl = ScriptedController(env)
+    act, n = 0.0, 0
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        done = False
+        while not done:
+            c0 = time.process_time()
+            a = ctl.act(obs)
+            act += time.process_time() - c0
+            n += 1
+            obs, _, done, _, _ = env.step(a)
+    env.close()
+    return 1e3 * act / n
 
 
 def replan_episodes(episodes: int, seed: int = 0, every: int = 1) -> tuple[float, float, float]:
@@ -298,6 +324,7 @@ def bench(quick: bool = False) -> dict[str, float]:
         # the training configs' setting (agents/configs: replan every 3rd frame)
         out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = \
             replan_episodes(5 if quick else 30, every=3)
+        out["scripted_replan_act_ms"] = scripted_replan_act_ms(3 if quick else 20, seed=10_000)
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
