@@ -74,7 +74,7 @@ def _evaluate(args: argparse.Namespace):
         csv_path = Path(args.target) / f"eval_{args.serve or 'default'}_s{args.seed}_n{args.episodes}.csv"
     summary, _ = evaluate(args.target, policy=args.policy, env_id=args.env, obs_mode=args.obs, serve=args.serve,
                           episodes=args.episodes, seed=args.seed, csv_path=csv_path, video=args.video,
-                          which=args.which, task_settings=task_settings(args.set))
+                          which=args.which, task_settings=task_settings(args.set), jobs=args.jobs)
     return CommandResult(data=summary, text=format_summary(summary))
 
 
@@ -186,6 +186,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                    help="a task setting for the episodes (repeatable; e.g. stroke.fastest_posture=false, "
                         "camera.noise_std=0.005; the keys are pingpong_env.task.task_config_keys())")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes, each a contiguous block of the seeds "
+                   "(default 1; the records are those of one process)")
 
     p = add("ablate", _ablate, "sweep observation modes x env settings x seeds on Ray Tune: train and evaluate "
             "each trial; table and plots")

@@ -240,14 +240,24 @@ def evaluate(
     which: str = "best",
     env_kwargs: dict[str, Any] | None = None,
     task_settings: dict[str, Any] | None = None,
+    jobs: int = 1,
 ) -> tuple[dict[str, Any], EvalResult]:
     """Evaluate a run folder / model zip (``policy="model"``) or the scripted controller on seeded episodes.
 
     Env id, obs mode and serve preset default to the run's own (for a model) or :data:`DEFAULT_ENV_ID`.
     ``task_settings``: flat task settings (``{"stroke.fastest_posture": False}``) over the env's (and the run's)
-    ``config``.
+    ``config``. ``jobs`` > 1: that many worker processes, each running a contiguous block of the seeds; every
+    episode is reset with its own seed and the policy is deterministic, so the records are a single process's.
     Returns the JSON summary (with ``csv`` = the per-episode file when written) and the full result.
     """
+    if not (isinstance(jobs, int) and not isinstance(jobs, bool) and 1 <= jobs <= MAX_JOBS):
+        raise ValueError(f"jobs must be an integer in 1..{MAX_JOBS}, got {jobs!r}")
+    if jobs > 1:
+        if video is not None:
+            raise ValueError("a video needs jobs=1 (its episodes are rendered in one process)")
+        return _evaluate_in_parallel(jobs, csv_path, dict(
+            run_or_model=run_or_model, policy=policy, env_id=env_id, obs_mode=obs_mode, serve=serve,
+            episodes=episodes, seed=seed, which=which, env_kwargs=env_kwargs, task_settings=task_settings))
     import gymnasium as gym
 
     from agents.models import ModelPolicy, check_model_spaces, describe_env, load_model, resolve_model
@@ -315,6 +325,50 @@ def evaluate(
         summary["csv"] = str(result.write_csv(csv_path))
     if video is not None:
         summary["video"] = str(video)
+    return summary, result
+
+
+#: The most worker processes ``evaluate(jobs=...)`` starts.
+MAX_JOBS = 64
+
+
+def _evaluate_block(kwargs: dict[str, Any]) -> EvalResult:
+    """One worker's block of seeds (a single-threaded torch: the workers share the machine's cores)."""
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ModuleNotFoundError:  # the scripted controller needs no torch
+        pass
+    return evaluate(**kwargs)[1]
+
+
+def _evaluate_in_parallel(jobs: int, csv_path: str | Path | None,
+                          kwargs: dict[str, Any]) -> tuple[dict[str, Any], EvalResult]:
+    """:func:`evaluate` over ``jobs`` processes (spawned: PyBullet and torch are not fork-safe), episode blocks
+    of sizes differing by at most one, merged in seed order."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    episodes, seed = int(kwargs["episodes"]), int(kwargs["seed"])
+    if not 1 <= episodes <= 1_000_000:
+        raise ValueError(f"episodes must be in 1..1000000, got {episodes}")
+    jobs = min(jobs, episodes)
+    sizes = [episodes // jobs + (k < episodes % jobs) for k in range(jobs)]
+    starts = [sum(sizes[:k]) for k in range(jobs)]
+    blocks = [dict(kwargs, episodes=n, seed=seed + a) for n, a in zip(sizes, starts)]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        parts = list(pool.map(_evaluate_block, blocks))
+    records = []
+    for a, part in zip(starts, parts):
+        for rec in part.records:
+            records.append({**rec, "episode": rec["episode"] + a})
+    first = parts[0]
+    result = EvalResult(env_id=first.env_id, episodes=episodes, seed=seed, records=records,
+                        env_kwargs=first.env_kwargs, policy=first.policy)
+    summary = result.summary()
+    if csv_path is not None:
+        summary["csv"] = str(result.write_csv(csv_path))
     return summary, result
 
 

@@ -330,3 +330,31 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
                      (["--set", "oops"], "expected KEY=VALUE")):
         rc = cli_main(["evaluate", "--policy", "scripted", "--episodes", "1", "--json", *bad])
         assert rc == 2 and msg in capsys.readouterr().out, bad
+
+
+def test_evaluate_over_worker_processes_gives_the_records_of_one_process(tmp_path, capsys):
+    """``evaluate(jobs=N)`` / ``pingpong evaluate --jobs N``: each worker runs a contiguous block of the seeds, and
+    the merged records (a trained SAC policy, the scripted controller) equal one process's episode by episode;
+    a bad count or a video with workers is refused naming the rule."""
+    from agents.config import load_hyperparams
+    from agents.evaluation import evaluate
+
+    hp = load_hyperparams("sac", "PingPong-v0")
+    hp.update(learning_starts=5, batch_size=8, policy_kwargs={"net_arch": [16, 16]})
+    res = train(TrainConfig(env_id="PingPong-v0", algo="sac", seed=0, episodes=12, out=str(tmp_path / "run"),
+                            hyperparams=hp, eval_episodes=0, progress=False))
+    one = evaluate(res.run_dir, episodes=5, seed=3, which="final")
+    two = evaluate(res.run_dir, episodes=5, seed=3, which="final", jobs=2)
+    assert two[1].records == one[1].records and json.dumps(two[0]) == json.dumps(one[0])
+    assert [r["seed"] for r in two[1].records] == [3, 4, 5, 6, 7]
+    serial = evaluate(policy="scripted", env_id="PingPong-v0", serve="topspin", episodes=3, seed=11)
+    rc = cli_main(["evaluate", "--policy", "scripted", "--serve", "topspin", "--episodes", "3", "--seed", "11",
+                   "--jobs", "2", "--csv", str(tmp_path / "s.csv"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and {k: v for k, v in out.items() if k != "csv"} == json.loads(json.dumps(serial[0]))
+    assert [r["outcome"] for r in csv.DictReader(open(out["csv"]))] == [r["outcome"] for r in serial[1].records]
+    for jobs, msg in ((0, r"jobs must be an integer in 1\.\.64"), (2.0, "jobs must be an integer")):
+        with pytest.raises(ValueError, match=msg):
+            evaluate(policy="scripted", episodes=2, jobs=jobs)
+    with pytest.raises(ValueError, match="a video needs jobs=1"):
+        evaluate(policy="scripted", episodes=2, jobs=2, video=tmp_path / "v.gif")
