@@ -8,7 +8,8 @@
 # true-state reference), SERVE (training serves, default paper), EVAL_SERVES (default SERVE), EPISODES (default
 # 5000), N_ENVS (default 2), EVAL_EPISODES (default 500), CONFIG (default agents/configs/sac_residual.yaml;
 # agents/configs/sac.yaml trains SAC from scratch), TRAIN_ARGS (more `pingpong train` options, e.g.
-# "--eval-every-episodes 300 --eval-episodes 100"). scripts/spin_task.sh sets them for the task with spin.
+# "--eval-every-episodes 300 --eval-episodes 100"), EVAL_JOBS (default 2: worker processes of each evaluation,
+# `pingpong evaluate --jobs`; the same records as one process). scripts/spin_task.sh sets them for the task with spin.
 source "$(dirname "${BASH_SOURCE[0]}")/_venv.sh"
 RUN="${RUN:-runs/main_sac_adaptive}"
 ENV="${ENV:-PingPong-v0}"
@@ -17,6 +18,7 @@ EVAL_SERVES="${EVAL_SERVES:-$SERVE}"
 EPISODES="${EPISODES:-5000}"
 N_ENVS="${N_ENVS:-2}"
 EVAL_EPISODES="${EVAL_EPISODES:-500}"
+EVAL_JOBS="${EVAL_JOBS:-2}"
 CONFIG="${CONFIG:-agents/configs/sac_residual.yaml}"
 export PYTHONWARNINGS="${PYTHONWARNINGS:-ignore::RuntimeWarning}"
 
@@ -26,9 +28,10 @@ pingpong train --env "$ENV" --serve "$SERVE" --algo sac --config "$CONFIG" --epi
 pairs=()
 for s in $EVAL_SERVES; do
   echo "== evaluating the trained policy and the scripted controller on $EVAL_EPISODES seeded $s episodes"
-  pingpong evaluate "$RUN" --serve "$s" --episodes "$EVAL_EPISODES" --seed 0 --json > "$RUN/eval_policy_$s.json"
+  pingpong evaluate "$RUN" --serve "$s" --episodes "$EVAL_EPISODES" --seed 0 --jobs "$EVAL_JOBS" --json \
+    > "$RUN/eval_policy_$s.json"
   pingpong evaluate --policy scripted --env "$ENV" --serve "$s" --episodes "$EVAL_EPISODES" --seed 0 \
-    --csv "$RUN/eval_scripted_${s}_episodes.csv" --json > "$RUN/eval_scripted_$s.json"
+    --jobs "$EVAL_JOBS" --csv "$RUN/eval_scripted_${s}_episodes.csv" --json > "$RUN/eval_scripted_$s.json"
   pairs+=("$RUN/eval_policy_$s.json" "$RUN/eval_scripted_$s.json")
 done
 python -m agents.report "$RUN" "${pairs[@]}"

@@ -4,7 +4,7 @@
 # (agents/configs/sac_residual_spin.yaml), evaluated with the scripted controller on 500 seeded episodes each of
 # topspin, backspin, sidespin, mixed and paper serves. ENV=PingPongOracle-v0 trains the true-state reference;
 # ENV=PingPongReplan-v0 (PingPongReplanOracle-v0) the same in the re-planning env, on the re-planning controller;
-# RUN, EPISODES, N_ENVS, EVAL_EPISODES, EVAL_SERVES, TRAIN_ARGS as in scripts/main.sh.
+# RUN, EPISODES, N_ENVS, EVAL_EPISODES, EVAL_SERVES, EVAL_JOBS, TRAIN_ARGS as in scripts/main.sh.
 ENV="${ENV:-PingPong-v0}"
 case "$ENV" in
   PingPongOracle-v0) default_run=runs/spin_sac_oracle ;;
