@@ -141,6 +141,13 @@ def _record_from_info(info: dict[str, Any]) -> dict[str, Any]:
     return rec
 
 
+def check_episodes(episodes: int) -> int:
+    """The episode count of an evaluation, ValueError unless in 1..1000000."""
+    if episodes < 1 or episodes > 1_000_000:
+        raise ValueError(f"episodes must be in 1..1000000, got {episodes}")
+    return int(episodes)
+
+
 def run_episodes(
     policy: Policy,
     env_id: str,
@@ -162,8 +169,7 @@ def run_episodes(
     """
     import gymnasium as gym
 
-    if episodes < 1 or episodes > 1_000_000:
-        raise ValueError(f"episodes must be in 1..1000000, got {episodes}")
+    check_episodes(episodes)
     if not 0 <= seed < 2**31:
         raise ValueError(f"seed must be in 0..2**31-1, got {seed}")
     env_kwargs = dict(env_kwargs or {})
@@ -350,9 +356,7 @@ def _evaluate_in_parallel(jobs: int, csv_path: str | Path | None,
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    episodes, seed = int(kwargs["episodes"]), int(kwargs["seed"])
-    if not 1 <= episodes <= 1_000_000:
-        raise ValueError(f"episodes must be in 1..1000000, got {episodes}")
+    episodes, seed = check_episodes(kwargs["episodes"]), int(kwargs["seed"])
     jobs = min(jobs, episodes)
     sizes = [episodes // jobs + (k < episodes % jobs) for k in range(jobs)]
     starts = [sum(sizes[:k]) for k in range(jobs)]

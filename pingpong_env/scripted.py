@@ -160,13 +160,14 @@ class ScriptedController:
         return np.asarray(pr.hit.pos, float), np.asarray(pr.hit.vel, float), dt_hit, spin
 
     # -- the flight after the stroke ------------------------------------------------------------------------
-    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = 25,
+    #: RK4 steps of a flight after the stroke (:meth:`_fly`, :meth:`_land`)
+    FLIGHT_STEPS = 25
+
+    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = FLIGHT_STEPS,
              spin: np.ndarray | None = None) -> np.ndarray:
         """Positions (n+1, 3) of the ball over [0, T] (the world's RK4 step, n steps): with ``spin`` (rad/s) drag
         and the Magnus force; else gravity and, if ``drag``, air drag (without drag: the exact parabola)."""
-        rk4 = self._rk4_spin if spin is not None else (self._rk4_drag if drag else self._rk4_free)
-        w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
-        s = (*p0.tolist(), *v0.tolist(), *w)
+        rk4, s = self._flight_start(p0, v0, drag, spin)
         out = [s[:3]]
         rk4(s, T / n, n, out)
         return np.array(out)
@@ -174,9 +175,15 @@ class ScriptedController:
     def _land(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool = True,
               spin: np.ndarray | None = None) -> np.ndarray:
         """The end point [m] of :meth:`_fly` (the same floats), without the path."""
+        rk4, s = self._flight_start(p0, v0, drag, spin)
+        return np.array(rk4(s, T / self.FLIGHT_STEPS, self.FLIGHT_STEPS)[:3])
+
+    def _flight_start(self, p0: np.ndarray, v0: np.ndarray, drag: bool,
+                      spin: np.ndarray | None) -> tuple[Callable[..., tuple], tuple]:
+        """The RK4 of :meth:`_fly`'s force law and its start state tuple."""
         rk4 = self._rk4_spin if spin is not None else (self._rk4_drag if drag else self._rk4_free)
         w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
-        return np.array(rk4((*p0.tolist(), *v0.tolist(), *w), T / 25, 25)[:3])
+        return rk4, (*p0.tolist(), *v0.tolist(), *w)
 
     def _clears(self, path: np.ndarray) -> bool:
         """True if the path passes the robot's end edge and the net ``clearance`` [m] above them."""
