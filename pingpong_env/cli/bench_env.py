@@ -10,7 +10,7 @@
   actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
   ``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs');
 - ``scripted_replan_act_ms``: the scripted controller's CPU ms per decision in ``PingPongReplan-v0`` on ``mixed``
-  serves at every 3rd frame (the spin task's residual base; :func:`scripted_replan_act_ms`);
+  serves at every 3rd frame (the spin task's residual base; :func:`scripted_return_rate`);
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
   SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
   and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Callable
+from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
@@ -62,13 +62,13 @@ def _pinned(build: Callable[[], gym.Env], rank: int | None = None, clock: bool =
     return thunk
 
 
-def _make(env_id: str, serve: str, rank: int | None = None, clock: bool = False):
+def _make(env_id: str, serve: str, rank: int | None = None, clock: bool = False, **env_kwargs: Any):
     def build():
         import pingpong_env  # noqa: F401  (registers the env ids in a worker)
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            return gym.make(env_id, serve=serve)
+            return gym.make(env_id, serve=serve, **env_kwargs)
 
     return _pinned(build, rank, clock)
 
@@ -123,54 +123,36 @@ def _make_constant(work: int, rank: int):
     return _pinned(lambda: ConstantCostEnv(work), rank, clock=True)
 
 
-def scripted_return_rate(env_id: str, serve: str, episodes: int,
-                         seed: int = 0) -> tuple[float, float, float, float]:
-    """(return rate, episodes per wall second, episodes per CPU second, the controller's CPU ms per act) of the
-    scripted controller; the episode rates count the environment alone (reset + step), not the controller."""
+def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0,
+                         **env_kwargs: Any) -> tuple[float, float, float, float]:
+    """(return rate, episodes per wall second, episodes per CPU second, the controller's CPU ms per decision) of
+    the scripted controller on ``env_id`` made with ``env_kwargs`` (a re-planning env decides many times an
+    episode: each decision aims the stroke anew from the arm's state on its current plan); the episode rates count
+    the environment alone (reset + steps), not the controller."""
     from pingpong_env.scripted import ScriptedController
 
-    env = _make(env_id, serve)()
+    env = _make(env_id, serve, **env_kwargs)()
     ctl = ScriptedController(env)
-    returns = 0
+    returns = decisions = 0
     dt = dc = act = 0.0
     for i in range(episodes):
         c0, t0 = time.process_time(), time.perf_counter()
         obs, _ = env.reset(seed=seed + i)
-        c1, t1 = time.process_time(), time.perf_counter()
-        a = ctl.act(obs)
-        c2, t2 = time.process_time(), time.perf_counter()
-        _, _, _, _, info = env.step(a)
-        c3, t3 = time.process_time(), time.perf_counter()
-        dt += (t1 - t0) + (t3 - t2)
-        dc += (c1 - c0) + (c3 - c2)
-        act += c2 - c1
-        returns += info["outcome"] == "return"
-    env.close()
-    return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / episodes
-
-
-def scripted_replan_act_ms(episodes: int, seed: int = 0, every: int = 3) -> float:
-    """The scripted controller's CPU ms per decision in ``PingPongReplan-v0`` on ``mixed`` serves at every
-    ``every``-th frame (the spin task's residual base, agents/configs/sac_residual_spin.yaml): each decision aims
-    the stroke anew from the arm's state on its current plan, the cost that dominates a re-planning episode."""
-    from pingpong_env.scripted import ScriptedController
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        env = gym.make("PingPongReplan-v0", serve="mixed", replan={"every": every})
-    ctl = ScriptedController(env)
-    act, n = 0.0, 0
-    for i in range(episodes):
-        obs, _ = env.reset(seed=seed + i)
+        dt += time.perf_counter() - t0
+        dc += time.process_time() - c0
         done = False
         while not done:
-            c0 = time.process_time()
+            c1 = time.process_time()
             a = ctl.act(obs)
-            act += time.process_time() - c0
-            n += 1
-            obs, _, done, _, _ = env.step(a)
+            c2, t2 = time.process_time(), time.perf_counter()
+            obs, _, done, _, info = env.step(a)
+            dt += time.perf_counter() - t2
+            dc += time.process_time() - c2
+            act += c2 - c1
+            decisions += 1
+        returns += info["outcome"] == "return"
     env.close()
-    return 1e3 * act / n
+    return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / decisions
 
 
 def replan_episodes(episodes: int, seed: int = 0, every: int = 1) -> tuple[float, float, float]:
@@ -324,7 +306,9 @@ def bench(quick: bool = False) -> dict[str, float]:
         # the training configs' setting (agents/configs: replan every 3rd frame)
         out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = \
             replan_episodes(5 if quick else 30, every=3)
-        out["scripted_replan_act_ms"] = scripted_replan_act_ms(3 if quick else 20, seed=10_000)
+        # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)
+        out["scripted_replan_act_ms"] = scripted_return_rate("PingPongReplan-v0", "mixed", 3 if quick else 20,
+                                                             seed=10_000, replan={"every": 3})[3]
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
