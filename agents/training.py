@@ -253,7 +253,7 @@ def _callbacks_module():
             run, n = self.run, self.model.num_timesteps
             if run.cfg.eval_episodes > 0 and run.eval_due(n):
                 run.evaluate(self.model)
-            if n - run.last_ckpt_step >= run.checkpoint_every:
+            if run.checkpoint_due(n):
                 run.checkpoint(self.model)
 
         def _on_rollout_end(self) -> None:
@@ -340,9 +340,14 @@ class _Run:
         self.last_eval_step = int(state.get("last_eval_step", -10**12))
         self.last_eval_episode = int(state.get("last_eval_episode", -10**12))
         self.last_ckpt_step = int(state.get("num_timesteps", 0))
+        self.last_ckpt_episode = self.episodes
         self.target_steps = cfg.budget_steps()
         self.eval_every = cfg.eval_every or max(cfg.n_envs, self.target_steps // 10)
         self.checkpoint_every = cfg.checkpoint_every or max(cfg.n_envs, self.target_steps // 5)
+        # an episode budget without checkpoint_every: a checkpoint every fifth of it (its step bound, n_timesteps,
+        # can be several times what the episodes take, so a run killed before its end would have none)
+        self.checkpoint_every_episodes = (max(1, cfg.episodes // 5) if cfg.episodes and not cfg.checkpoint_every
+                                          else None)
         self.recent_returns: list[float] = []
         self.timing: dict[str, float] = {k: float(v) for k, v in state.get("timing", {}).items()}
         for k in ("total_s", "env_s", "learner_update_s", "eval_s", "checkpoint_s"):
@@ -381,8 +386,21 @@ class _Run:
             return self.episodes - self.last_eval_episode >= self.cfg.eval_every_episodes
         return num_timesteps - self.last_eval_step >= self.eval_every
 
+    def checkpoint_due(self, num_timesteps: int) -> bool:
+        """True when a checkpoint is due: a fifth of an episode budget (with no ``checkpoint_every``) finished
+        since the last one, else ``checkpoint_every`` steps."""
+        if self.checkpoint_every_episodes:
+            return self.episodes - self.last_ckpt_episode >= self.checkpoint_every_episodes
+        return num_timesteps - self.last_ckpt_step >= self.checkpoint_every
+
+    def flush(self) -> None:
+        """Put the training log on disk (at each evaluation and checkpoint: a killed run keeps its rows)."""
+        if self._ep_fh is not None:
+            self._ep_fh.flush()
+
     def evaluate(self, model) -> dict[str, Any]:
         t0 = time.perf_counter()
+        self.flush()
         res = run_episodes(ModelPolicy(model), self.cfg.env_id, self.cfg.eval_episodes, seed=self.cfg.eval_seed,
                            env_kwargs=self.cfg.make_env_kwargs(), env=self.eval_env())
         s = res.summary()
@@ -434,13 +452,14 @@ class _Run:
         model.save(path)
         if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
             model.save_replay_buffer(ck / f"ckpt_{n}_replay.pkl")
-        self.last_ckpt_step = n
+        self.last_ckpt_step, self.last_ckpt_episode = n, self.episodes
         # keep the three newest checkpoints, and the replay buffer of the newest only (all --resume needs)
         kept = sorted(_checkpoints(self.dir))
         for old_step, old_path in kept[:-3]:
             old_path.unlink(missing_ok=True)
         for old_step, _ in kept[:-1]:
             (ck / f"ckpt_{old_step}_replay.pkl").unlink(missing_ok=True)
+        self.flush()
         self.timing["checkpoint_s"] += time.perf_counter() - t0
         self.write_state(model, finished=False, interrupted=False)
         return path
@@ -466,6 +485,26 @@ class _Run:
         if self._eval_env is not None:
             self._eval_env.close()
             self._eval_env = None
+
+
+def _trim_logs(run_dir: Path, episodes: int) -> None:
+    """Drop the rows of train_episodes.csv and evaluations.csv past ``episodes``: a run killed (not stopped with
+    Ctrl-C) logged episodes after its newest checkpoint, and the resumed run plays them again."""
+    for name, key in (("train_episodes.csv", "episode"), ("evaluations.csv", "episodes")):
+        path = run_dir / name
+        if not path.is_file():
+            continue
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+        if not rows or key not in rows[0]:
+            continue
+        col = rows[0].index(key)
+        kept = [rows[0]] + [r for r in rows[1:] if len(r) > col and r[col].isdigit() and int(r[col]) <= episodes]
+        if len(kept) < len(rows):
+            tmp = path.with_suffix(".csv.tmp")
+            with tmp.open("w", newline="") as fh:
+                csv.writer(fh).writerows(kept)
+            tmp.replace(path)
 
 
 def _checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
@@ -655,7 +694,9 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
         state = read_state(run_dir)
         cks = _checkpoints(run_dir)
         if cks:
-            ckpt = cks[-1]
+            # the checkpoint state.json describes (a run killed while writing a newer one left that one behind it)
+            ckpt = next((c for c in cks if c[0] == state.get("num_timesteps")), cks[-1])
+            _trim_logs(run_dir, int(state.get("episodes", 0)))
         if extra_episodes:
             cfg.episodes = int(state.get("episodes", 0)) + int(extra_episodes)
         if extra_timesteps:

@@ -8,6 +8,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 import zipfile
 from pathlib import Path
@@ -115,6 +116,51 @@ def test_train_writes_its_files_and_resume_continues_steps_and_replay_buffer(tmp
     # a finished run is not silently overwritten
     with pytest.raises(ValueError, match="already holds a run; use --resume"):
         train(_cfg(tmp_path))
+
+
+class DiesAtStep(OneStepTarget):
+    """The bandit, but the process dies (no Ctrl-C, no clean-up) at its DIES_AT_STEP-th step over all instances."""
+
+    steps = 0
+
+    def step(self, action):
+        DiesAtStep.steps += 1
+        if DiesAtStep.steps >= int(os.environ.get("DIES_AT_STEP", "0")) > 0:
+            os._exit(137)
+        return super().step(action)
+
+
+DIES_ID = "AgentsTestDiesAtStep-v0"
+if DIES_ID not in gym.registry:
+    gym.register(DIES_ID, entry_point=DiesAtStep, max_episode_steps=1)
+
+
+def test_an_episode_budget_checkpoints_every_fifth_and_a_killed_run_resumes_without_duplicate_rows(tmp_path):
+    # The step bound (n_timesteps 300) is 3x what the 100 episodes take: checkpoints follow the episodes
+    # (20, 40, ...), not a fifth of the steps (60, 120, ...), so a run killed before its end has one.
+    out = tmp_path / "run"
+    script = (f"import sys; sys.path.insert(0, {str(ROOT / 'tests')!r}); import test_agents_harness as t; "
+              f"from agents.training import train; from pathlib import Path; "
+              f"train(t._cfg(Path({str(tmp_path)!r}), env_id=t.DIES_ID, episodes=100, eval_episodes=5, "
+              f"eval_every_episodes=10))")
+    # a step per training episode + 5 per evaluation (at 0, 10, ...): the evaluation after episode 90 is logged
+    # (and the training log flushed), the run dies in episode 95, its newest checkpoint is the one after episode 80
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=dict(os.environ, DIES_AT_STEP="145"),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 137, proc.stderr[-3000:]
+    state = json.loads((out / "state.json").read_text())
+    assert state["episodes"] == 80 and not state["finished"]
+    assert sorted(p.name for p in (out / "checkpoints").glob("ckpt_*.zip")) == [f"ckpt_{n}.zip" for n in (40, 60, 80)]
+
+    def column(name, key):
+        with (out / name).open(newline="") as fh:
+            return [int(r[key]) for r in csv.DictReader(fh)]
+
+    assert column("train_episodes.csv", "episode")[-1] >= 90 and column("evaluations.csv", "episodes")[-1] == 90
+    res = train(resume=out)
+    assert res.finished and res.episodes == 100
+    assert column("train_episodes.csv", "episode") == list(range(1, 101))
+    assert column("evaluations.csv", "episodes") == list(range(0, 101, 10))
 
 
 def test_episode_budget_stops_exactly(tmp_path):
