@@ -118,14 +118,16 @@ def propagate_spin(pos: Sequence[float], vel: Sequence[float], fp: FlightParams 
 
 
 def propagate_spin_scalar(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],
-                          m: Sequence[float], t: float) -> tuple[list[float], list[float]]:
-    """:func:`propagate_spin` in plain floats (the predictor's hot path): position and velocity lists."""
+                          m: Sequence[float], t: float,
+                          terms: MagnusTerms | None = None) -> tuple[list[float], list[float]]:
+    """:func:`propagate_spin` in plain floats (the predictor's hot path): position and velocity lists. ``terms``:
+    the launch's :class:`MagnusTerms` if already made (``MagnusTerms(vel, p_x, q_z, m)``)."""
     p_x, p_z, q_z = fp
     ex, ez = math.exp(p_x * t), math.exp(p_z * t)
     fx, fz = _rphi(p_x, t), _rphi(p_z, t)
     s = [pos[0] + vel[0] * fx, pos[1] + vel[1] * fx, pos[2] + vel[2] * fz + q_z * _rpsi(p_z, t)]
     v = [vel[0] * ex, vel[1] * ex, vel[2] * ez + q_z * fz]
-    mt = MagnusTerms(vel, p_x, q_z, m)
+    mt = MagnusTerms(vel, p_x, q_z, m) if terms is None else terms
     if mt.active:
         for i in range(3):
             ds, dv = mt.both(t, i)
@@ -134,17 +136,20 @@ def propagate_spin_scalar(pos: Sequence[float], vel: Sequence[float], fp: tuple[
     return s, v
 
 
-def _root(fdf, t0: float, t_max: float, step: float = 0.02) -> float:
-    """First t in (0, t_max] [s] where f falls through 0, given ``fdf(t) -> (f, df/dt)`` with f(0) > 0: the
-    bracket [0, t0] when f(t0) <= 0 at the guess t0 (e.g. the spin-free root), else one found by stepping ``step``
-    on from t0 (from 0 if t0 is NaN); then Newton, kept inside the bracket by bisection. NaN if f does not reach 0
-    by t_max."""
-    if not fdf(0.0)[0] > 0.0:
+def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = None) -> float:
+    """First t in (0, t_max] [s] where f falls through 0, given ``fdf(t) -> (f, df/dt)`` with f(0) > 0 (``f0``:
+    f(0) when the caller knows it): the bracket [0, t0] when f(t0) <= 0 at the guess t0 (e.g. the spin-free
+    root), else one found by stepping ``step`` on from t0 (from 0 if t0 is NaN); then Newton, kept inside the
+    bracket by bisection. NaN if f does not reach 0 by t_max. Each f is evaluated once (the bracket's end is the
+    first Newton point)."""
+    if not (fdf(0.0)[0] if f0 is None else f0) > 0.0:
         return math.nan
     a, b = 0.0, math.nan
+    fb = None  # fdf at b, once known
     if t0 == t0 and 0.0 < t0 <= t_max:
-        if fdf(t0)[0] <= 0.0:
-            b = t0
+        ft = fdf(t0)
+        if ft[0] <= 0.0:
+            b, fb = t0, ft
         else:
             a = t0
     if b != b:
@@ -153,13 +158,15 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02) -> float:
             if t >= t_max:
                 return math.nan
             tn = min(t + step, t_max)
-            if fdf(tn)[0] <= 0.0:
-                a, b = t, tn
+            ft = fdf(tn)
+            if ft[0] <= 0.0:
+                a, b, fb = t, tn, ft
                 break
             t = tn
     t = b
     for _ in range(50):
-        f, d = fdf(t)
+        f, d = fdf(t) if fb is None else fb
+        fb = None
         if f > 0.0:
             a = t
         else:
@@ -175,10 +182,11 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02) -> float:
 
 def collision_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],
                         m: Sequence[float], r: float = BALL_RADIUS, t_max: float = 1.5,
-                        guess: float = math.nan) -> float:
-    """Eq (24) for the extended model: the first t > 0 [s] with s_z(t) = r on the way down; NaN if none."""
+                        guess: float = math.nan, terms: MagnusTerms | None = None) -> float:
+    """Eq (24) for the extended model: the first t > 0 [s] with s_z(t) = r on the way down; NaN if none.
+    ``terms``: as in :func:`propagate_spin_scalar`."""
     p_x, p_z, q_z = fp
-    mt = MagnusTerms(vel, p_x, q_z, m)
+    mt = MagnusTerms(vel, p_x, q_z, m) if terms is None else terms
     s0, v0 = float(pos[2]), float(vel[2])
 
     def fdf(t: float) -> tuple[float, float]:  # eqs (12) and (10) plus the Magnus part
@@ -186,21 +194,23 @@ def collision_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[fl
         ph = _rphi(p_z, t)
         return (s0 + v0 * ph + q_z * _rpsi(p_z, t) + ds - r, v0 * math.exp(p_z * t) + q_z * ph + dv)
 
-    return _root(fdf, guess, t_max)
+    return _root(fdf, guess, t_max, f0=s0 - r)  # every term but s0 is 0 at t = 0
 
 
 def crossing_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],
-                       m: Sequence[float], x_plane: float, t_max: float = 1.5, guess: float = math.nan) -> float:
-    """First t > 0 [s] at which the extended model's s_x(t) reaches x_plane moving +x; NaN if it does not."""
+                       m: Sequence[float], x_plane: float, t_max: float = 1.5, guess: float = math.nan,
+                       terms: MagnusTerms | None = None) -> float:
+    """First t > 0 [s] at which the extended model's s_x(t) reaches x_plane moving +x; NaN if it does not.
+    ``terms``: as in :func:`propagate_spin_scalar`."""
     p_x, _, q_z = fp
-    mt = MagnusTerms(vel, p_x, q_z, m)
+    mt = MagnusTerms(vel, p_x, q_z, m) if terms is None else terms
     s0, v0 = float(pos[0]), float(vel[0])
 
     def fdf(t: float) -> tuple[float, float]:  # eq (11) plus the Magnus part, as a distance still to go
         ds, dv = mt.both(t, 0)
         return x_plane - (s0 + v0 * _rphi(p_x, t) + ds), -(v0 * math.exp(p_x * t) + dv)
 
-    return _root(fdf, guess, t_max)
+    return _root(fdf, guess, t_max, f0=x_plane - s0)
 
 
 def table_rebound(v_in: Sequence[float], w_in: Sequence[float], eta_z: float, mu: float, e_t: float,

@@ -137,9 +137,10 @@ class SpinFilter:
         self._I = np.eye(N_STATE)
         self._J = np.zeros((N_STATE, N_STATE))
         self._J[0:3, 3:6] = np.eye(3)
+        # the process noise's entries in P.flat: the diagonal (s, v, m, d) and the s-v / v-s cross terms
+        self._qdiag = np.arange(N_STATE) * (N_STATE + 1)
         i3 = np.arange(3)
-        self._iss, self._isv, self._ivs, self._ivv, self._imm = (i3, i3), (i3, i3 + 3), (i3 + 3, i3), \
-            (i3 + 3, i3 + 3), (i3 + 6, i3 + 6)
+        self._qcross = np.concatenate([i3 * N_STATE + i3 + 3, (i3 + 3) * N_STATE + i3])
         self.reset()
 
     def set_params(self, before: tuple[float, float, float], after: tuple[float, float, float], eta_z: float) -> None:
@@ -172,7 +173,7 @@ class SpinFilter:
         (3,), as plain floats. Here the maps' linear model (module docstring); :class:`predictor.physics.PhysicsFilter`
         overrides it."""
         px, pz, qz = self.after if after else self.before
-        vx, vy, vz, mx, my, mz, d = (float(v) for v in x[3:10])
+        vx, vy, vz, mx, my, mz, d = x[3:10].tolist()
         jac_sc = 0.0
         if not after and self._inv_vref:  # p ~ -k_d |v|: p = p_map |v| / v_ref, a nonlinear drag
             sp = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -204,30 +205,22 @@ class SpinFilter:
     def _propagate(self, x: np.ndarray, P: np.ndarray, dt: float, after: bool, qa: float):
         """Mean and covariance over dt [s] (see the module docstring)."""
         a, A, ad = self._accel(x, after)
-        vx, vy, vz = float(x[3]), float(x[4]), float(x[5])
+        x0, x1, x2, vx, vy, vz = x[0:6].tolist()
         j = [A[i][0] * a[0] + A[i][1] * a[1] + A[i][2] * a[2] for i in range(3)]
         dt2 = dt * dt
         h2, h3 = 0.5 * dt2, dt2 * dt / 6.0
         xn = x.copy()
-        xn[0] = x[0] + vx * dt + a[0] * h2 + j[0] * h3
-        xn[1] = x[1] + vy * dt + a[1] * h2 + j[1] * h3
-        xn[2] = x[2] + vz * dt + a[2] * h2 + j[2] * h3
-        xn[3] = vx + a[0] * dt + j[0] * h2
-        xn[4] = vy + a[1] * dt + j[1] * h2
-        xn[5] = vz + a[2] * dt + j[2] * h2
+        xn[0:6] = (x0 + vx * dt + a[0] * h2 + j[0] * h3, x1 + vy * dt + a[1] * h2 + j[1] * h3,
+                   x2 + vz * dt + a[2] * h2 + j[2] * h3,
+                   vx + a[0] * dt + j[0] * h2, vy + a[1] * dt + j[1] * h2, vz + a[2] * dt + j[2] * h2)
         J = self._J
-        J[3:6, 3:6] = A
-        J[3:6, 6:9] = [[0.0, vz, -vy], [-vz, 0.0, vx], [vy, -vx, 0.0]]  # d(m x v)/dm = -[v]x
-        J[3:6, 9] = ad
+        A0, A1, A2 = A  # the velocity rows: d/dv (A), d/dm (d(m x v)/dm = -[v]x), d/dd
+        J[3:6, 3:10] = ((*A0, 0.0, vz, -vy, ad[0]), (*A1, -vz, 0.0, vx, ad[1]), (*A2, vy, -vx, 0.0, ad[2]))
         F = self._I + J * dt + (J @ J) * h2
         Pn = F @ P @ F.T
-        q3, q2 = qa * dt2 * dt / 3.0, qa * dt2 / 2.0
-        Pn[self._iss] += q3
-        Pn[self._isv] += q2
-        Pn[self._ivs] += q2
-        Pn[self._ivv] += qa * dt
-        Pn[self._imm] += self._qm * dt
-        Pn[9, 9] += self.config.drag_psd * dt
+        q3, q2, qv, qm = qa * dt2 * dt / 3.0, qa * dt2 / 2.0, qa * dt, self._qm * dt
+        Pn.flat[self._qdiag] += (q3, q3, q3, qv, qv, qv, qm, qm, qm, self.config.drag_psd * dt)
+        Pn.flat[self._qcross] += q2
         return xn, Pn
 
     def _bounce(self, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -506,10 +499,14 @@ class SpinFilter:
         ``spin_along_sigma`` (the narrow models' prior: the frames tell no more than that prior assumes), the
         world axis closest to that direction gets a NaN sd; an axis whose own spread the
         frames have not halved gets one too."""
-        w, sd = self.spin()
-        km = self.config.k_magnus
-        prior_sd = np.sqrt(np.maximum(np.diag(self.prior_m), 0.0)) / km
-        sd = np.where(sd < 0.5 * prior_sd, sd, np.nan)
+        km = self._km
+        w = self.x[6:9] / km
+        post_var, prior_var = self.P.diagonal()[6:9].tolist(), self.prior_m.diagonal().tolist()
+        sd_list = []
+        for v, pv in zip(post_var, prior_var):  # plain floats: this runs every frame
+            s = math.sqrt(max(v, 0.0)) / km
+            sd_list.append(s if s < 0.5 * (math.sqrt(max(pv, 0.0)) / km) else math.nan)
+        sd = np.array(sd_list)
         u = self.flight_axis()
         if u is not None:
             post = math.sqrt(max(float(u @ self.P[6:9, 6:9] @ u), 0.0)) / km

@@ -27,7 +27,7 @@ from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Pre
 from .model import PredictorModel
 from .kalman import BallFilter, FilterConfig
 from .predictors import _ModelInput, _cross_x, _prop, stacked_map_step
-from .spin import collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
+from .spin import MagnusTerms, collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
 from .spinfilter import SpinFilter, SpinFilterConfig
 
 
@@ -210,7 +210,8 @@ class SpinPredictor(_ModelInput):
             before = (pl[0] + d, pl[1] + d, pl[2])
             guess = self._guess_tc - (t0 - self._guess_from) if self._guess_tc == self._guess_tc else \
                 collision_time_scalar(pos[2], vel[2], before[1], before[2], BALL_RADIUS)
-            tc = collision_time_spin(pos, vel, before, m, BALL_RADIUS, guess=guess)
+            mt = MagnusTerms(vel, before[0], before[2], m)  # one launch: the bounce search and the flight to it
+            tc = collision_time_spin(pos, vel, before, m, BALL_RADIUS, guess=guess, terms=mt)
             if not tc == tc and contact_now(pos[2], vel[2]):
                 tc = 0.0
             if not tc == tc:
@@ -218,7 +219,7 @@ class SpinPredictor(_ModelInput):
                 return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height",
                                   spin=w, spin_sd=sd)
             self._guess_tc, self._guess_from = tc, t0
-            pc, vin = propagate_spin_scalar(pos, vel, before, m, tc)
+            pc, vin = propagate_spin_scalar(pos, vel, before, m, tc, terms=mt)
             if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
                 return Prediction(True, None, None, pd,
                                   f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
@@ -236,11 +237,12 @@ class SpinPredictor(_ModelInput):
         if guess == guess and guess < 0.0:
             return Prediction(True, bounce, None, pd, f"no hit: the ball is past the hit plane x={self.hit_plane_x} m",
                               spin=w, spin_sd=sd)
-        th = crossing_time_spin(ps, vs, after, ms, self.hit_plane_x, guess=guess)
+        mt = MagnusTerms(vs, after[0], after[2], ms)
+        th = crossing_time_spin(ps, vs, after, ms, self.hit_plane_x, guess=guess, terms=mt)
         if not th == th:
             return Prediction(True, bounce, None, pd, f"no hit: the ball does not reach the hit plane x={self.hit_plane_x} m",
                               spin=w, spin_sd=sd)
-        ph, vh = propagate_spin_scalar(ps, vs, after, ms, th)
+        ph, vh = propagate_spin_scalar(ps, vs, after, ms, th, terms=mt)
         if ph[2] < FLOOR_Z + BALL_RADIUS:
             return Prediction(True, bounce, None, pd,
                               f"no hit: the ball reaches the floor before the hit plane x={self.hit_plane_x} m",
