@@ -260,3 +260,27 @@ def test_the_world_model_fitted_to_frames_predicts_the_bounce_of_a_strongly_spin
     exact = rec.frame_true[m]
     bounce, _ = predict_by_fit(t[m], exact, flight, 1.37)
     assert np.linalg.norm(bounce[:2] - true_bounce[:2]) < 1e-3
+
+
+def test_the_world_fit_with_the_corkscrew_spin_free_is_exact_on_a_mixed_serve_that_carries_it():
+    """predict_by_fit(along=True): serve 1 of mixed seed 4242 carries 299 rad/s about its horizontal direction of
+    flight and is launched upwards at 3.8 m/s, so that spin bends it sideways (m x v through the vertical velocity).
+    From the noise-free frames up to the virtual plane the fit of all three spin components puts the bounce within
+    1 mm of the world's; the fit of the two across the flight (the corkscrew held at 0) misses it by over 10 cm."""
+    from predictor.commands import trajectories_from_dataset
+
+    from pingpong_env.world.calibration import predict_by_fit, topspin_axis
+    from pingpong_env.world.dataset import collect
+    from pingpong_env.world.flight import FlightIntegrator
+
+    ds = collect(2, "mixed", 4242)
+    a, rec = ds.arrays, ds[1]
+    fwd = np.cross(topspin_axis(rec.true_vel[0]), [0.0, 0.0, 1.0])
+    assert abs(float(rec.true_spin[0] @ fwd)) > 250.0 and rec.true_vel[0][2] > 3.0  # the case this test is about
+    t, _ = trajectories_from_dataset(ds)[1]
+    m = t <= a["v_t"][1]
+    flight, true_bounce = FlightIntegrator(), a["r_pos"][1]
+    three, _ = predict_by_fit(t[m], rec.frame_true[m], flight, 1.37, along=True)
+    two, _ = predict_by_fit(t[m], rec.frame_true[m], flight, 1.37)
+    assert np.linalg.norm(three[:2] - true_bounce[:2]) < 1e-3
+    assert np.linalg.norm(two[:2] - true_bounce[:2]) > 0.1

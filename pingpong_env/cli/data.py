@@ -127,10 +127,11 @@ def real_balls_csv(folder: Path) -> tuple[list[tuple[np.ndarray, np.ndarray]], l
     return balls, [f.name for f in files]
 
 
-def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False):
+def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False, along: bool = False):
     """The world's own model fitted to a ball's seen frames as a :class:`predictor.evaluate.BatchFit`
     (:func:`pingpong_env.world.calibration.predict_by_fit`; ``drag``: the ball's drag coefficient fitted too, for
-    real balls); no prediction from fewer than 6 frames."""
+    real balls; ``along``: the spin about the horizontal direction of flight too, for serves that carry it); no
+    prediction from fewer than 6 frames."""
     from predictor.evaluate import BatchFit
 
     from pingpong_env.world.calibration import predict_by_fit
@@ -139,7 +140,7 @@ def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = Fals
     flight = FlightIntegrator()
 
     def predict(t: np.ndarray, pos: np.ndarray):
-        return predict_by_fit(t, pos, flight, hit_plane_x, drag=drag) if len(t) >= 6 else (None, None)
+        return predict_by_fit(t, pos, flight, hit_plane_x, drag=drag, along=along) if len(t) >= 6 else (None, None)
 
     return BatchFit(predict)
 
@@ -194,6 +195,7 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
     from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
 
     from pingpong_env.world.dataset import collect
+    from pingpong_env.world.serves import PRESET_TABLE
 
     out: dict[str, Any] = {}
     for preset in presets:
@@ -232,9 +234,11 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         res["adaptive"]["hit_oracle_along"] = stats(eh[has_h])
         after = errors_at(make, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
         res["adaptive"]["hit_after_bounce"] = stats(after["hit"][has_h & has_b])
-        if world_fit:
-            e = errors_at(world_fit_method(hit_plane_x), frames, tv, a["r_pos"], a["h_pos"])
-            res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h])}
+        if world_fit:  # the preset's exact model: the corkscrew spin fitted too where its serves carry it
+            along = PRESET_TABLE[preset].spin_kind == "random" and PRESET_TABLE[preset].spin[1] > 0.0
+            e = errors_at(world_fit_method(hit_plane_x, along=along), frames, tv, a["r_pos"], a["h_pos"])
+            res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h]),
+                                "spin_along_fitted": along}
         out[preset] = res
     return out
 

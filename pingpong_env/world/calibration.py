@@ -56,9 +56,11 @@ def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bo
 
 
 def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, start: np.ndarray | None,
-         drag: bool = False) -> tuple[np.ndarray, float, FlightIntegrator]:
+         drag: bool = False, along: bool = False) -> tuple[np.ndarray, float, FlightIntegrator]:
     """:func:`fit_state`, its cost (half the sum of squared residuals [m^2]) and the flight it was fitted through:
-    ``flight`` itself, or with ``drag`` its drag coefficient scaled by a fitted factor too."""
+    ``flight`` itself, or with ``drag`` its drag coefficient scaled by a fitted factor too. ``along`` (with
+    ``spin``): the spin about the horizontal direction of flight fitted as well (the corkscrew, which bends a flight
+    only through its vertical velocity: m x v across it)."""
     from scipy.optimize import least_squares
 
     t = np.asarray(t, float) - float(t[0])
@@ -67,11 +69,13 @@ def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, s
     coef, *_ = np.linalg.lstsq(A, p, rcond=None)
     x0 = np.concatenate([coef[0], coef[1], np.zeros(3)]) if start is None else np.asarray(start, float).copy()
     side = topspin_axis(x0[3:6])
+    fwd = np.cross(side, [0.0, 0.0, 1.0])  # the horizontal direction of flight
+    along = spin and along
 
     def state(q: np.ndarray) -> np.ndarray:
         x = x0.copy()
         x[0:6] = q[0:6]
-        x[6:9] = q[6] * side + q[7] * np.array([0.0, 0.0, 1.0]) if spin else 0.0
+        x[6:9] = q[6] * side + q[7] * np.array([0.0, 0.0, 1.0]) + (q[8] * fwd if along else 0.0) if spin else 0.0
         return x
 
     def flight_of(q: np.ndarray) -> FlightIntegrator:
@@ -83,14 +87,17 @@ def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, s
     def resid(q: np.ndarray) -> np.ndarray:
         return (fly_at(flight_of(q), state(q), t) - p).ravel()
 
-    q0 = np.concatenate([x0[0:6], [float(x0[6:9] @ side), float(x0[8])] if spin else [], [1.0] if drag else []])
-    scale = [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else []) + ([0.1] if drag else [])
+    q0 = np.concatenate([x0[0:6], [float(x0[6:9] @ side), float(x0[8])] if spin else [],
+                         [float(x0[6:9] @ fwd)] if along else [], [1.0] if drag else []])
+    scale = [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else []) + ([50.0] if along else []) + \
+        ([0.1] if drag else [])
     sol = least_squares(resid, q0, x_scale=scale, diff_step=1e-6, xtol=1e-10, ftol=1e-10)
     return state(sol.x), float(sol.cost), flight_of(sol.x)
 
 
 def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit_plane_x: float,
-                   max_s: float = 3.0, drag: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
+                   max_s: float = 3.0, drag: bool = False,
+                   along: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The world's own model as a predictor: the state fitted to the frames (t, pos) (:func:`fit_state`, spin
     across the flight), flown on through the world (contacts included, up to ``max_s`` [s] after the first
     frame). Returns (first table contact's ball-centre position, position where the flight then crosses x =
@@ -98,7 +105,8 @@ def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit
     fitted too (a factor on the world's: real balls' drag differs from ball to ball). On simulated serves whose
     spin has no component along the horizontal direction of flight (topspin, backspin, sidespin) this is a batch
     least-squares fit of all the frames through the exact model: the reference a filter fed the same frames can
-    at best reach."""
+    at best reach. ``along``: the spin about the horizontal direction of flight fitted too (all three components:
+    the exact model for serves that carry it, e.g. ``mixed``; each start with it at 0)."""
     from pingpong_env.world.dataset import crossing_after
 
     t = np.asarray(t, float)
@@ -109,9 +117,9 @@ def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit
     # two starts on 3 of its 200
     spinless = _fit(t, pos, flight, False, None)[0]
     side = topspin_axis(spinless[3:6])
-    fits = [_fit(t, pos, flight, True, None, drag)]
+    fits = [_fit(t, pos, flight, True, None, drag, along)]
     for w in (0.0, 150.0, -150.0):
-        fits.append(_fit(t, pos, flight, True, np.concatenate([spinless[0:6], w * side]), drag))
+        fits.append(_fit(t, pos, flight, True, np.concatenate([spinless[0:6], w * side]), drag, along))
     x, _, fitted = min(fits, key=lambda f: f[1])
     ts, ss, ev, reason = fitted.run(tuple(float(v) for v in x), 0.0, max_s, ("floor",))
     bounce = next((e for e in ev if e.kind == "table"), None)
