@@ -51,6 +51,11 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     # the world's own model fitted to the same frames predicts every bounce, within a few mm of the truth
     bd = sp["world_fit"]["bounce"]
     assert bd["n"] == 12 and bd["n_failed"] == 0 and max(bd["mean_mm"]) < 15.0
+    # topspin has no spin about the direction of flight: held at 0; from the frames up to 30 ms after the bounce
+    # (fitted through the world's table contact) the hit within a few mm
+    assert sp["world_fit"]["spin_along_fitted"] is False
+    ha = sp["world_fit"]["hit_after_bounce"]
+    assert ha["n_failed"] == 0 and max(ha["mean_mm"]) < 10.0
     # and on the real balls, with each ball's drag fitted too (a BatchFit through the real-ball protocol)
     wf = e["real"]["world_fit"]
     assert wf["all"]["n"] >= 60 and wf["all"]["failed"] == 0 and wf["all"]["median_2d_mm"] < 30.0

@@ -236,9 +236,12 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         res["adaptive"]["hit_after_bounce"] = stats(after["hit"][has_h & has_b])
         if world_fit:  # the preset's exact model: the corkscrew spin fitted too where its serves carry it
             along = PRESET_TABLE[preset].spin_kind == "random" and PRESET_TABLE[preset].spin[1] > 0.0
-            e = errors_at(world_fit_method(hit_plane_x, along=along), frames, tv, a["r_pos"], a["h_pos"])
+            wf = world_fit_method(hit_plane_x, along=along)
+            e = errors_at(wf, frames, tv, a["r_pos"], a["h_pos"])
+            # and from the frames up to 30 ms after the bounce (the fit runs through the world's table contact)
+            e_after = errors_at(wf, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
             res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h]),
-                                "spin_along_fitted": along}
+                                "hit_after_bounce": stats(e_after["hit"][has_h & has_b]), "spin_along_fitted": along}
         out[preset] = res
     return out
 
@@ -350,6 +353,11 @@ def _eval(args: argparse.Namespace):
         sp, ho, ha = ad["spin"], ad["hit_oracle_along"], ad["hit_after_bounce"]
         lines.append(f"  adaptive hit with the spin along the flight known: {ho['mean_mm'][0]:.1f} {ho['mean_mm'][1]:.1f}; "
                      f"re-predicted 30 ms after the bounce: {ha['mean_mm'][0]:.1f} {ha['mean_mm'][1]:.1f} mm")
+        if "world_fit" in res:
+            wa = res["world_fit"]["hit_after_bounce"]
+            lines.append(f"  world_fit hit re-predicted 30 ms after the bounce: {wa['mean_mm'][0]:.1f} "
+                         f"{wa['mean_mm'][1]:.1f} mm ({wa['n_failed']} failed)"
+                         + ("; the spin along the flight fitted too" if res["world_fit"]["spin_along_fitted"] else ""))
         lines.append(f"  adaptive spin across the flight: median error {sp['median_err_rad_s']:.1f} rad/s of "
                      f"{sp['median_spin_rad_s']:.1f} (relative {sp['median_rel_err']:.2f}; within max(20 %, "
                      f"30 rad/s): {sp['within']:.2f})")
