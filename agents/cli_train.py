@@ -164,7 +164,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--eval-every-episodes", type=int, default=None,
                    help="evaluate every N finished training episodes instead (a re-planning env's episode is many steps)")
     p.add_argument("--eval-episodes", type=int, default=100, help="seeded episodes per periodic evaluation (default 100)")
-    p.add_argument("--checkpoint-every", type=int, default=None, help="checkpoint every N env steps (default: every fifth of the budget, its episodes or steps)")
+    p.add_argument("--checkpoint-every", type=int, default=None,
+                   help="checkpoint every N env steps (default: every fifth of the budget, its episodes or steps)")
     p.add_argument("--resume", default=None, metavar="RUN", help="continue RUN (step count, replay buffer); "
                    "--episodes/--timesteps then add to its budget")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run in --out")
