@@ -17,14 +17,16 @@ def _frames(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return t, p.reshape(n, 3) + rng.normal(0, 0.003, (n, 3))
 
 
-def update_us(method: str = "adaptive", reps: int = 5) -> float:
-    """Median wall time [us] of one update(t, xyz) plus a predict() (bounce + hit), on one core."""
+def update_us(method: str = "adaptive", reps: int = 5, cpu: bool = False) -> float:
+    """Median wall time [us] of one update(t, xyz) plus a predict() (bounce + hit), on one core; ``cpu``: instead
+    this process's CPU time per frame over all of them [us] (the mean; less moved by other load on the machine)."""
     from . import make_predictor
 
     t, p = _frames(30)
     pred = make_predictor(method)
     rows = [tuple(r) for r in p.tolist()]
     times = []
+    c0 = time.process_time()
     for _ in range(reps):
         pred.reset()
         for tt, xyz in zip(t.tolist(), rows):
@@ -32,6 +34,8 @@ def update_us(method: str = "adaptive", reps: int = 5) -> float:
             pred.update(tt, xyz)
             pred.predict()
             times.append(time.perf_counter() - a)
+    if cpu:
+        return float((time.process_time() - c0) / len(times) * 1e6)
     # the first frames (not ready, filter start-up) are included: they are part of a real episode
     return float(np.median(times) * 1e6)
 
@@ -55,7 +59,9 @@ def batch_us_per_traj(n: int = 10_000, reps: int = 5, adaptive: bool = True) -> 
 
 
 def bench(quick: bool = False) -> dict[str, float]:
-    """{"predictor_update_us": median us per frame (adaptive), "predictor_batch_us_per_traj": us per state}."""
+    """{"predictor_update_us": median us per frame (adaptive), "predictor_update_cpu_us": its CPU us per frame
+    (mean), "predictor_batch_us_per_traj": us per state}."""
     reps = 2 if quick else 8
     return {"predictor_update_us": round(update_us("adaptive", reps), 2),
+            "predictor_update_cpu_us": round(update_us("adaptive", reps, cpu=True), 2),
             "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3)}

@@ -51,7 +51,8 @@ def test_simulate_bad_input(argv, msg, capsys):
 
 
 BENCH_KEYS = ("physics_steps_per_s", "lockstep_steps_per_s", "bare_steps_per_s", "physics_to_bare_ratio", "serves_per_s",
-              "serve_steps_mean", "predictor_update_us", "predictor_batch_us_per_traj", "stroke_episodes_per_s", "scripted_act_ms",
+              "serve_steps_mean", "predictor_update_us", "predictor_update_cpu_us", "predictor_batch_us_per_traj",
+              "stroke_episodes_per_s", "scripted_act_ms",
               "replan_episodes_per_s", "replan_decisions_per_episode", "replan_every3_episodes_per_s",
               "scripted_replan_act_ms",
               "vec_speedup_2", "vec_speedup_2_constant_env", "cpu_parallel_speedup_2",
