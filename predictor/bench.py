@@ -17,9 +17,9 @@ def _frames(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return t, p.reshape(n, 3) + rng.normal(0, 0.003, (n, 3))
 
 
-def update_us(method: str = "adaptive", reps: int = 5, cpu: bool = False) -> float:
-    """Median wall time [us] of one update(t, xyz) plus a predict() (bounce + hit), on one core; ``cpu``: instead
-    this process's CPU time per frame over all of them [us] (the mean; less moved by other load on the machine)."""
+def update_us(method: str = "adaptive", reps: int = 5) -> tuple[float, float]:
+    """(median wall time [us] of one update(t, xyz) plus a predict() (bounce + hit), this process's CPU time per
+    frame over all of them [us], the mean: less moved by other load on the machine), on one core."""
     from . import make_predictor
 
     t, p = _frames(30)
@@ -34,10 +34,9 @@ def update_us(method: str = "adaptive", reps: int = 5, cpu: bool = False) -> flo
             pred.update(tt, xyz)
             pred.predict()
             times.append(time.perf_counter() - a)
-    if cpu:
-        return float((time.process_time() - c0) / len(times) * 1e6)
+    cpu = (time.process_time() - c0) / len(times)
     # the first frames (not ready, filter start-up) are included: they are part of a real episode
-    return float(np.median(times) * 1e6)
+    return float(np.median(times) * 1e6), float(cpu * 1e6)
 
 
 def batch_us_per_traj(n: int = 10_000, reps: int = 5, adaptive: bool = True) -> float:
@@ -62,6 +61,6 @@ def bench(quick: bool = False) -> dict[str, float]:
     """{"predictor_update_us": median us per frame (adaptive), "predictor_update_cpu_us": its CPU us per frame
     (mean), "predictor_batch_us_per_traj": us per state}."""
     reps = 2 if quick else 8
-    return {"predictor_update_us": round(update_us("adaptive", reps), 2),
-            "predictor_update_cpu_us": round(update_us("adaptive", reps, cpu=True), 2),
+    wall_us, cpu_us = update_us("adaptive", reps)
+    return {"predictor_update_us": round(wall_us, 2), "predictor_update_cpu_us": round(cpu_us, 2),
             "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3)}
