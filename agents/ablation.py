@@ -72,6 +72,9 @@ REPLAN_MODE_ENV_IDS: dict[str, str] = {
 #: (a re-planning env's first decision's before its last one's: the accuracy at the one-step env's decision)
 HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_first_error_m", "prediction_error_m", "pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
                                    "pred_hit_pos_error_m")
+#: A re-planning env's hit-point error at its last decision, the prediction its final stroke was aimed on (the mean
+#: of ``info["prediction_error_m"]`` in the trial's eval.json): ``last_hit_point_error_mean_m`` of a --replan report.
+LAST_HIT_ERROR_KEY = "prediction_error_m_mean"
 #: ... and its bounce-point error [m] (the env's ``info["prediction_bounce_error_m"]``).
 BOUNCE_ERROR_KEYS: tuple[str, ...] = ("prediction_first_bounce_error_m", "prediction_bounce_error_m")
 #: The keys a sweep file may hold (:func:`load_sweep`): AblationConfig fields, ``hp`` for ``overrides`` and
@@ -569,7 +572,8 @@ def _numeric(values: list[Any]) -> bool:
 
 def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]]) -> dict[str, Any]:
     """results.csv, results.md and the plots from the per-trial records (status ``ok``, ``failed`` with its
-    ``error``, or ``not run``)."""
+    ``error``, or ``not run``). A re-planning sweep (``cfg.replan``) has the hit-point error at the last decision
+    too (:data:`LAST_HIT_ERROR_KEY`) and plots the return rate against it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -580,10 +584,16 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     settings_order = {_key(dict(zip(swept, v))): i for i, v in enumerate(itertools.product(*cfg.grid.values()))}
     results = sorted(results, key=lambda r: (order.get(r["mode"], 99), settings_order.get(_key(r.get("settings") or {}), 0),
                                              r["seed"]))
+    # a re-planning env decides many times: its first decision's error is the one-step env's (hit_point_error_mean_m),
+    # its last decision's the one its stroke met the ball with
+    last = "last_hit_point_error_mean_m"
+    for r in results:
+        r[last] = r.get(LAST_HIT_ERROR_KEY) if cfg.replan else None
+    xkey = last if cfg.replan else "hit_point_error_mean_m"  # the return-vs-error plot's abscissa
     ok = [r for r in results if r.get("status", "ok") == "ok"]
     cols = ["mode", "seed", "episodes", "return_rate", "return_rate_lo", "return_rate_hi", "hit_rate",
             "landing_error_mean_m", "landing_error_returned_mean_m", "hit_point_error_mean_m", "train_wall_s"]
-    extra = [*swept, "bounce_error_mean_m", "status", "error"]
+    extra = [*swept, "bounce_error_mean_m", *([last] if cfg.replan else []), "status", "error"]
     with (root / "results.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols + extra)
@@ -597,7 +607,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
         return {"seeds": len(rs),
                 **{k: _ms([r.get(k) for r in rs]) for k in ("return_rate", "hit_rate", "landing_error_mean_m",
                                                              "hit_point_error_mean_m", "bounce_error_mean_m",
-                                                             "train_wall_s")}}
+                                                             last, "train_wall_s")}}
 
     per_mode = {m: stats([r for r in ok if r["mode"] == m]) for m in cfg.modes if any(r["mode"] == m for r in ok)}
     groups: list[dict[str, Any]] = []  # one per (mode, settings)
@@ -618,13 +628,19 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
              f"Each run evaluated on the same {cfg.eval_episodes} seeded episodes (seeds {cfg.eval_seed}.."
              f"{cfg.eval_seed + cfg.eval_episodes - 1}); mean ± sample sd over seeds.", "",
              "| mode | " + "".join(f"{k} | " for k in swept) + "env id | seeds | return rate [%] | hit rate [%] | "
-             "landing error [cm] | predictor hit-point error [mm] | train wall [s] | predictor bounce error [mm] |",
-             "|---|" + "---|" * len(swept) + "---|---|---|---|---|---|---|---|"]
+             "landing error [cm] | predictor hit-point error [mm] | train wall [s] | predictor bounce error [mm] |"
+             + (" predictor hit-point error at the last decision [mm] |" if cfg.replan else ""),
+             "|---|" + "---|" * len(swept) + "---|---|---|---|---|---|---|---|" + ("---|" if cfg.replan else "")]
+    if cfg.replan:
+        lines[4:4] = ["In the re-planning envs the predictor's hit-point and bounce errors are at the first decision "
+                      "(the one-step env's), the last column at the last decision (the prediction the stroke was aimed "
+                      "on).", ""]
     for g in groups:
         lines.append(f"| {g['mode']} | " + "".join(f"{_value_text(g['settings'][k])} | " for k in swept)
                      + f"{cfg.env_ids[g['mode']]} | {g['seeds']} | {pct(g['return_rate'])} | {pct(g['hit_rate'])} | "
                      f"{cm(g['landing_error_mean_m'])} | {cm(g['hit_point_error_mean_m'], 1000.0)} | "
-                     f"{g['train_wall_s'][0]:.0f} | {cm(g['bounce_error_mean_m'], 1000.0)} |")
+                     f"{g['train_wall_s'][0]:.0f} | {cm(g['bounce_error_mean_m'], 1000.0)} |"
+                     + (f" {cm(g[last], 1000.0)} |" if cfg.replan else ""))
     failed = [r for r in results if r.get("status") == "failed"]
     not_run = [r for r in results if r.get("status") == "not run"]
     if failed:
@@ -653,15 +669,15 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     fig, ax = plt.subplots(figsize=(6.5, 4.4))
     for m in per_mode:
         gs = [g for g in groups if g["mode"] == m]
-        if all(math.isnan(g["hit_point_error_mean_m"][0]) for g in gs):  # no predictor (raw frames): a level
+        if all(math.isnan(g[xkey][0]) for g in gs):  # no predictor (raw frames): a level
             y = per_mode[m]["return_rate"][0]
             if not math.isnan(y):
                 ax.axhline(100 * y, ls="--", color=colours[m], label=f"{m} (no predictor)")
             continue
         pts = []
         for g in gs:
-            xs = [r["hit_point_error_mean_m"] for r in g["runs"] if r.get("hit_point_error_mean_m") is not None]
-            ys = [r["return_rate"] for r in g["runs"] if r.get("hit_point_error_mean_m") is not None]
+            xs = [r[xkey] for r in g["runs"] if r.get(xkey) is not None]
+            ys = [r["return_rate"] for r in g["runs"] if r.get(xkey) is not None]
             if xs:
                 pts.append((np.mean(xs), min(xs), max(xs), np.mean(ys), min(ys), max(ys)))
                 ax.plot(1000 * np.array(xs), 100 * np.array(ys), ".", color=colours[m], alpha=0.45)
@@ -671,11 +687,11 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
                     yerr=100 * np.abs(p[:, [4, 5]].T - p[:, 3]), fmt="o-", capsize=3, color=colours[m], label=m)
         if len(p) > 1:
             ax.fill_between(1000 * p[:, 0], 100 * p[:, 4], 100 * p[:, 5], color=colours[m], alpha=0.15)
-    errs = [r["hit_point_error_mean_m"] for r in ok if r.get("hit_point_error_mean_m")]
+    errs = [r[xkey] for r in ok if r.get(xkey)]
     if errs and max(errs) > 30 * min(errs):  # errors over decades (a noise sweep): linear near 0, log beyond 1 mm
         ax.set_xscale("symlog", linthresh=1.0)
         ax.set_xlim(left=-0.1)
-    ax.set_xlabel("predictor hit-point error at the decision, mean [mm]")
+    ax.set_xlabel(f"predictor hit-point error at the {'last ' if cfg.replan else ''}decision, mean [mm]")
     ax.set_ylabel("return rate [%]")
     ax.set_title(f"{cfg.algo.upper()}, {cfg.episodes} training episodes, serve {cfg.serve}")
     ax.grid(alpha=0.3)
@@ -734,7 +750,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     ax.set_ylabel(f"return rate on {cfg.curve_eval_episodes} eval episodes [%]")
     ax.set_ylim(-2, 102)
     ax.grid(alpha=0.3)
-    if per_mode:
+    if ax.get_legend_handles_labels()[0]:  # none without a run's periodic evaluations
         ax.legend()
     fig.tight_layout()
     fig.savefig(plots[-1], dpi=120)

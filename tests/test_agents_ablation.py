@@ -268,3 +268,34 @@ def test_replan_ablation_trains_the_replanning_ids():
     from agents.cli_train import ablation_config
 
     assert ablation_config(args).env_ids["oracle"] == "PingPongReplanOracle-v0"
+
+
+def _record(mode: str, first: float | None, last: float | None) -> dict:
+    """An eval.json-like record of one finished trial (the keys write_report reads)."""
+    return {"mode": mode, "seed": 0, "settings": {}, "run": f"{mode}_s0", "status": "ok", "return_rate": 0.5,
+            "return_rate_ci95": [0.4, 0.6], "hit_rate": 0.6, "landing_error_mean_m": 0.1,
+            "landing_error_returned_mean_m": 0.05, "train_wall_s": 10.0, "hit_point_error_mean_m": first,
+            "bounce_error_mean_m": first, "prediction_first_error_m_mean": first, "prediction_error_m_mean": last}
+
+
+@pytest.mark.parametrize("replan", [True, False])
+def test_replan_report_has_the_last_decisions_hit_error(tmp_path, replan):
+    """A re-planning sweep's table and CSV carry the hit-point error at the last decision (the env's
+    info["prediction_error_m"], the prediction the stroke was aimed on) beside the first decision's; a one-step
+    sweep's do not (there the two are one)."""
+    from agents.ablation import write_report
+
+    cfg = AblationConfig(modes=("adaptive", "raw"), seeds=(0,), replan=replan, serve="mixed", out=str(tmp_path))
+    write_report(tmp_path, cfg, [_record("adaptive", 0.25, 0.004), _record("raw", None, None)])
+    rows = {r["mode"]: r for r in _rows(tmp_path)}
+    md = (tmp_path / "results.md").read_text()
+    assert float(rows["adaptive"]["hit_point_error_mean_m"]) == 0.25
+    if replan:
+        assert float(rows["adaptive"]["last_hit_point_error_mean_m"]) == 0.004
+        assert rows["raw"]["last_hit_point_error_mean_m"] == ""
+        assert "hit-point error at the last decision [mm] |" in md
+        assert "| 250.0 ± 0.0 | 10 | 250.0 ± 0.0 | 4.0 ± 0.0 |" in md and "| n/a | 10 | n/a | n/a |" in md
+    else:
+        assert "last_hit_point_error_mean_m" not in rows["adaptive"] and "last decision" not in md
+        assert "| 250.0 ± 0.0 | 10 | 250.0 ± 0.0 |\n" in md
+    assert (tmp_path / "return_vs_error.png").is_file()
