@@ -587,8 +587,8 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     # a re-planning env decides many times: its first decision's error is the one-step env's (hit_point_error_mean_m),
     # its last decision's the one its stroke met the ball with
     last = "last_hit_point_error_mean_m"
-    for r in results:
-        r[last] = r.get(LAST_HIT_ERROR_KEY) if cfg.replan else None
+    if cfg.replan:
+        results = [{**r, last: r.get(LAST_HIT_ERROR_KEY)} for r in results]
     xkey = last if cfg.replan else "hit_point_error_mean_m"  # the return-vs-error plot's abscissa
     ok = [r for r in results if r.get("status", "ok") == "ok"]
     cols = ["mode", "seed", "episodes", "return_rate", "return_rate_lo", "return_rate_hi", "hit_rate",
@@ -607,7 +607,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
         return {"seeds": len(rs),
                 **{k: _ms([r.get(k) for r in rs]) for k in ("return_rate", "hit_rate", "landing_error_mean_m",
                                                              "hit_point_error_mean_m", "bounce_error_mean_m",
-                                                             last, "train_wall_s")}}
+                                                             *([last] if cfg.replan else []), "train_wall_s")}}
 
     per_mode = {m: stats([r for r in ok if r["mode"] == m]) for m in cfg.modes if any(r["mode"] == m for r in ok)}
     groups: list[dict[str, Any]] = []  # one per (mode, settings)
