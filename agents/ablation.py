@@ -589,11 +589,12 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     last = "last_hit_point_error_mean_m"
     if cfg.replan:
         results = [{**r, last: r.get(LAST_HIT_ERROR_KEY)} for r in results]
+    shown = [last] if cfg.replan else []  # the columns only a re-planning report has
     xkey = last if cfg.replan else "hit_point_error_mean_m"  # the return-vs-error plot's abscissa
     ok = [r for r in results if r.get("status", "ok") == "ok"]
     cols = ["mode", "seed", "episodes", "return_rate", "return_rate_lo", "return_rate_hi", "hit_rate",
             "landing_error_mean_m", "landing_error_returned_mean_m", "hit_point_error_mean_m", "train_wall_s"]
-    extra = [*swept, "bounce_error_mean_m", *([last] if cfg.replan else []), "status", "error"]
+    extra = [*swept, "bounce_error_mean_m", *shown, "status", "error"]
     with (root / "results.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols + extra)
@@ -607,7 +608,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
         return {"seeds": len(rs),
                 **{k: _ms([r.get(k) for r in rs]) for k in ("return_rate", "hit_rate", "landing_error_mean_m",
                                                              "hit_point_error_mean_m", "bounce_error_mean_m",
-                                                             *([last] if cfg.replan else []), "train_wall_s")}}
+                                                             *shown, "train_wall_s")}}
 
     per_mode = {m: stats([r for r in ok if r["mode"] == m]) for m in cfg.modes if any(r["mode"] == m for r in ok)}
     groups: list[dict[str, Any]] = []  # one per (mode, settings)
@@ -629,8 +630,8 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
              f"{cfg.eval_seed + cfg.eval_episodes - 1}); mean ± sample sd over seeds.", "",
              "| mode | " + "".join(f"{k} | " for k in swept) + "env id | seeds | return rate [%] | hit rate [%] | "
              "landing error [cm] | predictor hit-point error [mm] | train wall [s] | predictor bounce error [mm] |"
-             + (" predictor hit-point error at the last decision [mm] |" if cfg.replan else ""),
-             "|---|" + "---|" * len(swept) + "---|---|---|---|---|---|---|---|" + ("---|" if cfg.replan else "")]
+             + " predictor hit-point error at the last decision [mm] |" * len(shown),
+             "|---|" + "---|" * (len(swept) + 8 + len(shown))]
     if cfg.replan:
         lines[4:4] = ["In the re-planning envs the predictor's hit-point and bounce errors are at the first decision "
                       "(the one-step env's), the last column at the last decision (the prediction the stroke was aimed "
@@ -640,7 +641,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
                      + f"{cfg.env_ids[g['mode']]} | {g['seeds']} | {pct(g['return_rate'])} | {pct(g['hit_rate'])} | "
                      f"{cm(g['landing_error_mean_m'])} | {cm(g['hit_point_error_mean_m'], 1000.0)} | "
                      f"{g['train_wall_s'][0]:.0f} | {cm(g['bounce_error_mean_m'], 1000.0)} |"
-                     + (f" {cm(g[last], 1000.0)} |" if cfg.replan else ""))
+                     + "".join(f" {cm(g[k], 1000.0)} |" for k in shown))
     failed = [r for r in results if r.get("status") == "failed"]
     not_run = [r for r in results if r.get("status") == "not run"]
     if failed:

@@ -232,16 +232,20 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
             if pr.hit is not None:
                 eh[i] = pr.hit.pos[1:3] - a["h_pos"][i][1:3]
         res["adaptive"]["hit_oracle_along"] = stats(eh[has_h])
-        after = errors_at(make, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
-        res["adaptive"]["hit_after_bounce"] = stats(after["hit"][has_h & has_b])
+
+        def hit_after_bounce(method) -> dict:
+            """The hit's errors re-predicted from the frames up to AFTER_BOUNCE_S after the true bounce."""
+            e = errors_at(method, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
+            return stats(e["hit"][has_h & has_b])
+
+        res["adaptive"]["hit_after_bounce"] = hit_after_bounce(make)
         if world_fit:  # the preset's exact model: the corkscrew spin fitted too where its serves carry it
             along = PRESET_TABLE[preset].spin_kind == "random" and PRESET_TABLE[preset].spin[1] > 0.0
             wf = world_fit_method(hit_plane_x, along=along)
             e = errors_at(wf, frames, tv, a["r_pos"], a["h_pos"])
-            # and from the frames up to 30 ms after the bounce (the fit runs through the world's table contact)
-            e_after = errors_at(wf, frames, a["r_t"] + AFTER_BOUNCE_S, a["r_pos"], a["h_pos"])
+            # the hit after the bounce too: the fit runs through the world's table contact
             res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h]),
-                                "hit_after_bounce": stats(e_after["hit"][has_h & has_b]), "spin_along_fitted": along}
+                                "hit_after_bounce": hit_after_bounce(wf), "spin_along_fitted": along}
         out[preset] = res
     return out
 
