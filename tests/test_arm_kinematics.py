@@ -84,3 +84,41 @@ def test_ik_reports_unreachable_target():
 def test_config_rejects_base_in_front_of_end_line():
     with pytest.raises(ValueError, match="behind the robot's end line"):
         ArmConfig(base_pos=(1.0, 0.0, -0.3))
+
+
+def test_a_wider_rail_reaches_balls_far_to_the_side_and_pybullet_holds_its_limit():
+    """``ArmConfig.rail_limit``: the numpy limits, the PyBullet joint limit and the rail body follow it; a paddle
+    pose 1.3 m to the side at the hit plane is out of the packaged rail's reach (+-0.80 m) and inside +-1.2 m."""
+    default, wide = Kinematics(ArmConfig()), Kinematics(ArmConfig(rail_limit=1.2))
+    assert (default.lower[0], default.upper[0]) == (-0.8, 0.8)  # the URDF's own
+    assert (wide.lower[0], wide.upper[0]) == (-1.2, 1.2)
+    np.testing.assert_array_equal(wide.lower[1:], default.lower[1:])
+    np.testing.assert_array_equal(wide.home, default.home)  # the ready pose is the same posture
+    n = np.array([-0.94, 0.1, 0.33])
+    n /= np.linalg.norm(n)
+    target = np.array([1.5, 1.3, 0.2]) - 0.023 * n
+    assert not default.ik(target, n).ok
+    r = wide.ik(target, n)
+    assert r.ok and abs(r.q[0]) > 0.8  # beyond the packaged travel (the base is turned: the rail runs along -y)
+    cid = pb.connect(pb.DIRECT)
+    try:
+        arm = Arm(cid, ArmConfig(rail_limit=1.2))
+        rail = arm.joint_ids[0]
+        assert pb.getJointInfo(arm.body, rail, physicsClientId=cid)[8:10] == (-1.2, 1.2)
+        box = pb.getVisualShapeData(arm.body, physicsClientId=cid)[0]  # the rail link (the base)
+        assert box[1] == -1 and box[3][1] == pytest.approx(2 * 1.2 + 0.30)
+        for target_y, expected in ((1.0, 1.0), (1.5, 1.2)):  # the motor drives it there; the joint limit stops it
+            arm.reset(arm.kin.home)
+            for _ in range(3000):
+                pb.setJointMotorControl2(arm.body, rail, pb.POSITION_CONTROL, targetPosition=target_y, force=2000,
+                                         physicsClientId=cid)
+                pb.stepSimulation(physicsClientId=cid)
+            assert pb.getJointState(arm.body, rail, physicsClientId=cid)[0] == pytest.approx(expected, abs=2e-3)
+    finally:
+        pb.disconnect(cid)
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.5, 3.5, float("nan"), "1.2", True])
+def test_config_rejects_a_bad_rail_limit(bad):
+    with pytest.raises(ValueError, match=r"ArmConfig.rail_limit must be in \(0, 3\] m"):
+        ArmConfig(rail_limit=bad)

@@ -15,8 +15,11 @@ end (x = +1.37 m). The rail runs along y behind the end line; the arm faces -x (
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
 import os
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
@@ -47,6 +50,10 @@ class ArmConfig:
     ready_pos, ready_pitch: the ready pose's paddle centre [m] (3 finite numbers) and face pitch [rad] in
     [-pi/2, pi/2] (face towards -x, opened upward by the pitch); every stroke starts from rest there.
     urdf: path of the URDF (default: the packaged KR 6 class arm on a rail).
+    rail_limit: the rail's travel [m] either side of its centre, in (0, 3]; None (default): the URDF's own (+-0.80 m
+    for the packaged arm). Another value loads the URDF with that joint limit and a rail body that long
+    (:func:`rail_urdf`): a wider rail meets balls that cross the hit plane far to the side, as a ``mixed`` serve
+    kicked sideways at its bounce does (up to 1.5 m off the centre line).
     """
 
     base_pos: tuple[float, float, float] = (2.40, 0.0, -0.30)
@@ -59,6 +66,7 @@ class ArmConfig:
     position_gain: float = 0.6
     velocity_gain: float = 1.0
     urdf: str = ""
+    rail_limit: float | None = None
 
     def __post_init__(self) -> None:
         """ValueError naming the field and the accepted values for a value out of range, NaN, a wrong type or a
@@ -73,10 +81,63 @@ class ArmConfig:
             check_real(getattr(self, name), f"ArmConfig.{name}", 0.0, 1.0, lo_open=True)
         if not isinstance(self.urdf, (str, os.PathLike)):
             raise ValueError(f"ArmConfig.urdf must be a path (str; '' for the packaged arm), got {self.urdf!r}")
+        if self.rail_limit is not None:
+            check_real(self.rail_limit, "ArmConfig.rail_limit", 0.0, 3.0, lo_open=True, unit="m")
 
     @property
     def urdf_path(self) -> str:
-        return self.urdf or default_urdf_path()
+        """The URDF the arm is loaded from: ``urdf`` (or the packaged one), with the rail of ``rail_limit``."""
+        path = str(self.urdf or default_urdf_path())
+        return path if self.rail_limit is None else rail_urdf(path, float(self.rail_limit))
+
+
+#: width [m] of the carriage along the rail (the packaged URDF's carriage box): the rail body is this much longer
+#: than the travel
+CARRIAGE_WIDTH = 0.30
+
+
+@functools.lru_cache(maxsize=16)
+def rail_urdf(path: str, limit: float) -> str:
+    """A copy of the URDF at ``path`` whose prismatic joint (the rail) travels +-``limit`` [m], with the rail link's
+    box as long as that travel plus the carriage (:data:`CARRIAGE_WIDTH`), written once per process into the
+    temporary directory (named by the source's content and the limit, so processes share it; relative mesh file
+    names made absolute) and returned. The source must have exactly one prismatic joint."""
+    with open(path, "rb") as f:
+        text = f.read()
+    root = ET.fromstring(text)
+    rails = [j for j in root.findall("joint") if j.get("type") == "prismatic"]
+    if len(rails) != 1:
+        raise ValueError(f"ArmConfig.rail_limit needs a URDF with exactly one prismatic joint (the rail), {path} has "
+                         f"{len(rails)}")
+    joint = rails[0]
+    lim = joint.find("limit")
+    if lim is None:
+        lim = ET.SubElement(joint, "limit")
+    lim.set("lower", f"{-limit:.6f}")
+    lim.set("upper", f"{limit:.6f}")
+    ax = joint.find("axis")
+    axis = [abs(float(v)) for v in (ax.get("xyz") if ax is not None else "1 0 0").split()]
+    along = axis.index(max(axis))
+    parent = joint.find("parent").get("link")
+    for link in root.findall("link"):
+        if link.get("name") == parent:
+            for box in link.findall("visual/geometry/box"):
+                size = box.get("size").split()
+                size[along] = f"{2.0 * limit + CARRIAGE_WIDTH:.6f}"
+                box.set("size", " ".join(size))
+    for el in root.iter():  # meshes named relative to the source stay found from the copy's folder
+        name = el.get("filename")
+        if name and "://" not in name and not os.path.isabs(name):
+            el.set("filename", os.path.join(os.path.dirname(os.path.abspath(path)), name))
+    digest = hashlib.sha1(text + f"{limit:.6f}".encode()).hexdigest()[:16]
+    out_dir = os.path.join(tempfile.gettempdir(), "pingpong_urdf")
+    os.makedirs(out_dir, exist_ok=True)
+    out = os.path.join(out_dir, f"{os.path.splitext(os.path.basename(path))[0]}_rail{limit:.3f}_{digest}.urdf")
+    if not os.path.exists(out):
+        tmp = f"{out}.{os.getpid()}.tmp"
+        ET.ElementTree(root).write(tmp, encoding="utf-8", xml_declaration=True)
+        os.replace(tmp, out)  # atomic: a process reading it never sees it half written
+    return out
 
 
 def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
