@@ -203,6 +203,27 @@ def test_a_stroke_the_arm_slows_is_aimed_at_the_flight_time_it_can_swing():
     env.close()
 
 
+def test_a_wider_rail_meets_balls_that_cross_the_hit_plane_far_to_the_side():
+    """Mixed serves kicked sideways at the bounce (seed 28: y +1.35 m, z 0.10 m at the hit plane; seed 66: y -1.52,
+    z -0.02), with the true state at every 3rd frame: out of the packaged rail's reach (+-0.80 m), the plan clipped
+    to the nearest pose (``ik``) and the ball missed; on a rail of +-1.2 m (``ArmConfig.rail_limit``) both are
+    returned, the rail driven past 0.80 m."""
+    for rail in (None, 1.2):
+        env = gym.make("PingPongReplanOracle-v0", serve="mixed", replan={"every": 3},
+                       config={"arm": {"rail_limit": rail}})
+        c = ScriptedController(env)
+        for seed in (28, 66):
+            _, info, _ = _play(env, c.act, seed)
+            hit_y = env.unwrapped._episode.truth.hit_pos[1]
+            assert abs(hit_y) > 1.3, hit_y
+            if rail is None:
+                assert info["outcome"] == "miss" and "ik" in info["stroke_clip_reasons"], (seed, info)
+            else:
+                assert info["outcome"] == "return", (seed, info)
+                assert abs(env.unwrapped._plan.q_c[0]) > 0.8
+        env.close()
+
+
 def test_a_replan_that_would_arrive_late_is_refused():
     """Random commands late in the swing ask for contacts the moving arm cannot make in time: those re-plans are
     refused (counted in info), the arm keeps its plan, and the decisions outnumber the plans."""
