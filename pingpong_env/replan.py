@@ -52,7 +52,10 @@ than the one-step environment's: at :data:`REPLAN_DECISION_X` (x = -1.0 m, just 
 taken as it is). An environment that re-plans can start the swing early on a rough prediction and correct it:
 100 seeded episodes of the scripted controller per decision plane x = -0.3 / -0.6 / -0.8 / -1.0 m: `topspin`
 77 / 85 / 91 / 95 % returned, `mixed` 91 / - / 95 / 94 (the arm has ~0.33 s from x = -0.3 to a topspin ball's
-hit plane crossing, and its swing from the ready pose takes up to ~0.43 s).
+hit plane crossing, and its swing from the ready pose takes up to ~0.43 s). A ``mixed`` serve kicked sideways at its
+bounce can cross the hit plane beyond the packaged rail's +-0.80 m (12 % of them more than 0.8 m to the side, 3 %
+more than 1.2 m): ``config={"arm.rail_limit": 1.2}`` widens the rail (500 seeded ``mixed`` episodes, the scripted
+controller at every frame: 95.2 % returned against 93.6, the true state 96.6 against 94.0; docs/benchmarks.md).
 """
 
 from __future__ import annotations
