@@ -53,7 +53,7 @@ class ArmConfig:
     rail_limit: the rail's travel [m] either side of its centre, in (0, 3]; None (default): the URDF's own (+-0.80 m
     for the packaged arm). Another value loads the URDF with that joint limit and a rail body that long
     (:func:`rail_urdf`): a wider rail meets balls that cross the hit plane far to the side, as a ``mixed`` serve
-    kicked sideways at its bounce does (up to 1.5 m off the centre line).
+    kicked sideways at its bounce can (12 % of them beyond 0.8 m off the centre line, 3 % beyond 1.2 m).
     """
 
     base_pos: tuple[float, float, float] = (2.40, 0.0, -0.30)
