@@ -91,17 +91,12 @@ class ArmConfig:
         return path if self.rail_limit is None else rail_urdf(path, float(self.rail_limit))
 
 
-#: width [m] of the carriage along the rail (the packaged URDF's carriage box): the rail body is this much longer
-#: than the travel
-CARRIAGE_WIDTH = 0.30
-
-
 @functools.lru_cache(maxsize=16)
 def rail_urdf(path: str, limit: float) -> str:
     """A copy of the URDF at ``path`` whose prismatic joint (the rail) travels +-``limit`` [m], with the rail link's
-    box as long as that travel plus the carriage (:data:`CARRIAGE_WIDTH`), written once per process into the
-    temporary directory (named by the source's content and the limit, so processes share it; relative mesh file
-    names made absolute) and returned. The source must have exactly one prismatic joint."""
+    box as long as that travel plus the carriage (the joint's child link's box along the rail), written once per
+    process into the temporary directory (named by the source's content and the limit, so processes share it;
+    relative mesh file names made absolute) and returned. The source must have exactly one prismatic joint."""
     with open(path, "rb") as f:
         text = f.read()
     root = ET.fromstring(text)
@@ -118,13 +113,13 @@ def rail_urdf(path: str, limit: float) -> str:
     ax = joint.find("axis")
     axis = [abs(float(v)) for v in (ax.get("xyz") if ax is not None else "1 0 0").split()]
     along = axis.index(max(axis))
-    parent = joint.find("parent").get("link")
-    for link in root.findall("link"):
-        if link.get("name") == parent:
-            for box in link.findall("visual/geometry/box"):
-                size = box.get("size").split()
-                size[along] = f"{2.0 * limit + CARRIAGE_WIDTH:.6f}"
-                box.set("size", " ".join(size))
+    links = {link.get("name"): link for link in root.findall("link")}
+    carriage = links[joint.find("child").get("link")].find("visual/geometry/box")
+    width = float(carriage.get("size").split()[along]) if carriage is not None else 0.0
+    for box in links[joint.find("parent").get("link")].findall("visual/geometry/box"):
+        size = box.get("size").split()
+        size[along] = f"{2.0 * limit + width:.6f}"
+        box.set("size", " ".join(size))
     for el in root.iter():  # meshes named relative to the source stay found from the copy's folder
         name = el.get("filename")
         if name and "://" not in name and not os.path.isabs(name):
