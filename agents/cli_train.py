@@ -79,21 +79,10 @@ def _evaluate(args: argparse.Namespace):
 
 
 def task_settings(items: list[str] | None) -> dict[str, Any]:
-    """``--set KEY=VALUE`` items (the env's task settings, ``stroke.fastest_posture=false``) as a flat mapping, each
-    value parsed as YAML; ValueError naming a malformed item or an unknown key (with the keys accepted)."""
-    from agents.config import parse_overrides
-    from pingpong_env.task import task_config_keys, task_config_with
+    """``--set KEY=VALUE`` items as task settings (:func:`pingpong_env.task.parse_task_settings`)."""
+    from pingpong_env.task import parse_task_settings
 
-    for item in items or []:
-        if "=" not in item or not item.split("=", 1)[0].strip():
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE with a task setting as KEY (e.g. "
-                             f"stroke.fastest_posture=false)")
-    settings = parse_overrides(items)
-    unknown = sorted(set(settings) - set(task_config_keys()))
-    if unknown:
-        raise ValueError(f"--set: unknown task setting(s) {', '.join(unknown)}; accepted: {', '.join(task_config_keys())}")
-    task_config_with(settings)  # each value checked against its field's range before anything is simulated
-    return settings
+    return parse_task_settings(items)
 
 
 def ablation_config(args: argparse.Namespace):

@@ -21,6 +21,8 @@ from typing import Any
 
 import yaml
 
+from pingpong_env.task import parse_setting_value
+
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 #: Algorithms the harness trains, by their lower-case names.
@@ -189,17 +191,7 @@ def parse_overrides(items: list[str] | None) -> dict[str, Any]:
         key = key.strip()
         if not key:
             raise ValueError(f"hyperparameter override {item!r}: empty key")
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            value = text
-        # YAML 1.1 reads "1e-3" as a string; accept it as the number the user meant.
-        if isinstance(value, str):
-            try:
-                value = float(value)
-            except ValueError:
-                pass
-        out[key] = value
+        out[key] = parse_setting_value(text)
     return out
 
 

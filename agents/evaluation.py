@@ -18,6 +18,8 @@ import numpy as np
 
 #: The outcomes a pingpong episode ends with (``info["outcome"]``).
 OUTCOMES: tuple[str, ...] = ("return", "net", "out", "miss", "double_bounce")
+#: How a record's ``stroke_clip_reasons`` joins the executed stroke's clip reasons (sorted; "" when none).
+CLIP_REASON_SEP = "+"
 #: Numeric ``info`` keys copied into the per-episode records when present (besides the named fields).
 _EXTRA_INFO_PREFIXES = ("pred_", "hit_point_", "prediction_")
 
@@ -54,7 +56,8 @@ class EvalResult:
     policy: str = ""
 
     def summary(self) -> dict[str, Any]:
-        """The JSON summary: ``episodes, return_rate, return_rate_ci95, hit_rate, landing_error_*, outcomes``."""
+        """The JSON summary: ``episodes, return_rate, return_rate_ci95, hit_rate, landing_error_*, outcomes,
+        failure_reasons`` (:meth:`failure_reasons`)."""
         n = len(self.records)
         rewards = np.array([r["reward"] for r in self.records], dtype=float)
         out: dict[str, Any] = {
@@ -77,8 +80,9 @@ class EvalResult:
             out["returns"] = k
             out["return_rate_ci95"] = list(wilson_interval(k, n))
             out["outcomes"] = counts
+            out["failure_reasons"] = self.failure_reasons()
         else:
-            out.update(return_rate=None, returns=None, return_rate_ci95=None, outcomes={})
+            out.update(return_rate=None, returns=None, return_rate_ci95=None, outcomes={}, failure_reasons={})
         hits = [r.get("hit") for r in self.records]
         out["hit_rate"] = float(np.mean([bool(h) for h in hits])) if n and all(h is not None for h in hits) else None
         le = np.array([r.get("landing_error_m", math.nan) for r in self.records], dtype=float)
@@ -107,6 +111,23 @@ class EvalResult:
             v = v[np.isfinite(v)]
             out[f"{key}_mean"] = float(v.mean()) if v.size else None
         return out
+
+    def failure_reasons(self) -> dict[str, dict[str, int]]:
+        """The failed episodes (outcome other than ``return``) counted by outcome and by the executed stroke's clip
+        reasons (``record["stroke_clip_reasons"]``: ``ik`` the contact pose out of reach, ``late`` the swing could
+        not arrive in time, ``speed`` slowed below the asked paddle speed, ``joint_limit``, ``time``; ``none``: the
+        stroke was executed as asked, so the failure lies in the command; ``unknown``: the env gives no reasons),
+        e.g. ``{"miss": {"ik+joint_limit": 9, "none": 2}, "net": {"speed": 6}}``; most frequent first."""
+        out: dict[str, dict[str, int]] = {}
+        for r in self.records:
+            o = r.get("outcome")
+            if o is None or o == "return":
+                continue
+            why = r.get("stroke_clip_reasons")
+            key = "unknown" if why is None else (why or "none")
+            out.setdefault(str(o), {})
+            out[str(o)][key] = out[str(o)].get(key, 0) + 1
+        return {o: dict(sorted(c.items(), key=lambda kv: (-kv[1], kv[0]))) for o, c in sorted(out.items())}
 
     def write_csv(self, path: str | Path) -> Path:
         """One row per episode: ``episode, seed, reward, length, outcome, hit, landing_error_m, ...``."""
@@ -138,6 +159,8 @@ def _record_from_info(info: dict[str, Any]) -> dict[str, Any]:
             rec[k] = float(v)
         elif k not in rec and isinstance(v, (bool, np.bool_)):  # flags such as stroke_clipped
             rec[k] = bool(v)
+    if isinstance(info.get("stroke_clip_reasons"), (list, tuple)):  # why the executed stroke was clipped
+        rec["stroke_clip_reasons"] = CLIP_REASON_SEP.join(sorted({str(r) for r in info["stroke_clip_reasons"]}))
     return rec
 
 
@@ -394,6 +417,9 @@ def format_summary(s: dict[str, Any]) -> str:
                      f"{100 * s['returned_within_20cm']:.1f} % within 20 cm of the target")
     if s.get("outcomes"):
         lines.append("  outcomes      " + ", ".join(f"{k} {v}" for k, v in s["outcomes"].items()))
+    if s.get("failure_reasons"):
+        lines.append("  failures by the stroke's clip reasons  " + "; ".join(
+            f"{o}: " + ", ".join(f"{k} {v}" for k, v in c.items()) for o, c in s["failure_reasons"].items()))
     lines.append(f"  mean reward   {s['mean_reward']:.4f}")
     if s.get("csv"):
         lines.append(f"  per-episode CSV: {s['csv']}")

@@ -541,6 +541,43 @@ def task_config_keys(base: TaskConfig | None = None) -> list[str]:
     return walk(base or TaskConfig(), "")
 
 
+def parse_setting_value(text: str) -> Any:
+    """A command line's value, parsed as YAML (``1e-3``, ``[64, 64]``, ``true``, ``null``; text that is no YAML stays
+    text). YAML 1.1 reads ``1e-3`` as a string: a string that is a float is taken as the number the user meant."""
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        value = text
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    return value
+
+
+def parse_task_settings(items: list[str] | None) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items (task settings, ``arm.rail_limit=1.2``, ``stroke.fastest_posture=false``) as a flat
+    mapping, each value parsed by :func:`parse_setting_value`; ValueError naming a malformed item or an unknown key
+    (with the keys accepted), and each value checked against its field's range (:func:`task_config_with`) before
+    anything is simulated."""
+    settings: dict[str, Any] = {}
+    for item in items or []:
+        if "=" not in item or not item.split("=", 1)[0].strip():
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE with a task setting as KEY (e.g. "
+                             f"stroke.fastest_posture=false)")
+        key, text = item.split("=", 1)
+        settings[key.strip()] = parse_setting_value(text)
+    unknown = sorted(set(settings) - set(task_config_keys()))
+    if unknown:
+        raise ValueError(f"--set: unknown task setting(s) {', '.join(unknown)}; accepted: "
+                         f"{', '.join(task_config_keys())}")
+    task_config_with(settings)
+    return settings
+
+
 def task_config_with(settings: dict[str, Any], base: TaskConfig | None = None) -> TaskConfig:
     """``base`` (default ``TaskConfig()``) with ``settings`` applied: a mapping of dotted paths
     (``{"camera.noise_std": 0.002, "decision_x": -0.2}``), or of nested mappings (``{"camera": {"noise_std":

@@ -208,6 +208,7 @@ def test_evaluation_is_seeded_and_scores_independently(tmp_path):
     # 0.3 towards the centre in x: never clipped, so never within 0.25 of the target
     off = run_episodes(lambda o: o - np.array([0.3 * np.sign(o[0]), 0.0], np.float32), ENV_ID, 50, seed=0).summary()
     assert off["return_rate"] == 0.0 and off["outcomes"]["out"] == 50
+    assert perfect["failure_reasons"] == {} and off["failure_reasons"] == {"out": {"unknown": 50}}  # no stroke here
     assert off["landing_error_mean_m"] == pytest.approx(0.3, abs=1e-6)
 
 

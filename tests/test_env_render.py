@@ -51,8 +51,21 @@ def test_render_a_replanning_episode_draws_the_arm_along_its_replans(tmp_path, c
     env.close()
 
 
-@pytest.mark.parametrize("args,msg", [(["--episodes", "0"], "episodes"), (["--out", "x.avi"], ".gif"),
-                                      (["--env", "Nope-v0"], "unknown env"), (["--policy", "/no/such.zip"], "not found")])
+def test_render_takes_task_settings_as_evaluate_does(tmp_path, capsys):
+    """``--set arm.rail_limit=1.2``: mixed seed 28 crosses the hit plane 1.35 m to the side, out of the packaged
+    rail's reach (missed by the true-state controller) and within the wider rail's (returned)."""
+    outcomes = []
+    for extra in ([], ["--set", "arm.rail_limit=1.2"]):
+        assert main(["render", "--env", "PingPongOracle-v0", "--serve", "mixed", "--seed", "28", "--episodes", "1",
+                     "--width", "32", "--height", "24", "--out", str(tmp_path / "r.gif"), "--json", *extra]) == 0
+        outcomes.append(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["episodes"][0]["outcome"])
+    assert outcomes == ["miss", "return"]
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--episodes", "0"], "episodes"), (["--out", "x.avi"], ".gif"), (["--env", "Nope-v0"], "unknown env"),
+    (["--policy", "/no/such.zip"], "not found"), (["--set", "arm.rail_limit=9"], "(0, 3] m"),
+    (["--set", "nope=1"], "unknown task"), (["--set", "=1"], "expected KEY=VALUE")])
 def test_render_bad_arguments(args, msg, capsys):
     assert main(["render", *args]) == 2
     assert msg in capsys.readouterr().err

@@ -298,3 +298,28 @@ def test_without_an_estimate_the_replanning_controller_holds_the_arm_and_the_one
     assert np.max(np.abs(u.arm_state()[1])) < 1.0  # creeping, not swinging
     np.testing.assert_array_equal(one.act(obs[:18]), np.zeros(6))
     env.close()
+
+
+def test_an_evaluation_counts_its_failures_by_the_executed_strokes_clip_reasons(tmp_path):
+    """mixed seed 66 crosses the hit plane 1.52 m to the side, beyond the +-0.80 m rail and the arm's reach: the
+    true-state controller's stroke is clipped to the nearest pose (``ik``) and misses; its neighbours are returned
+    with strokes executed as asked. The evaluation's summary, its printout and its CSV say so."""
+    from agents.evaluation import evaluate, format_summary
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        summary, res = evaluate(policy="scripted", env_id="PingPongOracle-v0", serve="mixed", episodes=3, seed=65,
+                                csv_path=tmp_path / "episodes.csv")
+        env = gym.make("PingPongOracle-v0", serve="mixed").unwrapped
+        env.reset(seed=66)
+        y_cross = float(env._episode.truth.hit_pos[1])
+        env.close()
+    assert abs(y_cross) > 1.5
+    assert [(r["seed"], r["outcome"], r["stroke_clip_reasons"]) for r in res.records] == \
+        [(65, "return", ""), (66, "miss", "ik+joint_limit"), (67, "return", "")]
+    assert summary["failure_reasons"] == {"miss": {"ik+joint_limit": 1}}
+    assert "miss: ik+joint_limit 1" in format_summary(summary)
+    import csv
+
+    rows = list(csv.DictReader(open(summary["csv"])))
+    assert [r["stroke_clip_reasons"] for r in rows] == ["", "ik+joint_limit", ""]

@@ -37,6 +37,7 @@ def _render(args: argparse.Namespace):
     import pingpong_env  # noqa: F401  (registers the ids)
     from pingpong_env.render import write_video
     from pingpong_env.scripted import ScriptedController
+    from pingpong_env.task import parse_task_settings
 
     if args.env not in RENDER_IDS:
         raise ValueError(f"unknown env {args.env!r}; accepted: {', '.join(RENDER_IDS)}")
@@ -50,10 +51,11 @@ def _render(args: argparse.Namespace):
         raise ValueError(f"--out must end in .gif or .mp4, got {out.name!r}")
     if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
         raise ValueError(f"--width and --height must be in [16, 4096] px, got {args.width} x {args.height}")
+    settings = parse_task_settings(args.set)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         env = gym.make(args.env, serve=args.serve, render_mode="rgb_array", render_size=(args.width, args.height),
-                       render_markers=not args.no_markers)
+                       render_markers=not args.no_markers, **({"config": settings} if settings else {}))
     try:
         if args.policy == "scripted":
             ctl = ScriptedController(env)
@@ -94,3 +96,6 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--no-markers", action="store_true",
                    help="plain frames: no ball trail, predicted bounce / hit markers or landing target")
     p.add_argument("--out", default="episodes.gif", help="output file: .gif or .mp4")
+    p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                   help="a task setting for the episodes, as for pingpong evaluate (repeatable; e.g. "
+                        "arm.rail_limit=1.2; the keys are pingpong_env.task.task_config_keys())")
