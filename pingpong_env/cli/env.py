@@ -1,5 +1,7 @@
 """``pingpong render``: write a GIF or an MP4 (imageio-ffmpeg's own ffmpeg) of hitting episodes, with the predictor's
-answer drawn over each frame (:mod:`pingpong_env.render`; ``--no-markers`` turns it off).
+answer drawn over each frame (:mod:`pingpong_env.render`; ``--no-markers`` turns it off). ``pingpong returnable``:
+which seeded episodes any policy could return (:mod:`pingpong_env.returnable`), the ceiling of every return rate on
+those seeds.
 
 The policy is ``scripted`` (:class:`pingpong_env.scripted.ScriptedController`) or the path of a
 stable-baselines3 model zip (loaded lazily here, so pingpong_env itself never imports the training harness).
@@ -83,6 +85,58 @@ def _render(args: argparse.Namespace):
     return data, text
 
 
+MAX_JOBS = 16
+
+
+def _returnable(args: argparse.Namespace):
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pingpong_env.returnable import ReturnableConfig, returnable_block
+    from pingpong_env.task import parse_task_settings
+
+    if args.env not in RENDER_IDS:
+        raise ValueError(f"unknown env {args.env!r}; accepted: {', '.join(RENDER_IDS)}")
+    if not (1 <= args.episodes <= 100_000):
+        raise ValueError(f"--episodes must be in [1, 100000], got {args.episodes}")
+    if not (0 <= args.seed < 2**31):
+        raise ValueError(f"--seed must be in [0, 2**31), got {args.seed}")
+    if not (1 <= args.jobs <= MAX_JOBS):
+        raise ValueError(f"--jobs must be in [1, {MAX_JOBS}], got {args.jobs}")
+    cfg = ReturnableConfig(faces=args.faces, speeds=args.speeds)
+    settings = parse_task_settings(args.set)
+    kw: dict = {"serve": args.serve, **({"config": settings} if settings else {})}
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    jobs = min(args.jobs, len(seeds))
+    if jobs == 1:
+        rows = returnable_block(args.env, seeds, kw, cfg)
+    else:  # contiguous blocks of the seeds, in spawned processes (PyBullet is not fork-safe)
+        k, r = divmod(len(seeds), jobs)
+        blocks, start = [], 0
+        for j in range(jobs):
+            blocks.append(seeds[start:start + k + (j < r)])
+            start += k + (j < r)
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            rows = [row for part in pool.map(returnable_block, [args.env] * jobs, blocks, [kw] * jobs,
+                                             [cfg] * jobs) for row in part]
+    n_ok = sum(r["returnable"] for r in rows)
+    reasons = {why: sum(r["reason"] == why for r in rows) for why in ("reach", "landing", "time", "no_crossing")}
+    data = {"env_id": args.env, "serve": args.serve, "settings": settings, "episodes": len(rows), "seed": args.seed,
+            "faces": cfg.faces, "speeds": cfg.speeds, "returnable": n_ok, "ceiling": n_ok / len(rows),
+            "unreturnable_by_reason": reasons,
+            "unreturnable": [{k: r[k] for k in ("seed", "reason", "hit_pos", "reachable_faces")}
+                             for r in rows if not r["returnable"]]}
+    text = (f"{args.env} on {args.serve!r} serves{' ' + str(settings) if settings else ''}, seeds {args.seed}-"
+            f"{args.seed + len(rows) - 1}: {n_ok} of {len(rows)} episodes returnable by some stroke the action space "
+            f"commands ({100 * n_ok / len(rows):.1f} %, the ceiling of any policy's return rate on these seeds); "
+            f"unreturnable: " + ", ".join(f"{k} {v}" for k, v in reasons.items()))
+    for r in data["unreturnable"]:
+        hp = r["hit_pos"]
+        where = "" if hp is None else f" (crossing y = {hp[1]:+.2f} m, z = {hp[2]:+.2f} m)"
+        text += f"\n  seed {r['seed']}: {r['reason']}{where}"
+    return data, text
+
+
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("render", _render, "render hitting episodes to a GIF/MP4 with the scripted or a trained policy")
     p.add_argument("--env", default="PingPong-v0", help=f"environment id ({', '.join(RENDER_IDS)})")
@@ -99,3 +153,19 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                    help="a task setting for the episodes, as for pingpong evaluate (repeatable; e.g. "
                         "arm.rail_limit=1.2; the keys are pingpong_env.task.task_config_keys())")
+
+    p = add("returnable", _returnable, "which seeded episodes some stroke of the action space returns (the ball's "
+            "true crossing of the hit plane, every reachable face and paddle speed, the world's rubber and flight, "
+            "swung in time from the first decision): the ceiling of any policy's return rate on those seeds")
+    p.add_argument("--env", default="PingPongReplan-v0",
+                   help="environment id (its first decision, hit plane and arm; default PingPongReplan-v0)")
+    p.add_argument("--serve", default="mixed", help="serve preset (default mixed)")
+    p.add_argument("--episodes", type=int, default=500, help="number of seeded episodes, 1-100000 (default 500)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...; default 0)")
+    p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                   help="a task setting, as for pingpong evaluate (repeatable; e.g. arm.rail_limit=1.2)")
+    p.add_argument("--faces", type=int, default=13, help="grid points per face angle over +-60 deg (odd, >= 3; "
+                   "default 13)")
+    p.add_argument("--speeds", type=int, default=17, help="grid points of the paddle speed over 0-4 m/s (>= 2; "
+                   "default 17)")
+    p.add_argument("--jobs", type=int, default=1, help=f"worker processes, 1-{MAX_JOBS} (default 1)")
