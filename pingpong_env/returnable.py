@@ -1,23 +1,24 @@
 """Which balls any policy could return: a search over every stroke the action space can command.
 
-A hitting policy commands a contact at the hit plane (the ball's crossing point, up to the paddle's own offset),
-a face (pitch, yaw within +-``ActionScale.max_angle``) and a paddle speed along the face normal (0 to
-``ActionScale.max_speed``), and the arm first moves at the first decision. :func:`returnable` asks, for one
-seeded episode, whether some such stroke returns the ball:
+A hitting policy commands a contact at the hit plane (the ball's crossing point, met anywhere on the blade), a face
+(pitch, yaw within +-``ActionScale.max_angle``) and a paddle speed along the face normal (0 to
+``ActionScale.max_speed``). :func:`returnable` asks, for one seeded episode, whether some such stroke can return
+the ball:
 
-1. the arm reaches the contact pose (the ball met at the blade's centre or up to ``offset_fraction`` of the
-   blade's radius off it, in the blade's plane) with that face: :meth:`pingpong_env.robot.arm.Kinematics.ik`;
-2. the world's rubber model (:meth:`pingpong_env.scripted.ScriptedController.stroke`'s, the same as the world's
-   paddle rebound) and flight (RK4 with drag, the Magnus force and the spin's decay) send the ball over the net,
-   clear of the robot's end of the table, onto the opponent's half;
-3. the stroke planner swings it from the ready pose at the first decision in time, at that speed (no ``ik``,
-   ``late`` or ``speed`` clip: :func:`pingpong_env.robot.stroke.plan_stroke`).
+1. the arm reaches the contact pose with that face (the ball met at the blade's centre or off it, on circles of
+   ``offset_fractions`` of the blade's radius in its plane): :meth:`pingpong_env.robot.arm.Kinematics.ik`;
+2. the world's rubber model (the scripted controller's, :meth:`pingpong_env.scripted.ScriptedController._rebound`,
+   the same as the world's paddle rebound) and flight (RK4 with drag, the Magnus force and the spin's decay) send
+   the ball over the net, clear of the robot's end of the table, onto the opponent's half.
 
-The episode's own truth gives the ball at the hit plane (its crossing point, velocity, spin and time), as it
-will be: the answer holds for every observation mode, and the share of returnable episodes bounds the return
-rate of any policy on those seeds (up to the grids' resolution: ``faces`` x ``faces`` faces, ``speeds`` speeds).
-A ball is unreturnable ``"reach"`` (no face reachable at its crossing), ``"landing"`` (no reachable face and speed
-lands it) or ``"time"`` (those that land cannot be swung in time from the first decision).
+A ball that fails 1 (``"reach"``) or 2 (``"landing"``) is returned by no policy (up to the grids' resolution,
+``faces`` x ``faces`` faces and ``speeds`` speeds, and a contact off the hit plane): the share of returnable
+episodes is the ceiling of every policy's return rate on those seeds. Of the returnable ones, ``in_time`` says
+whether one of those strokes is also swung in time from the ready pose at the first decision at its speed (no
+``ik``, ``late`` or ``speed`` clip, :func:`pingpong_env.robot.stroke.plan_stroke`); one that is not may still be
+met (a late swing's paddle sweeps through the ball's path, a re-planned one starts from a moving arm). The
+episode's own truth gives the ball at the hit plane (crossing point, velocity, spin and time) as it will be, so
+the answer holds for every observation mode.
 """
 
 from __future__ import annotations
@@ -33,16 +34,20 @@ from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
 from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, OPPONENT_END_X
 
 
+#: how many of a face's reachable contact points (the blade's centre first) are tried for a swing in time
+IN_TIME_CONTACTS = 3
+
+
 @dataclass(frozen=True)
 class ReturnableConfig:
     """faces: grid points per face angle (pitch and yaw over +-max_angle), an odd integer >= 3; speeds: grid
-    points of the paddle speed over [0, max_speed], >= 2; offset_fraction: where off the blade's centre the ball
-    may be met, as a fraction of the blade's radius in [0, 1) (0: at the centre only; else also 6 points on that
-    circle); flight_s: how long [s] the return's flight is followed, in (0, 3]."""
+    points of the paddle speed over [0, max_speed], >= 2; offset_fractions: where off the blade's centre the ball
+    may be met, circles of these fractions of the blade's radius (each in (0, 1), 8 points on each; the centre is
+    always tried); flight_s: how long [s] the return's flight is followed, in (0, 3]."""
 
     faces: int = 13
     speeds: int = 17
-    offset_fraction: float = 0.6
+    offset_fractions: tuple[float, ...] = (0.45, 0.9)
     flight_s: float = 1.5
 
     def __post_init__(self) -> None:
@@ -50,23 +55,25 @@ class ReturnableConfig:
             raise ValueError(f"ReturnableConfig.faces must be an odd integer >= 3, got {self.faces!r}")
         if not (isinstance(self.speeds, int) and self.speeds >= 2):
             raise ValueError(f"ReturnableConfig.speeds must be an integer >= 2, got {self.speeds!r}")
-        if not (0.0 <= self.offset_fraction < 1.0):
-            raise ValueError(f"ReturnableConfig.offset_fraction must be in [0, 1), got {self.offset_fraction!r}")
+        if not all(isinstance(f, (int, float)) and 0.0 < f < 1.0 for f in self.offset_fractions):
+            raise ValueError(f"ReturnableConfig.offset_fractions must each be in (0, 1), got {self.offset_fractions!r}")
         if not (0.0 < self.flight_s <= 3.0):
             raise ValueError(f"ReturnableConfig.flight_s must be in (0, 3] s, got {self.flight_s!r}")
 
 
 @dataclass
 class Returnable:
-    """One episode's answer: ``returnable``; ``reason`` ("" if returnable, else "reach", "landing", "time" or
-    "no_crossing"); the ball's crossing (``hit_pos`` [m], ``hit_t`` [s]); ``stroke``: a returning stroke as
-    (pitch [rad], yaw [rad], paddle speed [m/s], contact point [m]) and ``landing`` (x, y) [m] where it lands;
+    """One episode's answer: ``returnable``; ``reason`` ("" if returnable, else "reach", "landing" or
+    "no_crossing"); ``in_time``: a returning stroke is also swung in time from the first decision; the ball's
+    crossing (``hit_pos`` [m], ``hit_t`` [s]); ``stroke``: a returning stroke (in time if one is) as (pitch [rad],
+    yaw [rad], paddle speed [m/s], contact point [m]) and ``landing`` (x, y) [m] where it lands;
     ``reachable_faces`` / ``landing_strokes``: how many faces the arm reaches there / (face, speed) pairs land
-    (counted until the first returning stroke is found)."""
+    (counted until a stroke in time is found)."""
 
     seed: int
     returnable: bool
     reason: str
+    in_time: bool = False
     hit_pos: list[float] | None = None
     hit_t: float | None = None
     stroke: tuple[float, float, float, list[float]] | None = None
@@ -76,7 +83,8 @@ class Returnable:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"seed": self.seed, "returnable": self.returnable, "reason": self.reason, "hit_pos": self.hit_pos,
+        return {"seed": self.seed, "returnable": self.returnable, "reason": self.reason, "in_time": self.in_time,
+                "hit_pos": self.hit_pos,
                 "hit_t": self.hit_t, "stroke": None if self.stroke is None else list(self.stroke),
                 "landing": self.landing, "reachable_faces": self.reachable_faces,
                 "landing_strokes": self.landing_strokes}
@@ -124,37 +132,43 @@ def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> R
     faces = sorted(((p, y) for p in grid for y in grid), key=lambda f: (abs(f[0]) + abs(f[1]), f))
     speeds = np.linspace(0.0, scale.max_speed, cfg.speeds)
     offset = BALL_RADIUS + stroke_cfg.blade_half_thickness
-    r_off = cfg.offset_fraction * base.config.paddle.radius
+    radius = base.config.paddle.radius
+    ring = [(f * radius, a) for f in cfg.offset_fractions for a in np.arange(8) * math.pi / 4]
     rail = np.concatenate([[float(np.clip(pos[1], kin.lower[0], kin.upper[0]))], kin.home[1:]])
-    lands_somewhere = False
     for pitch, yaw in faces:
         n = face_normal(float(pitch), float(yaw))
         # the blade's plane: two unit vectors across the normal, for the ball met off the blade's centre
         e1 = np.cross(n, [0.0, 0.0, 1.0])
         e1 = e1 / (np.linalg.norm(e1) or 1.0)
         e2 = np.cross(n, e1)
-        points = [pos] + ([pos + r_off * (math.cos(a) * e1 + math.sin(a) * e2)
-                           for a in np.arange(6) * math.pi / 3] if r_off > 0 else [])
+        points = [pos] + [pos + r * (math.cos(a) * e1 + math.sin(a) * e2) for r, a in ring]
         contacts = [c for c in points if any(kin.ik(c - offset * n, n, q_seed=s).ok for s in (kin.home, rail))]
         if not contacts:
             continue
         out.reachable_faces += 1
+        landing = []
         for u in speeds:
             v_out, w_out = ctl._rebound(v_in, w_in, np.array([pitch, yaw, u]))
             land = _landing(ctl, pos, v_out, w_out, cfg.flight_s)
-            if land is None:
-                continue
-            out.landing_strokes += 1
-            lands_somewhere = True
-            for c in contacts:
-                plan = plan_stroke(kin, PaddleCommand(t_hit, c, n, float(u)), t_first, kin.home, stroke_cfg,
-                                   BALL_RADIUS)
-                if not any(r in plan.reasons for r in ("ik", "late", "speed")):
-                    out.returnable, out.reason = True, ""
-                    out.stroke = (float(pitch), float(yaw), float(u), c.tolist())
-                    out.landing = [float(land[0]), float(land[1])]
-                    return out
-    out.reason = "time" if lands_somewhere else ("landing" if out.reachable_faces else "reach")
+            if land is not None:
+                landing.append((float(u), land))
+        if not landing:
+            continue
+        out.landing_strokes += len(landing)
+        u, land = landing[0]  # the slowest landing speed: the easiest swing of this face
+        if not out.returnable:
+            out.returnable, out.reason = True, ""
+            out.stroke = (float(pitch), float(yaw), u, contacts[0].tolist())
+            out.landing = [float(land[0]), float(land[1])]
+        for c in contacts[:IN_TIME_CONTACTS]:
+            plan = plan_stroke(kin, PaddleCommand(t_hit, c, n, u), t_first, kin.home, stroke_cfg, BALL_RADIUS)
+            if not any(r in plan.reasons for r in ("ik", "late", "speed")):
+                out.in_time = True
+                out.stroke = (float(pitch), float(yaw), u, c.tolist())
+                out.landing = [float(land[0]), float(land[1])]
+                return out
+    if not out.returnable:
+        out.reason = "landing" if out.reachable_faces else "reach"
     return out
 
 

@@ -42,7 +42,7 @@ def test_the_stroke_found_returns_the_ball_in_the_world_where_the_search_said(re
     search's constant stroke does not."""
     env = replan_oracle
     r = returnable(env, seed)
-    assert r.returnable and r.reason == "" and r.stroke is not None
+    assert r.returnable and r.reason == "" and r.in_time and r.stroke is not None
     a = _constant_action(env, seed, r.stroke)
     done = False
     while not done:
@@ -75,8 +75,25 @@ def test_balls_out_of_reach_are_unreturnable_and_a_wider_rail_brings_one_in(repl
         wide.close()
 
 
+def test_a_ball_the_controller_returns_is_returnable_though_not_swung_in_time_from_the_first_decision(replan_oracle):
+    """The ceiling holds what a policy achieves: seed 20 (crossing 1.16 m to the side) is returned by the true-state
+    re-planning controller, whose last plan starts from a moving arm, though no stroke that lands it is swung in
+    time from the ready pose at the first decision; the search counts it returnable, not in time."""
+    from pingpong_env.scripted import ScriptedController
+
+    env = replan_oracle
+    ctl = ScriptedController(env)
+    obs, _ = env.reset(seed=20)
+    done = False
+    while not done:
+        obs, _, done, _, info = env.step(ctl.act(obs))
+    assert info["outcome"] == "return"
+    r = returnable(env, 20)
+    assert r.returnable and not r.in_time and r.landing_strokes > 0
+
+
 @pytest.mark.parametrize("kw,msg", [({"faces": 4}, "odd integer"), ({"faces": 1}, "odd integer"),
-                                    ({"speeds": 1}, ">= 2"), ({"offset_fraction": 1.0}, "[0, 1)"),
+                                    ({"speeds": 1}, ">= 2"), ({"offset_fractions": (0.5, 1.0)}, "(0, 1)"),
                                     ({"flight_s": 0.0}, "(0, 3]")])
 def test_returnable_config_rejects_bad_grids(kw, msg):
     with pytest.raises(ValueError, match=msg.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
@@ -87,7 +104,8 @@ def test_cli_counts_the_returnable_episodes(capsys):
     assert main(["returnable", "--episodes", "3", "--seed", "65", "--faces", "7", "--speeds", "9", "--json"]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["episodes"] == 3 and out["returnable"] == 2 and out["ceiling"] == pytest.approx(2 / 3)
-    assert out["unreturnable_by_reason"]["reach"] == 1 and [r["seed"] for r in out["unreturnable"]] == [66]
+    assert out["unreturnable_by_reason"] == {"reach": 1, "landing": 0, "no_crossing": 0}
+    assert [r["seed"] for r in out["unreturnable"]] == [66] and out["in_time"] == 2
     for args, msg in ((["--episodes", "0"], "--episodes"), (["--jobs", "0"], "--jobs"),
                       (["--env", "Nope-v0"], "unknown env"), (["--serve", "nope"], "unknown serve"),
                       (["--set", "nope=1"], "unknown task")):

@@ -120,16 +120,19 @@ def _returnable(args: argparse.Namespace):
             rows = [row for part in pool.map(returnable_block, [args.env] * jobs, blocks, [kw] * jobs,
                                              [cfg] * jobs) for row in part]
     n_ok = sum(r["returnable"] for r in rows)
-    reasons = {why: sum(r["reason"] == why for r in rows) for why in ("reach", "landing", "time", "no_crossing")}
+    n_time = sum(r["in_time"] for r in rows)
+    reasons = {why: sum(r["reason"] == why for r in rows) for why in ("reach", "landing", "no_crossing")}
     data = {"env_id": args.env, "serve": args.serve, "settings": settings, "episodes": len(rows), "seed": args.seed,
             "faces": cfg.faces, "speeds": cfg.speeds, "returnable": n_ok, "ceiling": n_ok / len(rows),
-            "unreturnable_by_reason": reasons,
+            "in_time": n_time, "unreturnable_by_reason": reasons,
             "unreturnable": [{k: r[k] for k in ("seed", "reason", "hit_pos", "reachable_faces")}
-                             for r in rows if not r["returnable"]]}
+                             for r in rows if not r["returnable"]],
+            "returnable_not_in_time": [r["seed"] for r in rows if r["returnable"] and not r["in_time"]]}
     text = (f"{args.env} on {args.serve!r} serves{' ' + str(settings) if settings else ''}, seeds {args.seed}-"
             f"{args.seed + len(rows) - 1}: {n_ok} of {len(rows)} episodes returnable by some stroke the action space "
-            f"commands ({100 * n_ok / len(rows):.1f} %, the ceiling of any policy's return rate on these seeds); "
-            f"unreturnable: " + ", ".join(f"{k} {v}" for k, v in reasons.items()))
+            f"commands ({100 * n_ok / len(rows):.1f} %, the ceiling of any policy's return rate on these seeds; "
+            f"{n_time} by a stroke the planner swings in time from the first decision); unreturnable: "
+            + ", ".join(f"{k} {v}" for k, v in reasons.items()))
     for r in data["unreturnable"]:
         hp = r["hit_pos"]
         where = "" if hp is None else f" (crossing y = {hp[1]:+.2f} m, z = {hp[2]:+.2f} m)"
@@ -154,9 +157,9 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
                    help="a task setting for the episodes, as for pingpong evaluate (repeatable; e.g. "
                         "arm.rail_limit=1.2; the keys are pingpong_env.task.task_config_keys())")
 
-    p = add("returnable", _returnable, "which seeded episodes some stroke of the action space returns (the ball's "
-            "true crossing of the hit plane, every reachable face and paddle speed, the world's rubber and flight, "
-            "swung in time from the first decision): the ceiling of any policy's return rate on those seeds")
+    p = add("returnable", _returnable, "which seeded episodes some stroke of the action space can return (the "
+            "ball's true crossing of the hit plane met on the blade, every reachable face and paddle speed on a grid, "
+            "the world's rubber and flight): the ceiling of any policy's return rate on those seeds")
     p.add_argument("--env", default="PingPongReplan-v0",
                    help="environment id (its first decision, hit plane and arm; default PingPongReplan-v0)")
     p.add_argument("--serve", default="mixed", help="serve preset (default mixed)")
