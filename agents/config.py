@@ -21,8 +21,6 @@ from typing import Any
 
 import yaml
 
-from pingpong_env.task import parse_setting_value
-
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 #: Algorithms the harness trains, by their lower-case names.
@@ -183,6 +181,8 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
 
 def parse_overrides(items: list[str] | None) -> dict[str, Any]:
     """``["key=value", ...]`` from the command line, each value parsed as YAML (``1e-3``, ``[64, 64]``, ``true``)."""
+    from pingpong_env.task import parse_setting_value  # lazily: the task module costs ~0.5 s to import
+
     out: dict[str, Any] = {}
     for item in items or []:
         if "=" not in item:

@@ -24,7 +24,7 @@ the answer holds for every observation mode.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -80,7 +80,6 @@ class Returnable:
     landing: list[float] | None = None
     reachable_faces: int = 0
     landing_strokes: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {"seed": self.seed, "returnable": self.returnable, "reason": self.reason, "in_time": self.in_time,
