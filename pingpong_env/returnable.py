@@ -36,6 +36,9 @@ from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, OPPONENT_END_X
 
 #: how many of a face's reachable contact points (the blade's centre first) are tried for a swing in time
 IN_TIME_CONTACTS = 3
+#: the points on the opponent's half [m] the controller's stroke solver aims at, between the grid's faces
+AIM_X = (-0.25, -0.6, -1.0, -1.25)
+AIM_Y = (-0.6, -0.3, 0.0, 0.3, 0.6)
 
 
 @dataclass(frozen=True)
@@ -136,12 +139,7 @@ def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> R
     rail = np.concatenate([[float(np.clip(pos[1], kin.lower[0], kin.upper[0]))], kin.home[1:]])
     for pitch, yaw in faces:
         n = face_normal(float(pitch), float(yaw))
-        # the blade's plane: two unit vectors across the normal, for the ball met off the blade's centre
-        e1 = np.cross(n, [0.0, 0.0, 1.0])
-        e1 = e1 / (np.linalg.norm(e1) or 1.0)
-        e2 = np.cross(n, e1)
-        points = [pos] + [pos + r * (math.cos(a) * e1 + math.sin(a) * e2) for r, a in ring]
-        contacts = [c for c in points if any(kin.ik(c - offset * n, n, q_seed=s).ok for s in (kin.home, rail))]
+        contacts = _contacts(kin, pos, n, offset, ring, rail)
         if not contacts:
             continue
         out.reachable_faces += 1
@@ -159,16 +157,61 @@ def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> R
             out.returnable, out.reason = True, ""
             out.stroke = (float(pitch), float(yaw), u, contacts[0].tolist())
             out.landing = [float(land[0]), float(land[1])]
-        for c in contacts[:IN_TIME_CONTACTS]:
-            plan = plan_stroke(kin, PaddleCommand(t_hit, c, n, u), t_first, kin.home, stroke_cfg, BALL_RADIUS)
-            if not any(r in plan.reasons for r in ("ik", "late", "speed")):
+        c = _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, u)
+        if c is not None:
+            out.in_time = True
+            out.stroke = (float(pitch), float(yaw), u, c.tolist())
+            out.landing = [float(land[0]), float(land[1])]
+            return out
+    # the faces between the grid's points: the controller's own solver aimed at points all over the opponent's half
+    # (a fast ball met with a still paddle lands only within a few degrees of face)
+    for tx in AIM_X:
+        for ty in AIM_Y:
+            pitch, yaw, u = ctl.stroke(pos, v_in, w_in, (tx, ty))
+            if not (abs(pitch) <= scale.max_angle and abs(yaw) <= scale.max_angle and 0.0 <= u <= scale.max_speed):
+                continue
+            v_out, w_out = ctl._rebound(v_in, w_in, np.array([pitch, yaw, u]))
+            land = _landing(ctl, pos, v_out, w_out, cfg.flight_s)
+            if land is None:
+                continue
+            n = face_normal(pitch, yaw)
+            contacts = _contacts(kin, pos, n, offset, ring, rail)
+            if not contacts:
+                continue
+            if not out.returnable:
+                out.returnable, out.reason = True, ""
+                out.stroke = (float(pitch), float(yaw), float(u), contacts[0].tolist())
+                out.landing = [float(land[0]), float(land[1])]
+            c = _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, float(u))
+            if c is not None:
                 out.in_time = True
-                out.stroke = (float(pitch), float(yaw), u, c.tolist())
+                out.stroke = (float(pitch), float(yaw), float(u), c.tolist())
                 out.landing = [float(land[0]), float(land[1])]
                 return out
     if not out.returnable:
         out.reason = "landing" if out.reachable_faces else "reach"
     return out
+
+
+def _contacts(kin, pos: np.ndarray, n: np.ndarray, offset: float, ring: list, rail: np.ndarray) -> list[np.ndarray]:
+    """The ball-centre contact points (the blade's centre at the ball, then off it on ``ring``) whose paddle pose
+    with face normal n the arm's IK reaches, from the ready pose or with the rail under the ball."""
+    e1 = np.cross(n, [0.0, 0.0, 1.0])
+    e1 = e1 / (np.linalg.norm(e1) or 1.0)
+    e2 = np.cross(n, e1)
+    points = [pos] + [pos + r * (math.cos(a) * e1 + math.sin(a) * e2) for r, a in ring]
+    return [c for c in points if any(kin.ik(c - offset * n, n, q_seed=s).ok for s in (kin.home, rail))]
+
+
+def _in_time(kin, stroke_cfg, t_hit: float, t_first: float, contacts: list[np.ndarray], n: np.ndarray,
+             u: float) -> np.ndarray | None:
+    """The first of ``contacts`` (at most :data:`IN_TIME_CONTACTS`) whose stroke at speed u the planner swings from
+    the ready pose at t_first in time (no ``ik``, ``late`` or ``speed`` clip), or None."""
+    for c in contacts[:IN_TIME_CONTACTS]:
+        plan = plan_stroke(kin, PaddleCommand(t_hit, c, n, u), t_first, kin.home, stroke_cfg, BALL_RADIUS)
+        if not any(r in plan.reasons for r in ("ik", "late", "speed")):
+            return c
+    return None
 
 
 def returnable_block(env_id: str, seeds: list[int], env_kwargs: dict[str, Any],
