@@ -11,9 +11,11 @@ the ball:
    the same as the world's paddle rebound) and flight (RK4 with drag, the Magnus force and the spin's decay) send
    the ball over the net, clear of the robot's end of the table, onto the opponent's half.
 
-A ball that fails 1 (``"reach"``) or 2 (``"landing"``) is returned by no policy (up to the grids' resolution,
-``faces`` x ``faces`` faces and ``speeds`` speeds, and a contact off the hit plane): the share of returnable
-episodes is the ceiling of every policy's return rate on those seeds. Of the returnable ones, ``in_time`` says
+The strokes tried: a grid of ``faces`` x ``faces`` faces and ``speeds`` speeds, and between its points the scripted
+controller's own stroke solver aimed at :data:`AIM_X` x :data:`AIM_Y` on the opponent's half (a fast ball met with a
+still paddle lands only within a few degrees of face). A ball that fails 1 (``"reach"``) or 2 (``"landing"``) for
+all of them is returned by no policy (up to that search's resolution, and a contact off the hit plane): the share of
+returnable episodes is the ceiling of every policy's return rate on those seeds. Of the returnable ones, ``in_time`` says
 whether one of those strokes is also swung in time from the ready pose at the first decision at its speed (no
 ``ik``, ``late`` or ``speed`` clip, :func:`pingpong_env.robot.stroke.plan_stroke`); one that is not may still be
 met (a late swing's paddle sweeps through the ball's path, a re-planned one starts from a moving arm). The

@@ -75,21 +75,28 @@ def test_balls_out_of_reach_are_unreturnable_and_a_wider_rail_brings_one_in(repl
         wide.close()
 
 
-def test_a_ball_the_controller_returns_is_returnable_though_not_swung_in_time_from_the_first_decision(replan_oracle):
-    """The ceiling holds what a policy achieves: seed 20 (crossing 1.16 m to the side) is returned by the true-state
-    re-planning controller, whose last plan starts from a moving arm, though no stroke that lands it is swung in
-    time from the ready pose at the first decision; the search counts it returnable, not in time."""
+@pytest.mark.parametrize("serve,seed,in_time", [("mixed", 20, False), ("topspin", 238, True)])
+def test_a_ball_the_controller_returns_is_returnable(serve, seed, in_time):
+    """The ceiling holds what a policy achieves. Mixed seed 20 (crossing 1.16 m to the side) is returned by the
+    true-state re-planning controller, whose last plan starts from a moving arm, though no stroke that lands it is
+    swung in time from the ready pose at the first decision: returnable, not in time. Topspin seed 238 is returned
+    with a still paddle at a face between the grid's points (pitch -17.7 deg), found by the stroke solver."""
     from pingpong_env.scripted import ScriptedController
 
-    env = replan_oracle
-    ctl = ScriptedController(env)
-    obs, _ = env.reset(seed=20)
-    done = False
-    while not done:
-        obs, _, done, _, info = env.step(ctl.act(obs))
-    assert info["outcome"] == "return"
-    r = returnable(env, 20)
-    assert r.returnable and not r.in_time and r.landing_strokes > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        env = gym.make("PingPongReplanOracle-v0", serve=serve).unwrapped
+    try:
+        ctl = ScriptedController(env)
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, done, _, info = env.step(ctl.act(obs))
+        assert info["outcome"] == "return"
+        r = returnable(env, seed)
+        assert r.returnable and r.in_time == in_time
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("kw,msg", [({"faces": 4}, "odd integer"), ({"faces": 1}, "odd integer"),
