@@ -96,7 +96,8 @@ class Returnable:
 
 def _landing(ctl, pos: np.ndarray, v: np.ndarray, w: np.ndarray, flight_s: float) -> np.ndarray | None:
     """Where the return's flight first comes down to the table's height, if on the opponent's half, over the net
-    and clear of the robot's end (:meth:`ScriptedController._clears`); else None."""
+    and clear of the robot's end of the table, just (:meth:`ScriptedController._clears` without the controller's
+    safety margin: a ball met below the table's height and lobbed back passes its end edge by less); else None."""
     n = max(10, int(round(flight_s / 0.01)))
     path = ctl._fly(pos, v, flight_s, True, n=n, spin=w)
     down = np.nonzero((path[1:, 2] <= BALL_RADIUS) & (path[:-1, 2] > BALL_RADIUS))[0]
@@ -108,7 +109,7 @@ def _landing(ctl, pos: np.ndarray, v: np.ndarray, w: np.ndarray, flight_s: float
     p = a + f * (b - a)
     if not (OPPONENT_END_X <= p[0] < 0.0 and abs(p[1]) <= HALF_WIDTH):
         return None
-    return p if ctl._clears(path[: k + 1]) else None
+    return p if ctl._clears(path[: k + 1], clearance=0.0) else None
 
 
 def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> Returnable:

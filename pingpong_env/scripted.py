@@ -185,15 +185,17 @@ class ScriptedController:
         w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
         return rk4, (*p0.tolist(), *v0.tolist(), *w)
 
-    def _clears(self, path: np.ndarray) -> bool:
-        """True if the path passes the robot's end edge and the net ``clearance`` [m] above them."""
+    def _clears(self, path: np.ndarray, clearance: float | None = None) -> bool:
+        """True if the path passes the robot's end edge and the net ``clearance`` [m] above them (default the
+        config's; 0: just over them)."""
+        margin = self.config.clearance if clearance is None else float(clearance)
         for x_c, z_c in ((ROBOT_END_X, BALL_RADIUS), (0.0, NET_HEIGHT + BALL_RADIUS)):
             k = np.nonzero(path[:, 0] <= x_c)[0]
             if len(k) == 0 or k[0] == 0:
                 continue
             i = k[0]
             f = (x_c - path[i - 1, 0]) / (path[i, 0] - path[i - 1, 0])
-            if path[i - 1, 2] + f * (path[i, 2] - path[i - 1, 2]) < z_c + self.config.clearance:
+            if path[i - 1, 2] + f * (path[i, 2] - path[i - 1, 2]) < z_c + margin:
                 return False
         return True
 
