@@ -75,12 +75,14 @@ def test_balls_out_of_reach_are_unreturnable_and_a_wider_rail_brings_one_in(repl
         wide.close()
 
 
-@pytest.mark.parametrize("serve,seed,in_time", [("mixed", 20, False), ("topspin", 238, True)])
+@pytest.mark.parametrize("serve,seed,in_time", [("mixed", 20, False), ("topspin", 238, True), ("backspin", 9, True)])
 def test_a_ball_the_controller_returns_is_returnable(serve, seed, in_time):
     """The ceiling holds what a policy achieves. Mixed seed 20 (crossing 1.16 m to the side) is returned by the
     true-state re-planning controller, whose last plan starts from a moving arm, though no stroke that lands it is
     swung in time from the ready pose at the first decision: returnable, not in time. Topspin seed 238 is returned
-    with a still paddle at a face between the grid's points (pitch -17.7 deg), found by the stroke solver."""
+    with a still paddle at a face between the grid's points (pitch -17.7 deg), found by the stroke solver. Backspin
+    seed 9, met 12 cm below the table's height, is lobbed back just over the table's end edge (the controller's own
+    3 cm margin is no part of the ceiling)."""
     from pingpong_env.scripted import ScriptedController
 
     with warnings.catch_warnings():
