@@ -14,9 +14,9 @@ the ball:
 The strokes tried: a grid of ``faces`` x ``faces`` faces and ``speeds`` speeds, and between its points the scripted
 controller's own stroke solver aimed at :data:`AIM_X` x :data:`AIM_Y` on the opponent's half (a fast ball met with a
 still paddle lands only within a few degrees of face). A ball that fails 1 (``"reach"``) or 2 (``"landing"``) for
-all of them is returned by no policy (up to that search's resolution, and a contact off the hit plane): the share of
-returnable episodes is the ceiling of every policy's return rate on those seeds. Of the returnable ones, ``in_time`` says
-whether one of those strokes is also swung in time from the ready pose at the first decision at its speed (no
+all of them is returned by no policy (up to that search's resolution, and a contact off the hit plane): the share
+of returnable episodes is the ceiling of every policy's return rate on those seeds. Of the returnable ones,
+``in_time`` says whether one of those strokes is also swung in time from the ready pose at the first decision at its speed (no
 ``ik``, ``late`` or ``speed`` clip, :func:`pingpong_env.robot.stroke.plan_stroke`); one that is not may still be
 met (a late swing's paddle sweeps through the ball's path, a re-planned one starts from a moving arm). The
 episode's own truth gives the ball at the hit plane (crossing point, velocity, spin and time) as it will be, so
@@ -26,7 +26,7 @@ the answer holds for every observation mode.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -87,11 +87,21 @@ class Returnable:
     landing_strokes: int = 0
 
     def as_dict(self) -> dict[str, Any]:
-        return {"seed": self.seed, "returnable": self.returnable, "reason": self.reason, "in_time": self.in_time,
-                "hit_pos": self.hit_pos,
-                "hit_t": self.hit_t, "stroke": None if self.stroke is None else list(self.stroke),
-                "landing": self.landing, "reachable_faces": self.reachable_faces,
-                "landing_strokes": self.landing_strokes}
+        return asdict(self)
+
+    def take(self, stroke: tuple[float, float, float], land: np.ndarray, contacts: list[np.ndarray],
+             in_time: np.ndarray | None) -> bool:
+        """Note a returning stroke (pitch, yaw, speed) landing at ``land`` from the reachable ``contacts``: the
+        first one found, or one swung in time (``in_time``: its contact point, else None), which ends the search
+        (True)."""
+        if self.returnable and in_time is None:
+            return False
+        self.returnable, self.reason = True, ""
+        c = contacts[0] if in_time is None else in_time
+        self.stroke = (float(stroke[0]), float(stroke[1]), float(stroke[2]), c.tolist())
+        self.landing = [float(land[0]), float(land[1])]
+        self.in_time = in_time is not None
+        return self.in_time
 
 
 def _landing(ctl, pos: np.ndarray, v: np.ndarray, w: np.ndarray, flight_s: float) -> np.ndarray | None:
@@ -156,15 +166,7 @@ def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> R
             continue
         out.landing_strokes += len(landing)
         u, land = landing[0]  # the slowest landing speed: the easiest swing of this face
-        if not out.returnable:
-            out.returnable, out.reason = True, ""
-            out.stroke = (float(pitch), float(yaw), u, contacts[0].tolist())
-            out.landing = [float(land[0]), float(land[1])]
-        c = _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, u)
-        if c is not None:
-            out.in_time = True
-            out.stroke = (float(pitch), float(yaw), u, c.tolist())
-            out.landing = [float(land[0]), float(land[1])]
+        if out.take((pitch, yaw, u), land, contacts, _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, u)):
             return out
     # the faces between the grid's points: the controller's own solver aimed at points all over the opponent's half
     # (a fast ball met with a still paddle lands only within a few degrees of face)
@@ -181,15 +183,8 @@ def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> R
             contacts = _contacts(kin, pos, n, offset, ring, rail)
             if not contacts:
                 continue
-            if not out.returnable:
-                out.returnable, out.reason = True, ""
-                out.stroke = (float(pitch), float(yaw), float(u), contacts[0].tolist())
-                out.landing = [float(land[0]), float(land[1])]
-            c = _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, float(u))
-            if c is not None:
-                out.in_time = True
-                out.stroke = (float(pitch), float(yaw), float(u), c.tolist())
-                out.landing = [float(land[0]), float(land[1])]
+            if out.take((pitch, yaw, u), land, contacts,
+                        _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, float(u))):
                 return out
     if not out.returnable:
         out.reason = "landing" if out.reachable_faces else "reach"
