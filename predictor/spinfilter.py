@@ -18,6 +18,7 @@ unbounced one by the frame's innovation, as in :class:`predictor.kalman.BallFilt
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -156,6 +157,8 @@ class SpinFilter:
         self.n_outliers = 0
         self._consecutive = 0
         self.loglik = 0.0  # log-likelihood of the accepted frames' innovations (from the fourth frame on)
+        self.loglik_gated = 0.0  # the same of the frames gated as outliers (they count when branches are weighed)
+        self.corkscrew: str | None = None  # the bounce's corkscrew model: None decides (Bayes factor), or forced
         self.prior_m = np.eye(3)
         self.along_axis: np.ndarray | None = None  # the flight axis the spin prior was shaped about (third frame)
         self._bf_cache: dict = {}
@@ -294,6 +297,7 @@ class SpinFilter:
             if nis_b < nis or x[2] < BALL_RADIUS - 3.0 * math.sqrt(P[2, 2] + self._R):
                 x, P, nu, Si, det, nis, bounced_now = alt[0], alt[1], nu_b, Si_b, det_b, nis_b, True
         if self.n_frames >= 3 and nis > c.gate_chi2:
+            self.loglik_gated += -0.5 * (nis + math.log(det) + 3.0 * math.log(2.0 * math.pi))
             self.n_outliers += 1
             self._consecutive += 1
             if self._consecutive >= c.max_outliers:  # the track is lost: restart from this frame
@@ -349,6 +353,14 @@ class SpinFilter:
         vx, vy = float(self.x[3]), float(self.x[4])
         sp = math.hypot(vx, vy)
         return None if sp < 0.5 else np.array([vx / sp, vy / sp, 0.0])
+
+    def copy(self) -> "SpinFilter":
+        """An independent copy (its estimate, covariance, caches and counters), for branching hypotheses."""
+        g = copy.copy(self)
+        g.x, g.P, g.prior_m = self.x.copy(), self.P.copy(), self.prior_m.copy()
+        g._J = self._J.copy()
+        g._bf_cache, g._prior_ld = dict(self._bf_cache), dict(self._prior_ld)
+        return g
 
     def state(self) -> tuple[float | None, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
         """(t [s], position [m], velocity [m/s], Magnus rate m [1/s], drag offset d [1/s], covariance (10, 10))."""
@@ -422,15 +434,26 @@ class SpinFilter:
         x[sl] = 0.0
         return x
 
+    def corkscrew_log_odds(self) -> float:
+        """Log posterior odds of the corkscrew spin's narrow prior against the wide one given the frames so far
+        (:meth:`along_null`'s Bayes factor plus ``along_log_prior``); -inf before the axis is set, or for a filter
+        used alone (``SHAPE_PRIOR``: its own prior is the narrow one)."""
+        if self.SHAPE_PRIOR or self.along_axis is None:
+            return -math.inf
+        return self.along_null("along")[0] + self.config.along_log_prior
+
     def _corkscrew_decided(self) -> tuple[np.ndarray, np.ndarray]:
         """The state and covariance a bounce starts from: at the rebound the corkscrew spin mixes into the others,
-        so its model is decided there, by the Bayes factor of its narrow prior (:meth:`along_null`, with
-        ``along_log_prior``): narrow if favoured, then the state and covariance that prior gives; else as they are."""
+        so its model is decided there (:attr:`corkscrew`: "narrow", "wide", or None: by
+        :meth:`corkscrew_log_odds`, narrow if favoured): narrow, the state and covariance that prior gives; wide,
+        as they are. :class:`predictor.spinpredictor.SpinPredictor` carries the other decision on as a second
+        branch."""
         if self.SHAPE_PRIOR or self.along_axis is None:
             return self.x, self.P
-        lbf, xs = self.along_null("along")
-        if not lbf + self.config.along_log_prior > 0.0:
+        narrow = self.corkscrew_log_odds() > 0.0 if self.corkscrew is None else self.corkscrew == "narrow"
+        if not narrow:
             return self.x, self.P
+        xs = self.along_null("along")[1]
         ph, k = self._corkscrew_update()[0:2]
         Ps = self.P - np.outer(k, ph)
         return xs, 0.5 * (Ps + Ps.T)

@@ -57,6 +57,9 @@ class SpinPredictor(_ModelInput):
         self._guess_tc, self._guess_from = math.nan, 0.0
         self._weights = None
         self._cached: tuple | None = None
+        # the corkscrew decision the filter did not take at the bounce, carried on as a second branch:
+        # (filter, log prior odds of the filter's decision against it, of the branch's, the log-likelihood at the split)
+        self._branch: tuple[SpinFilter, float, float, float] | None = None
 
     def observe_spin(self, axis, spin: float, sd: float = 1.0) -> None:
         """Fold in a known spin component: the spin along the unit vector ``axis`` (world frame) is ``spin`` +- ``sd``
@@ -68,17 +71,17 @@ class SpinPredictor(_ModelInput):
         if not (math.isfinite(n) and n > 0.0 and math.isfinite(float(spin)) and math.isfinite(float(sd)) and sd > 0):
             raise ValueError(f"observe_spin needs a finite nonzero axis, a finite spin and a finite sd > 0 [rad/s], "
                              f"got {axis!r}, {spin!r}, {sd!r}")
-        f = self.filter
-        if f.t is None:
+        if self.filter.t is None:
             raise ValueError("observe_spin needs the ball's frames first (no frame fed since reset)")
-        h = np.zeros(f.x.shape[0])
-        h[6:9] = u / (n * f.config.k_magnus)
-        ph = f.P @ h
-        k = ph / (float(h @ ph) + float(sd) ** 2)
-        f.x = f.x + k * (float(spin) - float(h @ f.x))
-        f.P = f.P - np.outer(k, ph)
-        f.P = 0.5 * (f.P + f.P.T)
-        f._bf_cache = {}
+        for f in (self.filter,) if self._branch is None else (self.filter, self._branch[0]):
+            h = np.zeros(f.x.shape[0])
+            h[6:9] = u / (n * f.config.k_magnus)
+            ph = f.P @ h
+            k = ph / (float(h @ ph) + float(sd) ** 2)
+            f.x = f.x + k * (float(spin) - float(h @ f.x))
+            f.P = f.P - np.outer(k, ph)
+            f.P = 0.5 * (f.P + f.P.T)
+            f._bf_cache = {}
         self._weights = None
 
     def _apply(self) -> None:
@@ -92,10 +95,56 @@ class SpinPredictor(_ModelInput):
         if z is None:
             return
         self.ball.update(t, z)
-        ok = self.filter.update(t, z)
+        f = self.filter
+        # a frame that may hold the bounce: keep the filter as it was, to branch on the corkscrew decision
+        snap = f.copy() if (not f.bounced and f.along_axis is not None and f.x[2] < self.BRANCH_BELOW_Z
+                            and not f.SHAPE_PRIOR) else None
+        ok = f.update(t, z)
+        if self._branch is not None:
+            self._branch[0].update(t, z)
+        elif snap is not None and f.bounced:
+            self._split(snap, t, z)
         self._weights = None
         if ok and self.adaptive and self.filter.n_frames >= self.min_frames and not self.filter.bounced:
             self._adapt()
+
+    #: height [m] of the filter's estimate below which a frame may hold the bounce (a copy is kept to branch on)
+    BRANCH_BELOW_Z = 0.3
+
+    def _split(self, snap: SpinFilter, t: float, z: tuple[float, float, float]) -> None:
+        """The filter bounced in this frame with the corkscrew model its odds decided (:meth:`SpinFilter.
+        _corkscrew_decided`): the other model goes on as a branch from ``snap`` (the filter before the frame). At
+        the rebound the corkscrew spin, which the flight before the bounce hardly shows, kicks the ball sideways;
+        the frames after it weigh the two (a Gaussian sum over the corkscrew's two priors, the exact posterior
+        of the nested models, where a single decision at the bounce is wrong for every ball it misjudges)."""
+        lo = snap.corkscrew_log_odds()
+        narrow = lo > 0.0
+        snap.corkscrew = "wide" if narrow else "narrow"
+        base = snap.loglik + snap.loglik_gated
+        snap.update(t, z)  # (a branch that saw no bounce in this frame goes on; it mixes in once it has bounced)
+        self._branch = (snap, lo if narrow else 0.0, 0.0 if narrow else lo, base)
+
+    def _branch_weights(self) -> tuple[float, float] | None:
+        """After a bounce, the posterior weights of (the filter, its corkscrew branch): prior odds at the split
+        times the likelihood of the frames since (gated frames included); None without a branch."""
+        if self._branch is None:
+            return None
+        g, lp_f, lp_g, base = self._branch
+        f = self.filter
+        a = lp_f + f.loglik + f.loglik_gated - base
+        b = lp_g + g.loglik + g.loglik_gated - base
+        top = max(a, b)
+        wa, wb = math.exp(a - top), math.exp(b - top)
+        return wa / (wa + wb), wb / (wa + wb)
+
+    def corkscrew_weights(self) -> dict[str, float] | None:
+        """After the bounce, the posterior probabilities {"narrow": .., "wide": ..} of the corkscrew spin's two
+        priors (the filter and its branch, :meth:`_split`); None before the bounce or without a branch."""
+        bw = self._branch_weights()
+        if bw is None:
+            return None
+        branch_narrow = self._branch[0].corkscrew == "narrow"
+        return {"narrow": bw[1], "wide": bw[0]} if branch_narrow else {"narrow": bw[0], "wide": bw[1]}
 
     def _adapt(self) -> None:
         """One Jacobi step of section 4's steps 1-5 from the estimate traced to the virtual plane."""
@@ -179,6 +228,14 @@ class SpinPredictor(_ModelInput):
         w = self.model_weights()
         if self._cached is not None and self._cached[0] is w:  # the same frame: the same weights and estimates
             return self._cached[1]
+        bw = self._branch_weights() if f.bounced else None
+        g = self._branch[0] if bw is not None else None
+        if g is not None and g.bounced:  # after the bounce: the two corkscrew branches' mixture
+            x = bw[0] * f.x + bw[1] * g.x if g.t == f.t else (f.x if bw[0] >= bw[1] else g.x)
+            out = (f.t if g.t == f.t or bw[0] >= bw[1] else g.t, x[0:3].tolist(), x[3:6].tolist(), x[6:9].tolist(),
+                   float(x[9]))
+            self._cached = (w, out)
+            return out
         x = w["full"] * f.x
         for name, block in (("spin0", "spin"), ("drag0", "drag"), ("both0", "both"), ("along0", "along"),
                             ("along_drag0", "along_drag")):

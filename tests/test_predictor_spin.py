@@ -368,3 +368,44 @@ def test_the_bounce_is_seen_when_the_frames_pull_the_estimate_under_the_table_to
                     if pr.hit is None or abs(pr.hit.pos[1] - y_true) > 0.1:
                         missing.append((j, pr.reason))
             assert p.filter.bounced and not missing, (method, k, missing[:3])
+
+
+def test_the_corkscrew_spin_is_weighed_by_the_frames_after_the_bounce():
+    """40 `mixed` serves of the world (spin about any axis): at the bounce the corkscrew spin, which the flight
+    before it hardly shows, kicks the ball sideways, and the filter carries both of its priors on as branches.
+    Re-predicted 30 ms after the bounce, the frames since have weighed them: the wide prior wins on the balls that
+    carry over 150 rad/s of it and loses on those with under 50 (the world's true spin just before the bounce),
+    and the hit's y error against the world's crossing is smaller than with the single decision at the bounce."""
+    from predictor.commands import trajectories_from_dataset
+    from predictor.evaluate import feed_and_predict
+    from predictor_refsim import world_dataset
+
+    ds = world_dataset(40, "mixed", 11)
+    a = ds.arrays
+    errs: dict[str, list[float]] = {"branches": [], "single": []}
+    wide: dict[str, list[float]] = {"small": [], "large": []}
+    for i, (t, p) in enumerate(trajectories_from_dataset(ds)):
+        if not (np.isfinite(a["r_t"][i]) and np.all(np.isfinite(a["h_pos"][i]))):
+            continue
+        for name in errs:
+            pred = make_predictor("adaptive")
+            if name == "single":
+                pred.BRANCH_BELOW_Z = -math.inf  # never branches: the filter's decision at the bounce alone
+            pr = feed_and_predict(pred, t, p, a["r_t"][i] + 0.03)
+            assert pr.hit is not None, (i, pr.reason)
+            errs[name].append(abs(pr.hit.pos[1] - a["h_pos"][i][1]))
+        rec, tb = ds[i], a["r_t"][i] - 0.01
+        w = np.array([np.interp(tb, rec.true_t, rec.true_spin[:, k]) for k in range(3)])
+        v = np.array([np.interp(tb, rec.true_t, rec.true_vel[:, k]) for k in range(2)])
+        along = abs(w[:2] @ v / np.linalg.norm(v))
+        pred = make_predictor("adaptive")
+        feed_and_predict(pred, t, p, a["r_t"][i] + 0.03)
+        cw = pred.corkscrew_weights()
+        assert cw is not None and abs(cw["narrow"] + cw["wide"] - 1.0) < 1e-12
+        if along < 50.0:
+            wide["small"].append(cw["wide"])
+        elif along > 150.0:
+            wide["large"].append(cw["wide"])
+    assert len(wide["small"]) >= 8 and len(wide["large"]) >= 8, {k: len(v) for k, v in wide.items()}
+    assert np.mean(wide["large"]) > 0.75 and np.mean(wide["small"]) < 0.2, wide
+    assert np.mean(errs["branches"]) < np.mean(errs["single"]), {k: np.mean(v) for k, v in errs.items()}
