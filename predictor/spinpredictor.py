@@ -5,7 +5,10 @@ flight after it follow that spin (:mod:`predictor.spin`).
 Per frame: the extended Kalman filter folds the frame in (position, velocity, Magnus rate, drag offset); once
 ``min_frames`` frames are in, the estimate is traced to the virtual plane and the three maps give the flight's
 (p, q) before and after the bounce and eta_z (section 4 steps 1-5, one Jacobi step per frame as in
-:class:`predictor.predictors.ModelPredictor`); the filter's drag offset adds to the maps' p.
+:class:`predictor.predictors.ModelPredictor`); the filter's drag offset adds to the maps' p. At the bounce the
+corkscrew spin (about the direction of flight) kicks the ball sideways, and the flight before it hardly shows that
+spin: both of its priors go on through the rebound as two filters, weighed by the frames after it
+(:meth:`SpinPredictor.corkscrew_weights`).
 
 :meth:`SpinPredictor.predict`: the bounce is where the extended closed form reaches the table (eq (24) with the
 Magnus part, :func:`predictor.spin.collision_time_spin`); the rebound is :func:`predictor.spin.table_rebound`
@@ -190,7 +193,8 @@ class SpinPredictor(_ModelInput):
         either: its own innovation likelihood; prior odds e^``paper_log_prior`` against each other model, equal priors
         among those). Cached until the next frame. After the filter's bounce, "full"
         alone: the rebound gives every ball spin, and only the spin filter carries it (the models that hold the
-        spin at 0, and the per-axis filter, would predict the flight after the bounce without it)."""
+        spin at 0, and the per-axis filter, would predict the flight after the bounce without it); its two
+        corkscrew branches are weighed by :meth:`corkscrew_weights`."""
         if self._weights is None and self.filter.bounced:
             self._weights = {"full": 1.0, "spin0": 0.0, "drag0": 0.0, "both0": 0.0, "along0": 0.0, "along_drag0": 0.0,
                              "paper": 0.0}
