@@ -99,9 +99,13 @@ class SpinPredictor(_ModelInput):
             return
         self.ball.update(t, z)
         f = self.filter
-        # a frame that may hold the bounce: keep the filter as it was, to branch on the corkscrew decision
-        snap = f.copy() if (not f.bounced and f.along_axis is not None and f.x[2] < self.BRANCH_BELOW_Z
-                            and not f.SHAPE_PRIOR) else None
+        # a frame that may hold the bounce (the filter looks for one below BALL_RADIUS + 0.05 m): keep the filter as
+        # it was, to branch on the corkscrew decision
+        snap = None
+        if self.BRANCH and not f.bounced and f.along_axis is not None and not f.SHAPE_PRIOR:
+            dt = t - f.t
+            if f.x[2] + f.x[5] * dt - 10.0 * dt * dt < BALL_RADIUS + 0.1:
+                snap = f.copy()
         ok = f.update(t, z)
         if self._branch is not None:
             self._branch[0].update(t, z)
@@ -111,8 +115,8 @@ class SpinPredictor(_ModelInput):
         if ok and self.adaptive and self.filter.n_frames >= self.min_frames and not self.filter.bounced:
             self._adapt()
 
-    #: height [m] of the filter's estimate below which a frame may hold the bounce (a copy is kept to branch on)
-    BRANCH_BELOW_Z = 0.3
+    #: carry the corkscrew decision not taken at the bounce on as a branch (False: the filter's decision alone)
+    BRANCH = True
 
     def _split(self, snap: SpinFilter, t: float, z: tuple[float, float, float]) -> None:
         """The filter bounced in this frame with the corkscrew model its odds decided (:meth:`SpinFilter.

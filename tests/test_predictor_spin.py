@@ -390,7 +390,7 @@ def test_the_corkscrew_spin_is_weighed_by_the_frames_after_the_bounce():
         for name in errs:
             pred = make_predictor("adaptive")
             if name == "single":
-                pred.BRANCH_BELOW_Z = -math.inf  # never branches: the filter's decision at the bounce alone
+                pred.BRANCH = False  # the filter's decision at the bounce alone
             pr = feed_and_predict(pred, t, p, a["r_t"][i] + 0.03)
             assert pr.hit is not None, (i, pr.reason)
             errs[name].append(abs(pr.hit.pos[1] - a["h_pos"][i][1]))
