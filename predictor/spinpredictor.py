@@ -239,9 +239,11 @@ class SpinPredictor(_ModelInput):
         bw = self._branch_weights() if f.bounced else None
         g = self._branch[0] if bw is not None else None
         if g is not None and g.bounced:  # after the bounce: the two corkscrew branches' mixture
-            x = bw[0] * f.x + bw[1] * g.x if g.t == f.t else (f.x if bw[0] >= bw[1] else g.x)
-            out = (f.t if g.t == f.t or bw[0] >= bw[1] else g.t, x[0:3].tolist(), x[3:6].tolist(), x[6:9].tolist(),
-                   float(x[9]))
+            if g.t == f.t:
+                t0, x = f.t, bw[0] * f.x + bw[1] * g.x
+            else:  # one of them gated the last frame: the more probable one alone
+                t0, x = (f.t, f.x) if bw[0] >= bw[1] else (g.t, g.x)
+            out = (t0, x[0:3].tolist(), x[3:6].tolist(), x[6:9].tolist(), float(x[9]))
             self._cached = (w, out)
             return out
         x = w["full"] * f.x

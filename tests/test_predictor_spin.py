@@ -387,8 +387,9 @@ def test_the_corkscrew_spin_is_weighed_by_the_frames_after_the_bounce():
     for i, (t, p) in enumerate(trajectories_from_dataset(ds)):
         if not (np.isfinite(a["r_t"][i]) and np.all(np.isfinite(a["h_pos"][i]))):
             continue
+        preds = {}
         for name in errs:
-            pred = make_predictor("adaptive")
+            preds[name] = pred = make_predictor("adaptive")
             if name == "single":
                 pred.BRANCH = False  # the filter's decision at the bounce alone
             pr = feed_and_predict(pred, t, p, a["r_t"][i] + 0.03)
@@ -398,9 +399,7 @@ def test_the_corkscrew_spin_is_weighed_by_the_frames_after_the_bounce():
         w = np.array([np.interp(tb, rec.true_t, rec.true_spin[:, k]) for k in range(3)])
         v = np.array([np.interp(tb, rec.true_t, rec.true_vel[:, k]) for k in range(2)])
         along = abs(w[:2] @ v / np.linalg.norm(v))
-        pred = make_predictor("adaptive")
-        feed_and_predict(pred, t, p, a["r_t"][i] + 0.03)
-        cw = pred.corkscrew_weights()
+        cw = preds["branches"].corkscrew_weights()
         assert cw is not None and abs(cw["narrow"] + cw["wide"] - 1.0) < 1e-12
         if along < 50.0:
             wide["small"].append(cw["wide"])
