@@ -61,41 +61,56 @@ class MagnusTerms:
     __slots__ = ("active", "p", "lam", "u", "g", "vp", "gp")
 
     def __init__(self, v0: Sequence[float], p: float, q_z: float, m: Sequence[float]) -> None:
-        w = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
+        m0, m1, m2 = m
+        w = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
         self.active = w > _W_EPS
         self.p = float(p)
         if not self.active:
             return
-        n = (m[0] / w, m[1] / w, m[2] / w)
-        g = (0.0, 0.0, float(q_z))
-        vpar = v0[0] * n[0] + v0[1] * n[1] + v0[2] * n[2]
-        gpar = g[2] * n[2]
-        vp = [v0[i] - vpar * n[i] for i in range(3)]
-        gp = [g[i] - gpar * n[i] for i in range(3)]
-        nv = (n[1] * v0[2] - n[2] * v0[1], n[2] * v0[0] - n[0] * v0[2], n[0] * v0[1] - n[1] * v0[0])
-        ng = (n[1] * g[2], -n[0] * g[2], 0.0)
+        n0, n1, n2 = m0 / w, m1 / w, m2 / w
+        a0, a1, a2 = v0
+        gz = float(q_z)  # g = (0, 0, q_z)
+        vpar = a0 * n0 + a1 * n1 + a2 * n2
+        gpar = gz * n2
+        vp = [a0 - vpar * n0, a1 - vpar * n1, a2 - vpar * n2]
+        gp = [-gpar * n0, -gpar * n1, gz - gpar * n2]
+        # a~ = a_perp - i n x a
         self.lam = complex(p, w)
-        self.u = [complex(vp[i], -nv[i]) for i in range(3)]
-        self.g = [complex(gp[i], -ng[i]) for i in range(3)]
+        self.u = [complex(vp[0], n2 * a1 - n1 * a2), complex(vp[1], n0 * a2 - n2 * a0),
+                  complex(vp[2], n1 * a0 - n0 * a1)]
+        self.g = [complex(gp[0], -n1 * gz), complex(gp[1], n0 * gz), complex(gp[2], 0.0)]
         self.vp, self.gp = vp, gp
+
+    def _scalars(self, t: float) -> tuple[complex, complex, complex, float, float, float]:
+        """(e^{lambda t}, phi(lambda, t), psi(lambda, t), e^{pt}, phi(p, t), psi(p, t)) of the module docstring."""
+        lam, p = self.lam, self.p
+        e = cmath.exp(lam * t)
+        cphi = (e - 1.0) / lam
+        ep = math.exp(p * t)
+        if abs(p) < 1e-6:
+            return e, cphi, (cphi - t) / lam, ep, t, 0.5 * t * t
+        rphi = (ep - 1.0) / p
+        return e, cphi, (cphi - t) / lam, ep, rphi, (rphi - t) / p
 
     def both(self, t: float, axis: int) -> tuple[float, float]:
         """(position [m], velocity [m/s]) corrections of one axis at time t [s] (one complex exponential)."""
         if not self.active:
             return 0.0, 0.0
-        lam, p = self.lam, self.p
-        e = cmath.exp(lam * t)
-        cphi = (e - 1.0) / lam
-        cpsi = (cphi - t) / lam
-        ep = math.exp(p * t)
-        if abs(p) < 1e-6:
-            rphi, rpsi = t, 0.5 * t * t
-        else:
-            rphi = (ep - 1.0) / p
-            rpsi = (rphi - t) / p
-        u, g = self.u[axis], self.g[axis]
-        ds = (cphi * u).real - rphi * self.vp[axis] + (cpsi * g).real - rpsi * self.gp[axis]
-        dv = (e * u).real - ep * self.vp[axis] + (cphi * g).real - rphi * self.gp[axis]
+        e, cphi, cpsi, ep, rphi, rpsi = self._scalars(t)
+        u, g, vp, gp = self.u[axis], self.g[axis], self.vp[axis], self.gp[axis]
+        return ((cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp,
+                (e * u).real - ep * vp + (cphi * g).real - rphi * gp)
+
+    def all(self, t: float) -> tuple[list[float], list[float]]:
+        """(position [m], velocity [m/s]) corrections of the three axes at time t [s] (:meth:`both`, sharing its
+        exponentials)."""
+        if not self.active:
+            return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        e, cphi, cpsi, ep, rphi, rpsi = self._scalars(t)
+        ds, dv = [], []
+        for u, g, vp, gp in zip(self.u, self.g, self.vp, self.gp):
+            ds.append((cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp)
+            dv.append((e * u).real - ep * vp + (cphi * g).real - rphi * gp)
         return ds, dv
 
 
@@ -129,19 +144,19 @@ def propagate_spin_scalar(pos: Sequence[float], vel: Sequence[float], fp: tuple[
     v = [vel[0] * ex, vel[1] * ex, vel[2] * ez + q_z * fz]
     mt = MagnusTerms(vel, p_x, q_z, m) if terms is None else terms
     if mt.active:
-        for i in range(3):
-            ds, dv = mt.both(t, i)
-            s[i] += ds
-            v[i] += dv
+        ds, dv = mt.all(t)
+        s = [s[0] + ds[0], s[1] + ds[1], s[2] + ds[2]]
+        v = [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]]
     return s, v
 
 
 def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = None) -> float:
     """First t in (0, t_max] [s] where f falls through 0, given ``fdf(t) -> (f, df/dt)`` with f(0) > 0 (``f0``:
-    f(0) when the caller knows it): the bracket [0, t0] when f(t0) <= 0 at the guess t0 (e.g. the spin-free
-    root), else one found by stepping ``step`` on from t0 (from 0 if t0 is NaN); then Newton, kept inside the
-    bracket by bisection. NaN if f does not reach 0 by t_max. Each f is evaluated once (the bracket's end is the
-    first Newton point)."""
+    f(0) when the caller knows it): the bracket [0, t0] when f(t0) <= 0 at the guess t0 (e.g. the last frame's
+    root), else [t0, t1] with t1 the Newton step from t0 when f(t1) <= 0 and t1 - t0 <= ``step``, else one found by
+    stepping ``step`` on from t0 (from 0 if t0 is NaN); then Newton, kept inside the bracket by bisection, until a
+    step is under ``_NEWTON_TOL``. NaN if f does not reach 0 by t_max. Each f is evaluated once (the bracket's end
+    is the first Newton point)."""
     if not (fdf(0.0)[0] if f0 is None else f0) > 0.0:
         return math.nan
     a, b = 0.0, math.nan
@@ -152,6 +167,14 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = N
             b, fb = t0, ft
         else:
             a = t0
+            if ft[1] < 0.0:  # falling at the guess: the Newton step from it, if it brackets the root near by
+                t1 = t0 - ft[0] / ft[1]
+                if t1 - t0 <= step and t1 <= t_max:
+                    f1 = fdf(t1)
+                    if f1[0] <= 0.0:
+                        b, fb = t1, f1
+                    else:
+                        a = t1
     if b != b:
         t = a
         while True:
@@ -174,10 +197,17 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = N
         tn = t - f / d if d != 0.0 else 0.5 * (a + b)
         if not (a < tn < b):
             tn = 0.5 * (a + b)
-        if abs(tn - t) < 1e-12 or b - a < 1e-12:
+        elif abs(tn - t) < _NEWTON_TOL:  # a Newton step this small leaves an error of its square's order
+            return tn
+        if b - a < 1e-12:
             return tn
         t = tn
     return t
+
+
+# Newton's error after a step h is about |f'' / (2 f')| h^2: under 1e-12 s for h = 1e-8 s while |f'' / f'| < 2e4 1/s
+# (a falling ball at the table: about 3 1/s)
+_NEWTON_TOL = 1e-8
 
 
 def collision_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],

@@ -29,6 +29,7 @@ from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, collision_
 from .spin import K_MAGNUS, collision_time_spin, table_rebound
 
 N_STATE = 10
+_DIAG = N_STATE + 1  # the stride of a diagonal in P.flat
 
 
 @dataclass
@@ -97,22 +98,30 @@ class SpinFilterConfig:
             raise ValueError(f"SpinFilterConfig.max_outliers must be an integer >= 1, got {self.max_outliers!r}")
 
 
-def _inv3m(M: Sequence[Sequence[float]]) -> tuple[np.ndarray, float]:
+def _inv3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
     """Inverse and determinant of a 3 x 3 matrix (explicit cofactors, plain floats)."""
     (a, b, c), (d, e, f), (g, h, i) = M
     A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
     det = a * A + b * B + c * C
-    inv = np.array([[A, c * h - b * i, b * f - c * e], [B, a * i - c * g, c * d - a * f],
-                    [C, b * g - a * h, a * e - b * d]]) / det
-    return inv, det
+    r = 1.0 / det
+    return [[A * r, (c * h - b * i) * r, (b * f - c * e) * r], [B * r, (a * i - c * g) * r, (c * d - a * f) * r],
+            [C * r, (b * g - a * h) * r, (a * e - b * d) * r]], det
 
 
-def _inv3(P: np.ndarray, r: float) -> tuple[np.ndarray, float]:
-    """The inverse and the determinant of the innovation covariance S = P[:3, :3] + r I."""
+def _innovation(x: np.ndarray, P: np.ndarray, z: Sequence[float], r: float):
+    """(nu, S^-1, det S, nu^T S^-1 nu) of a position frame z against the prediction (x, P), S = P[:3, :3] + r I
+    (plain floats)."""
     M = P[0:3, 0:3].tolist()
-    for k in range(3):
-        M[k][k] += r
-    return _inv3m(M)
+    M[0][0] += r
+    M[1][1] += r
+    M[2][2] += r
+    Si, det = _inv3(M)
+    x0, x1, x2 = x[0:3].tolist()
+    n0, n1, n2 = z[0] - x0, z[1] - x1, z[2] - x2
+    s0, s1, s2 = Si
+    nis = (n0 * (s0[0] * n0 + s0[1] * n1 + s0[2] * n2) + n1 * (s1[0] * n0 + s1[1] * n1 + s1[2] * n2)
+           + n2 * (s2[0] * n0 + s2[1] * n1 + s2[2] * n2))
+    return [n0, n1, n2], Si, det, nis
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -138,10 +147,6 @@ class SpinFilter:
         self._I = np.eye(N_STATE)
         self._J = np.zeros((N_STATE, N_STATE))
         self._J[0:3, 3:6] = np.eye(3)
-        # the process noise's entries in P.flat: the diagonal (s, v, m, d) and the s-v / v-s cross terms
-        self._qdiag = np.arange(N_STATE) * (N_STATE + 1)
-        i3 = np.arange(3)
-        self._qcross = np.concatenate([i3 * N_STATE + i3 + 3, (i3 + 3) * N_STATE + i3])
         self.reset()
 
     def set_params(self, before: tuple[float, float, float], after: tuple[float, float, float], eta_z: float) -> None:
@@ -187,13 +192,13 @@ class SpinFilter:
                 jac_sc = 1.0 / (sp * sp)
         ax, ay, az = px + d, px + d, pz + d
         a = [ax * vx + my * vz - mz * vy, ay * vy + mz * vx - mx * vz, az * vz + mx * vy - my * vx + qz]
-        A = [[ax, -mz, my], [mz, ay, -mx], [-my, mx, az]]
         if jac_sc:  # d(p(|v|) v)/dv = p I + (p / |v|^2) v v^T
-            pv = (px * vx, px * vy, pz * vz)
-            vv = (vx, vy, vz)
-            for i in range(3):
-                for k in range(3):
-                    A[i][k] += pv[i] * vv[k] * jac_sc
+            p0, p1, p2 = px * vx, px * vy, pz * vz
+            A = [[ax + p0 * vx * jac_sc, -mz + p0 * vy * jac_sc, my + p0 * vz * jac_sc],
+                 [mz + p1 * vx * jac_sc, ay + p1 * vy * jac_sc, -mx + p1 * vz * jac_sc],
+                 [-my + p2 * vx * jac_sc, mx + p2 * vy * jac_sc, az + p2 * vz * jac_sc]]
+        else:
+            A = [[ax, -mz, my], [mz, ay, -mx], [-my, mx, az]]
         return a, A, [vx, vy, vz]
 
     def linear_params(self, x: np.ndarray, after: bool) -> tuple[float, float, float]:
@@ -219,11 +224,14 @@ class SpinFilter:
         J = self._J
         A0, A1, A2 = A  # the velocity rows: d/dv (A), d/dm (d(m x v)/dm = -[v]x), d/dd
         J[3:6, 3:10] = ((*A0, 0.0, vz, -vy, ad[0]), (*A1, -vz, 0.0, vx, ad[1]), (*A2, vy, -vx, 0.0, ad[2]))
-        F = self._I + J * dt + (J @ J) * h2
+        F = J @ (J * h2 + dt * self._I)
+        F += self._I
         Pn = F @ P @ F.T
         q3, q2, qv, qm = qa * dt2 * dt / 3.0, qa * dt2 / 2.0, qa * dt, self._qm * dt
-        Pn.flat[self._qdiag] += (q3, q3, q3, qv, qv, qv, qm, qm, qm, self.config.drag_psd * dt)
-        Pn.flat[self._qcross] += q2
+        flat = Pn.reshape(-1)  # a view: the process noise on the diagonal (s, v, m, d) and the s-v / v-s terms
+        flat[::_DIAG] += (q3, q3, q3, qv, qv, qv, qm, qm, qm, self.config.drag_psd * dt)
+        flat[3:3 * _DIAG:_DIAG] += q2
+        flat[3 * N_STATE:3 * N_STATE + 3 * _DIAG:_DIAG] += q2
         return xn, Pn
 
     def _bounce(self, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -285,15 +293,10 @@ class SpinFilter:
                     xb, Pb = self._bounce(xc, Pc)
                     xb, Pb = self._propagate(xb, Pb, dt - tc, True, c.accel_psd + c.bounce_accel_psd)
                     alt = (xb, Pb, self.t + tc)
-        zz = np.asarray(z, float)
-        nu = zz - x[0:3]
-        Si, det = _inv3(P, self._R)
-        nis = float(nu @ Si @ nu)
+        nu, Si, det, nis = _innovation(x, P, z, self._R)
         bounced_now = False
         if alt is not None:
-            nu_b = zz - alt[0][0:3]
-            Si_b, det_b = _inv3(alt[1], self._R)
-            nis_b = float(nu_b @ Si_b @ nu_b)
+            nu_b, Si_b, det_b, nis_b = _innovation(alt[0], alt[1], z, self._R)
             if nis_b < nis or x[2] < BALL_RADIUS - 3.0 * math.sqrt(P[2, 2] + self._R):
                 x, P, nu, Si, det, nis, bounced_now = alt[0], alt[1], nu_b, Si_b, det_b, nis_b, True
         if self.n_frames >= 3 and nis > c.gate_chi2:
@@ -311,10 +314,12 @@ class SpinFilter:
         self._consecutive = 0
         if self.n_frames >= 3:
             self.loglik += -0.5 * (nis + math.log(det) + 3.0 * math.log(2.0 * math.pi))
-        K = P[:, 0:3] @ Si
-        self.x = x + K @ nu
-        self.P = P - K @ P[0:3, :]
-        self.P = 0.5 * (self.P + self.P.T)
+        K = P[:, 0:3] @ np.array(Si)
+        self.x = x + K @ np.array(nu)
+        Pn = P - K @ P[0:3, :]
+        Pn = Pn + Pn.T
+        Pn *= 0.5
+        self.P = Pn
         self._bf_cache = {}
         self.t = t
         self.n_frames += 1
@@ -336,6 +341,7 @@ class SpinFilter:
         u = self.flight_axis()
         self.along_axis = u
         self._bf_cache = {}
+        self._prior_ld = {}
         if not self.SHAPE_PRIOR or u is None:
             return
         c = self.config
@@ -370,8 +376,11 @@ class SpinFilter:
     # The nested models: spin (the Magnus rate m, indices 6-8) and the drag offset d (index 9) each free or 0.
     # For a model that fixes a block of the state at 0, the Savage-Dickey ratio of the block's posterior and prior
     # densities at 0 is its Bayes factor against this filter's model, and its estimate is the Gaussian's
-    # conditional mean given the block = 0.
-    _BLOCKS = {"spin": slice(6, 9), "drag": slice(9, 10), "both": slice(6, 10)}
+    # conditional mean given the block = 0. Every nested model's estimate is x - P[:, 6:10] c for a 4-vector c
+    # (its held block then set to 0): :meth:`nested` gives the Bayes factors and those c from the 4 x 4 block of
+    # (m, d) alone, in plain floats (it runs every frame).
+    #: the state entries each nested model holds at 0 (the "along" models narrow the corkscrew spin, hold nothing)
+    HELD = {"spin": (6, 7, 8), "drag": (9,), "both": (6, 7, 8, 9), "along": (), "along_drag": (9,)}
 
     def _prior_logdet(self, block: str) -> float:
         """log det of the block's prior covariance (the spin's, shaped at the third frame, and the drag offset's)."""
@@ -379,60 +388,100 @@ class SpinFilter:
         if block not in cache:
             ld_m = float(np.linalg.slogdet(self.prior_m)[1])
             ld_d = 2.0 * math.log(self.config.drag_sigma)
-            cache.update({"spin": ld_m, "drag": ld_d, "both": ld_m + ld_d})
+            u = self.along_axis
+            s_w = float(u @ self.prior_m @ u) if u is not None else math.nan
+            cache.update({"spin": ld_m, "drag": ld_d, "both": ld_m + ld_d, "s_w": s_w})
         return cache[block]
 
     def log_bayes_zero(self, block: str) -> float:
         """log Bayes factor of the model with ``block`` ("spin", "drag" or "both") held at 0 against this filter's
         model, given the frames so far (Savage-Dickey; > 0: the frames favour the smaller model). Cached until the
         next frame."""
-        cache = self._bf_cache
-        if block not in cache:
-            cache.update(self._savage_dickey())
-        return cache[block][0]
+        return self.nested()[block][0]
 
-    def _savage_dickey(self) -> dict[str, tuple[float, np.ndarray | None]]:
-        """For each block: (log Bayes factor, S^-1 mu) with mu, S the block's posterior mean and covariance. The
-        spin block by explicit 3 x 3 cofactors, the joint block by its Schur complement on the drag offset (plain
-        floats: this runs every frame)."""
-        x, P = self.x, self.P
-        out: dict[str, tuple[float, np.ndarray | None]] = {}
-        mu_m = x[6:9]
-        mu_d = float(x[9])
-        c = float(P[9, 9])
-        out["drag"] = ((-0.5 * mu_d * mu_d / c - 0.5 * (math.log(c) - self._prior_logdet("drag")), np.array([mu_d / c]))
-                       if c > 0.0 else (-math.inf, None))
-        Ai, det = _inv3m(P[6:9, 6:9].tolist())
+    def _along_terms(self, S: float, mu: float) -> tuple[float, float, float] | None:
+        """The corkscrew prior's pseudo-measurement (:meth:`along_null`) for the posterior N(mu, S) of the
+        corkscrew Magnus rate: (lam, g = 1 + lam S, log sqrt(s_w / s_n)); None where the prior would not narrow."""
+        s_w = self._prior_logdet("s_w")
+        s_n = (self.config.spin_along_sigma * self._km) ** 2
+        if not (S > 0.0 and s_w > s_n):
+            return None
+        lam = 1.0 / s_n - 1.0 / s_w
+        return lam, 1.0 + lam * S, 0.5 * math.log(s_w / s_n)
+
+    def nested(self) -> dict[str, tuple[float, tuple[float, float, float, float] | None]]:
+        """Each nested model ("spin", "drag", "both": :meth:`log_bayes_zero`; "along", "along_drag":
+        :meth:`along_null`): (log Bayes factor against this filter's model, c), its estimate being
+        x - P[:, 6:10] c with :attr:`HELD` entries then 0 (c None: x itself; the factor is then -inf). The spin
+        block by explicit 3 x 3 cofactors, the joint block by its Schur complement on the drag offset. Cached until
+        the next frame."""
+        cache = self._bf_cache
+        if "nested" in cache:
+            return cache["nested"]
+        B = self.P[6:10, 6:10].tolist()
+        m0, m1, m2, d = self.x[6:10].tolist()
+        out: dict[str, tuple[float, tuple[float, float, float, float] | None]] = {}
+        ld_d = self._prior_logdet("drag")
+        c = B[3][3]
+        out["drag"] = (-0.5 * d * d / c - 0.5 * (math.log(c) - ld_d), (0.0, 0.0, 0.0, d / c)) if c > 0.0 else \
+            (-math.inf, None)
+        (a, b_, c_), (d_, e, f_), (g, h, i) = B[0][0:3], B[1][0:3], B[2][0:3]
+        A0, A1, A2 = e * i - f_ * h, f_ * g - d_ * i, d_ * h - e * g
+        det = a * A0 + b_ * A1 + c_ * A2
         if not det > 0.0:
             out["spin"] = out["both"] = (-math.inf, None)
-            return out
-        y = Ai @ mu_m
-        q = float(mu_m @ y)
-        ld = math.log(det)
-        out["spin"] = (-0.5 * q - 0.5 * (ld - self._prior_logdet("spin")), y)
-        b = P[6:9, 9]
-        Aib = Ai @ b
-        sc = c - float(b @ Aib)  # Schur complement of the spin block
-        if not sc > 0.0:
-            out["both"] = (-math.inf, None)
-            return out
-        r = (mu_d - float(b @ y)) / sc
-        Si_mu = np.empty(4)
-        Si_mu[0:3] = y - Aib * r
-        Si_mu[3] = r
-        out["both"] = (-0.5 * (q + r * r * sc) - 0.5 * (ld + math.log(sc) - self._prior_logdet("both")), Si_mu)
+        else:
+            Ai = ((A0 / det, (c_ * h - b_ * i) / det, (b_ * f_ - c_ * e) / det),
+                  (A1 / det, (a * i - c_ * g) / det, (c_ * d_ - a * f_) / det),
+                  (A2 / det, (b_ * g - a * h) / det, (a * e - b_ * d_) / det))
+            y = [r[0] * m0 + r[1] * m1 + r[2] * m2 for r in Ai]  # S^-1 mu of the spin block
+            q = m0 * y[0] + m1 * y[1] + m2 * y[2]
+            ld = math.log(det)
+            out["spin"] = (-0.5 * q - 0.5 * (ld - self._prior_logdet("spin")), (y[0], y[1], y[2], 0.0))
+            bv = B[3][0:3]
+            Aib = [r[0] * bv[0] + r[1] * bv[1] + r[2] * bv[2] for r in Ai]
+            sc = c - (bv[0] * Aib[0] + bv[1] * Aib[1] + bv[2] * Aib[2])  # Schur complement of the spin block
+            if not sc > 0.0:
+                out["both"] = (-math.inf, None)
+            else:
+                r = (d - (bv[0] * y[0] + bv[1] * y[1] + bv[2] * y[2])) / sc
+                out["both"] = (-0.5 * (q + r * r * sc) - 0.5 * (ld + math.log(sc) - self._prior_logdet("both")),
+                               (y[0] - Aib[0] * r, y[1] - Aib[1] * r, y[2] - Aib[2] * r, r))
+        out["along"] = out["along_drag"] = (-math.inf, None)
+        u = self.along_axis
+        if u is not None:
+            u0, u1, u2 = u.tolist()
+            Bu = [B[k][0] * u0 + B[k][1] * u1 + B[k][2] * u2 for k in range(4)]  # (P h^T)[6:10]
+            S = u0 * Bu[0] + u1 * Bu[1] + u2 * Bu[2]
+            mu = u0 * m0 + u1 * m1 + u2 * m2
+            terms = self._along_terms(S, mu)
+            if terms is not None:
+                lam, gg, half_log_ratio = terms
+                lbf = half_log_ratio - 0.5 * math.log(gg) - 0.5 * lam * mu * mu / gg
+                kk = lam / gg  # the gain P h^T lam / g
+                out["along"] = (lbf, (u0 * kk * mu, u1 * kk * mu, u2 * kk * mu, 0.0))
+                # and the drag offset held at 0 under that prior (Savage-Dickey on the updated Gaussian)
+                c2 = c - kk * Bu[3] * Bu[3]
+                if c2 > 0.0:
+                    d2 = d - kk * Bu[3] * mu
+                    e2 = d2 / c2
+                    s = kk * (mu - Bu[3] * e2)
+                    out["along_drag"] = (lbf - 0.5 * d2 * d2 / c2 - 0.5 * (math.log(c2) - ld_d),
+                                         (u0 * s, u1 * s, u2 * s, e2))
+        cache["nested"] = out
         return out
+
+    def nested_state(self, block: str) -> np.ndarray:
+        """The estimate of the nested model ``block`` (:meth:`nested`)."""
+        cv = self.nested()[block][1]
+        x = self.x.copy() if cv is None else self.x - self.P[:, 6:10] @ np.array(cv)
+        for k in self.HELD[block]:
+            x[k] = 0.0
+        return x
 
     def zero_state(self, block: str) -> np.ndarray:
         """The state estimate given ``block`` = 0 (the Gaussian's conditional mean: the smaller model's estimate)."""
-        if block in ("along", "along_drag"):
-            return self.along_null(block)[1]
-        self.log_bayes_zero(block)
-        Si_mu = self._bf_cache[block][1]
-        sl = self._BLOCKS[block]
-        x = self.x.copy() if Si_mu is None else self.x - self.P[:, sl] @ Si_mu
-        x[sl] = 0.0
-        return x
+        return self.nested_state(block)
 
     def corkscrew_log_odds(self) -> float:
         """Log posterior odds of the corkscrew spin's narrow prior against the wide one given the frames so far
@@ -458,26 +507,17 @@ class SpinFilter:
         Ps = self.P - np.outer(k, ph)
         return xs, 0.5 * (Ps + Ps.T)
 
-    def _corkscrew_update(self) -> tuple[np.ndarray, np.ndarray, float, float, float, float] | None:
+    def _corkscrew_update(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The narrow corkscrew prior as a pseudo-measurement 0 = h.x of variance 1/lam (:meth:`along_null`):
-        (P h^T, its Kalman gain, mu = h.x, lam, g = 1 + lam h P h^T, log sqrt(s_w / s_n)); None before the axis is set or where the
-        prior would not narrow. Cached until the next frame."""
-        cache = self._bf_cache
-        if "corkscrew" not in cache:
-            u = self.along_axis
-            out = None
-            if u is not None:
-                s_w = float(u @ self.prior_m @ u)
-                s_n = (self.config.spin_along_sigma * self._km) ** 2
-                ph = self.P[:, 6:9] @ u  # P h^T of the corkscrew row h = (0, .., 0, u, 0)
-                S = float(u @ ph[6:9])
-                if S > 0.0 and s_w > s_n:
-                    lam = 1.0 / s_n - 1.0 / s_w
-                    g = 1.0 + lam * S
-                    # the gain P h^T / (S + 1/lam); the Bayes factor's log sqrt(s_w / s_n) kept with lam
-                    out = (ph, ph * (lam / g), float(u @ self.x[6:9]), lam, g, 0.5 * math.log(s_w / s_n))
-            cache["corkscrew"] = out
-        return cache["corkscrew"]
+        (P h^T, its Kalman gain P h^T lam / g); None before the axis is set or where the prior would not narrow."""
+        u = self.along_axis
+        if u is None:
+            return None
+        ph = self.P[:, 6:9] @ u  # P h^T of the corkscrew row h = (0, .., 0, u, 0)
+        terms = self._along_terms(float(u @ ph[6:9]), float(u @ self.x[6:9]))
+        if terms is None:
+            return None
+        return ph, ph * (terms[0] / terms[1])
 
     def along_null(self, block: str) -> tuple[float, np.ndarray]:
         """The nested models whose prior holds the corkscrew spin, the component about :attr:`along_axis`, to
@@ -489,31 +529,8 @@ class SpinFilter:
         exp(-a^2 lam / 2), lam = 1/s_n - 1/s_w: a pseudo-measurement a = 0 of variance 1/lam (its Kalman update gives
         the state), and the Bayes factor is the integral of the prior ratio over the posterior,
         sqrt(s_w / s_n) / sqrt(1 + lam S) exp(-lam mu^2 / (2 (1 + lam S))) (Savage-Dickey's point null as s_n -> 0).
-        The drag offset then as in :meth:`log_bayes_zero`. Cached until the next frame."""
-        key = "x_" + block
-        cache = self._bf_cache
-        if key in cache:
-            return cache[key]
-        x, P = self.x, self.P
-        cu = self._corkscrew_update()
-        if cu is None:
-            cache[key] = (-math.inf, x.copy())
-            return cache[key]
-        ph, k, mu, lam, g, half_log_ratio = cu
-        lbf = half_log_ratio - 0.5 * math.log(g) - 0.5 * lam * mu * mu / g
-        xs = x - k * mu
-        if block == "along_drag":  # and the drag offset held at 0 under that prior (Savage-Dickey)
-            c = float(P[9, 9] - k[9] * ph[9])
-            d = float(xs[9])
-            if not c > 0.0:
-                cache[key] = (-math.inf, x.copy())
-                return cache[key]
-            ps9 = P[:, 9] - k * ph[9]
-            lbf += -0.5 * d * d / c - 0.5 * (math.log(c) - 2.0 * math.log(self.config.drag_sigma))
-            xs = xs - ps9 * (d / c)
-            xs[9] = 0.0
-        cache[key] = (lbf, xs)
-        return cache[key]
+        The drag offset then as in :meth:`log_bayes_zero`, on the updated Gaussian (:meth:`nested`)."""
+        return self.nested()[block][0], self.nested_state(block)
 
     def spin_reported(self) -> tuple[np.ndarray, np.ndarray]:
         """(spin [rad/s], sd [rad/s]) per world axis as a prediction reports them: the sd is NaN for a component
@@ -524,19 +541,25 @@ class SpinFilter:
         frames have not halved gets one too."""
         km = self._km
         w = self.x[6:9] / km
-        post_var, prior_var = self.P.diagonal()[6:9].tolist(), self.prior_m.diagonal().tolist()
+        Pl = self.P[6:9, 6:9].tolist()
+        pm = self.prior_m.tolist()
         sd_list = []
-        for v, pv in zip(post_var, prior_var):  # plain floats: this runs every frame
-            s = math.sqrt(max(v, 0.0)) / km
-            sd_list.append(s if s < 0.5 * (math.sqrt(max(pv, 0.0)) / km) else math.nan)
-        sd = np.array(sd_list)
-        u = self.flight_axis()
-        if u is not None:
-            post = math.sqrt(max(float(u @ self.P[6:9, 6:9] @ u), 0.0)) / km
-            prior = math.sqrt(max(float(u @ self.prior_m @ u), 0.0)) / km
+        for k in range(3):  # plain floats: this runs every frame
+            s = math.sqrt(max(Pl[k][k], 0.0)) / km
+            sd_list.append(s if s < 0.5 * (math.sqrt(max(pm[k][k], 0.0)) / km) else math.nan)
+        vx, vy = self.x[3:5].tolist()
+        sp = math.hypot(vx, vy)
+        if sp >= 0.5:  # the flight axis (:meth:`flight_axis`) is set
+            u0, u1 = vx / sp, vy / sp
+
+            def quad(M: list[list[float]]) -> float:  # u^T M u for u = (u0, u1, 0)
+                return u0 * u0 * M[0][0] + u0 * u1 * (M[0][1] + M[1][0]) + u1 * u1 * M[1][1]
+
+            post = math.sqrt(max(quad(Pl), 0.0)) / km
+            prior = math.sqrt(max(quad(pm), 0.0)) / km
             if post > min(0.5 * prior, self.config.spin_along_sigma):  # not narrowed enough along the flight
-                sd[int(np.argmax(np.abs(u)))] = np.nan
-        return w, sd
+                sd_list[0 if abs(u0) >= abs(u1) else 1] = math.nan
+        return w, np.array(sd_list)
 
     def least_revealed_spin_axis(self) -> np.ndarray:
         """The unit vector (world frame) along which the frames have told least about the spin: the principal axis

@@ -58,6 +58,7 @@ class SpinPredictor(_ModelInput):
         self.ball.set_drag_ref(self.model.ref_speed)
         self._reset_frames()
         self._guess_tc, self._guess_from = math.nan, 0.0
+        self._guess_hit = math.nan  # the last prediction's hit time [s]: the next one's root search starts there
         self._weights = None
         self._cached: tuple | None = None
         # the corkscrew decision the filter did not take at the bounce, carried on as a second branch:
@@ -185,6 +186,10 @@ class SpinPredictor(_ModelInput):
         self._apply()
 
     # -- prediction -----------------------------------------------------------------------------------------
+    #: the nested models of :meth:`model_weights` and the :meth:`predictor.spinfilter.SpinFilter.nested` block each is
+    _NESTED = (("spin0", "spin"), ("drag0", "drag"), ("both0", "both"), ("along0", "along"),
+               ("along_drag0", "along_drag"))
+
     def model_weights(self) -> dict[str, float]:
         """Posterior probabilities of the models the frames are weighed under: "full" (this filter:
         spin and drag offset free), "spin0", "drag0", "both0" (it with the spin, the drag offset or both held at 0:
@@ -205,10 +210,11 @@ class SpinPredictor(_ModelInput):
         if self._weights is None:
             f = self.filter
             base = f.loglik
-            logp = {"full": base, "spin0": base + f.log_bayes_zero("spin"), "drag0": base + f.log_bayes_zero("drag"),
-                    "both0": base + f.log_bayes_zero("both"),
-                    "along0": base + f.along_null("along")[0] + f.config.along_log_prior,
-                    "along_drag0": base + f.along_null("along_drag")[0] + f.config.along_log_prior,
+            nb = f.nested()
+            la = f.config.along_log_prior
+            logp = {"full": base, "spin0": base + nb["spin"][0], "drag0": base + nb["drag"][0],
+                    "both0": base + nb["both"][0], "along0": base + nb["along"][0] + la,
+                    "along_drag0": base + nb["along_drag"][0] + la,
                     "paper": self.ball.loglik + f.config.paper_log_prior}
             top = max(logp.values())
             w = {k: math.exp(v - top) for k, v in logp.items()}
@@ -246,16 +252,21 @@ class SpinPredictor(_ModelInput):
             out = (t0, x[0:3].tolist(), x[3:6].tolist(), x[6:9].tolist(), float(x[9]))
             self._cached = (w, out)
             return out
-        x = w["full"] * f.x
-        for name, block in (("spin0", "spin"), ("drag0", "drag"), ("both0", "both"), ("along0", "along"),
-                            ("along_drag0", "along_drag")):
-            if w[name] > 1e-9:
-                x = x + w[name] * f.zero_state(block)
+        # each nested model's estimate is x - P[:, 6:10] c_k (SpinFilter.nested; in the entries it holds at 0 that
+        # conditional mean is 0 by itself): the mixture is one product with the weighted sum of the c_k
+        nb = f.nested()
+        wf, C = w["full"], [0.0, 0.0, 0.0, 0.0]
+        for name, block in self._NESTED:
+            wk = w[name]
+            if wk > 1e-9:  # (a model without an estimate, c None, has weight 0)
+                cv = nb[block][1]
+                wf += wk
+                C = [C[0] + wk * cv[0], C[1] + wk * cv[1], C[2] + wk * cv[2], C[3] + wk * cv[3]]
+        x = wf * f.x - f.P[:, 6:10] @ np.array(C)
         if w["paper"] > 1e-9:
             _, p, v = self.ball.state()
-            xb = np.zeros(10)
-            xb[0:3], xb[3:6] = p, v
-            x = x + w["paper"] * xb
+            wp = w["paper"]
+            x[0:6] += (wp * p[0], wp * p[1], wp * p[2], wp * v[0], wp * v[1], wp * v[2])
         out = (f.t, x[0:3].tolist(), x[3:6].tolist(), x[6:9].tolist(), float(x[9]))
         self._cached = (w, out)
         return out
@@ -304,8 +315,11 @@ class SpinPredictor(_ModelInput):
         if guess == guess and guess < 0.0:
             return Prediction(True, bounce, None, pd, f"no hit: the ball is past the hit plane x={self.hit_plane_x} m",
                               spin=w, spin_sd=sd)
+        if self._guess_hit == self._guess_hit and self._guess_hit > ts:
+            guess = self._guess_hit - ts
         mt = MagnusTerms(vs, after[0], after[2], ms)
         th = crossing_time_spin(ps, vs, after, ms, self.hit_plane_x, guess=guess, terms=mt)
+        self._guess_hit = ts + th
         if not th == th:
             return Prediction(True, bounce, None, pd, f"no hit: the ball does not reach the hit plane x={self.hit_plane_x} m",
                               spin=w, spin_sd=sd)

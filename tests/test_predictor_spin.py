@@ -316,6 +316,37 @@ def test_the_narrow_corkscrew_models_replace_the_prior_in_closed_form():
     assert np.allclose(xs2, cond, atol=1e-12) and xs2[9] == 0.0
 
 
+def test_the_predicted_state_is_the_posterior_mean_of_the_models_estimates():
+    """The state the predictor predicts from (one product over the models, SpinPredictor._state) against the
+    models' own estimates summed by their weights: each nested model's conditional mean (numpy's solve on the
+    spin filter's posterior, or the corkscrew pseudo-measurement) and the paper's per-axis filter's state."""
+    t, pos, vel, bounce, tf, pf = _robot_half_flight((0.0, 30.0, 0.0), 4)  # a light topspin: every model weighs
+    p = make_predictor("adaptive")
+    for tt, xyz in zip(tf[:25], pf[:25]):
+        p.update(tt, xyz)
+    f = p.filter
+    w = p.model_weights()
+    assert all(v > 1e-3 for v in w.values()), w
+    ests = {"full": f.x.copy()}
+    for name, sl in (("spin0", slice(6, 9)), ("drag0", slice(9, 10)), ("both0", slice(6, 10))):
+        x = f.x - f.P[:, sl] @ np.linalg.solve(f.P[sl, sl], f.x[sl])
+        x[sl] = 0.0
+        ests[name] = x
+    h = np.zeros(10)
+    h[6:9] = f.along_axis
+    s_w, s_n = float(h[6:9] @ f.prior_m @ h[6:9]), (f.config.spin_along_sigma * f.config.k_magnus) ** 2
+    K = f.P @ h / (float(h @ f.P @ h) + 1.0 / (1.0 / s_n - 1.0 / s_w))
+    xs, Ps = f.x - K * float(h @ f.x), f.P - np.outer(K, h @ f.P)
+    ests["along0"] = xs
+    ests["along_drag0"] = xs - Ps[:, 9] * xs[9] / Ps[9, 9]
+    ests["along_drag0"][9] = 0.0
+    _, bp, bv = p.ball.state()
+    ests["paper"] = np.concatenate([bp, bv, np.zeros(4)])
+    ref = sum(w[k] * ests[k] for k in ests)
+    _, s, v, m, d = p._state()
+    assert np.allclose(np.concatenate([s, v, m, [d]]), ref, rtol=1e-9, atol=1e-12)
+
+
 def test_sidespin_on_a_rising_launch_is_estimated_and_its_bounce_predicted():
     """Reference flights with 200-350 rad/s of sidespin (about z) launched upward at 25-35 deg: the vertical spin
     axis is not the corkscrew axis (the horizontal direction of flight), so the spin comes out within 10 % and the
