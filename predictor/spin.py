@@ -152,29 +152,31 @@ def propagate_spin_scalar(pos: Sequence[float], vel: Sequence[float], fp: tuple[
 
 def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = None) -> float:
     """First t in (0, t_max] [s] where f falls through 0, given ``fdf(t) -> (f, df/dt)`` with f(0) > 0 (``f0``:
-    f(0) when the caller knows it): the bracket [0, t0] when f(t0) <= 0 at the guess t0 (e.g. the last frame's
-    root), else [t0, t1] with t1 the Newton step from t0 when f(t1) <= 0 and t1 - t0 <= ``step``, else one found by
-    stepping ``step`` on from t0 (from 0 if t0 is NaN); then Newton, kept inside the bracket by bisection, until a
-    step is under ``_NEWTON_TOL``. NaN if f does not reach 0 by t_max. Each f is evaluated once (the bracket's end
-    is the first Newton point)."""
+    f(0) when the caller knows it). From the guess t0 (e.g. the last frame's root): the bracket [0, t0] when
+    f(t0) <= 0, else Newton steps on from t0 while f > 0 and each step is under ``step`` (from the left of the
+    root of a convex f, as the distance to a plane, they converge without passing it) until f <= 0 brackets the
+    root; failing that, a bracket found by stepping ``step`` on (from 0 if t0 is NaN). Then Newton, kept inside
+    the bracket by bisection, until a step is under ``_NEWTON_TOL``. NaN if f does not reach 0 by t_max. Each f
+    is evaluated once (the bracket's end is the first Newton point)."""
     if not (fdf(0.0)[0] if f0 is None else f0) > 0.0:
         return math.nan
     a, b = 0.0, math.nan
     fb = None  # fdf at b, once known
     if t0 == t0 and 0.0 < t0 <= t_max:
-        ft = fdf(t0)
-        if ft[0] <= 0.0:
-            b, fb = t0, ft
-        else:
-            a = t0
-            if ft[1] < 0.0:  # falling at the guess: the Newton step from it, if it brackets the root near by
-                t1 = t0 - ft[0] / ft[1]
-                if t1 - t0 <= step and t1 <= t_max:
-                    f1 = fdf(t1)
-                    if f1[0] <= 0.0:
-                        b, fb = t1, f1
-                    else:
-                        a = t1
+        t, ft = t0, fdf(t0)
+        for _ in range(50):
+            if ft[0] <= 0.0:
+                b, fb = t, ft
+                break
+            a = t
+            if not ft[1] < 0.0:
+                break
+            tn = t - ft[0] / ft[1]
+            if tn - t < _NEWTON_TOL:
+                return tn
+            if tn - t > step or tn > t_max:
+                break
+            t, ft = tn, fdf(tn)
     if b != b:
         t = a
         while True:
