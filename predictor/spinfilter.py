@@ -98,14 +98,19 @@ class SpinFilterConfig:
             raise ValueError(f"SpinFilterConfig.max_outliers must be an integer >= 1, got {self.max_outliers!r}")
 
 
-def _inv3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
-    """Inverse and determinant of a 3 x 3 matrix (explicit cofactors, plain floats)."""
+def _adj3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
+    """Adjugate and determinant of a 3 x 3 matrix (explicit cofactors, plain floats): M^-1 = adj / det."""
     (a, b, c), (d, e, f), (g, h, i) = M
     A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * A + b * B + c * C
+    return [[A, c * h - b * i, b * f - c * e], [B, a * i - c * g, c * d - a * f], [C, b * g - a * h, a * e - b * d]], \
+        a * A + b * B + c * C
+
+
+def _inv3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
+    """Inverse and determinant of a 3 x 3 matrix (plain floats)."""
+    adj, det = _adj3(M)
     r = 1.0 / det
-    return [[A * r, (c * h - b * i) * r, (b * f - c * e) * r], [B * r, (a * i - c * g) * r, (c * d - a * f) * r],
-            [C * r, (b * g - a * h) * r, (a * e - b * d) * r]], det
+    return [[v * r for v in row] for row in adj], det
 
 
 def _innovation(x: np.ndarray, P: np.ndarray, z: Sequence[float], r: float):
@@ -351,7 +356,6 @@ class SpinFilter:
         self.P[:, 6:9] = 0.0
         self.P[6:9, 6:9] = cov
         self.prior_m = cov.copy()
-        self._prior_ld = {}
 
     def flight_axis(self) -> np.ndarray | None:
         """The unit horizontal direction of flight (the velocity estimate projected on the table), the axis of the
@@ -382,16 +386,18 @@ class SpinFilter:
     #: the state entries each nested model holds at 0 (the "along" models narrow the corkscrew spin, hold nothing)
     HELD = {"spin": (6, 7, 8), "drag": (9,), "both": (6, 7, 8, 9), "along": (), "along_drag": (9,)}
 
-    def _prior_logdet(self, block: str) -> float:
-        """log det of the block's prior covariance (the spin's, shaped at the third frame, and the drag offset's)."""
+    def _prior_terms(self, key: str) -> float:
+        """The prior's constants: the log det of a block's prior covariance (``key`` "spin", shaped at the third
+        frame, "drag" or "both") or "s_w", the prior variance of the corkscrew Magnus rate (NaN before the axis is
+        set). Cached until the prior changes."""
         cache = self._prior_ld
-        if block not in cache:
+        if key not in cache:
             ld_m = float(np.linalg.slogdet(self.prior_m)[1])
             ld_d = 2.0 * math.log(self.config.drag_sigma)
             u = self.along_axis
             s_w = float(u @ self.prior_m @ u) if u is not None else math.nan
             cache.update({"spin": ld_m, "drag": ld_d, "both": ld_m + ld_d, "s_w": s_w})
-        return cache[block]
+        return cache[key]
 
     def log_bayes_zero(self, block: str) -> float:
         """log Bayes factor of the model with ``block`` ("spin", "drag" or "both") held at 0 against this filter's
@@ -402,7 +408,7 @@ class SpinFilter:
     def _along_terms(self, S: float, mu: float) -> tuple[float, float, float] | None:
         """The corkscrew prior's pseudo-measurement (:meth:`along_null`) for the posterior N(mu, S) of the
         corkscrew Magnus rate: (lam, g = 1 + lam S, log sqrt(s_w / s_n)); None where the prior would not narrow."""
-        s_w = self._prior_logdet("s_w")
+        s_w = self._prior_terms("s_w")
         s_n = (self.config.spin_along_sigma * self._km) ** 2
         if not (S > 0.0 and s_w > s_n):
             return None
@@ -421,23 +427,19 @@ class SpinFilter:
         B = self.P[6:10, 6:10].tolist()
         m0, m1, m2, d = self.x[6:10].tolist()
         out: dict[str, tuple[float, tuple[float, float, float, float] | None]] = {}
-        ld_d = self._prior_logdet("drag")
+        ld_d = self._prior_terms("drag")
         c = B[3][3]
         out["drag"] = (-0.5 * d * d / c - 0.5 * (math.log(c) - ld_d), (0.0, 0.0, 0.0, d / c)) if c > 0.0 else \
             (-math.inf, None)
-        (a, b_, c_), (d_, e, f_), (g, h, i) = B[0][0:3], B[1][0:3], B[2][0:3]
-        A0, A1, A2 = e * i - f_ * h, f_ * g - d_ * i, d_ * h - e * g
-        det = a * A0 + b_ * A1 + c_ * A2
+        adj, det = _adj3((B[0][0:3], B[1][0:3], B[2][0:3]))
         if not det > 0.0:
             out["spin"] = out["both"] = (-math.inf, None)
         else:
-            Ai = ((A0 / det, (c_ * h - b_ * i) / det, (b_ * f_ - c_ * e) / det),
-                  (A1 / det, (a * i - c_ * g) / det, (c_ * d_ - a * f_) / det),
-                  (A2 / det, (b_ * g - a * h) / det, (a * e - b_ * d_) / det))
+            Ai = [[v / det for v in row] for row in adj]
             y = [r[0] * m0 + r[1] * m1 + r[2] * m2 for r in Ai]  # S^-1 mu of the spin block
             q = m0 * y[0] + m1 * y[1] + m2 * y[2]
             ld = math.log(det)
-            out["spin"] = (-0.5 * q - 0.5 * (ld - self._prior_logdet("spin")), (y[0], y[1], y[2], 0.0))
+            out["spin"] = (-0.5 * q - 0.5 * (ld - self._prior_terms("spin")), (y[0], y[1], y[2], 0.0))
             bv = B[3][0:3]
             Aib = [r[0] * bv[0] + r[1] * bv[1] + r[2] * bv[2] for r in Ai]
             sc = c - (bv[0] * Aib[0] + bv[1] * Aib[1] + bv[2] * Aib[2])  # Schur complement of the spin block
@@ -445,7 +447,7 @@ class SpinFilter:
                 out["both"] = (-math.inf, None)
             else:
                 r = (d - (bv[0] * y[0] + bv[1] * y[1] + bv[2] * y[2])) / sc
-                out["both"] = (-0.5 * (q + r * r * sc) - 0.5 * (ld + math.log(sc) - self._prior_logdet("both")),
+                out["both"] = (-0.5 * (q + r * r * sc) - 0.5 * (ld + math.log(sc) - self._prior_terms("both")),
                                (y[0] - Aib[0] * r, y[1] - Aib[1] * r, y[2] - Aib[2] * r, r))
         out["along"] = out["along_drag"] = (-math.inf, None)
         u = self.along_axis
@@ -471,17 +473,14 @@ class SpinFilter:
         cache["nested"] = out
         return out
 
-    def nested_state(self, block: str) -> np.ndarray:
-        """The estimate of the nested model ``block`` (:meth:`nested`)."""
+    def zero_state(self, block: str) -> np.ndarray:
+        """The estimate of the nested model ``block`` (:meth:`nested`): for "spin", "drag", "both" the state given
+        the block = 0 (the Gaussian's conditional mean), for "along", "along_drag" :meth:`along_null`'s."""
         cv = self.nested()[block][1]
         x = self.x.copy() if cv is None else self.x - self.P[:, 6:10] @ np.array(cv)
         for k in self.HELD[block]:
             x[k] = 0.0
         return x
-
-    def zero_state(self, block: str) -> np.ndarray:
-        """The state estimate given ``block`` = 0 (the Gaussian's conditional mean: the smaller model's estimate)."""
-        return self.nested_state(block)
 
     def corkscrew_log_odds(self) -> float:
         """Log posterior odds of the corkscrew spin's narrow prior against the wide one given the frames so far
@@ -530,7 +529,7 @@ class SpinFilter:
         the state), and the Bayes factor is the integral of the prior ratio over the posterior,
         sqrt(s_w / s_n) / sqrt(1 + lam S) exp(-lam mu^2 / (2 (1 + lam S))) (Savage-Dickey's point null as s_n -> 0).
         The drag offset then as in :meth:`log_bayes_zero`, on the updated Gaussian (:meth:`nested`)."""
-        return self.nested()[block][0], self.nested_state(block)
+        return self.nested()[block][0], self.zero_state(block)
 
     def spin_reported(self) -> tuple[np.ndarray, np.ndarray]:
         """(spin [rad/s], sd [rad/s]) per world axis as a prediction reports them: the sd is NaN for a component
