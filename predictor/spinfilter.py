@@ -29,7 +29,6 @@ from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, collision_
 from .spin import K_MAGNUS, collision_time_spin, table_rebound
 
 N_STATE = 10
-_DIAG = N_STATE + 1  # the stride of a diagonal in P.flat
 
 
 @dataclass
@@ -152,6 +151,16 @@ class SpinFilter:
         self._I = np.eye(N_STATE)
         self._J = np.zeros((N_STATE, N_STATE))
         self._J[0:3, 3:6] = np.eye(3)
+        # the process noise over dt is (qa dt^3 / 3, qa dt^2 / 2, qa dt, dt) times these patterns of P.flat: the
+        # position diagonal, the position-velocity cross terms, the velocity diagonal, the spin and drag densities
+        qb = np.zeros((4, N_STATE, N_STATE))
+        for i in range(3):
+            qb[0, i, i] = 1.0
+            qb[1, i, i + 3] = qb[1, i + 3, i] = 1.0
+            qb[2, i + 3, i + 3] = 1.0
+            qb[3, i + 6, i + 6] = self._qm
+        qb[3, 9, 9] = c.drag_psd
+        self._qbasis = qb.reshape(4, -1)
         self.reset()
 
     def set_params(self, before: tuple[float, float, float], after: tuple[float, float, float], eta_z: float) -> None:
@@ -219,24 +228,22 @@ class SpinFilter:
         """Mean and covariance over dt [s] (see the module docstring)."""
         a, A, ad = self._accel(x, after)
         x0, x1, x2, vx, vy, vz = x[0:6].tolist()
-        j = [A[i][0] * a[0] + A[i][1] * a[1] + A[i][2] * a[2] for i in range(3)]
+        a0, a1, a2 = a
+        A0, A1, A2 = A  # the velocity rows: d/dv (A), d/dm (d(m x v)/dm = -[v]x), d/dd
+        j0, j1, j2 = (A0[0] * a0 + A0[1] * a1 + A0[2] * a2, A1[0] * a0 + A1[1] * a1 + A1[2] * a2,
+                      A2[0] * a0 + A2[1] * a1 + A2[2] * a2)  # the jerk A a
         dt2 = dt * dt
         h2, h3 = 0.5 * dt2, dt2 * dt / 6.0
         xn = x.copy()
-        xn[0:6] = (x0 + vx * dt + a[0] * h2 + j[0] * h3, x1 + vy * dt + a[1] * h2 + j[1] * h3,
-                   x2 + vz * dt + a[2] * h2 + j[2] * h3,
-                   vx + a[0] * dt + j[0] * h2, vy + a[1] * dt + j[1] * h2, vz + a[2] * dt + j[2] * h2)
+        xn[0:6] = (x0 + vx * dt + a0 * h2 + j0 * h3, x1 + vy * dt + a1 * h2 + j1 * h3, x2 + vz * dt + a2 * h2 + j2 * h3,
+                   vx + a0 * dt + j0 * h2, vy + a1 * dt + j1 * h2, vz + a2 * dt + j2 * h2)
         J = self._J
-        A0, A1, A2 = A  # the velocity rows: d/dv (A), d/dm (d(m x v)/dm = -[v]x), d/dd
         J[3:6, 3:10] = ((*A0, 0.0, vz, -vy, ad[0]), (*A1, -vz, 0.0, vx, ad[1]), (*A2, vy, -vx, 0.0, ad[2]))
         F = J @ (J * h2 + dt * self._I)
         F += self._I
         Pn = F @ P @ F.T
-        q3, q2, qv, qm = qa * dt2 * dt / 3.0, qa * dt2 / 2.0, qa * dt, self._qm * dt
-        flat = Pn.reshape(-1)  # a view: the process noise on the diagonal (s, v, m, d) and the s-v / v-s terms
-        flat[::_DIAG] += (q3, q3, q3, qv, qv, qv, qm, qm, qm, self.config.drag_psd * dt)
-        flat[3:3 * _DIAG:_DIAG] += q2
-        flat[3 * N_STATE:3 * N_STATE + 3 * _DIAG:_DIAG] += q2
+        flat = Pn.reshape(-1)  # a view
+        flat += np.dot((qa * dt2 * dt / 3.0, qa * dt2 / 2.0, qa * dt, dt), self._qbasis)
         return xn, Pn
 
     def _bounce(self, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
