@@ -112,7 +112,8 @@ def _inv3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
     return [[v * r for v in row] for row in adj], det
 
 
-def _innovation(x: np.ndarray, P: np.ndarray, z: Sequence[float], r: float):
+def _innovation(x: np.ndarray, P: np.ndarray, z: Sequence[float],
+                r: float) -> tuple[list[float], list[list[float]], float, float]:
     """(nu, S^-1, det S, nu^T S^-1 nu) of a position frame z against the prediction (x, P), S = P[:3, :3] + r I
     (plain floats)."""
     M = P[0:3, 0:3].tolist()
