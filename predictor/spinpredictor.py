@@ -186,7 +186,7 @@ class SpinPredictor(_ModelInput):
         self._apply()
 
     # -- prediction -----------------------------------------------------------------------------------------
-    #: the nested models of :meth:`model_weights` and the :meth:`predictor.spinfilter.SpinFilter.nested` block each is
+    #: each nested model of :meth:`model_weights` and its block in :meth:`predictor.spinfilter.SpinFilter.nested`
     _NESTED = (("spin0", "spin"), ("drag0", "drag"), ("both0", "both"), ("along0", "along"),
                ("along_drag0", "along_drag"))
 
