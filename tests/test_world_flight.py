@@ -284,3 +284,25 @@ def test_the_world_fit_with_the_corkscrew_spin_free_is_exact_on_a_mixed_serve_th
     two, _ = predict_by_fit(t[m], rec.frame_true[m], flight, 1.37)
     assert np.linalg.norm(three[:2] - true_bounce[:2]) < 1e-3
     assert np.linalg.norm(two[:2] - true_bounce[:2]) > 0.1
+
+
+def test_the_world_fit_flies_the_aerodynamics_it_is_given():
+    """world_fit_method(config=...) (scripts/mpi_spin_decay.py): a topspin ball (150 rad/s) flown by a world whose
+    spin decays at 3 1/s, its noise-free frames of the first 60 % of the flight before the bounce: the fit through
+    that world puts the bounce where the flight does (0.5 mm); through the default world (0.005 1/s), whose lift
+    does not fall off, over 1 cm short, the sign of the MPI topspin balls' error."""
+    import dataclasses
+
+    from pingpong_env.cli.data import world_fit_method
+    from pingpong_env.world.aero import AeroParams
+    from pingpong_env.world.flight import FlightIntegrator, WorldConfig
+
+    cfg = WorldConfig(aero=dataclasses.replace(AeroParams(), spin_decay=3.0))
+    ts, ss, ev, _ = FlightIntegrator(cfg).run((-1.5, 0.0, 0.25, 5.5, 0.0, 0.8, 0.0, 150.0, 0.0), 0.0, 1.5)
+    bounce = next(e for e in ev if e.kind == "table")
+    t, p = np.asarray(ts)[::8], np.asarray(ss)[::8, 0:3]
+    seen = t <= 0.6 * bounce.t
+    same, _ = world_fit_method(drag=True, config=cfg).predict(t[seen], p[seen])
+    default, _ = world_fit_method(drag=True).predict(t[seen], p[seen])
+    assert np.linalg.norm(same[:2] - bounce.pos[:2]) < 5e-4
+    assert default[0] - bounce.pos[0] < -0.01

@@ -127,17 +127,19 @@ def real_balls_csv(folder: Path) -> tuple[list[tuple[np.ndarray, np.ndarray]], l
     return balls, [f.name for f in files]
 
 
-def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False, along: bool = False):
+def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False, along: bool = False,
+                     config: Any = None):
     """The world's own model fitted to a ball's seen frames as a :class:`predictor.evaluate.BatchFit`
     (:func:`pingpong_env.world.calibration.predict_by_fit`; ``drag``: the ball's drag coefficient fitted too, for
-    real balls; ``along``: the spin about the horizontal direction of flight too, for serves that carry it); no
-    prediction from fewer than 6 frames."""
+    real balls; ``along``: the spin about the horizontal direction of flight too, for serves that carry it;
+    ``config``: a :class:`pingpong_env.world.flight.WorldConfig` in place of the world's, e.g. other aerodynamics);
+    no prediction from fewer than 6 frames."""
     from predictor.evaluate import BatchFit
 
     from pingpong_env.world.calibration import predict_by_fit
     from pingpong_env.world.flight import FlightIntegrator
 
-    flight = FlightIntegrator()
+    flight = FlightIntegrator() if config is None else FlightIntegrator(config)
 
     def predict(t: np.ndarray, pos: np.ndarray):
         return predict_by_fit(t, pos, flight, hit_plane_x, drag=drag, along=along) if len(t) >= 6 else (None, None)
