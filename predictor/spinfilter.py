@@ -143,7 +143,6 @@ class SpinFilter:
         c = self.config
         self._R = c.meas_sigma**2
         self._km = c.k_magnus
-        self._qm = (c.spin_psd * c.k_magnus**2)
         self._m0 = (c.spin_sigma * c.k_magnus) ** 2
         self.before = (-0.7, -0.7, -9.7)
         self.after = (-0.7, -0.7, -9.7)
@@ -159,7 +158,7 @@ class SpinFilter:
             qb[0, i, i] = 1.0
             qb[1, i, i + 3] = qb[1, i + 3, i] = 1.0
             qb[2, i + 3, i + 3] = 1.0
-            qb[3, i + 6, i + 6] = self._qm
+            qb[3, i + 6, i + 6] = c.spin_psd * c.k_magnus**2  # the Magnus rate's random-walk density
         qb[3, 9, 9] = c.drag_psd
         self._qbasis = qb.reshape(4, -1)
         self.reset()
