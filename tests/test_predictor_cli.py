@@ -56,6 +56,11 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     assert sp["world_fit"]["spin_along_fitted"] is False
     ha = sp["world_fit"]["hit_after_bounce"]
     assert ha["n_failed"] == 0 and max(ha["mean_mm"]) < 10.0
+    # not told so (all three spin components free), the same exact model loses the hit across: the corkscrew spin
+    # the flight before the bounce hardly shows kicks the ball sideways at the rebound
+    free = sp["world_fit_axis_free"]
+    assert free["hit"]["n"] == sp["world_fit"]["hit"]["n"]
+    assert free["hit"]["mean_mm"][0] > 1.5 * sp["world_fit"]["hit"]["mean_mm"][0]
     # and on the real balls, with each ball's drag fitted too (a BatchFit through the real-ball protocol)
     wf = e["real"]["world_fit"]
     assert wf["all"]["n"] >= 60 and wf["all"]["failed"] == 0 and wf["all"]["median_2d_mm"] < 30.0

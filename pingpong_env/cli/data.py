@@ -192,7 +192,10 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
     error once the one spin component that the flight before the bounce reveals least (about the direction of
     flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up to 30 ms after the bounce.
     ``world_fit``: also the world's own model fitted to the same frames (:func:`world_fit_method`, key
-    ``"world_fit"``), the reference of what the frames up to the virtual plane allow (about 1 s per serve)."""
+    ``"world_fit"``), the reference of what the frames up to the virtual plane allow (about 1 s per serve). On a
+    preset whose spin lies across the flight that fit is told so (the spin about the horizontal direction of flight
+    held at 0); ``"world_fit_axis_free"`` is the same fit not told (all three spin components free, as a predictor
+    that also serves ``mixed`` balls must leave them)."""
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
 
@@ -248,6 +251,9 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
             # the hit after the bounce too: the fit runs through the world's table contact
             res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h]),
                                 "hit_after_bounce": hit_after_bounce(wf), "spin_along_fitted": along}
+            if not along:  # told that the spin lies across the flight; the same fit not told, as a filter is not
+                e = errors_at(world_fit_method(hit_plane_x, along=True), frames, tv, a["r_pos"], a["h_pos"])
+                res["world_fit_axis_free"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h])}
         out[preset] = res
     return out
 
@@ -351,7 +357,7 @@ def _eval(args: argparse.Namespace):
         lines.append(f"{preset} ({res['n_serves']} serves, seed {res['seed']}; {res['n_with_bounce']} bounce, "
                      f"{res['n_with_hit']} reach the hit plane) at the virtual plane: bounce x/y, hit y/z mean [mm] "
                      "(failed)")
-        for m in SPIN_METHODS + (("world_fit",) if "world_fit" in res else ()):
+        for m in SPIN_METHODS + tuple(k for k in ("world_fit", "world_fit_axis_free") if k in res):
             b, h = res[m]["bounce"], res[m]["hit"]
             lines.append(f"  {m:9s} {b['mean_mm'][0]:7.1f} {b['mean_mm'][1]:7.1f} ({b['n_failed']})   "
                          f"{h['mean_mm'][0]:7.1f} {h['mean_mm'][1]:7.1f} ({h['n_failed']})")
@@ -403,8 +409,9 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
                    help="also fit the world's own flight model (its drag, Magnus and contacts) to each ball's seen "
                         "frames by least squares (state and spin across the flight) and predict from it (row "
                         "world_fit, about 1 s per ball): on the spin presets, where it is the exact model, the "
-                        "reference of what the frames up to the virtual plane allow; on the real balls, with the "
-                        "ball's drag fitted too, a batch physics baseline")
+                        "reference of what the frames up to the virtual plane allow (on the presets whose spin lies "
+                        "across the flight also with all three spin components free, row world_fit_axis_free); on "
+                        "the real balls, with the ball's drag fitted too, a batch physics baseline")
     e.add_argument("--real-csv", default=None,
                    help="folder of your own recorded balls, one t,x,y,z world-frame csv per ball (as for pingpong "
                         "predict): the real-ball protocol runs on them instead of the shared MPI balls")
