@@ -39,6 +39,29 @@ def update_us(method: str = "adaptive", reps: int = 5) -> tuple[float, float]:
     return float(np.median(times) * 1e6), float(cpu * 1e6)
 
 
+def kf10_us(reps: int = 5, n: int = 2000) -> float:
+    """The yardstick [us]: one predict + update of filterpy's linear ``KalmanFilter`` with 10 states and 3
+    measurements (the size of the spin filter's state and of a camera frame; constant matrices, no model, no
+    prediction), the fastest of ``reps`` runs of ``n`` steps. The predictor's frame divided by it is less moved by the
+    machine than either (here 5.0-6.5 while both swung 2x), a rough way to compare machines."""
+    from filterpy.kalman import KalmanFilter
+
+    kf = KalmanFilter(dim_x=10, dim_z=3)
+    kf.F[0:3, 3:6] = np.eye(3) / 120.0
+    kf.H[:, 0:3] = np.eye(3)
+    kf.R *= 0.003**2
+    kf.Q *= 1e-6
+    z = np.zeros(3)
+    best = np.inf
+    for _ in range(reps):
+        a = time.perf_counter()
+        for _ in range(n):
+            kf.predict()
+            kf.update(z)
+        best = min(best, time.perf_counter() - a)
+    return float(best / n * 1e6)
+
+
 def batch_us_per_traj(n: int = 10_000, reps: int = 5, adaptive: bool = True) -> float:
     """Wall time [us] per state of predict_batch (with adapt_batch when ``adaptive``) over n states."""
     from .batch import adapt_batch, predict_batch
@@ -59,8 +82,12 @@ def batch_us_per_traj(n: int = 10_000, reps: int = 5, adaptive: bool = True) -> 
 
 def bench(quick: bool = False) -> dict[str, float]:
     """{"predictor_update_us": median us per frame (adaptive), "predictor_update_cpu_us": its CPU us per frame
-    (mean), "predictor_batch_us_per_traj": us per state}."""
+    (mean), "predictor_batch_us_per_traj": us per state, "kf10_us": the yardstick (:func:`kf10_us`),
+    "predictor_update_per_kf10": the frame's median in those steps}."""
     reps = 2 if quick else 8
+    k0 = kf10_us(2 if quick else 5, 500 if quick else 2000)
     wall_us, cpu_us = update_us("adaptive", reps)
+    k = min(k0, kf10_us(2 if quick else 5, 500 if quick else 2000))  # measured on both sides of the predictor's run
     return {"predictor_update_us": round(wall_us, 2), "predictor_update_cpu_us": round(cpu_us, 2),
-            "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3)}
+            "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3),
+            "kf10_us": round(k, 2), "predictor_update_per_kf10": round(wall_us / k, 2)}

@@ -52,6 +52,7 @@ def test_simulate_bad_input(argv, msg, capsys):
 
 BENCH_KEYS = ("physics_steps_per_s", "lockstep_steps_per_s", "bare_steps_per_s", "physics_to_bare_ratio", "serves_per_s",
               "serve_steps_mean", "predictor_update_us", "predictor_update_cpu_us", "predictor_batch_us_per_traj",
+              "kf10_us", "predictor_update_per_kf10",
               "stroke_episodes_per_s", "scripted_act_ms",
               "replan_episodes_per_s", "replan_decisions_per_episode", "replan_every3_episodes_per_s",
               "scripted_replan_act_ms",
@@ -79,6 +80,8 @@ def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys)
     r = json.loads(out.stdout)
     for k in BENCH_KEYS + tuple(f"serve_acceptance_{p}" for p in PRESETS):
         assert isinstance(r[k], float) and math.isfinite(r[k]) and r[k] >= 0, k
+    # the predictor's frame in the yardstick's steps is the ratio of the two figures printed beside it
+    assert r["predictor_update_per_kf10"] == pytest.approx(r["predictor_update_us"] / r["kf10_us"], rel=0.01)
     for serve, env_id in (("paper", "PingPong-v0"), ("mixed", "PingPong-v0"), ("paper", "PingPongOracle-v0"),
                           ("mixed", "PingPongOracle-v0")):
         assert main(["evaluate", "--policy", "scripted", "--env", env_id, "--serve", serve, "--episodes", "40",
