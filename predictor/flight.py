@@ -261,6 +261,8 @@ def collision_time_scalar(s_z0: float, v_z0: float, p: float, q: float, r: float
     newton = False
     doublings = 0
     for _ in range(40):  # <= 8 doublings to get right of the root, then Newton (monotone, see collision_time)
+        if p * t > 700.0:  # e^{pt} overflows a float: no contact within reach (collision_time gives NaN there too)
+            return math.nan
         e = exp(p * t)
         phi = (e - 1.0) / p
         f = s_z0 + v_z0 * phi + c * (phi - t) - r

@@ -90,6 +90,16 @@ def test_collision_time_matches_brute_force_root_finding():
         assert collision_time_scalar(s0[i], v0[i], p[i], q[i], 0.02) == pytest.approx(t_ref, abs=1e-10)
 
 
+def test_collision_time_scalar_says_never_where_the_closed_form_overflows():
+    """A state no real ball has (gravity 1e-9 m/s^2, a drag rate that speeds the ball up): e^{pt} overflows at
+    the drag-free root. The vectorised path gives NaN there; the scalar fast path, on the predictor's every frame,
+    gives the same, not an OverflowError."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        ref = collision_time(0.3, 1.0, 0.5, -1e-9, 0.02)
+    assert np.isnan(ref)
+    assert np.isnan(collision_time_scalar(0.3, 1.0, 0.5, -1e-9, 0.02))
+
+
 def test_collision_time_none_below_table_moving_down():
     assert np.isnan(collision_time(0.0, -1.0, -0.3, -9.7, 0.02))
     assert np.isnan(collision_time_scalar(0.0, -1.0, -0.3, -9.7, 0.02))
