@@ -43,7 +43,8 @@ def kf10_us(reps: int = 5, n: int = 2000) -> float:
     """The yardstick [us]: one predict + update of filterpy's linear ``KalmanFilter`` with 10 states and 3
     measurements (the size of the spin filter's state and of a camera frame; constant matrices, no model, no
     prediction), the fastest of ``reps`` runs of ``n`` steps. The predictor's frame divided by it is less moved by the
-    machine than either (here 5.0-6.5 while both swung 2x), a rough way to compare machines."""
+    machine than either (here 5.0-6.5 on the idle machine while both swung 2x; 3 with two other processes on its
+    two cores), a rough way to compare machines."""
     from filterpy.kalman import KalmanFilter
 
     kf = KalmanFilter(dim_x=10, dim_z=3)
