@@ -86,9 +86,10 @@ def bench(quick: bool = False) -> dict[str, float]:
     (mean), "predictor_batch_us_per_traj": us per state, "kf10_us": the yardstick (:func:`kf10_us`),
     "predictor_update_per_kf10": the frame's median in those steps}."""
     reps = 2 if quick else 8
-    k0 = kf10_us(2 if quick else 5, 500 if quick else 2000)
+    kf_runs = (2, 500) if quick else (5, 2000)
+    k0 = kf10_us(*kf_runs)
     wall_us, cpu_us = update_us("adaptive", reps)
-    k = min(k0, kf10_us(2 if quick else 5, 500 if quick else 2000))  # measured on both sides of the predictor's run
+    k = min(k0, kf10_us(*kf_runs))  # measured on both sides of the predictor's run
     return {"predictor_update_us": round(wall_us, 2), "predictor_update_cpu_us": round(cpu_us, 2),
             "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3),
             "kf10_us": round(k, 2), "predictor_update_per_kf10": round(wall_us / k, 2)}
