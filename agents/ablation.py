@@ -70,8 +70,14 @@ REPLAN_MODE_ENV_IDS: dict[str, str] = {
 }
 #: Per-episode info keys that hold the predictor's hit-point error [m], first found is used.
 #: (a re-planning env's first decision's before its last one's: the accuracy at the one-step env's decision)
-HIT_ERROR_KEYS: tuple[str, ...] = ("prediction_first_error_m", "prediction_error_m", "pred_hit_error_m", "hit_point_error_m", "prediction_hit_error_m",
-                                   "pred_hit_pos_error_m")
+HIT_ERROR_KEYS: tuple[str, ...] = (
+    "prediction_first_error_m",
+    "prediction_error_m",
+    "pred_hit_error_m",
+    "hit_point_error_m",
+    "prediction_hit_error_m",
+    "pred_hit_pos_error_m",
+)
 #: A re-planning env's hit-point error at its last decision, the prediction its final stroke was aimed on (the mean
 #: of ``info["prediction_error_m"]`` in the trial's eval.json): ``last_hit_point_error_mean_m`` of a --replan report.
 LAST_HIT_ERROR_KEY = "prediction_error_m_mean"
@@ -79,9 +85,24 @@ LAST_HIT_ERROR_KEY = "prediction_error_m_mean"
 BOUNCE_ERROR_KEYS: tuple[str, ...] = ("prediction_first_bounce_error_m", "prediction_bounce_error_m")
 #: The keys a sweep file may hold (:func:`load_sweep`): AblationConfig fields, ``hp`` for ``overrides`` and
 #: ``config`` for ``hyperparams_file`` (as the command line names them).
-SWEEP_FILE_KEYS: tuple[str, ...] = ("modes", "seeds", "grid", "algo", "episodes", "serve", "eval_episodes", "eval_seed",
-                                    "curve_eval_episodes", "curve_points", "jobs", "out", "config", "hp", "replan",
-                                    "address")
+SWEEP_FILE_KEYS: tuple[str, ...] = (
+    "modes",
+    "seeds",
+    "grid",
+    "algo",
+    "episodes",
+    "serve",
+    "eval_episodes",
+    "eval_seed",
+    "curve_eval_episodes",
+    "curve_points",
+    "jobs",
+    "out",
+    "config",
+    "hp",
+    "replan",
+    "address",
+)
 #: Where Tune keeps its experiment inside the results folder: ``<folder>/tune/sweep``.
 TUNE_DIR, TUNE_NAME = "tune", "sweep"
 #: Settings the sweep cannot vary through the env's config (another option owns them).
@@ -119,8 +140,10 @@ class AblationConfig:
             self.env_ids = dict(REPLAN_MODE_ENV_IDS)
         self.modes, self.seeds = tuple(self.modes), tuple(self.seeds)
         if isinstance(self.grid, dict):  # lists, as YAML and JSON give them (tuples: one value per axis)
-            self.grid = {k: [list(x) if isinstance(x, tuple) else x for x in v] if isinstance(v, (list, tuple)) else v
-                         for k, v in self.grid.items()}
+            self.grid = {
+                k: [list(x) if isinstance(x, tuple) else x for x in v] if isinstance(v, (list, tuple)) else v
+                for k, v in self.grid.items()
+            }
 
     def validate(self) -> None:
         """ValueError naming the field (and the accepted values) for anything a trial would fail on; the grid is
@@ -135,8 +158,11 @@ class AblationConfig:
                 raise ValueError(f"unknown observation mode {m!r}: accepted {', '.join(self.env_ids)}")
         if len(set(self.modes)) != len(self.modes):
             raise ValueError(f"modes must be distinct, got {list(self.modes)}")
-        if (not self.seeds or len(set(self.seeds)) != len(self.seeds)
-                or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**31 for s in self.seeds)):
+        if (
+            not self.seeds
+            or len(set(self.seeds)) != len(self.seeds)
+            or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**31 for s in self.seeds)
+        ):
             raise ValueError(f"seeds must be distinct and non-empty, integers in 0..2**31-1, got {list(self.seeds)}")
         if not 1 <= self.episodes <= 10_000_000:
             raise ValueError(f"episodes must be in 1..10000000, got {self.episodes}")
@@ -239,8 +265,9 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     doc = read_yaml_mapping(path, "sweep file")
     unknown = sorted(set(map(str, doc)) - set(SWEEP_FILE_KEYS))
     if unknown:
-        raise ValueError(f"sweep file {path}: unknown key(s) {', '.join(map(repr, unknown))}; accepted: "
-                         f"{', '.join(SWEEP_FILE_KEYS)}")
+        raise ValueError(
+            f"sweep file {path}: unknown key(s) {', '.join(map(repr, unknown))}; accepted: {', '.join(SWEEP_FILE_KEYS)}"
+        )
     out: dict[str, Any] = {}
     for key, value in doc.items():
         where = f"sweep file {path}: key {key!r}"
@@ -267,11 +294,19 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
                 raise ValueError(f"{where} must be a mapping of hyperparameter overrides, got {value!r}")
             out["overrides"] = dict(value)
         elif key == "config":
-            out["hyperparams_file"] = str((path.parent / str(value)) if not Path(str(value)).is_absolute()
-                                          and not Path(str(value)).exists() else value)
+            out["hyperparams_file"] = str(
+                (path.parent / str(value))
+                if not Path(str(value)).is_absolute() and not Path(str(value)).exists()
+                else value
+            )
         else:
-            expected = {"algo": str, "serve": (str, type(None)), "out": str, "address": (str, type(None)),
-                        "replan": bool}.get(key, int)
+            expected = {
+                "algo": str,
+                "serve": (str, type(None)),
+                "out": str,
+                "address": (str, type(None)),
+                "replan": bool,
+            }.get(key, int)
             if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
                 raise ValueError(f"{where}: wrong type, got {value!r}")
             out[key] = value
@@ -292,7 +327,9 @@ def run_name(mode: str, seed: int, settings: dict[str, Any] | None = None) -> st
     return f"{mode}_s{seed}" + "".join(f"_{k}={_value_text(v)}" for k, v in (settings or {}).items())
 
 
-def _trial_summary(job: dict[str, Any], mode: str, seed: int, settings: dict[str, Any], run_dir: Path) -> dict[str, Any]:
+def _trial_summary(
+    job: dict[str, Any], mode: str, seed: int, settings: dict[str, Any], run_dir: Path
+) -> dict[str, Any]:
     """Train (or continue) one trial's run and evaluate it; the summary written as eval.json."""
     from agents.config import TrainConfig, load_hyperparams, validate_hyperparams
     from agents.evaluation import evaluate
@@ -306,8 +343,10 @@ def _trial_summary(job: dict[str, Any], mode: str, seed: int, settings: dict[str
     try:
         state = read_state(run_dir)  # ValueError naming the file if it is corrupt
     except ValueError as exc:  # the hint for `pingpong train` (--overwrite) is not ablate's way to redo a trial
-        msg = str(exc).replace("or start the run again with --overwrite",
-                               f"or delete {run_dir} and run the same ablate command with --retry-failed")
+        msg = str(exc).replace(
+            "or start the run again with --overwrite",
+            f"or delete {run_dir} and run the same ablate command with --retry-failed",
+        )
         raise ValueError(msg) from None
     if state and (run_dir / "checkpoints").is_dir():  # a trial Tune restarts continues its newest checkpoint
         if not state.get("finished"):
@@ -318,22 +357,43 @@ def _trial_summary(job: dict[str, Any], mode: str, seed: int, settings: dict[str
         hp = load_hyperparams(job["algo"], env_id, job["hyperparams_file"])
         hp.update(job["overrides"])
         hp = validate_hyperparams(job["algo"], hp, where=f"{job['algo']}[{env_id}] with overrides")
-        cfg = TrainConfig(env_id=env_id, algo=job["algo"], serve=job["serve"], seed=seed, episodes=job["episodes"],
-                          out=str(run_dir), hyperparams=hp,
-                          eval_every_episodes=max(1, job["episodes"] // job["curve_points"]),
-                          eval_episodes=job["curve_eval_episodes"], progress=False, torch_threads=1,
-                          env_kwargs={"config": dict(settings)} if settings else {})
+        cfg = TrainConfig(
+            env_id=env_id,
+            algo=job["algo"],
+            serve=job["serve"],
+            seed=seed,
+            episodes=job["episodes"],
+            out=str(run_dir),
+            hyperparams=hp,
+            eval_every_episodes=max(1, job["episodes"] // job["curve_points"]),
+            eval_episodes=job["curve_eval_episodes"],
+            progress=False,
+            torch_threads=1,
+            env_kwargs={"config": dict(settings)} if settings else {},
+        )
         res = train(cfg, overwrite=True)
         if res.interrupted:
             raise KeyboardInterrupt
-    summary, _ = evaluate(run_dir, env_id=env_id, serve=job["serve"], episodes=job["eval_episodes"],
-                          seed=job["eval_seed"], csv_path=run_dir / "eval_episodes.csv", which="final")
+    summary, _ = evaluate(
+        run_dir,
+        env_id=env_id,
+        serve=job["serve"],
+        episodes=job["eval_episodes"],
+        seed=job["eval_seed"],
+        csv_path=run_dir / "eval_episodes.csv",
+        which="final",
+    )
     for key in ("policy", "csv"):  # the record travels with the results: no absolute paths of this machine
         if summary.get(key):
             summary[key] = portable_path(summary[key], run_dir)
-    summary.update(mode=mode, seed=seed, settings=dict(settings), run=run_dir.name,
-                   train_wall_s=json.loads((run_dir / "state.json").read_text()).get("wall_s"),
-                   job_wall_s=time.perf_counter() - t0)
+    summary.update(
+        mode=mode,
+        seed=seed,
+        settings=dict(settings),
+        run=run_dir.name,
+        train_wall_s=json.loads((run_dir / "state.json").read_text()).get("wall_s"),
+        job_wall_s=time.perf_counter() - t0,
+    )
     for name, keys in (("hit_point_error_mean_m", HIT_ERROR_KEYS), ("bounce_error_mean_m", BOUNCE_ERROR_KEYS)):
         summary[name] = next((summary.get(f"{k}_mean") for k in keys if summary.get(f"{k}_mean") is not None), None)
     eval_path.write_text(json.dumps(summary, indent=1))
@@ -360,11 +420,18 @@ def ablation_trial(config: dict[str, Any]) -> None:
             warnings.simplefilter("ignore", RuntimeWarning)  # means of empty slices in short evaluations
             summary = _trial_summary(job, mode, seed, settings, run_dir)
     except Exception as exc:
-        err_path.write_text(json.dumps({"mode": mode, "seed": seed, "settings": settings,
-                                        "error": f"{type(exc).__name__}: {exc}"}, indent=1))
+        err_path.write_text(
+            json.dumps(
+                {"mode": mode, "seed": seed, "settings": settings, "error": f"{type(exc).__name__}: {exc}"}, indent=1
+            )
+        )
         raise
-    tune.report({k: (math.nan if summary.get(k) is None else float(summary[k]))
-                 for k in ("return_rate", "hit_rate", "hit_point_error_mean_m", "bounce_error_mean_m")})
+    tune.report(
+        {
+            k: (math.nan if summary.get(k) is None else float(summary[k]))
+            for k in ("return_rate", "hit_rate", "hit_point_error_mean_m", "bounce_error_mean_m")
+        }
+    )
 
 
 # ----------------------------------------------------------------------------------------------- Ray / Tune
@@ -387,14 +454,18 @@ def _check_address(address: str) -> None:
     text = address.split("://", 1)[1] if "://" in address else address
     host, _, port = text.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"--address {address!r}: expected HOST:PORT of a Ray cluster's head (e.g. 127.0.0.1:6379), "
-                         f"ray://HOST:PORT or auto")
+        raise ValueError(
+            f"--address {address!r}: expected HOST:PORT of a Ray cluster's head (e.g. 127.0.0.1:6379), "
+            f"ray://HOST:PORT or auto"
+        )
     try:
         with socket.create_connection((host, int(port)), timeout=5.0):
             pass
     except OSError as exc:
-        raise ValueError(f"--address {address}: no Ray cluster reachable there ({exc.strerror or exc}); start one "
-                         f"with `ray start --head --port {port}`, or leave --address out for a local Ray") from None
+        raise ValueError(
+            f"--address {address}: no Ray cluster reachable there ({exc.strerror or exc}); start one "
+            f"with `ray start --head --port {port}`, or leave --address out for a local Ray"
+        ) from None
 
 
 def _connect(cfg: AblationConfig) -> bool:
@@ -404,18 +475,19 @@ def _connect(cfg: AblationConfig) -> bool:
 
     if ray.is_initialized():  # a caller's own Ray session: use it as it is
         return False
-    kw: dict[str, Any] = dict(log_to_driver=False, logging_level=logging.ERROR,
-                              runtime_env={"env_vars": {"RAY_CHDIR_TO_TRIAL_DIR": "0"}})
+    kw: dict[str, Any] = dict(
+        log_to_driver=False, logging_level=logging.ERROR, runtime_env={"env_vars": {"RAY_CHDIR_TO_TRIAL_DIR": "0"}}
+    )
     if cfg.address:
         _check_address(cfg.address)
         try:
             ray.init(address=cfg.address, **kw)
         except (ConnectionError, RuntimeError, TimeoutError) as exc:
-            raise ValueError(f"--address {cfg.address}: could not join the Ray cluster there "
-                             f"({type(exc).__name__}: {exc})") from None
+            raise ValueError(
+                f"--address {cfg.address}: could not join the Ray cluster there ({type(exc).__name__}: {exc})"
+            ) from None
     else:
-        ray.init(address="local", num_cpus=cfg.jobs, include_dashboard=False, object_store_memory=100 * 2**20,
-                 **kw)
+        ray.init(address="local", num_cpus=cfg.jobs, include_dashboard=False, object_store_memory=100 * 2**20, **kw)
     for name in ("ray", "ray.tune", "ray.train", "ray.air", "ray.data"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
     return True
@@ -424,13 +496,25 @@ def _connect(cfg: AblationConfig) -> bool:
 def _param_space(cfg: AblationConfig, root: Path) -> dict[str, Any]:
     from ray import tune
 
-    job = dict(root=str(root.resolve()), env_ids=dict(cfg.env_ids), algo=cfg.algo, episodes=cfg.episodes,
-               serve=cfg.serve, eval_episodes=cfg.eval_episodes, eval_seed=cfg.eval_seed,
-               curve_points=cfg.curve_points, curve_eval_episodes=cfg.curve_eval_episodes,
-               hyperparams_file=None if cfg.hyperparams_file is None else str(Path(cfg.hyperparams_file).resolve()),
-               overrides=dict(cfg.overrides))
-    return {"mode": tune.grid_search(list(cfg.modes)), "seed": tune.grid_search(list(cfg.seeds)),
-            "settings": {k: tune.grid_search(list(v)) for k, v in cfg.grid.items()}, "job": job}
+    job = dict(
+        root=str(root.resolve()),
+        env_ids=dict(cfg.env_ids),
+        algo=cfg.algo,
+        episodes=cfg.episodes,
+        serve=cfg.serve,
+        eval_episodes=cfg.eval_episodes,
+        eval_seed=cfg.eval_seed,
+        curve_points=cfg.curve_points,
+        curve_eval_episodes=cfg.curve_eval_episodes,
+        hyperparams_file=None if cfg.hyperparams_file is None else str(Path(cfg.hyperparams_file).resolve()),
+        overrides=dict(cfg.overrides),
+    )
+    return {
+        "mode": tune.grid_search(list(cfg.modes)),
+        "seed": tune.grid_search(list(cfg.seeds)),
+        "settings": {k: tune.grid_search(list(v)) for k, v in cfg.grid.items()},
+        "job": job,
+    }
 
 
 def _trial_record(root: Path, trial: dict[str, Any], errors: dict[str, str]) -> dict[str, Any]:
@@ -478,33 +562,48 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
         config["out"] = portable_path(root.resolve(), root)  # "." : the manifest lives in the results folder
         if cfg.hyperparams_file:
             config["hyperparams_file"] = portable_path(Path(cfg.hyperparams_file).resolve(), root)
-        manifest = {"config": config, "versions": {**versions(root), "ray": ray.__version__},
-                    "tune_experiment": f"{TUNE_DIR}/{TUNE_NAME}",
-                    "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        manifest = {
+            "config": config,
+            "versions": {**versions(root), "ray": ray.__version__},
+            "tune_experiment": f"{TUNE_DIR}/{TUNE_NAME}",
+            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        }
         manifest_path.write_text(json.dumps(manifest, indent=1))
         trials = cfg.trials()
-        done = sum((root / "runs" / run_name(t["mode"], t["seed"], t["settings"]) / "eval.json").is_file()
-                   for t in trials)
+        done = sum(
+            (root / "runs" / run_name(t["mode"], t["seed"], t["settings"]) / "eval.json").is_file() for t in trials
+        )
         trainable = tune.with_resources(ablation_trial, {"cpu": 1})
         exp = (root / TUNE_DIR / TUNE_NAME).resolve()
         from agents import tune_progress
 
-        tune_progress.start(progress, len(trials), done,
-                            lambda c: run_name(c["mode"], c["seed"], c.get("settings")))
+        tune_progress.start(progress, len(trials), done, lambda c: run_name(c["mode"], c["seed"], c.get("settings")))
         t0 = time.perf_counter()
         if tune.Tuner.can_restore(str(exp)):
             if progress:
                 print(f"resuming the sweep in {root} ({done} of {len(trials)} trials done)", flush=True)
-            tuner = tune.Tuner.restore(str(exp), trainable=trainable, resume_unfinished=True,
-                                       resume_errored=False, restart_errored=retry_failed)
+            tuner = tune.Tuner.restore(
+                str(exp),
+                trainable=trainable,
+                resume_unfinished=True,
+                resume_errored=False,
+                restart_errored=retry_failed,
+            )
         else:
             tuner = tune.Tuner(
-                trainable, param_space=_param_space(cfg, root),
+                trainable,
+                param_space=_param_space(cfg, root),
                 # reuse_actors: a worker trains trial after trial, importing torch & co. once (~5 s a trial less)
                 tune_config=tune.TuneConfig(max_concurrent_trials=None if cfg.address else cfg.jobs, reuse_actors=True),
-                run_config=tune.RunConfig(storage_path=str(exp.parent), name=TUNE_NAME, verbose=0,
-                                          callbacks=[tune_progress.TrialProgress()], log_to_file=True,
-                                          failure_config=tune.FailureConfig(max_failures=0, fail_fast=False)))
+                run_config=tune.RunConfig(
+                    storage_path=str(exp.parent),
+                    name=TUNE_NAME,
+                    verbose=0,
+                    callbacks=[tune_progress.TrialProgress()],
+                    log_to_file=True,
+                    failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+                ),
+            )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             grid = tuner.fit()
@@ -522,14 +621,21 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
     results = [_trial_record(root, t, errors) for t in trials]
     manifest["finished_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     manifest["wall_s_this_invocation"] = time.perf_counter() - t0
-    manifest["ray"] = {"address": cfg.address or ("local" if own_ray else "the caller's Ray session"),
-                       "started_here": own_ray}
+    manifest["ray"] = {
+        "address": cfg.address or ("local" if own_ray else "the caller's Ray session"),
+        "started_here": own_ray,
+    }
     manifest_path.write_text(json.dumps(manifest, indent=1))
     rep = write_report(root, cfg, results)
     not_run = sum(r["status"] == "not run" for r in results)
-    rep.update(interrupted=not_run > 0, trials=len(results), trials_not_run=not_run,
-               trials_failed=sum(r["status"] == "failed" for r in results), ray_address=gcs,
-               tune_experiment=str(root / TUNE_DIR / TUNE_NAME))
+    rep.update(
+        interrupted=not_run > 0,
+        trials=len(results),
+        trials_not_run=not_run,
+        trials_failed=sum(r["status"] == "failed" for r in results),
+        ray_address=gcs,
+        tune_experiment=str(root / TUNE_DIR / TUNE_NAME),
+    )
     return rep
 
 
@@ -582,8 +688,10 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     order = {m: i for i, m in enumerate(cfg.modes)}
     swept = list(cfg.grid)
     settings_order = {_key(dict(zip(swept, v))): i for i, v in enumerate(itertools.product(*cfg.grid.values()))}
-    results = sorted(results, key=lambda r: (order.get(r["mode"], 99), settings_order.get(_key(r.get("settings") or {}), 0),
-                                             r["seed"]))
+    results = sorted(
+        results,
+        key=lambda r: (order.get(r["mode"], 99), settings_order.get(_key(r.get("settings") or {}), 0), r["seed"]),
+    )
     # a re-planning env decides many times: its first decision's error is the one-step env's (hit_point_error_mean_m),
     # its last decision's the one its stroke met the ball with
     last = "last_hit_point_error_mean_m"
@@ -592,8 +700,19 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     shown = [last] if cfg.replan else []  # the columns only a re-planning report has
     xkey = last if cfg.replan else "hit_point_error_mean_m"  # the return-vs-error plot's abscissa
     ok = [r for r in results if r.get("status", "ok") == "ok"]
-    cols = ["mode", "seed", "episodes", "return_rate", "return_rate_lo", "return_rate_hi", "hit_rate",
-            "landing_error_mean_m", "landing_error_returned_mean_m", "hit_point_error_mean_m", "train_wall_s"]
+    cols = [
+        "mode",
+        "seed",
+        "episodes",
+        "return_rate",
+        "return_rate_lo",
+        "return_rate_hi",
+        "hit_rate",
+        "landing_error_mean_m",
+        "landing_error_returned_mean_m",
+        "hit_point_error_mean_m",
+        "train_wall_s",
+    ]
     extra = [*swept, "bounce_error_mean_m", *shown, "status", "error"]
     with (root / "results.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -605,10 +724,21 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
             w.writerow([_cell(row.get(c)) for c in cols + extra])
 
     def stats(rs: list[dict[str, Any]]) -> dict[str, Any]:
-        return {"seeds": len(rs),
-                **{k: _ms([r.get(k) for r in rs]) for k in ("return_rate", "hit_rate", "landing_error_mean_m",
-                                                             "hit_point_error_mean_m", "bounce_error_mean_m",
-                                                             *shown, "train_wall_s")}}
+        return {
+            "seeds": len(rs),
+            **{
+                k: _ms([r.get(k) for r in rs])
+                for k in (
+                    "return_rate",
+                    "hit_rate",
+                    "landing_error_mean_m",
+                    "hit_point_error_mean_m",
+                    "bounce_error_mean_m",
+                    *shown,
+                    "train_wall_s",
+                )
+            },
+        }
 
     per_mode = {m: stats([r for r in ok if r["mode"] == m]) for m in cfg.modes if any(r["mode"] == m for r in ok)}
     groups: list[dict[str, Any]] = []  # one per (mode, settings)
@@ -624,32 +754,46 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
         return "n/a" if math.isnan(t[0]) else f"{scale * t[0]:.1f} ± {scale * t[1]:.1f}"
 
     title = "Observation-mode ablation" if not swept else f"Sweep of {', '.join(swept)} by observation mode"
-    lines = [f"# {title} ({cfg.algo.upper()}, {cfg.episodes} training episodes, "
-             f"serve preset {cfg.serve}, {len(cfg.seeds)} seeds)", "",
-             f"Each run evaluated on the same {cfg.eval_episodes} seeded episodes (seeds {cfg.eval_seed}.."
-             f"{cfg.eval_seed + cfg.eval_episodes - 1}); mean ± sample sd over seeds.", "",
-             "| mode | " + "".join(f"{k} | " for k in swept) + "env id | seeds | return rate [%] | hit rate [%] | "
-             "landing error [cm] | predictor hit-point error [mm] | train wall [s] | predictor bounce error [mm] |"
-             + " predictor hit-point error at the last decision [mm] |" * len(shown),
-             "|---|" + "---|" * (len(swept) + 8 + len(shown))]
+    lines = [
+        f"# {title} ({cfg.algo.upper()}, {cfg.episodes} training episodes, "
+        f"serve preset {cfg.serve}, {len(cfg.seeds)} seeds)",
+        "",
+        f"Each run evaluated on the same {cfg.eval_episodes} seeded episodes (seeds {cfg.eval_seed}.."
+        f"{cfg.eval_seed + cfg.eval_episodes - 1}); mean ± sample sd over seeds.",
+        "",
+        "| mode | " + "".join(f"{k} | " for k in swept) + "env id | seeds | return rate [%] | hit rate [%] | "
+        "landing error [cm] | predictor hit-point error [mm] | train wall [s] | predictor bounce error [mm] |"
+        + " predictor hit-point error at the last decision [mm] |"
+        * len(shown),
+        "|---|" + "---|" * (len(swept) + 8 + len(shown)),
+    ]
     if cfg.replan:
-        lines[4:4] = ["In the re-planning envs the predictor's hit-point and bounce errors are at the first decision "
-                      "(the one-step env's), the last column at the last decision (the prediction the stroke was aimed "
-                      "on).", ""]
+        lines[4:4] = [
+            "In the re-planning envs the predictor's hit-point and bounce errors are at the first decision "
+            "(the one-step env's), the last column at the last decision (the prediction the stroke was aimed "
+            "on).",
+            "",
+        ]
     for g in groups:
-        lines.append(f"| {g['mode']} | " + "".join(f"{_value_text(g['settings'][k])} | " for k in swept)
-                     + f"{cfg.env_ids[g['mode']]} | {g['seeds']} | {pct(g['return_rate'])} | {pct(g['hit_rate'])} | "
-                     f"{cm(g['landing_error_mean_m'])} | {cm(g['hit_point_error_mean_m'], 1000.0)} | "
-                     f"{g['train_wall_s'][0]:.0f} | {cm(g['bounce_error_mean_m'], 1000.0)} |"
-                     + "".join(f" {cm(g[k], 1000.0)} |" for k in shown))
+        lines.append(
+            f"| {g['mode']} | "
+            + "".join(f"{_value_text(g['settings'][k])} | " for k in swept)
+            + f"{cfg.env_ids[g['mode']]} | {g['seeds']} | {pct(g['return_rate'])} | {pct(g['hit_rate'])} | "
+            f"{cm(g['landing_error_mean_m'])} | {cm(g['hit_point_error_mean_m'], 1000.0)} | "
+            f"{g['train_wall_s'][0]:.0f} | {cm(g['bounce_error_mean_m'], 1000.0)} |"
+            + "".join(f" {cm(g[k], 1000.0)} |" for k in shown)
+        )
     failed = [r for r in results if r.get("status") == "failed"]
     not_run = [r for r in results if r.get("status") == "not run"]
     if failed:
         lines += ["", f"Failed trials ({len(failed)}):", ""]
         lines += [f"- {r['run']}: {r.get('error')}" for r in failed]
     if not_run:
-        lines += ["", f"Not run yet ({len(not_run)}; the sweep was interrupted: the same command resumes it): "
-                  + ", ".join(r["run"] for r in not_run)]
+        lines += [
+            "",
+            f"Not run yet ({len(not_run)}; the sweep was interrupted: the same command resumes it): "
+            + ", ".join(r["run"] for r in not_run),
+        ]
     # the exact hyperparameters each mode was trained with (from the runs' config.yaml)
     import yaml
 
@@ -684,8 +828,16 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
                 ax.plot(1000 * np.array(xs), 100 * np.array(ys), ".", color=colours[m], alpha=0.45)
         pts.sort()
         p = np.array(pts)
-        ax.errorbar(1000 * p[:, 0], 100 * p[:, 3], xerr=1000 * np.abs(p[:, [1, 2]].T - p[:, 0]),
-                    yerr=100 * np.abs(p[:, [4, 5]].T - p[:, 3]), fmt="o-", capsize=3, color=colours[m], label=m)
+        ax.errorbar(
+            1000 * p[:, 0],
+            100 * p[:, 3],
+            xerr=1000 * np.abs(p[:, [1, 2]].T - p[:, 0]),
+            yerr=100 * np.abs(p[:, [4, 5]].T - p[:, 3]),
+            fmt="o-",
+            capsize=3,
+            color=colours[m],
+            label=m,
+        )
         if len(p) > 1:
             ax.fill_between(1000 * p[:, 0], 100 * p[:, 4], 100 * p[:, 5], color=colours[m], alpha=0.15)
     errs = [r[xkey] for r in ok if r.get(xkey)]
@@ -712,16 +864,25 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
             num = _numeric(values)
             xs = np.array(values, float) if num else np.arange(len(values), dtype=float)
             for m in per_mode:
-                ys = [[r["return_rate"] for r in ok if r["mode"] == m and _key({0: (r.get("settings") or {}).get(k)})
-                       == _key({0: v}) and r.get("return_rate") is not None] for v in values]
+                ys = [
+                    [
+                        r["return_rate"]
+                        for r in ok
+                        if r["mode"] == m
+                        and _key({0: (r.get("settings") or {}).get(k)}) == _key({0: v})
+                        and r.get("return_rate") is not None
+                    ]
+                    for v in values
+                ]
                 keep = [i for i, y in enumerate(ys) if y]
                 if not keep:
                     continue
                 x = xs[keep]
                 mean = np.array([np.mean(ys[i]) for i in keep])
-                line, = ax.plot(x, 100 * mean, "o-", color=colours[m], label=m)
-                ax.fill_between(x, [100 * min(ys[i]) for i in keep], [100 * max(ys[i]) for i in keep],
-                                color=colours[m], alpha=0.2)
+                (line,) = ax.plot(x, 100 * mean, "o-", color=colours[m], label=m)
+                ax.fill_between(
+                    x, [100 * min(ys[i]) for i in keep], [100 * max(ys[i]) for i in keep], color=colours[m], alpha=0.2
+                )
             if not num:
                 ax.set_xticks(xs, [_value_text(v) for v in values])
             ax.set_xlabel(k)
@@ -729,8 +890,12 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
             ax.set_ylim(-2, 102)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
-        fig.suptitle(f"{cfg.algo.upper()}, {cfg.episodes} training episodes: mean over {len(cfg.seeds)} seeds"
-                     + (" and the other swept settings" if len(swept) > 1 else "") + ", min-max band", fontsize=10)
+        fig.suptitle(
+            f"{cfg.algo.upper()}, {cfg.episodes} training episodes: mean over {len(cfg.seeds)} seeds"
+            + (" and the other swept settings" if len(swept) > 1 else "")
+            + ", min-max band",
+            fontsize=10,
+        )
         fig.tight_layout()
         fig.savefig(plots[-1], dpi=120)
         plt.close(fig)
@@ -745,7 +910,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
             continue
         grid = np.unique(np.concatenate([c[0] for c in curves]))
         ys = np.array([np.interp(grid, c[0], c[1]) for c in curves])
-        line, = ax.plot(grid, 100 * ys.mean(0), label=m, color=colours[m])
+        (line,) = ax.plot(grid, 100 * ys.mean(0), label=m, color=colours[m])
         ax.fill_between(grid, 100 * ys.min(0), 100 * ys.max(0), color=line.get_color(), alpha=0.2)
     ax.set_xlabel("training episodes")
     ax.set_ylabel(f"return rate on {cfg.curve_eval_episodes} eval episodes [%]")
@@ -758,10 +923,19 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     plt.close(fig)
 
     def clean(d: dict[str, Any]) -> dict[str, Any]:
-        return {k: (v if not isinstance(v, tuple) else [None if math.isnan(x) else x for x in v])
-                for k, v in d.items() if k != "runs"}
+        return {
+            k: (v if not isinstance(v, tuple) else [None if math.isnan(x) else x for x in v])
+            for k, v in d.items()
+            if k != "runs"
+        }
 
-    return {"folder": str(root), "runs": len(ok), "per_mode": {m: clean(d) for m, d in per_mode.items()},
-            "groups": [clean(g) for g in groups],
-            "failed": [{"run": r["run"], "error": r.get("error")} for r in failed],
-            "table": str(root / "results.md"), "csv": str(root / "results.csv"), "plots": [str(p) for p in plots]}
+    return {
+        "folder": str(root),
+        "runs": len(ok),
+        "per_mode": {m: clean(d) for m, d in per_mode.items()},
+        "groups": [clean(g) for g in groups],
+        "failed": [{"run": r["run"], "error": r.get("error")} for r in failed],
+        "table": str(root / "results.md"),
+        "csv": str(root / "results.csv"),
+        "plots": [str(p) for p in plots],
+    }

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 # Each entry: module with ``bench(quick: bool) -> dict[str, float]``; the results are merged into one JSON object.
 BENCH_MODULES: tuple[str, ...] = (

@@ -41,8 +41,17 @@ HARNESS_KEYS: dict[str, tuple[type, ...]] = {
 REQUIRED_KEYS: tuple[str, ...] = ("n_timesteps", "policy")
 NOISE_TYPES: tuple[str, ...] = ("normal", "ornstein-uhlenbeck")
 # Constructor arguments the harness sets itself: never taken from a YAML file.
-_RESERVED = {"self", "env", "policy", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model",
-             "action_noise"}
+_RESERVED = {
+    "self",
+    "env",
+    "policy",
+    "tensorboard_log",
+    "verbose",
+    "seed",
+    "device",
+    "_init_setup_model",
+    "action_noise",
+}
 
 
 def algo_class(algo: str) -> type:
@@ -77,7 +86,9 @@ def _check_value(where: str, key: str, value: Any, default: Any) -> None:
         return
     if key == "train_freq":
         ok = (isinstance(value, int) and not isinstance(value, bool) and value >= 1) or (
-            isinstance(value, (list, tuple)) and len(value) == 2 and isinstance(value[0], int)
+            isinstance(value, (list, tuple))
+            and len(value) == 2
+            and isinstance(value[0], int)
             and value[1] in ("step", "episode")
         )
         if not ok:
@@ -135,7 +146,9 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
     if out.get("n_envs", 1) < 1:
         raise ValueError(f"{where}: key 'n_envs' must be >= 1, got {out['n_envs']!r}")
     if "noise_type" in out and out["noise_type"] not in NOISE_TYPES:
-        raise ValueError(f"{where}: key 'noise_type' must be one of {', '.join(NOISE_TYPES)}, got {out['noise_type']!r}")
+        raise ValueError(
+            f"{where}: key 'noise_type' must be one of {', '.join(NOISE_TYPES)}, got {out['noise_type']!r}"
+        )
     if "env_kwargs" in out:
         bad = [k for k in out["env_kwargs"] if not isinstance(k, str) or not k.isidentifier()]
         if bad:
@@ -150,8 +163,9 @@ def validate_hyperparams(algo: str, hp: dict[str, Any], where: str = "hyperparam
         if algo.lower() == "ppo":
             raise ValueError(f"{where}: key 'actor_burn_in_steps' is for off-policy algorithms (sac, td3), not ppo")
         if out["actor_burn_in_steps"] < 0:
-            raise ValueError(f"{where}: key 'actor_burn_in_steps' must be >= 0 env steps, "
-                             f"got {out['actor_burn_in_steps']!r}")
+            raise ValueError(
+                f"{where}: key 'actor_burn_in_steps' must be >= 0 env steps, got {out['actor_burn_in_steps']!r}"
+            )
     return out
 
 
@@ -174,8 +188,9 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     path = Path(path) if path is not None else CONFIG_DIR / f"{algo.lower()}.yaml"
     doc = read_yaml_mapping(path, "hyperparameter file", "one mapping per environment id at the top level")
     if env_id not in doc:
-        raise ValueError(f"hyperparameter file {path}: missing key {env_id!r} (the env id); "
-                         f"present: {', '.join(map(str, doc))}")
+        raise ValueError(
+            f"hyperparameter file {path}: missing key {env_id!r} (the env id); present: {', '.join(map(str, doc))}"
+        )
     return validate_hyperparams(algo, doc[env_id], where=f"{path.name}[{env_id}]")
 
 
@@ -250,7 +265,7 @@ class TrainConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
         names = {f for f in cls.__dataclass_fields__}
         unknown = set(d) - names
         if unknown:
@@ -281,5 +296,7 @@ class TrainConfig:
         validate_hyperparams(self.algo, self.hyperparams, where=f"{self.algo} hyperparameters for {self.env_id}")
         tf = self.hyperparams.get("train_freq")
         if self.n_envs > 1 and isinstance(tf, (list, tuple)) and len(tf) == 2 and tf[1] == "episode":
-            raise ValueError(f"train_freq {list(tf)} counts episodes, which stable-baselines3 trains on one env only: "
-                             f"use --n-envs 1 (got {self.n_envs}) or a train_freq in steps")
+            raise ValueError(
+                f"train_freq {list(tf)} counts episodes, which stable-baselines3 trains on one env only: "
+                f"use --n-envs 1 (got {self.n_envs}) or a train_freq in steps"
+            )

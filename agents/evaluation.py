@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -93,8 +94,9 @@ class EvalResult:
         out["landing_error_p90_m"] = float(np.percentile(le, 90)) if le.size else None
         out["landing_error_max_m"] = float(le.max()) if le.size else None
         # Landing error of returned balls only (the figure published systems quote).
-        ret = np.array([r.get("landing_error_m", math.nan) for r in self.records if r.get("outcome") == "return"],
-                       dtype=float)
+        ret = np.array(
+            [r.get("landing_error_m", math.nan) for r in self.records if r.get("outcome") == "return"], dtype=float
+        )
         ret = ret[np.isfinite(ret)]
         out["landing_error_returned_mean_m"] = float(ret.mean()) if ret.size else None
         # ... and the share of returned balls within 20 cm of their target (a goal-conditioned robot's figure)
@@ -154,8 +156,11 @@ def _record_from_info(info: dict[str, Any]) -> dict[str, Any]:
         v = info["landing_error_m"]
         rec["landing_error_m"] = float(v) if v is not None else math.nan
     for k, v in info.items():
-        if k.startswith(_EXTRA_INFO_PREFIXES) and isinstance(v, (int, float, np.floating, np.integer)) \
-                and not isinstance(v, bool):
+        if (
+            k.startswith(_EXTRA_INFO_PREFIXES)
+            and isinstance(v, (int, float, np.floating, np.integer))
+            and not isinstance(v, bool)
+        ):
             rec[k] = float(v)
         elif k not in rec and isinstance(v, (bool, np.bool_)):  # flags such as stroke_clipped
             rec[k] = bool(v)
@@ -284,9 +289,22 @@ def evaluate(
     if jobs > 1:
         if video is not None:
             raise ValueError("a video needs jobs=1 (its episodes are rendered in one process)")
-        return _evaluate_in_parallel(jobs, csv_path, dict(
-            run_or_model=run_or_model, policy=policy, env_id=env_id, obs_mode=obs_mode, serve=serve,
-            episodes=episodes, seed=seed, which=which, env_kwargs=env_kwargs, task_settings=task_settings))
+        return _evaluate_in_parallel(
+            jobs,
+            csv_path,
+            dict(
+                run_or_model=run_or_model,
+                policy=policy,
+                env_id=env_id,
+                obs_mode=obs_mode,
+                serve=serve,
+                episodes=episodes,
+                seed=seed,
+                which=which,
+                env_kwargs=env_kwargs,
+                task_settings=task_settings,
+            ),
+        )
     import gymnasium as gym
 
     from agents.models import ModelPolicy, check_model_spaces, describe_env, load_model, resolve_model
@@ -312,8 +330,9 @@ def evaluate(
     if task_settings:
         base = kw.get("config")
         if base is not None and not isinstance(base, dict):
-            raise ValueError("task_settings need the env's config as a mapping of settings, got a "
-                             f"{type(base).__name__}")
+            raise ValueError(
+                f"task_settings need the env's config as a mapping of settings, got a {type(base).__name__}"
+            )
         kw["config"] = {**(base or {}), **task_settings}
     if obs_mode is not None:
         kw["obs_mode"] = obs_mode
@@ -321,8 +340,10 @@ def evaluate(
         kw["serve"] = serve
     import_gym_packages()
     if env_id not in gym.registry and ":" not in env_id:
-        raise ValueError(f"unknown environment id {env_id!r}; registered pingpong ids: "
-                         f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}")
+        raise ValueError(
+            f"unknown environment id {env_id!r}; registered pingpong ids: "
+            f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}"
+        )
     make_kw = dict(kw)
     if video is not None:
         make_kw["render_mode"] = "rgb_array"
@@ -338,15 +359,20 @@ def evaluate(
             for key, value in (("obs_mode", res.obs_mode), ("serve", res.serve)):
                 if value is not None:
                     trained_kw[key] = value
-            check_model_spaces(res.model_path, model.observation_space, model.action_space,
-                               describe_env(res.env_id, trained_kw), env_id, kw, env,
-                               hint="evaluate it on an env with the same spaces (without --env/--obs it runs on "
-                                    "its own)")
+            check_model_spaces(
+                res.model_path,
+                model.observation_space,
+                model.action_space,
+                describe_env(res.env_id, trained_kw),
+                env_id,
+                kw,
+                env,
+                hint="evaluate it on an env with the same spaces (without --env/--obs it runs on its own)",
+            )
             pol: Policy = ModelPolicy(model)
         else:
             pol = scripted_policy(env)
-        result = run_episodes(pol, env_id, episodes, seed=seed, env_kwargs=kw, env=env, video=video,
-                              policy_name=name)
+        result = run_episodes(pol, env_id, episodes, seed=seed, env_kwargs=kw, env=env, video=video, policy_name=name)
     finally:
         env.close()
     summary = result.summary()
@@ -372,8 +398,9 @@ def _evaluate_block(kwargs: dict[str, Any]) -> EvalResult:
     return evaluate(**kwargs)[1]
 
 
-def _evaluate_in_parallel(jobs: int, csv_path: str | Path | None,
-                          kwargs: dict[str, Any]) -> tuple[dict[str, Any], EvalResult]:
+def _evaluate_in_parallel(
+    jobs: int, csv_path: str | Path | None, kwargs: dict[str, Any]
+) -> tuple[dict[str, Any], EvalResult]:
     """:func:`evaluate` over ``jobs`` processes (spawned: PyBullet and torch are not fork-safe), episode blocks
     of sizes differing by at most one, merged in seed order."""
     import multiprocessing
@@ -391,8 +418,14 @@ def _evaluate_in_parallel(jobs: int, csv_path: str | Path | None,
         for rec in part.records:
             records.append({**rec, "episode": rec["episode"] + a})
     first = parts[0]
-    result = EvalResult(env_id=first.env_id, episodes=episodes, seed=seed, records=records,
-                        env_kwargs=first.env_kwargs, policy=first.policy)
+    result = EvalResult(
+        env_id=first.env_id,
+        episodes=episodes,
+        seed=seed,
+        records=records,
+        env_kwargs=first.env_kwargs,
+        policy=first.policy,
+    )
     summary = result.summary()
     if csv_path is not None:
         summary["csv"] = str(result.write_csv(csv_path))
@@ -401,25 +434,33 @@ def _evaluate_in_parallel(jobs: int, csv_path: str | Path | None,
 
 def format_summary(s: dict[str, Any]) -> str:
     """A few human-readable lines for an evaluation summary."""
-    lines = [f"policy {s.get('policy')} on {s['env_id']} {s.get('env_kwargs') or ''}: "
-             f"{s['episodes']} episodes from seed {s['seed']}"]
+    lines = [
+        f"policy {s.get('policy')} on {s['env_id']} {s.get('env_kwargs') or ''}: "
+        f"{s['episodes']} episodes from seed {s['seed']}"
+    ]
     if s.get("return_rate") is not None:
         lo, hi = s["return_rate_ci95"]
         lines.append(f"  return rate   {100 * s['return_rate']:.1f} %  (95 % CI {100 * lo:.1f}-{100 * hi:.1f} %)")
     if s.get("hit_rate") is not None:
         lines.append(f"  hit rate      {100 * s['hit_rate']:.1f} %")
     if s.get("landing_error_mean_m") is not None:
-        lines.append(f"  landing error mean {100 * s['landing_error_mean_m']:.1f} cm, median "
-                     f"{100 * s['landing_error_median_m']:.1f} cm, p90 {100 * s['landing_error_p90_m']:.1f} cm "
-                     f"(n={s['landing_error_n']})")
+        lines.append(
+            f"  landing error mean {100 * s['landing_error_mean_m']:.1f} cm, median "
+            f"{100 * s['landing_error_median_m']:.1f} cm, p90 {100 * s['landing_error_p90_m']:.1f} cm "
+            f"(n={s['landing_error_n']})"
+        )
     if s.get("landing_error_returned_mean_m") is not None:
-        lines.append(f"  returned balls: landing error mean {100 * s['landing_error_returned_mean_m']:.1f} cm, "
-                     f"{100 * s['returned_within_20cm']:.1f} % within 20 cm of the target")
+        lines.append(
+            f"  returned balls: landing error mean {100 * s['landing_error_returned_mean_m']:.1f} cm, "
+            f"{100 * s['returned_within_20cm']:.1f} % within 20 cm of the target"
+        )
     if s.get("outcomes"):
         lines.append("  outcomes      " + ", ".join(f"{k} {v}" for k, v in s["outcomes"].items()))
     if s.get("failure_reasons"):
-        lines.append("  failures by the stroke's clip reasons  " + "; ".join(
-            f"{o}: " + ", ".join(f"{k} {v}" for k, v in c.items()) for o, c in s["failure_reasons"].items()))
+        lines.append(
+            "  failures by the stroke's clip reasons  "
+            + "; ".join(f"{o}: " + ", ".join(f"{k} {v}" for k, v in c.items()) for o, c in s["failure_reasons"].items())
+        )
     lines.append(f"  mean reward   {s['mean_reward']:.4f}")
     if s.get("csv"):
         lines.append(f"  per-episode CSV: {s['csv']}")

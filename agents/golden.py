@@ -32,8 +32,12 @@ LANDING_TOL_M = 1e-3
 
 def _compact(rec: dict[str, Any]) -> dict[str, Any]:
     le = rec.get("landing_error_m", math.nan)
-    return {"seed": rec["seed"], "outcome": rec["outcome"], "hit": rec["hit"],
-            "landing_error_m": None if le is None or not math.isfinite(le) else round(float(le), 6)}
+    return {
+        "seed": rec["seed"],
+        "outcome": rec["outcome"],
+        "hit": rec["hit"],
+        "landing_error_m": None if le is None or not math.isfinite(le) else round(float(le), 6),
+    }
 
 
 def golden_records(policy_path: str | Path = SMALL_POLICY) -> dict[str, Any]:
@@ -50,9 +54,15 @@ def golden_records(policy_path: str | Path = SMALL_POLICY) -> dict[str, Any]:
                 summary, res = evaluate(policy="scripted", env_id=env_id, serve=serve, episodes=episodes, seed=seed)
             else:
                 summary, res = evaluate(policy_path, env_id=env_id, serve=serve, episodes=episodes, seed=seed)
-        out[name] = {"policy": policy, "env_id": env_id, "serve": serve, "seed": seed, "episodes": episodes,
-                     "return_rate": summary["return_rate"],
-                     "records": [_compact(r) for r in res.records]}
+        out[name] = {
+            "policy": policy,
+            "env_id": env_id,
+            "serve": serve,
+            "seed": seed,
+            "episodes": episodes,
+            "return_rate": summary["return_rate"],
+            "records": [_compact(r) for r in res.records],
+        }
     return out
 
 
@@ -82,10 +92,13 @@ def write_golden(path: str | Path = GOLDEN_FILE, policy_path: str | Path = SMALL
 
     data = golden_records(policy_path)
     v = versions()
-    doc = {"_comment": "expected seeded evaluation records; regenerate with .venv/bin/python scripts/regen_golden.py",
-           "_versions": {k: v.get(k) for k in ("numpy", "torch", "stable_baselines3", "gymnasium", "pybullet",
-                                                "git_commit")},
-           **data}
+    doc = {
+        "_comment": "expected seeded evaluation records; regenerate with .venv/bin/python scripts/regen_golden.py",
+        "_versions": {
+            k: v.get(k) for k in ("numpy", "torch", "stable_baselines3", "gymnasium", "pybullet", "git_commit")
+        },
+        **data,
+    }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(doc, indent=1) + "\n")

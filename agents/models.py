@@ -33,8 +33,9 @@ def detect_algo(path: str | Path) -> str:
     # the one that records a clipping range and epochs per rollout
     if module == "stable_baselines3.common.policies" and "clip_range" in data and "n_epochs" in data:
         return "ppo"
-    raise ValueError(f"checkpoint {path}: cannot tell the algorithm from policy class module {module!r}; "
-                     f"accepted {', '.join(ALGOS)}")
+    raise ValueError(
+        f"checkpoint {path}: cannot tell the algorithm from policy class module {module!r}; accepted {', '.join(ALGOS)}"
+    )
 
 
 def saved_spaces(path: str | Path) -> tuple[Any, Any]:
@@ -51,10 +52,20 @@ def saved_spaces(path: str | Path) -> tuple[Any, Any]:
         keys = ("observation_space", "action_space")
         spaces = json_to_data(json.dumps({k: data[k] for k in keys}))
         return spaces["observation_space"], spaces["action_space"]
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError, OSError, ValueError,
-            TypeError, AttributeError) as exc:
-        raise ValueError(f"checkpoint {path} is corrupt or not a stable-baselines3 model "
-                         f"(no readable observation/action space: {type(exc).__name__}: {exc})") from None
+    except (
+        zipfile.BadZipFile,
+        KeyError,
+        json.JSONDecodeError,
+        UnicodeDecodeError,
+        OSError,
+        ValueError,
+        TypeError,
+        AttributeError,
+    ) as exc:
+        raise ValueError(
+            f"checkpoint {path} is corrupt or not a stable-baselines3 model "
+            f"(no readable observation/action space: {type(exc).__name__}: {exc})"
+        ) from None
 
 
 def describe_env(env_id: str | None, env_kwargs: dict[str, Any] | None = None) -> str:
@@ -64,16 +75,28 @@ def describe_env(env_id: str | None, env_kwargs: dict[str, Any] | None = None) -
     return name + (" with " + ", ".join(f"{k}={v!r}" for k, v in sorted(kw.items())) if kw else "")
 
 
-def check_model_spaces(model_path: str | Path, model_obs_space: Any, model_action_space: Any, trained_on: str,
-                       env_id: str, env_kwargs: dict[str, Any] | None, env: Any, hint: str) -> None:
+def check_model_spaces(
+    model_path: str | Path,
+    model_obs_space: Any,
+    model_action_space: Any,
+    trained_on: str,
+    env_id: str,
+    env_kwargs: dict[str, Any] | None,
+    env: Any,
+    hint: str,
+) -> None:
     """ValueError unless ``env`` has the observation and action spaces the model at ``model_path`` was trained
     with; the message names the env the model was trained on (``trained_on``, e.g. from :func:`describe_env`)
     with its space, the env asked for (``env_id``, ``env_kwargs``) with its space, and ``hint`` (what to do)."""
-    for what, mine, theirs in (("observation", model_obs_space, env.observation_space),
-                               ("action", model_action_space, env.action_space)):
+    for what, mine, theirs in (
+        ("observation", model_obs_space, env.observation_space),
+        ("action", model_action_space, env.action_space),
+    ):
         if mine != theirs:
-            raise ValueError(f"model {model_path} was trained on {trained_on} with {what} space {mine}, but "
-                             f"{describe_env(env_id, env_kwargs)} has {what} space {theirs}: {hint}")
+            raise ValueError(
+                f"model {model_path} was trained on {trained_on} with {what} space {mine}, but "
+                f"{describe_env(env_id, env_kwargs)} has {what} space {theirs}: {hint}"
+            )
 
 
 def load_model(path: str | Path, algo: str | None = None, env: Any | None = None, device: str = "cpu") -> Any:

@@ -80,9 +80,12 @@ def versions(folder: str | Path | None = None) -> dict[str, Any]:
     for mod in ("numpy", "torch", "stable_baselines3", "gymnasium", "pybullet", "scipy", "filterpy"):
         try:
             # pybullet through the world's client module, which keeps its import banner out of the output
-            m = importlib.import_module("pingpong_env.world.client").pybullet if mod == "pybullet" else \
-                importlib.import_module(mod)
-            out[mod] = getattr(m, "__version__", None) or ("api %s" % m.getAPIVersion() if mod == "pybullet" else None)
+            m = (
+                importlib.import_module("pingpong_env.world.client").pybullet
+                if mod == "pybullet"
+                else importlib.import_module(mod)
+            )
+            out[mod] = getattr(m, "__version__", None) or (f"api {m.getAPIVersion()}" if mod == "pybullet" else None)
         except Exception:  # pragma: no cover - optional
             out[mod] = None
     try:
@@ -93,11 +96,21 @@ def versions(folder: str | Path | None = None) -> dict[str, Any]:
         out["pingpong"] = None
     root = REPO_ROOT
     try:
-        out["git_commit"] = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
-                                           timeout=5).stdout.strip() or None
-        out["git_dirty"] = bool(subprocess.run(["git", "status", "--porcelain", "--", "agents", "pingpong_env",
-                                                "predictor"], cwd=root, capture_output=True, text=True,
-                                               timeout=5).stdout.strip())
+        out["git_commit"] = (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5
+            ).stdout.strip()
+            or None
+        )
+        out["git_dirty"] = bool(
+            subprocess.run(
+                ["git", "status", "--porcelain", "--", "agents", "pingpong_env", "predictor"],
+                cwd=root,
+                capture_output=True,
+                text=True,
+                timeout=5,
+            ).stdout.strip()
+        )
     except Exception:  # pragma: no cover - no git
         out["git_commit"], out["git_dirty"] = None, None
     out["argv"] = portable_argv(list(sys.argv), folder if folder is not None else Path.cwd())
@@ -111,8 +124,17 @@ def versions(folder: str | Path | None = None) -> dict[str, Any]:
 class _EnvFactory:
     """Picklable env constructor for one rank (runs inside the worker process for SubprocVecEnv)."""
 
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], rank: int, seed: int, monitor_file: str | None,
-                 ignore_sigint: bool, gym_packages: tuple[str, ...], wrapper: Any = None):
+    def __init__(
+        self,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        rank: int,
+        seed: int,
+        monitor_file: str | None,
+        ignore_sigint: bool,
+        gym_packages: tuple[str, ...],
+        wrapper: Any = None,
+    ):
         self.env_id, self.env_kwargs, self.rank, self.seed = env_id, env_kwargs, rank, seed
         self.wrapper = wrapper
         self.monitor_file, self.ignore_sigint, self.gym_packages = monitor_file, ignore_sigint, gym_packages
@@ -143,9 +165,19 @@ def _make_vec_env(cfg: TrainConfig, run_dir: Path, seed: int):
     mon = run_dir / "monitor"
     mon.mkdir(parents=True, exist_ok=True)
     kw = cfg.make_env_kwargs()
-    fns = [_EnvFactory(cfg.env_id, kw, r, seed, str(mon / f"env{r}"), cfg.n_envs > 1, tuple(cfg.gym_packages),
-                       cfg.hyperparams.get("env_wrapper"))
-           for r in range(cfg.n_envs)]
+    fns = [
+        _EnvFactory(
+            cfg.env_id,
+            kw,
+            r,
+            seed,
+            str(mon / f"env{r}"),
+            cfg.n_envs > 1,
+            tuple(cfg.gym_packages),
+            cfg.hyperparams.get("env_wrapper"),
+        )
+        for r in range(cfg.n_envs)
+    ]
     if cfg.n_envs > 1:
         venv = SubprocVecEnv(fns, start_method="forkserver")
     else:
@@ -227,7 +259,7 @@ def _callbacks_module():
     class RunCallback(BaseCallback):
         """Episode bookkeeping, the episode budget, periodic evaluation, checkpoints, timing and progress."""
 
-        def __init__(self, run: "_Run"):
+        def __init__(self, run: _Run):
             super().__init__(verbose=0)
             self.run = run
             self._t_rollout_end: float | None = None
@@ -241,9 +273,16 @@ def _callbacks_module():
 
                 total = run.cfg.episodes if run.cfg.episodes else run.target_steps
                 done = run.episodes if run.cfg.episodes else self.model.num_timesteps
-                self._bar = tqdm(total=total, initial=done, unit="ep" if run.cfg.episodes else "step",
-                                 desc=f"train {run.cfg.algo} {run.cfg.env_id}", dynamic_ncols=True,
-                                 file=sys.stderr, leave=False, disable=None)  # no bar when not a terminal
+                self._bar = tqdm(
+                    total=total,
+                    initial=done,
+                    unit="ep" if run.cfg.episodes else "step",
+                    desc=f"train {run.cfg.algo} {run.cfg.env_id}",
+                    dynamic_ncols=True,
+                    file=sys.stderr,
+                    leave=False,
+                    disable=None,
+                )  # no bar when not a terminal
 
         def _on_rollout_start(self) -> None:
             # The policy has just been updated (or not yet at all): the place for evaluation and checkpoints.
@@ -308,9 +347,16 @@ class TrainResult:
     timing: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"run_dir": str(self.run_dir), "num_timesteps": self.num_timesteps, "episodes": self.episodes,
-                "finished": self.finished, "interrupted": self.interrupted, "best_score": self.best_score,
-                "last_eval": self.last_eval, "timing": self.timing}
+        return {
+            "run_dir": str(self.run_dir),
+            "num_timesteps": self.num_timesteps,
+            "episodes": self.episodes,
+            "finished": self.finished,
+            "interrupted": self.interrupted,
+            "best_score": self.best_score,
+            "last_eval": self.last_eval,
+            "timing": self.timing,
+        }
 
 
 def _score(summary: dict[str, Any]) -> float:
@@ -326,8 +372,17 @@ def _score(summary: dict[str, Any]) -> float:
 class _Run:
     """Mutable state of one run, shared by the callback and :func:`train`."""
 
-    EVAL_FIELDS = ("timesteps", "episodes", "wall_s", "return_rate", "return_rate_lo", "return_rate_hi",
-                   "hit_rate", "landing_error_mean_m", "mean_reward")
+    EVAL_FIELDS = (
+        "timesteps",
+        "episodes",
+        "wall_s",
+        "return_rate",
+        "return_rate_lo",
+        "return_rate_hi",
+        "hit_rate",
+        "landing_error_mean_m",
+        "mean_reward",
+    )
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any]):
         self.cfg = cfg
@@ -337,8 +392,8 @@ class _Run:
         self.best_score: float | None = state.get("best_score")
         self.best_episode: int | None = state.get("best_episode")  # training episodes behind best_model.zip
         self.last_eval: dict[str, Any] | None = state.get("last_eval")
-        self.last_eval_step = int(state.get("last_eval_step", -10**12))
-        self.last_eval_episode = int(state.get("last_eval_episode", -10**12))
+        self.last_eval_step = int(state.get("last_eval_step", -(10**12)))
+        self.last_eval_episode = int(state.get("last_eval_episode", -(10**12)))
         self.last_ckpt_step = int(state.get("num_timesteps", 0))
         self.last_ckpt_episode = self.episodes
         self.target_steps = cfg.budget_steps()
@@ -346,8 +401,9 @@ class _Run:
         self.checkpoint_every = cfg.checkpoint_every or max(cfg.n_envs, self.target_steps // 5)
         # an episode budget without checkpoint_every: a checkpoint every fifth of it (its step bound, n_timesteps,
         # can be several times what the episodes take, so a run killed before its end would have none)
-        self.checkpoint_every_episodes = (max(1, cfg.episodes // 5) if cfg.episodes and not cfg.checkpoint_every
-                                          else None)
+        self.checkpoint_every_episodes = (
+            max(1, cfg.episodes // 5) if cfg.episodes and not cfg.checkpoint_every else None
+        )
         self.recent_returns: list[float] = []
         self.timing: dict[str, float] = {k: float(v) for k, v in state.get("timing", {}).items()}
         for k in ("total_s", "env_s", "learner_update_s", "eval_s", "checkpoint_s"):
@@ -375,8 +431,16 @@ class _Run:
             if new:
                 self._ep_writer.writerow(["episode", "timesteps", "reward", "length", "outcome", "landing_error_m"])
         le = info.get("landing_error_m")
-        self._ep_writer.writerow([self.episodes, step, ep.get("r", ""), ep.get("l", ""), outcome or "",
-                                  "" if le is None or (isinstance(le, float) and math.isnan(le)) else f"{le:.6f}"])
+        self._ep_writer.writerow(
+            [
+                self.episodes,
+                step,
+                ep.get("r", ""),
+                ep.get("l", ""),
+                outcome or "",
+                "" if le is None or (isinstance(le, float) and math.isnan(le)) else f"{le:.6f}",
+            ]
+        )
 
     # -- periodic evaluation on a fixed seed set, best model kept
     def eval_due(self, num_timesteps: int) -> bool:
@@ -401,17 +465,28 @@ class _Run:
     def evaluate(self, model) -> dict[str, Any]:
         t0 = time.perf_counter()
         self.flush()
-        res = run_episodes(ModelPolicy(model), self.cfg.env_id, self.cfg.eval_episodes, seed=self.cfg.eval_seed,
-                           env_kwargs=self.cfg.make_env_kwargs(), env=self.eval_env())
+        res = run_episodes(
+            ModelPolicy(model),
+            self.cfg.env_id,
+            self.cfg.eval_episodes,
+            seed=self.cfg.eval_seed,
+            env_kwargs=self.cfg.make_env_kwargs(),
+            env=self.eval_env(),
+        )
         s = res.summary()
         n = model.num_timesteps
         self.last_eval_step, self.last_eval_episode = n, self.episodes
-        row = {"timesteps": n, "episodes": self.episodes, "wall_s": round(self.wall_s(), 3),
-               "return_rate": s["return_rate"],
-               "return_rate_lo": s["return_rate_ci95"][0] if s["return_rate_ci95"] else None,
-               "return_rate_hi": s["return_rate_ci95"][1] if s["return_rate_ci95"] else None,
-               "hit_rate": s["hit_rate"], "landing_error_mean_m": s["landing_error_mean_m"],
-               "mean_reward": s["mean_reward"]}
+        row = {
+            "timesteps": n,
+            "episodes": self.episodes,
+            "wall_s": round(self.wall_s(), 3),
+            "return_rate": s["return_rate"],
+            "return_rate_lo": s["return_rate_ci95"][0] if s["return_rate_ci95"] else None,
+            "return_rate_hi": s["return_rate_ci95"][1] if s["return_rate_ci95"] else None,
+            "hit_rate": s["hit_rate"],
+            "landing_error_mean_m": s["landing_error_mean_m"],
+            "mean_reward": s["mean_reward"],
+        }
         path = self.dir / "evaluations.csv"
         new = not path.exists()
         with path.open("a", newline="") as fh:
@@ -455,7 +530,7 @@ class _Run:
         self.last_ckpt_step, self.last_ckpt_episode = n, self.episodes
         # keep the three newest checkpoints, and the replay buffer of the newest only (all --resume needs)
         kept = sorted(_checkpoints(self.dir))
-        for old_step, old_path in kept[:-3]:
+        for _old_step, old_path in kept[:-3]:
             old_path.unlink(missing_ok=True)
         for old_step, _ in kept[:-1]:
             (ck / f"ckpt_{old_step}_replay.pkl").unlink(missing_ok=True)
@@ -468,10 +543,19 @@ class _Run:
         return self.wall_before + time.perf_counter() - self.t_start
 
     def write_state(self, model, finished: bool, interrupted: bool) -> None:
-        state = {"num_timesteps": int(model.num_timesteps), "episodes": self.episodes,
-                 "train_returns": self.returns, "best_score": self.best_score, "last_eval": self.last_eval,
-                 "last_eval_step": self.last_eval_step, "last_eval_episode": self.last_eval_episode, "finished": finished, "interrupted": interrupted,
-                 "wall_s": self.wall_s(), "timing": self.timing}
+        state = {
+            "num_timesteps": int(model.num_timesteps),
+            "episodes": self.episodes,
+            "train_returns": self.returns,
+            "best_score": self.best_score,
+            "last_eval": self.last_eval,
+            "last_eval_step": self.last_eval_step,
+            "last_eval_episode": self.last_eval_episode,
+            "finished": finished,
+            "interrupted": interrupted,
+            "wall_s": self.wall_s(),
+            "timing": self.timing,
+        }
         if self.best_episode is not None:
             state["best_episode"] = self.best_episode
         tmp = self.dir / "state.json.tmp"
@@ -538,8 +622,17 @@ class _Linear:
 
 def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
     hp = dict(cfg.hyperparams)
-    for key in ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "env_wrapper", "env_kwargs",
-                "zero_init_actor", "actor_burn_in_steps"):
+    for key in (
+        "n_timesteps",
+        "n_envs",
+        "policy",
+        "noise_type",
+        "noise_std",
+        "env_wrapper",
+        "env_kwargs",
+        "zero_init_actor",
+        "actor_burn_in_steps",
+    ):
         hp.pop(key, None)
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
         if key in hp:
@@ -559,8 +652,12 @@ def _algo_kwargs(cfg: TrainConfig, venv) -> dict[str, Any]:
     # gradient_steps counts updates per collected transition's worth of env step: with K envs one vec step
     # brings K transitions, so K times the updates keep the update-to-data ratio (and the learning curve per
     # episode) independent of --n-envs.
-    if cfg.n_envs > 1 and isinstance(hp.get("gradient_steps"), int) and hp["gradient_steps"] > 0 \
-            and hp.get("train_freq", 1) == 1:
+    if (
+        cfg.n_envs > 1
+        and isinstance(hp.get("gradient_steps"), int)
+        and hp["gradient_steps"] > 0
+        and hp.get("train_freq", 1) == 1
+    ):
         hp["gradient_steps"] = hp["gradient_steps"] * cfg.n_envs
     noise = cfg.hyperparams.get("noise_type")
     if noise is not None:
@@ -602,8 +699,10 @@ def prepare_run_dir(cfg: TrainConfig, overwrite: bool = False) -> Path:
     """Create the run folder and write ``config.yaml`` and ``versions.json``; refuses to clobber a run."""
     run_dir = Path(cfg.out)
     if (run_dir / "state.json").exists() and not overwrite:
-        raise ValueError(f"run folder {run_dir} already holds a run; use --resume {run_dir} to continue it or "
-                         f"--overwrite to start again")
+        raise ValueError(
+            f"run folder {run_dir} already holds a run; use --resume {run_dir} to continue it or "
+            f"--overwrite to start again"
+        )
     if overwrite and run_dir.exists():
         import shutil
 
@@ -652,16 +751,22 @@ def read_state(run_dir: str | Path) -> dict[str, Any]:
     try:
         state = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"run state {path} is corrupt: not valid JSON ({exc}); fix or restore the file, "
-                         f"or start the run again with --overwrite") from None
+        raise ValueError(
+            f"run state {path} is corrupt: not valid JSON ({exc}); fix or restore the file, "
+            f"or start the run again with --overwrite"
+        ) from None
     if not isinstance(state, dict):
-        raise ValueError(f"run state {path} is corrupt: expected a JSON mapping of "
-                         f"{', '.join(_STATE_KEYS)}, got {type(state).__name__}")
+        raise ValueError(
+            f"run state {path} is corrupt: expected a JSON mapping of "
+            f"{', '.join(_STATE_KEYS)}, got {type(state).__name__}"
+        )
     for key, (types, required, nonneg, accepted) in _STATE_KEYS.items():
         if key not in state:
             if required:
-                raise ValueError(f"run state {path} is corrupt: missing key {key!r} (required keys: "
-                                 f"{', '.join(k for k, v in _STATE_KEYS.items() if v[1])})")
+                raise ValueError(
+                    f"run state {path} is corrupt: missing key {key!r} (required keys: "
+                    f"{', '.join(k for k, v in _STATE_KEYS.items() if v[1])})"
+                )
             continue
         v = state[key]
         # bool is an int in Python: a flag must be a bool, a count must not be one
@@ -675,8 +780,13 @@ def read_state(run_dir: str | Path) -> dict[str, Any]:
     return state
 
 
-def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, overwrite: bool = False,
-          extra_episodes: int | None = None, extra_timesteps: int | None = None) -> TrainResult:
+def train(
+    cfg: TrainConfig | None = None,
+    resume: str | Path | None = None,
+    overwrite: bool = False,
+    extra_episodes: int | None = None,
+    extra_timesteps: int | None = None,
+) -> TrainResult:
     """Train (or, with ``resume=RUN``, continue) one run; see the module docstring for what it writes.
 
     On resume the budget is the run's own unless ``extra_episodes``/``extra_timesteps`` extend it.
@@ -711,8 +821,10 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
     import gymnasium as gym
 
     if cfg.env_id not in gym.registry and ":" not in cfg.env_id:
-        raise ValueError(f"unknown environment id {cfg.env_id!r}; registered pingpong ids: "
-                         f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}")
+        raise ValueError(
+            f"unknown environment id {cfg.env_id!r}; registered pingpong ids: "
+            f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}"
+        )
 
     run = _Run(cfg, run_dir, state if ckpt else {})
     # Make the evaluation env here first: bad env kwargs (obs mode, serve preset) fail with the env's own
@@ -721,10 +833,16 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
         eval_env = run.eval_env()
         if ckpt is not None:  # the env as configured now must be the one the checkpoint was trained on
             obs_space, act_space = saved_spaces(ckpt[1])
-            check_model_spaces(ckpt[1], obs_space, act_space, "the env of this run", cfg.env_id,
-                               cfg.make_env_kwargs(), eval_env,
-                               hint=f"cannot resume: {run_dir / 'config.yaml'} no longer describes the env the run "
-                                    f"was trained on")
+            check_model_spaces(
+                ckpt[1],
+                obs_space,
+                act_space,
+                "the env of this run",
+                cfg.env_id,
+                cfg.make_env_kwargs(),
+                eval_env,
+                hint=f"cannot resume: {run_dir / 'config.yaml'} no longer describes the env the run was trained on",
+            )
     except Exception:
         run.close()
         raise
@@ -739,12 +857,20 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
             try:
                 model.load_replay_buffer(replay)
             except Exception as exc:
-                raise ValueError(f"replay buffer {replay} is corrupt or unreadable ({type(exc).__name__}: {exc})") \
-                    from None
+                raise ValueError(
+                    f"replay buffer {replay} is corrupt or unreadable ({type(exc).__name__}: {exc})"
+                ) from None
         run.last_ckpt_step = model.num_timesteps
     else:
-        model = cls(cfg.hyperparams["policy"], venv, seed=cfg.seed, device=cfg.device,
-                    tensorboard_log=str(run_dir / "tb"), verbose=0, **_algo_kwargs(cfg, venv))
+        model = cls(
+            cfg.hyperparams["policy"],
+            venv,
+            seed=cfg.seed,
+            device=cfg.device,
+            tensorboard_log=str(run_dir / "tb"),
+            verbose=0,
+            **_algo_kwargs(cfg, venv),
+        )
         if cfg.hyperparams.get("zero_init_actor", False):
             zero_action_head(model)
     model.tensorboard_log = str(run_dir / "tb")
@@ -758,8 +884,13 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
     t0 = time.perf_counter()
     try:
         if remaining > 0 and not (cfg.episodes is not None and run.episodes >= cfg.episodes):
-            model.learn(total_timesteps=int(remaining), callback=callback, reset_num_timesteps=ckpt is None,
-                        tb_log_name=cfg.algo, progress_bar=False)
+            model.learn(
+                total_timesteps=int(remaining),
+                callback=callback,
+                reset_num_timesteps=ckpt is None,
+                tb_log_name=cfg.algo,
+                progress_bar=False,
+            )
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -784,9 +915,16 @@ def train(cfg: TrainConfig | None = None, resume: str | Path | None = None, over
             close_vec_env(venv)
         except Exception:  # workers already gone after Ctrl-C
             pass
-    return TrainResult(run_dir=run_dir, num_timesteps=int(model.num_timesteps), episodes=run.episodes,
-                       finished=not interrupted, interrupted=interrupted, best_score=run.best_score,
-                       last_eval=run.last_eval, timing=dict(run.timing))
+    return TrainResult(
+        run_dir=run_dir,
+        num_timesteps=int(model.num_timesteps),
+        episodes=run.episodes,
+        finished=not interrupted,
+        interrupted=interrupted,
+        best_score=run.best_score,
+        last_eval=run.last_eval,
+        timing=dict(run.timing),
+    )
 
 
 def _max_episode_steps(cfg: TrainConfig) -> int:

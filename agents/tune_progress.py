@@ -8,7 +8,8 @@ for each invocation of the sweep) says whether and what to print.
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from ray import tune
 
@@ -29,8 +30,11 @@ class TrialProgress(tune.Callback):
     def _line(self, trial: Any, what: str) -> None:
         PROGRESS["done"] += 1
         if PROGRESS["on"]:
-            print(f"[{PROGRESS['done']}/{PROGRESS['total']}] {PROGRESS['name'](trial.config)}: {what} "
-                  f"({time.perf_counter() - PROGRESS['t0']:.0f} s)", flush=True)
+            print(
+                f"[{PROGRESS['done']}/{PROGRESS['total']}] {PROGRESS['name'](trial.config)}: {what} "
+                f"({time.perf_counter() - PROGRESS['t0']:.0f} s)",
+                flush=True,
+            )
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         rr = (trial.last_result or {}).get("return_rate")

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import importlib
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -53,7 +54,7 @@ def parse_wrapper_spec(spec: Any, where: str = "env_wrapper") -> list[tuple[str,
         if isinstance(item, str):
             out.append((item, {}))
         elif isinstance(item, dict) and len(item) == 1:
-            (name, kw), = item.items()
+            ((name, kw),) = item.items()
             if kw is not None and not isinstance(kw, dict):
                 raise ValueError(f"{where}: arguments of {name!r} must be a mapping, got {kw!r}")
             out.append((str(name), dict(kw or {})))
@@ -86,7 +87,8 @@ class ResidualScripted(gym.Wrapper):
     """Residual policy learning (Silver et al. 2018): the agent's action is a correction to the scripted controller.
 
     The environment receives ``clip(scripted(obs) + scale * a, -1, 1)`` at every decision (one per episode, or
-    each re-plan of :mod:`pingpong_env.replan`), so a zero action is the scripted stroke and learning starts from the controller's return rate instead of from a random stroke. The
+    each re-plan of :mod:`pingpong_env.replan`), so a zero action is the scripted stroke and learning starts from the
+    controller's return rate instead of from a random stroke. The
     controller reads only the observation (in ``raw`` mode it runs its own predictor on the frames, so do not use
     this wrapper to compare observation modes). ``scale`` in action units, (0, 2]: one number for every channel, or
     one per channel (the face's pitch and yaw move the landing most: 0.02 units of either moves a return's
@@ -103,8 +105,9 @@ class ResidualScripted(gym.Wrapper):
         if arr.ndim == 0:
             arr = np.full(n, float(arr))
         if arr.shape != (n,) or not np.all((arr > 0.0) & (arr <= 2.0)):
-            raise ValueError(f"ResidualScripted scale must be in (0, 2], one number or {n} (one per action channel), "
-                             f"got {scale!r}")
+            raise ValueError(
+                f"ResidualScripted scale must be in (0, 2], one number or {n} (one per action channel), got {scale!r}"
+            )
         from pingpong_env.scripted import ScriptedController
 
         self.scale = arr

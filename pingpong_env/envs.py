@@ -3,7 +3,8 @@ observation (:mod:`pingpong_env.observations`) kept apart; the concrete environm
 
 ## Description
 A serve is drawn from a preset; the simulated stereo camera observes the ball; at the decision time (the first
-frame at or beyond the decision plane x = -0.3 m, before the net) the agent sees one observation and answers with one paddle
+frame at or beyond the decision plane x = -0.3 m, before the net) the agent sees one observation and answers with one
+paddle
 command. The KR 6-class arm on its rail then swings, the ball is hit (or not) and flies to the end of the
 rally. One step per episode.
 
@@ -82,10 +83,17 @@ from pingpong_env.observations import (
 from pingpong_env.render import Camera as RenderCamera
 from pingpong_env.render import Markers, RenderConfig, draw_markers, gui_markers
 from pingpong_env.robot.stroke import PaddleCommand
-from pingpong_env.task import (Episode, HittingTask, StrokeResult, TaskConfig, check_target, landing_term,
-                               task_config_with)
-from pingpong_env.world.checks import check_int
+from pingpong_env.task import (
+    Episode,
+    HittingTask,
+    StrokeResult,
+    TaskConfig,
+    check_target,
+    landing_term,
+    task_config_with,
+)
 from pingpong_env.world.camera import CameraConfig
+from pingpong_env.world.checks import check_int
 from pingpong_env.world.client import require_display
 from pingpong_env.world.flight import OFF_TABLE, Serve
 from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
@@ -130,8 +138,9 @@ class PingPongEnv(gym.Env):
         if obs_mode in PREDICTOR_MODES:
             from predictor import make_predictor
 
-            self.predictor = make_predictor(obs_mode, hit_plane_x=cfg.hit_plane_x, model=predictor_model,
-                                            **predictor_settings(obs_mode, cfg.camera))
+            self.predictor = make_predictor(
+                obs_mode, hit_plane_x=cfg.hit_plane_x, model=predictor_model, **predictor_settings(obs_mode, cfg.camera)
+            )
         self.render_config = RenderConfig(size=tuple(render_size), markers=bool(render_markers))
         self._camera: RenderCamera | None = None
         self._trail: list[np.ndarray] = []
@@ -149,8 +158,9 @@ class PingPongEnv(gym.Env):
         target drawn from the region, or ``options={"target": (x, y)}`` (ValueError for an illegal serve, a target
         off the opponent's half or any other option). RuntimeError after :meth:`close`."""
         if self._closed:
-            raise RuntimeError("reset() on a closed environment: close() released its simulator; make a new "
-                               "environment")
+            raise RuntimeError(
+                "reset() on a closed environment: close() released its simulator; make a new environment"
+            )
         serve, target = _reset_options(options)
         super().reset(seed=seed)
         rng = np.random.default_rng(self.np_random.integers(0, 2**63 - 1))
@@ -165,8 +175,13 @@ class PingPongEnv(gym.Env):
         self._last = None
         self.frames = []
         self._trail = []
-        info = {"decision_time": ep.t_d, "frames_seen": ep.n_seen, "serve_draws": ep.serve_draws,
-                "serve": ep.serve.to_dict(), "target": list(ep.target)}
+        info = {
+            "decision_time": ep.t_d,
+            "frames_seen": ep.n_seen,
+            "serve_draws": ep.serve_draws,
+            "serve": ep.serve.to_dict(),
+            "target": list(ep.target),
+        }
         if self.render_mode is not None:
             self._render_episode(until=ep.t_d)
         return self._obs.copy(), info
@@ -188,8 +203,7 @@ class PingPongEnv(gym.Env):
         """(clipped action, whether it was clipped, the episode) for a step; RuntimeError after close or the
         episode's end, ValueError for a bad action (:func:`~pingpong_env.observations.check_action`)."""
         if self._closed:
-            raise RuntimeError("step() on a closed environment: close() released its simulator; make a new "
-                               "environment")
+            raise RuntimeError("step() on a closed environment: close() released its simulator; make a new environment")
         if self._done or self._episode is None:
             raise RuntimeError("step() called on a finished episode: the episode ended, call reset() first")
         a, a_clipped = check_action(action)
@@ -330,7 +344,7 @@ class NaN(float):
     """A float NaN that equals another NaN, so that identical episodes give equal ``info`` dicts (gymnasium's
     determinism check compares them with ``==``). It is a ``float``: ``math.isnan`` and JSON work as usual."""
 
-    def __new__(cls, *_: object) -> "NaN":
+    def __new__(cls, *_: object) -> NaN:
         return super().__new__(cls, "nan")
 
     def __reduce__(self):
@@ -361,8 +375,10 @@ def _reset_options(options: Any) -> tuple[Serve | None, tuple[float, float] | No
         raise ValueError(f"unknown reset option(s) {unknown}; accepted: {list(RESET_OPTIONS)}")
     serve = options.get("serve")
     if serve is not None and not isinstance(serve, Serve):
-        raise ValueError("reset option 'serve' must be a pingpong_env.world.flight.Serve(pos, vel, spin) or None "
-                         f"(draw one from the preset), got {serve!r}")
+        raise ValueError(
+            "reset option 'serve' must be a pingpong_env.world.flight.Serve(pos, vel, spin) or None "
+            f"(draw one from the preset), got {serve!r}"
+        )
     target = options.get("target")
     if target is not None:
         target = check_target(target, "reset option 'target'")
@@ -496,18 +512,22 @@ class PingPongGoalEnv(PingPongEnv):
         super().__init__(**kw)
         n = self.observation_space.shape[0] - 2
         goal = spaces.Box(-GOAL_BOUND, GOAL_BOUND, shape=(2,), dtype=np.float32)
-        self.observation_space = spaces.Dict({
-            "observation": spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32),
-            "achieved_goal": goal,
-            "desired_goal": goal,
-        })
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32),
+                "achieved_goal": goal,
+                "desired_goal": goal,
+            }
+        )
 
     def _goal_obs(self, obs: np.ndarray, achieved: Any) -> dict[str, np.ndarray]:
         ep = self._episode
         assert ep is not None
-        return {"observation": obs[:-2].copy(),
-                "achieved_goal": np.clip(np.asarray(achieved, float), -GOAL_BOUND, GOAL_BOUND).astype(np.float32),
-                "desired_goal": np.asarray(ep.target, np.float32)}
+        return {
+            "observation": obs[:-2].copy(),
+            "achieved_goal": np.clip(np.asarray(achieved, float), -GOAL_BOUND, GOAL_BOUND).astype(np.float32),
+            "desired_goal": np.asarray(ep.target, np.float32),
+        }
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = super().reset(seed=seed, options=options)
@@ -531,7 +551,11 @@ class PingPongGoalEnv(PingPongEnv):
         ag, dg = ag.reshape(-1, 2), dg.reshape(-1, 2)
         c = self.config.reward
         landed = np.all(np.abs(ag) < GOAL_BOUND - 1e-6, axis=-1)
-        on_half = (ag[:, 0] < 0.0) & (ag[:, 0] >= -(ROBOT_END_X + BALL_RADIUS)) & (np.abs(ag[:, 1]) <= HALF_WIDTH + BALL_RADIUS)
+        on_half = (
+            (ag[:, 0] < 0.0)
+            & (ag[:, 0] >= -(ROBOT_END_X + BALL_RADIUS))
+            & (np.abs(ag[:, 1]) <= HALF_WIDTH + BALL_RADIUS)
+        )
         d = np.linalg.norm(ag - dg, axis=-1)
         r = np.where(landed, c.w_hit + c.w_return * on_half + landing_term(d, c), -c.w_miss)
         return float(r[0]) if single else r

@@ -123,13 +123,13 @@ class HitEstimate:
     hit_spin: np.ndarray | None = None  # spin at the hit plane [rad/s] (None: no spin model)
     spin_sd: np.ndarray | None = None  # its sd per world axis [rad/s], NaN where unrevealed (oracle: zeros)
 
-    def hit_error(self, truth: "HitEstimate") -> float:
+    def hit_error(self, truth: HitEstimate) -> float:
         """Distance [m] of this hit-plane point from ``truth``'s; NaN where either has none."""
         if self.hit_pos is None or truth.hit_pos is None:
             return float("nan")
         return float(np.linalg.norm(np.asarray(self.hit_pos) - truth.hit_pos))
 
-    def bounce_error(self, truth: "HitEstimate") -> float:
+    def bounce_error(self, truth: HitEstimate) -> float:
         """Distance [m] of this bounce point from ``truth``'s; NaN where either has none."""
         if self.bounce_pos is None or truth.bounce_pos is None:
             return float("nan")
@@ -181,7 +181,9 @@ def estimate_obs(est: HitEstimate, t_d: float, target: tuple[float, float]) -> n
     if est.hit_spin is not None:
         v[SPIN_SLICE] = np.asarray(est.hit_spin, float) / PRED_SCALE[SPIN_SLICE]
     sd = np.full(3, SPIN_SD_UNKNOWN) if est.spin_sd is None else np.asarray(est.spin_sd, float)
-    v[SPIN_SD_SLICE] = np.where(np.isfinite(sd), np.minimum(sd, SPIN_SD_UNKNOWN), SPIN_SD_UNKNOWN) / PRED_SCALE[SPIN_SD_SLICE]
+    v[SPIN_SD_SLICE] = (
+        np.where(np.isfinite(sd), np.minimum(sd, SPIN_SD_UNKNOWN), SPIN_SD_UNKNOWN) / PRED_SCALE[SPIN_SD_SLICE]
+    )
     v[TARGET_SLICE] = target_obs(target)
     return np.clip(v, -OBS_BOUND, OBS_BOUND).astype(np.float32)
 

@@ -3,7 +3,8 @@
 ``PingPong-v0`` (adaptive predictor), ``PingPongFixed-v0``, ``PingPongPoly-v0``, ``PingPongLearned-v0`` (the
 neural-network predictor), ``PingPongOracle-v0``, ``PingPongRaw-v0``, the goal-conditioned ``PingPongGoal-v0`` (dict
 observation for HER) and the re-planning ``PingPongReplan-v0`` (adaptive), ``PingPongReplanFixed-v0``,
-``PingPongReplanPoly-v0``, ``PingPongReplanLearned-v0``, ``PingPongReplanOracle-v0``, ``PingPongReplanRaw-v0`` (:mod:`pingpong_env.replan`). All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
+``PingPongReplanPoly-v0``, ``PingPongReplanLearned-v0``, ``PingPongReplanOracle-v0``, ``PingPongReplanRaw-v0``
+(:mod:`pingpong_env.replan`). All accept the keyword arguments of :class:`pingpong_env.envs.PingPongEnv`
 (``obs_mode=``, ``serve=``, ``render_mode=``, ...). Registering imports nothing heavy.
 """
 

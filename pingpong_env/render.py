@@ -42,8 +42,12 @@ class RenderConfig:
 
     def __post_init__(self) -> None:
         w, h = self.size
-        if not (isinstance(w, (int, np.integer)) and isinstance(h, (int, np.integer)) and 16 <= w <= 4096
-                and 16 <= h <= 4096):
+        if not (
+            isinstance(w, (int, np.integer))
+            and isinstance(h, (int, np.integer))
+            and 16 <= w <= 4096
+            and 16 <= h <= 4096
+        ):
             raise ValueError(f"render size must be two integers (width, height) in [16, 4096] px, got {self.size!r}")
         if not (10.0 <= self.fov_deg <= 120.0):
             raise ValueError(f"render fov_deg must be in [10, 120] deg, got {self.fov_deg}")
@@ -68,8 +72,9 @@ class Camera:
         self.client = client
         self.config = config
         w, h = config.size
-        self.view = client.computeViewMatrix(cameraEyePosition=list(config.eye),
-                                             cameraTargetPosition=list(config.target), cameraUpVector=[0, 0, 1])
+        self.view = client.computeViewMatrix(
+            cameraEyePosition=list(config.eye), cameraTargetPosition=list(config.target), cameraUpVector=[0, 0, 1]
+        )
         self.proj = client.computeProjectionMatrixFOV(fov=config.fov_deg, aspect=w / h, nearVal=0.05, farVal=12.0)
         # column-major 4x4 lists (OpenGL) -> one row-major matrix world -> clip
         self._clip = np.asarray(self.proj, float).reshape(4, 4).T @ np.asarray(self.view, float).reshape(4, 4).T
@@ -143,8 +148,12 @@ def draw_markers(img: np.ndarray, camera: Camera, m: Markers) -> np.ndarray:
 def gui_markers(client, m: Markers) -> list[int]:
     """The markers as PyBullet GUI debug items (``render_mode="human"``); returns their ids."""
     ids = []
-    for p, colour in ((m.bounce, BOUNCE_COLOUR), (m.hit, HIT_COLOUR), (m.target, TARGET_COLOUR),
-                      (m.landing, LANDING_COLOUR)):
+    for p, colour in (
+        (m.bounce, BOUNCE_COLOUR),
+        (m.hit, HIT_COLOUR),
+        (m.target, TARGET_COLOUR),
+        (m.landing, LANDING_COLOUR),
+    ):
         if p is not None and all(math.isfinite(v) for v in np.ravel(p)):
             ids.append(client.addUserDebugPoints([list(map(float, p))], [[c / 255 for c in colour]], pointSize=12))
     return ids

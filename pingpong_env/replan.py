@@ -82,7 +82,6 @@ from pingpong_env.task import Episode
 from pingpong_env.world.checks import check_int, check_real
 from pingpong_env.world.scene import BALL_RADIUS
 
-
 #: x [m] of the re-planning envs' first decision (the one-step env's is :data:`pingpong_env.task.DEFAULT_DECISION_X`)
 REPLAN_DECISION_X = -1.0
 
@@ -118,20 +117,27 @@ class PingPongReplanEnv(PingPongEnv):
         if isinstance(replan, dict):  # from a YAML file's env_kwargs: {replan: {every: 2}}
             unknown = sorted(set(replan) - {"every", "commit", "accel_limit"})
             if unknown:
-                raise ValueError(f"replan: unknown key(s) {', '.join(map(repr, unknown))}; accepted 'every', 'commit', "
-                                 "'accel_limit'")
+                raise ValueError(
+                    f"replan: unknown key(s) {', '.join(map(repr, unknown))}; accepted 'every', 'commit', 'accel_limit'"
+                )
             replan = ReplanConfig(**replan)
         self.replan = replan or ReplanConfig()
         if not isinstance(self.replan, ReplanConfig):
-            raise ValueError(f"replan must be a ReplanConfig or a mapping with 'every' / 'commit' / 'accel_limit', "
-                             f"got {self.replan!r}")
+            raise ValueError(
+                f"replan must be a ReplanConfig or a mapping with 'every' / 'commit' / 'accel_limit', "
+                f"got {self.replan!r}"
+            )
         if len(self.replan.accel_limit) != self.task.kin.n:
-            raise ValueError(f"ReplanConfig.accel_limit needs one limit per joint of the arm ({self.task.kin.n}: "
-                             f"{', '.join(self.task.kin.names)}), got {len(self.replan.accel_limit)}")
+            raise ValueError(
+                f"ReplanConfig.accel_limit needs one limit per joint of the arm ({self.task.kin.n}: "
+                f"{', '.join(self.task.kin.names)}), got {len(self.replan.accel_limit)}"
+            )
         self._accel_limit = np.array(self.replan.accel_limit)
         if self.replan.commit < self.config.window_pre:
-            raise ValueError(f"ReplanConfig.commit ({self.replan.commit} s) must be at least TaskConfig.window_pre "
-                             f"({self.config.window_pre} s): the stroke window must start after the last re-plan")
+            raise ValueError(
+                f"ReplanConfig.commit ({self.replan.commit} s) must be at least TaskConfig.window_pre "
+                f"({self.config.window_pre} s): the stroke window must start after the last re-plan"
+            )
         n = observation_space(self.obs_mode, self.raw_frames).shape[0] + len(PLAN_SCALE)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
         self._t = 0.0
@@ -182,8 +188,19 @@ class PingPongReplanEnv(PingPongEnv):
             # a joint for more acceleration than its motor gives (ACCEL_LIMIT): the arm would not follow it.
             new, too_fast = None, False
             for seed in (self._plan.q_c, q):
-                new = plan_stroke(kin, cmd, self._t, q, cfg.stroke, BALL_RADIUS, qd, qdd, min_time=rp.commit,
-                                  q_seed=seed, stretch=not on_time)
+                new = plan_stroke(
+                    kin,
+                    cmd,
+                    self._t,
+                    q,
+                    cfg.stroke,
+                    BALL_RADIUS,
+                    qd,
+                    qdd,
+                    min_time=rp.commit,
+                    q_seed=seed,
+                    stretch=not on_time,
+                )
                 if new is not None and on_time and np.any(new.peak_accel() > self._accel_limit):
                     new, too_fast = None, True
                 if new is not None:
@@ -204,8 +221,13 @@ class PingPongReplanEnv(PingPongEnv):
         if t_next is not None and t_next <= min(plan.t_c, t_x) - rp.commit:
             self._t = t_next
             self._obs = self._observe()
-            info = {"decision_time": self._t, "frames_seen": ep.n_seen, "action_clipped": a_clipped,
-                    "stroke_clipped": plan.clipped, "stroke_clip_reasons": list(plan.reasons)}
+            info = {
+                "decision_time": self._t,
+                "frames_seen": ep.n_seen,
+                "action_clipped": a_clipped,
+                "stroke_clipped": plan.clipped,
+                "stroke_clip_reasons": list(plan.reasons),
+            }
             return self._obs.copy(), 0.0, False, False, info
         return self._finish(ep, plan, a_clipped)
 
@@ -219,8 +241,9 @@ class PingPongReplanEnv(PingPongEnv):
         info["decision_time"] = self._t  # the last decision's; the first was at info["first_decision_time"]
         info["first_decision_time"] = ep.t_d
         # the one-step env's prediction errors, at the first decision (info's own are the last decision's)
-        info["prediction_first_error_m"], info["prediction_first_bounce_error_m"] = \
-            prediction_errors(self._first_estimate, ep.truth)
+        info["prediction_first_error_m"], info["prediction_first_bounce_error_m"] = prediction_errors(
+            self._first_estimate, ep.truth
+        )
         info["decisions"] = self._decisions
         info["plans"] = len(self._plans)
         info["replans_refused"] = self._refused
@@ -244,7 +267,7 @@ class PingPongReplanEnv(PingPongEnv):
             self._estimate = ep.truth
         elif self.predictor is not None:
             p = self.predictor
-            for t, xyz in zip(ep.frames.t[self._fed: ep.n_seen], ep.frames.pos[self._fed: ep.n_seen]):
+            for t, xyz in zip(ep.frames.t[self._fed : ep.n_seen], ep.frames.pos[self._fed : ep.n_seen]):
                 p.update(float(t), xyz)
             self._fed = ep.n_seen
             self._estimate = prediction_estimate(p.predict())
@@ -255,8 +278,9 @@ class PingPongReplanEnv(PingPongEnv):
         else:
             base = estimate_obs(self._estimate, self._t, ep.target)
         p = self._plan
-        extra = plan_obs(None if p is None else p.t_c, None if p is None else p.contact_pos,
-                         None if p is None else p.speed, self._t)
+        extra = plan_obs(
+            None if p is None else p.t_c, None if p is None else p.contact_pos, None if p is None else p.speed, self._t
+        )
         return np.clip(np.concatenate([base, extra]), -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     @property
@@ -284,5 +308,9 @@ class PingPongReplanEnv(PingPongEnv):
 
 def _same_command(a: PaddleCommand, b: PaddleCommand, tol: float = 1e-6) -> bool:
     """True if two paddle commands agree to ``tol`` (s, m, unit normal, m/s)."""
-    return (abs(a.t - b.t) <= tol and bool(np.all(np.abs(a.pos - b.pos) <= tol))
-            and bool(np.all(np.abs(a.normal - b.normal) <= tol)) and abs(a.speed - b.speed) <= tol)
+    return (
+        abs(a.t - b.t) <= tol
+        and bool(np.all(np.abs(a.pos - b.pos) <= tol))
+        and bool(np.all(np.abs(a.normal - b.normal) <= tol))
+        and abs(a.speed - b.speed) <= tol
+    )

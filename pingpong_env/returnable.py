@@ -16,7 +16,8 @@ controller's own stroke solver aimed at :data:`AIM_X` x :data:`AIM_Y` on the opp
 still paddle lands only within a few degrees of face). A ball that fails 1 (``"reach"``) or 2 (``"landing"``) for
 all of them is returned by no policy (up to that search's resolution, and a contact off the hit plane): the share
 of returnable episodes is the ceiling of every policy's return rate on those seeds. Of the returnable ones,
-``in_time`` says whether one of those strokes is also swung in time from the ready pose at the first decision at its speed (no
+``in_time`` says whether one of those strokes is also swung in time from the ready pose at the first decision at its
+speed (no
 ``ik``, ``late`` or ``speed`` clip, :func:`pingpong_env.robot.stroke.plan_stroke`); one that is not may still be
 met (a late swing's paddle sweeps through the ball's path, a re-planned one starts from a moving arm). The
 episode's own truth gives the ball at the hit plane (crossing point, velocity, spin and time) as it will be, so
@@ -34,7 +35,6 @@ import numpy as np
 from pingpong_env.observations import face_normal
 from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
 from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, OPPONENT_END_X
-
 
 #: how many of a face's reachable contact points (the blade's centre first) are tried for a swing in time
 IN_TIME_CONTACTS = 3
@@ -89,8 +89,13 @@ class Returnable:
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def take(self, stroke: tuple[float, float, float], land: np.ndarray, contacts: list[np.ndarray],
-             in_time: np.ndarray | None) -> bool:
+    def take(
+        self,
+        stroke: tuple[float, float, float],
+        land: np.ndarray,
+        contacts: list[np.ndarray],
+        in_time: np.ndarray | None,
+    ) -> bool:
         """Note a returning stroke (pitch, yaw, speed) landing at ``land`` from the reachable ``contacts``: the
         first one found, or one swung in time (``in_time``: its contact point, else None), which ends the search
         (True)."""
@@ -183,8 +188,9 @@ def returnable(env: Any, seed: int, config: ReturnableConfig | None = None) -> R
             contacts = _contacts(kin, pos, n, offset, ring, rail)
             if not contacts:
                 continue
-            if out.take((pitch, yaw, u), land, contacts,
-                        _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, float(u))):
+            if out.take(
+                (pitch, yaw, u), land, contacts, _in_time(kin, stroke_cfg, t_hit, t_first, contacts, n, float(u))
+            ):
                 return out
     if not out.returnable:
         out.reason = "landing" if out.reachable_faces else "reach"
@@ -201,8 +207,9 @@ def _contacts(kin, pos: np.ndarray, n: np.ndarray, offset: float, ring: list, ra
     return [c for c in points if any(kin.ik(c - offset * n, n, q_seed=s).ok for s in (kin.home, rail))]
 
 
-def _in_time(kin, stroke_cfg, t_hit: float, t_first: float, contacts: list[np.ndarray], n: np.ndarray,
-             u: float) -> np.ndarray | None:
+def _in_time(
+    kin, stroke_cfg, t_hit: float, t_first: float, contacts: list[np.ndarray], n: np.ndarray, u: float
+) -> np.ndarray | None:
     """The first of ``contacts`` (at most :data:`IN_TIME_CONTACTS`) whose stroke at speed u the planner swings from
     the ready pose at t_first in time (no ``ik``, ``late`` or ``speed`` clip), or None."""
     for c in contacts[:IN_TIME_CONTACTS]:
@@ -212,8 +219,9 @@ def _in_time(kin, stroke_cfg, t_hit: float, t_first: float, contacts: list[np.nd
     return None
 
 
-def returnable_block(env_id: str, seeds: list[int], env_kwargs: dict[str, Any],
-                     config: ReturnableConfig | None = None) -> list[dict[str, Any]]:
+def returnable_block(
+    env_id: str, seeds: list[int], env_kwargs: dict[str, Any], config: ReturnableConfig | None = None
+) -> list[dict[str, Any]]:
     """:func:`returnable` for each seed in one env made here (a worker process's block)."""
     import warnings
 

@@ -32,13 +32,20 @@ still a fair, non-learning baseline.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from pingpong_env.observations import (PRED_OFFSET, PRED_SCALE, SPIN_SLICE, decode_target, face_normal, normal_angles,
-                                       observation_space)
+from pingpong_env.observations import (
+    PRED_OFFSET,
+    PRED_SCALE,
+    SPIN_SLICE,
+    decode_target,
+    face_normal,
+    normal_angles,
+    observation_space,
+)
 from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
 from pingpong_env.world.bounce import SHELL_INERTIA, rebound_scalar
 from pingpong_env.world.flight import make_rk4
@@ -69,16 +76,25 @@ class ScriptedConfig:
         if self.drag not in ("lob", "always", "never"):
             raise ValueError(f"ScriptedConfig.drag must be 'lob', 'always' or 'never', got {self.drag!r}")
         if not (0.1 <= self.flight_time <= self.max_flight_time <= 3.0):
-            raise ValueError("ScriptedConfig needs 0.1 <= flight_time <= max_flight_time <= 3 s, got "
-                             f"{self.flight_time}, {self.max_flight_time}")
+            raise ValueError(
+                "ScriptedConfig needs 0.1 <= flight_time <= max_flight_time <= 3 s, got "
+                f"{self.flight_time}, {self.max_flight_time}"
+            )
         for name in ("spin_aware", "within_limits"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"ScriptedConfig.{name} must be a bool, got {getattr(self, name)!r}")
 
 
-def _newton(miss: Callable[[np.ndarray], np.ndarray], z: np.ndarray, eps: np.ndarray, iters: int, tol: float,
-            step: Callable[[np.ndarray], float] | None = None, lo: np.ndarray | None = None,
-            hi: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _newton(
+    miss: Callable[[np.ndarray], np.ndarray],
+    z: np.ndarray,
+    eps: np.ndarray,
+    iters: int,
+    tol: float,
+    step: Callable[[np.ndarray], float] | None = None,
+    lo: np.ndarray | None = None,
+    hi: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Newton's method on miss(z) = 0 (3 unknowns, 3 residuals) with a forward-difference Jacobian (steps eps),
     at most ``iters`` steps, until max |miss| < tol; each step divided by ``step(dz)`` and clipped to [lo, hi] if
     given. Returns (z, miss(z))."""
@@ -135,18 +151,24 @@ class ScriptedController:
         contact = p + (BALL_RADIUS + self.stroke_config.blade_half_thickness) * n
         pitch, yaw = normal_angles(n)
         sc = self.scale
-        a = [1.0, (contact[1] - sc.y_nominal) / sc.dy_raw, (contact[2] - sc.z_nominal) / sc.dz_raw,
-             pitch / sc.max_angle, yaw / sc.max_angle, -1.0]
+        a = [
+            1.0,
+            (contact[1] - sc.y_nominal) / sc.dy_raw,
+            (contact[2] - sc.z_nominal) / sc.dz_raw,
+            pitch / sc.max_angle,
+            yaw / sc.max_angle,
+            -1.0,
+        ]
         return np.clip(np.array(a), -1.0, 1.0).astype(np.float32)
 
     def _estimate_from_raw(self):
         if self._pred is None:
+            from pingpong_env.envs import predictor_settings
             from predictor import make_predictor
 
-            from pingpong_env.envs import predictor_settings
-
-            self._pred = make_predictor("adaptive", hit_plane_x=self.hit_plane_x,
-                                        **predictor_settings("adaptive", self.env.config.camera))
+            self._pred = make_predictor(
+                "adaptive", hit_plane_x=self.hit_plane_x, **predictor_settings("adaptive", self.env.config.camera)
+            )
         ep = self.env._episode
         p = self._pred
         p.reset()
@@ -163,8 +185,15 @@ class ScriptedController:
     #: RK4 steps of a flight after the stroke (:meth:`_fly`, :meth:`_land`)
     FLIGHT_STEPS = 25
 
-    def _fly(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool, n: int = FLIGHT_STEPS,
-             spin: np.ndarray | None = None) -> np.ndarray:
+    def _fly(
+        self,
+        p0: np.ndarray,
+        v0: np.ndarray,
+        T: float,
+        drag: bool,
+        n: int = FLIGHT_STEPS,
+        spin: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Positions (n+1, 3) of the ball over [0, T] (the world's RK4 step, n steps): with ``spin`` (rad/s) drag
         and the Magnus force; else gravity and, if ``drag``, air drag (without drag: the exact parabola)."""
         rk4, s = self._flight_start(p0, v0, drag, spin)
@@ -172,14 +201,16 @@ class ScriptedController:
         rk4(s, T / n, n, out)
         return np.array(out)
 
-    def _land(self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool = True,
-              spin: np.ndarray | None = None) -> np.ndarray:
+    def _land(
+        self, p0: np.ndarray, v0: np.ndarray, T: float, drag: bool = True, spin: np.ndarray | None = None
+    ) -> np.ndarray:
         """The end point [m] of :meth:`_fly` (the same floats), without the path."""
         rk4, s = self._flight_start(p0, v0, drag, spin)
         return np.array(rk4(s, T / self.FLIGHT_STEPS, self.FLIGHT_STEPS)[:3])
 
-    def _flight_start(self, p0: np.ndarray, v0: np.ndarray, drag: bool,
-                      spin: np.ndarray | None) -> tuple[Callable[..., tuple], tuple]:
+    def _flight_start(
+        self, p0: np.ndarray, v0: np.ndarray, drag: bool, spin: np.ndarray | None
+    ) -> tuple[Callable[..., tuple], tuple]:
         """The RK4 of :meth:`_fly`'s force law and its start state tuple."""
         rk4 = self._rk4_spin if spin is not None else (self._rk4_drag if drag else self._rk4_free)
         w = (0.0, 0.0, 0.0) if spin is None else tuple(float(c) for c in spin)
@@ -203,8 +234,9 @@ class ScriptedController:
         """Initial velocity [m/s] of the drag-free parabola that covers the displacement d [m] in T [s]."""
         return np.array([d[0] / T, d[1] / T, (d[2] + 0.5 * self._g * T * T) / T])
 
-    def _shoot(self, pos: np.ndarray, v_out: np.ndarray, goal: np.ndarray, T: float, drag: bool,
-               spin: np.ndarray | None) -> np.ndarray:
+    def _shoot(
+        self, pos: np.ndarray, v_out: np.ndarray, goal: np.ndarray, T: float, drag: bool, spin: np.ndarray | None
+    ) -> np.ndarray:
         """v_out corrected by three fixed-point steps so that the flight (:meth:`_fly`) is at ``goal`` after T."""
         for _ in range(3):
             v_out = v_out + (goal - self._land(pos, v_out, T, drag, spin)) / T
@@ -238,8 +270,9 @@ class ScriptedController:
         rx, ry, rz = vx - ux, vy - uy, vz - uz  # in the paddle's frame: the rubber at rest
         vn = rx * nx + ry * ny + rz * nz
         pad = self.paddle
-        out = rebound_scalar(rx, ry, rz, *w_in.tolist(), nx, ny, nz, pad.restitution(vn), pad.friction,
-                             SHELL_INERTIA, BALL_RADIUS)
+        out = rebound_scalar(
+            rx, ry, rz, *w_in.tolist(), nx, ny, nz, pad.restitution(vn), pad.friction, SHELL_INERTIA, BALL_RADIUS
+        )
         return np.array([out[0] + ux, out[1] + uy, out[2] + uz]), np.array(out[3:])
 
     def _invert_rubber(self, v_in: np.ndarray, w_in: np.ndarray, v_out: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -282,12 +315,28 @@ class ScriptedController:
         if arm is None:
             plan = plan_stroke(self.kin, cmd, 0.0, self.kin.home, self.stroke_config, BALL_RADIUS)
         else:
-            plan = plan_stroke(self.kin, cmd, 0.0, arm[0], self.stroke_config, BALL_RADIUS, arm[1], arm[2],
-                               min_time=self.env.replan.commit, q_seed=self.env.plan.q_c)
+            plan = plan_stroke(
+                self.kin,
+                cmd,
+                0.0,
+                arm[0],
+                self.stroke_config,
+                BALL_RADIUS,
+                arm[1],
+                arm[2],
+                min_time=self.env.replan.commit,
+                q_seed=self.env.plan.q_c,
+            )
         return float(plan.speed) if "speed" in plan.reasons else asked
 
-    def stroke(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, target: tuple[float, float],
-               dt_hit: float | None = None) -> tuple[float, float, float]:
+    def stroke(
+        self,
+        pos: np.ndarray,
+        v_in: np.ndarray,
+        w_in: np.ndarray,
+        target: tuple[float, float],
+        dt_hit: float | None = None,
+    ) -> tuple[float, float, float]:
         """(pitch [rad], yaw [rad], paddle speed [m/s]) that send a ball met at ``pos`` with velocity v_in [m/s] and
         spin w_in [rad/s] to the landing target (x, y) [m] (steps 2-3 of the module docstring); with dt_hit, the
         time [s] from the swing's start to the contact, and ``within_limits``, the shortest flight whose swing
@@ -348,9 +397,19 @@ class ScriptedController:
     SHORTEN = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
     SHORT_X = -0.35
 
-    def _aim_at_arm_speed(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, goal: np.ndarray, T: float,
-                          x: np.ndarray, dt_hit: float, speed: float, arm=None,
-                          rounds: int = 3) -> tuple[np.ndarray, bool]:
+    def _aim_at_arm_speed(
+        self,
+        pos: np.ndarray,
+        v_in: np.ndarray,
+        w_in: np.ndarray,
+        goal: np.ndarray,
+        T: float,
+        x: np.ndarray,
+        dt_hit: float,
+        speed: float,
+        arm=None,
+        rounds: int = 3,
+    ) -> tuple[np.ndarray, bool]:
         """No flight time's stroke is within the arm's limits at the asked speed: aim with the speed the planner
         gives instead (``speed`` [m/s] for x, :meth:`_swing_speed`), the face (pitch, yaw) and the flight time
         re-solved for the target at that speed (:meth:`_polish_at_speed`; the speed of the new face is checked
@@ -385,8 +444,17 @@ class ScriptedController:
         """The point the fraction f of the way from ``goal`` to x = SHORT_X at the goal's y and height [m]."""
         return goal + f * (np.array([self.SHORT_X, goal[1], goal[2]]) - goal)
 
-    def _polish_at_speed(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, goal: np.ndarray, T: float,
-                         x: np.ndarray, speed: float, tol: float = 0.002) -> tuple[np.ndarray, float, float]:
+    def _polish_at_speed(
+        self,
+        pos: np.ndarray,
+        v_in: np.ndarray,
+        w_in: np.ndarray,
+        goal: np.ndarray,
+        T: float,
+        x: np.ndarray,
+        speed: float,
+        tol: float = 0.002,
+    ) -> tuple[np.ndarray, float, float]:
         """Newton's method on (pitch [rad], yaw [rad], flight time [s]) with the paddle speed held at ``speed``
         [m/s]: the face and flight time whose rebound and flight put the ball at ``goal``, to ``tol`` [m]. Returns
         ((pitch, yaw, speed), flight time, the remaining miss [m])."""
@@ -403,8 +471,16 @@ class ScriptedController:
         z, f = _newton(miss, np.array([float(x[0]), float(x[1]), float(T)]), eps, 6, tol, step, lo, hi)
         return np.array([z[0], z[1], speed]), float(z[2]), float(np.linalg.norm(f))
 
-    def _polish(self, pos: np.ndarray, v_in: np.ndarray, w_in: np.ndarray, goal: np.ndarray, T: float,
-                x: np.ndarray, tol: float = 0.002) -> np.ndarray:
+    def _polish(
+        self,
+        pos: np.ndarray,
+        v_in: np.ndarray,
+        w_in: np.ndarray,
+        goal: np.ndarray,
+        T: float,
+        x: np.ndarray,
+        tol: float = 0.002,
+    ) -> np.ndarray:
         """Newton's method on the stroke itself: (pitch, yaw, speed) whose rebound and flight put the ball at
         ``goal`` after T, to ``tol`` [m] (the rounds before leave the spin after the stroke a step behind)."""
         eps = np.array([1e-5, 1e-5, 1e-4])

@@ -7,7 +7,8 @@ One episode (:class:`HittingTask`):
    the playing surface, next contact the floor); :func:`pingpong_env.world.serves.surely_illegal` throws out most
    illegal draws before they are flown; the flight is cut once the ball is past the hit plane and can no longer
    touch the table. With ``reach_hit_plane`` (default) a serve must also reach the hit plane, moving through it
-   at vx >= ``min_hit_plane_vx`` (a sidespin ball that curves off the table's side first cannot be met there). The landing target is drawn from
+   at vx >= ``min_hit_plane_vx`` (a sidespin ball that curves off the table's side first cannot be met there). The
+   landing target is drawn from
    ``target_region`` (or fixed by ``target``).
 2. **Frames and decision.** The camera observes the incoming flight. The **decision time** t_d is the arrival
    of the first frame whose measured x is at or beyond ``decision_x`` (default x = -0.3 m, before the net,
@@ -44,24 +45,43 @@ from typing import Any
 
 import numpy as np
 
+from pingpong_env.observations import HitEstimate
 from pingpong_env.robot.arm import Arm, ArmConfig
+from pingpong_env.robot.paddle import (
+    PaddleConfig,
+    apply_contact,
+    disc_distance,
+    disc_distance_local,
+    slab_crossing,
+    to_paddle_frame,
+)
+from pingpong_env.robot.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
 from pingpong_env.world.camera import Camera, CameraConfig, Frames
 from pingpong_env.world.checks import check_bool, check_real, check_reals
-from pingpong_env.observations import HitEstimate
-from pingpong_env.robot.paddle import (PaddleConfig, apply_contact, disc_distance, disc_distance_local, slab_crossing,
-                                 to_paddle_frame)
+from pingpong_env.world.flight import (
+    MAX_CLEAR_DT,
+    MAX_FREE_DT,
+    OFF_TABLE,
+    BallState,
+    BallWorld,
+    ContactEvent,
+    Trajectory,
+    WorldConfig,
+    check_clear_steps,
+)
 from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 from pingpong_env.world.serves import PRESETS, Serve, ServeSampler, is_legal, surely_illegal
-from pingpong_env.robot.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
-from pingpong_env.world.flight import (MAX_CLEAR_DT, MAX_FREE_DT, OFF_TABLE, BallState, BallWorld, ContactEvent,
-                                       Trajectory, WorldConfig, check_clear_steps)
 from predictor.interface import DEFAULT_HIT_PLANE_X  # one definition for the predictor and the task
 
 OUTCOMES = ("return", "net", "out", "miss", "double_bounce")
 DEFAULT_DECISION_X = -0.3  # before the net (the predictor's virtual plane is the net plane x = 0)
 TARGET_MARGIN = 0.15  # [m] the default target region keeps this far from the opponent's lines and the net
-DEFAULT_TARGET_REGION = (-ROBOT_END_X + TARGET_MARGIN, -TARGET_MARGIN, -HALF_WIDTH + TARGET_MARGIN,
-                         HALF_WIDTH - TARGET_MARGIN)
+DEFAULT_TARGET_REGION = (
+    -ROBOT_END_X + TARGET_MARGIN,
+    -TARGET_MARGIN,
+    -HALF_WIDTH + TARGET_MARGIN,
+    HALF_WIDTH - TARGET_MARGIN,
+)
 HALF_RULE = f"the opponent's half (-{ROBOT_END_X} < x < 0, |y| <= {HALF_WIDTH})"
 TARGET_RULE = f"(x, y) [m] on {HALF_RULE}"
 
@@ -131,7 +151,8 @@ class TaskConfig:
     hit plane (a launcher aimed at the robot: a sidespin ball that curves off the table's side before the hit
     plane cannot be met there, and is drawn again) moving through it at vx >= min_hit_plane_vx [m/s] (default
     1.0, in [0, 5]: a ball that curves away and only grazes the plane while flying along it is not met there
-    either; 11 % of sidespin serves, 3 % of mixed, none of paper, topspin or backspin, seed 0..99). window_pre, window_post: stroke-window margins [s], each in
+    either; 11 % of sidespin serves, 3 % of mixed, none of paper, topspin or backspin, seed 0..99). window_pre,
+    window_post: stroke-window margins [s], each in
     [0.005, 0.2]. full_physics (a bool): simulate the arm's motors for the whole swing (slow reference).
     return_duration: cap [s] of the flight after the stroke window, in [0.5, 5]. return_dt, incoming_dt: RK4
     steps [s] of the ball's free flights (no arm) after the stroke window and from the serve to beyond the hit
@@ -186,11 +207,19 @@ class TaskConfig:
         for name in ("return_dt", "incoming_dt"):
             check_real(getattr(self, name), f"TaskConfig.{name}", 0.0, MAX_FREE_DT, lo_open=True, unit="s")
         if isinstance(self.clear_steps, (bool, np.bool_)):  # check_clear_steps takes True for the integer 1
-            raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * max(return_dt, incoming_dt) "
-                             f"<= {MAX_CLEAR_DT} s, got {self.clear_steps!r}")
+            raise ValueError(
+                f"clear_steps must be an integer >= 1 with clear_steps * max(return_dt, incoming_dt) "
+                f"<= {MAX_CLEAR_DT} s, got {self.clear_steps!r}"
+            )
         check_clear_steps(self.clear_steps, max(self.return_dt, self.incoming_dt), "max(return_dt, incoming_dt)")
-        for name, cls in (("reward", RewardConfig), ("arm", ArmConfig), ("stroke", StrokeConfig),
-                          ("paddle", PaddleConfig), ("camera", CameraConfig), ("world", WorldConfig)):
+        for name, cls in (
+            ("reward", RewardConfig),
+            ("arm", ArmConfig),
+            ("stroke", StrokeConfig),
+            ("paddle", PaddleConfig),
+            ("camera", CameraConfig),
+            ("world", WorldConfig),
+        ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"TaskConfig.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
 
@@ -223,7 +252,9 @@ class StrokeResult:
 
     outcome: str
     hit: bool
-    landing: np.ndarray | None  # ball centre at the first table contact / off-table crossing / floor contact after the hit [m]
+    landing: (
+        np.ndarray | None
+    )  # ball centre at the first table contact / off-table crossing / floor contact after the hit [m]
     landing_error_m: float
     landing_t: float | None  # time [s] of that landing (None without one)
     closest_m: float  # closest paddle-ball surface distance in the window [m] (0 on a hit)
@@ -295,8 +326,9 @@ class HittingTask:
         cfg = self.config
 
         def fly(state: BallState, t0: float, t1: float) -> tuple[Trajectory, BallState]:
-            return self.world.fly(state, t0, t1, stop_on=("table", "net", "floor"), dt=cfg.incoming_dt,
-                                  clear_steps=cfg.clear_steps)
+            return self.world.fly(
+                state, t0, t1, stop_on=("table", "net", "floor"), dt=cfg.incoming_dt, clear_steps=cfg.clear_steps
+            )
 
         a, sa = fly(BallState(serve.pos, serve.vel, serve.spin), 0.0, 3.0)
         if not a.events or not is_legal(a.events[:1]):
@@ -319,8 +351,9 @@ class HittingTask:
                 return None
         return traj
 
-    def new_episode(self, rng: np.random.Generator, serve: Serve | None = None,
-                    target: tuple[float, float] | None = None) -> Episode:
+    def new_episode(
+        self, rng: np.random.Generator, serve: Serve | None = None, target: tuple[float, float] | None = None
+    ) -> Episode:
         """Draw a legal serve (or use ``serve``), observe it, find the decision time and set the landing target:
         ``target`` (checked), else the config's fixed one, else one drawn from its region (after the serve and
         the camera noise, so a seed's serves do not depend on the targets)."""
@@ -337,11 +370,13 @@ class HittingTask:
             draws += 1
             traj = self._incoming(s)
             if traj is None and serve is not None:
-                raise ValueError("the given serve is not legal: its first contact must be a bounce on the robot's half "
-                                 "of the table (0 < x <= 1.37 m, on the top) and its next contact the floor (or none "
-                                 "within 3 s), and with reach_hit_plane it must reach the hit plane x = "
-                                 f"{self.config.hit_plane_x} m moving through it at vx >= "
-                                 f"{self.config.min_hit_plane_vx} m/s")
+                raise ValueError(
+                    "the given serve is not legal: its first contact must be a bounce on the robot's half "
+                    "of the table (0 < x <= 1.37 m, on the top) and its next contact the floor (or none "
+                    "within 3 s), and with reach_hit_plane it must reach the hit plane x = "
+                    f"{self.config.hit_plane_x} m moving through it at vx >= "
+                    f"{self.config.min_hit_plane_vx} m/s"
+                )
             if draws > 1000:
                 raise RuntimeError(f"no legal serve of preset {self.config.serve!r} in 1000 draws")
         frames = Camera(self.config.camera, rng).observe(traj)
@@ -448,8 +483,22 @@ class HittingTask:
             c_s = c0 + s * (c1 - c0)
             R_s = R0 if s < 0.5 else R1
             ev, p_end, v_end, w_end = apply_contact(
-                s, face, tn - h, h, before.pos, before.vel, after.pos, after.vel, after.spin,
-                c_s, R_s, v0 + s * (v1 - v0), w0_ + s * (w1_ - w0_), pc, BALL_RADIUS, cfg.world.aero.g_eff,
+                s,
+                face,
+                tn - h,
+                h,
+                before.pos,
+                before.vel,
+                after.pos,
+                after.vel,
+                after.spin,
+                c_s,
+                R_s,
+                v0 + s * (v1 - v0),
+                w0_ + s * (w1_ - w0_),
+                pc,
+                BALL_RADIUS,
+                cfg.world.aero.g_eff,
             )
             st["hit"] = ev
             st["closest"] = 0.0
@@ -458,8 +507,14 @@ class HittingTask:
         tw, final = self.world.fly(state, w0, w1, stop_on=("floor", "paddle"), on_step=on_step)
         hit_ev: ContactEvent | None = st["hit"]
         t_end = float(tw.t[-1])
-        after, _ = self.world.fly(final, t_end, t_end + cfg.return_duration, stop_on=("table", "floor", OFF_TABLE),
-                                  dt=cfg.return_dt, clear_steps=cfg.clear_steps)
+        after, _ = self.world.fly(
+            final,
+            t_end,
+            t_end + cfg.return_duration,
+            stop_on=("table", "floor", OFF_TABLE),
+            dt=cfg.return_dt,
+            clear_steps=cfg.clear_steps,
+        )
         window_events = [e for e in tw.events if e.kind != "paddle"]
         landing = None
         landing_t = None
@@ -485,17 +540,29 @@ class HittingTask:
             else:
                 outcome = "out"
         else:
-            tables = prior_table + [e for e in window_events if e.kind == "table"] + [
-                e for e in after.events if e.kind == "table"
-            ]
+            tables = (
+                prior_table
+                + [e for e in window_events if e.kind == "table"]
+                + [e for e in after.events if e.kind == "table"]
+            )
             outcome = "double_bounce" if len(tables) >= 2 else "miss"
         closest = st["closest"]
         if not math.isfinite(closest):
             closest = disc_distance(final.pos, *arm.paddle_state()[:2], pc.radius) - BALL_RADIUS
         return StrokeResult(
-            outcome=outcome, hit=hit_ev is not None, landing=landing, landing_error_m=landing_err, landing_t=landing_t,
-            closest_m=float(max(closest, 0.0)), contact=hit_ev, plan=plan, window=(w0, t_end), traj_window=tw,
-            traj_after=after, tracking_error_m=st["track"], physics_steps=st["steps"],
+            outcome=outcome,
+            hit=hit_ev is not None,
+            landing=landing,
+            landing_error_m=landing_err,
+            landing_t=landing_t,
+            closest_m=float(max(closest, 0.0)),
+            contact=hit_ev,
+            plan=plan,
+            window=(w0, t_end),
+            traj_window=tw,
+            traj_after=after,
+            tracking_error_m=st["track"],
+            physics_steps=st["steps"],
         )
 
     def reward(self, r: StrokeResult) -> tuple[float, dict[str, float]]:
@@ -517,8 +584,14 @@ class HittingTask:
 # ------------------------------------------------------------------------------- settings by dotted path
 
 #: The sensing settings an accuracy sweep varies (each a dotted path into :class:`TaskConfig`).
-ACCURACY_KEYS: tuple[str, ...] = ("camera.noise_std", "camera.rate_hz", "camera.latency", "camera.dropout",
-                                  "camera.outlier_prob", "decision_x")
+ACCURACY_KEYS: tuple[str, ...] = (
+    "camera.noise_std",
+    "camera.rate_hz",
+    "camera.latency",
+    "camera.dropout",
+    "camera.outlier_prob",
+    "decision_x",
+)
 
 
 def _is_config(value: Any) -> bool:
@@ -566,14 +639,16 @@ def parse_task_settings(items: list[str] | None) -> dict[str, Any]:
     settings: dict[str, Any] = {}
     for item in items or []:
         if "=" not in item or not item.split("=", 1)[0].strip():
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE with a task setting as KEY (e.g. "
-                             f"stroke.fastest_posture=false)")
+            raise ValueError(
+                f"--set {item!r}: expected KEY=VALUE with a task setting as KEY (e.g. stroke.fastest_posture=false)"
+            )
         key, text = item.split("=", 1)
         settings[key.strip()] = parse_setting_value(text)
     unknown = sorted(set(settings) - set(task_config_keys()))
     if unknown:
-        raise ValueError(f"--set: unknown task setting(s) {', '.join(unknown)}; accepted: "
-                         f"{', '.join(task_config_keys())}")
+        raise ValueError(
+            f"--set: unknown task setting(s) {', '.join(unknown)}; accepted: {', '.join(task_config_keys())}"
+        )
     task_config_with(settings)
     return settings
 
@@ -612,14 +687,18 @@ def task_config_with(settings: dict[str, Any], base: TaskConfig | None = None) -
         cur = getattr(obj, head)
         if len(path) == 1:
             if _is_config(cur):
-                raise ValueError(f"TaskConfig setting {done + head!r} is a group ({type(cur).__name__}); name one "
-                                 f"of its fields: {', '.join(done + head + '.' + f.name for f in dataclasses.fields(cur))}")
+                raise ValueError(
+                    f"TaskConfig setting {done + head!r} is a group ({type(cur).__name__}); name one "
+                    f"of its fields: {', '.join(done + head + '.' + f.name for f in dataclasses.fields(cur))}"
+                )
             if isinstance(value, list):  # YAML gives lists; the configs keep tuples
                 value = tuple(value)
             return dataclasses.replace(obj, **{head: value})
         if not _is_config(cur):
-            raise ValueError(f"unknown TaskConfig setting {'.'.join([done + head, *path[1:]])!r}: "
-                             f"{done + head} is a value, not a group")
+            raise ValueError(
+                f"unknown TaskConfig setting {'.'.join([done + head, *path[1:]])!r}: "
+                f"{done + head} is a value, not a group"
+            )
         return dataclasses.replace(obj, **{head: apply(cur, path[1:], value, f"{done}{head}.")})
 
     cfg = base or TaskConfig()

@@ -28,13 +28,26 @@ VIRTUAL_PLANE_X = 0.0
 METHODS = ("adaptive", "fixed", "poly", "physics", "learned")
 
 __all__ = [
-    "BALL_RADIUS", "DEFAULT_HIT_PLANE_X", "VIRTUAL_PLANE_X", "METHODS", "make_predictor", "FlightParams",
-    "ModelParams", "Prediction", "BouncePrediction", "HitPrediction", "TrajectoryPredictor",
+    "BALL_RADIUS",
+    "DEFAULT_HIT_PLANE_X",
+    "VIRTUAL_PLANE_X",
+    "METHODS",
+    "make_predictor",
+    "FlightParams",
+    "ModelParams",
+    "Prediction",
+    "BouncePrediction",
+    "HitPrediction",
+    "TrajectoryPredictor",
 ]
 
 
-def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PLANE_X,
-                   model: "str | Path | Any | None" = None, **config: Any) -> TrajectoryPredictor:
+def make_predictor(
+    method: str = "adaptive",
+    hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+    model: str | Path | Any | None = None,
+    **config: Any,
+) -> TrajectoryPredictor:
     """Build a predictor.
 
     method: "adaptive" (the paper's method, extended: the parameters and the spin adapted from the frames, a
@@ -78,17 +91,21 @@ def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PL
         elif model is None or isinstance(model, (str, Path)):
             lm = load_learned(model)
         else:
-            raise TypeError(f"model for the learned predictor must be a learned model file (str or pathlib.Path, "
-                            f"from `pingpong train-learned`), a predictor.learned.LearnedModel or None (the packaged "
-                            f"default), got {type(model).__name__}")
+            raise TypeError(
+                f"model for the learned predictor must be a learned model file (str or pathlib.Path, "
+                f"from `pingpong train-learned`), a predictor.learned.LearnedModel or None (the packaged "
+                f"default), got {type(model).__name__}"
+            )
         return LearnedPredictor(lm, hit_plane_x, **kw)
     if isinstance(model, PredictorModel):
         m = model
     elif model is None or isinstance(model, (str, Path)):
         m = load_model(model)  # FileNotFoundError for a missing file, ValueError naming the problem otherwise
     else:
-        raise TypeError(f"model must be a model file path (str or pathlib.Path), a predictor.model.PredictorModel "
-                        f"or None (the packaged default), got {type(model).__name__}")
+        raise TypeError(
+            f"model must be a model file path (str or pathlib.Path), a predictor.model.PredictorModel "
+            f"or None (the packaged default), got {type(model).__name__}"
+        )
 
     def _cfg(key: str, cls: type) -> Any:
         v = config.get(key)
@@ -102,19 +119,29 @@ def make_predictor(method: str = "adaptive", hit_plane_x: float = DEFAULT_HIT_PL
         return PolyPredictor(m, hit_plane_x, _cfg("poly", PolyConfig), **kw)
     adaptive = method == "adaptive"
     if adaptive and not m.adaptive and model is None:
-        warnings.warn("the packaged default model has no trained maps yet: running with fixed parameters",
-                      RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            "the packaged default model has no trained maps yet: running with fixed parameters",
+            RuntimeWarning,
+            stacklevel=2,
+        )
         adaptive = False
-    per_axis = isinstance(flt, FilterConfig) or (isinstance(flt, str) and flt != "default") or \
-        (isinstance(flt, dict) and not set(flt) <= set(SpinFilterConfig.__dataclass_fields__))
+    per_axis = (
+        isinstance(flt, FilterConfig)
+        or (isinstance(flt, str) and flt != "default")
+        or (isinstance(flt, dict) and not set(flt) <= set(SpinFilterConfig.__dataclass_fields__))
+    )
     if adaptive and not per_axis:
         if m.has_spin_model:
             from .spinpredictor import SpinPredictor
 
             return SpinPredictor(m, True, hit_plane_x, _spin_config(flt, SpinFilterConfig, m), **kw)
-        warnings.warn(f"the predictor model (file version {m.file_version}) records no spin model (meta 'spin', "
-                      "written by `pingpong fit-predictor` since version 2): the adaptive predictor runs without "
-                      "spin adaptation; refit the model to adapt the spin", RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"the predictor model (file version {m.file_version}) records no spin model (meta 'spin', "
+            "written by `pingpong fit-predictor` since version 2): the adaptive predictor runs without "
+            "spin adaptation; refit the model to adapt the spin",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return ModelPredictor(m, adaptive, hit_plane_x, _cfg("filter", FilterConfig), _cfg("adapt", AdaptConfig), **kw)
 
 
@@ -127,5 +154,7 @@ def _spin_config(flt: Any, cls: type, model: Any = None) -> Any:
         return cls(**{**base, **flt})
     if isinstance(flt, cls):
         return flt
-    raise ValueError(f"filter for the spin-aware predictors must be a SpinFilterConfig, a dict of its fields or "
-                     f"'default', got {flt!r}")
+    raise ValueError(
+        f"filter for the spin-aware predictors must be a SpinFilterConfig, a dict of its fields or "
+        f"'default', got {flt!r}"
+    )

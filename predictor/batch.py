@@ -53,8 +53,13 @@ def _params_array(params, n: int) -> np.ndarray:
     return p
 
 
-def predict_batch(pos, vel, params: ModelParams | np.ndarray, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
-                  bounced: np.ndarray | None = None) -> BatchPrediction:
+def predict_batch(
+    pos,
+    vel,
+    params: ModelParams | np.ndarray,
+    hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+    bounced: np.ndarray | None = None,
+) -> BatchPrediction:
     """Bounce and hit-plane prediction for N states; ``bounced`` (N,) marks states already after the bounce."""
     pos = np.asarray(pos, dtype=float)
     vel = np.asarray(vel, dtype=float)
@@ -82,12 +87,22 @@ def predict_batch(pos, vel, params: ModelParams | np.ndarray, hit_plane_x: float
     th = crossing_time_x(s0[:, 0], v0[:, 0], a[0], hit_plane_x)
     ph, vh = propagate(s0, v0, a, np.nan_to_num(th))
     has_h = (has_b | done) & np.isfinite(th) & (th >= 0) & (ph[:, 2] >= FLOOR_Z + BALL_RADIUS)
-    return BatchPrediction(has_b, bt, bp, bvi, bvo, has_h, np.where(has_h, t0 + th, np.nan),
-                           np.where(has_h[:, None], ph, nan3), np.where(has_h[:, None], vh, nan3))
+    return BatchPrediction(
+        has_b,
+        bt,
+        bp,
+        bvi,
+        bvo,
+        has_h,
+        np.where(has_h, t0 + th, np.nan),
+        np.where(has_h[:, None], ph, nan3),
+        np.where(has_h[:, None], vh, nan3),
+    )
 
 
-def adapt_batch(pos, vel, model: PredictorModel, iters: int = 1, params: np.ndarray | None = None,
-                fast: bool = True) -> np.ndarray:
+def adapt_batch(
+    pos, vel, model: PredictorModel, iters: int = 1, params: np.ndarray | None = None, fast: bool = True
+) -> np.ndarray:
     """Section 5.2 for N pre-bounce states: trace to the virtual plane, query the maps (section 4 steps 1-5),
     ``iters`` fixed-point iterations from ``params`` (default: the fixed ones); returns (N, 8) parameters
     (states that never reach the plane keep theirs). ``fast`` evaluates the maps in float32."""

@@ -90,6 +90,10 @@ def bench(quick: bool = False) -> dict[str, float]:
     k0 = kf10_us(*kf_runs)
     wall_us, cpu_us = update_us("adaptive", reps)
     k = min(k0, kf10_us(*kf_runs))  # measured on both sides of the predictor's run
-    return {"predictor_update_us": round(wall_us, 2), "predictor_update_cpu_us": round(cpu_us, 2),
-            "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3),
-            "kf10_us": round(k, 2), "predictor_update_per_kf10": round(wall_us / k, 2)}
+    return {
+        "predictor_update_us": round(wall_us, 2),
+        "predictor_update_cpu_us": round(cpu_us, 2),
+        "predictor_batch_us_per_traj": round(batch_us_per_traj(10_000, 2 if quick else 5), 3),
+        "kf10_us": round(k, 2),
+        "predictor_update_per_kf10": round(wall_us / k, 2),
+    }

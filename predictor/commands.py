@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -72,28 +73,36 @@ def read_frames_csv_lines(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.
                 header = [_header_name(c) for c in cells]
                 missing = [c for c in CSV_COLUMNS if c not in header]
                 if missing:
-                    raise ValueError(f"{path}:{ln}: header {s!r} has no column {', '.join(map(repr, missing))}; "
-                                     f"needed columns t, x, y, z (any order, extra columns ignored), "
-                                     f"or no header and t, x, y, z as the first four columns")
+                    raise ValueError(
+                        f"{path}:{ln}: header {s!r} has no column {', '.join(map(repr, missing))}; "
+                        f"needed columns t, x, y, z (any order, extra columns ignored), "
+                        f"or no header and t, x, y, z as the first four columns"
+                    )
                 cols = tuple(header.index(c) for c in CSV_COLUMNS)
                 continue
         if len(cells) <= max(cols):
-            raise ValueError(f"{path}:{ln}: expected {max(cols) + 1} columns ({', '.join(CSV_COLUMNS)} at columns "
-                             f"{', '.join(str(c + 1) for c in cols)}), got {len(cells)}: {s!r}")
+            raise ValueError(
+                f"{path}:{ln}: expected {max(cols) + 1} columns ({', '.join(CSV_COLUMNS)} at columns "
+                f"{', '.join(str(c + 1) for c in cols)}), got {len(cells)}: {s!r}"
+            )
         vals: list[float] = []
         for name, c in zip(CSV_COLUMNS, cols):
             try:
                 vals.append(float(cells[c]))
             except ValueError:
-                raise ValueError(f"{path}:{ln}: column {name!r} is not a number: {cells[c]!r} "
-                                 f"(rows hold numbers t [s], x, y, z [m]; nan for a missed position)") from None
+                raise ValueError(
+                    f"{path}:{ln}: column {name!r} is not a number: {cells[c]!r} "
+                    f"(rows hold numbers t [s], x, y, z [m]; nan for a missed position)"
+                ) from None
         t = vals[0]
         if not math.isfinite(t):
-            raise ValueError(f"{path}:{ln}: time t={t} is not finite (a missed frame keeps its time and has "
-                             f"nan x, y, z)")
+            raise ValueError(
+                f"{path}:{ln}: time t={t} is not finite (a missed frame keeps its time and has nan x, y, z)"
+            )
         if ts and not t > ts[-1]:
-            raise ValueError(f"{path}:{ln}: timestamps must strictly increase: t={t!r} s after t={ts[-1]!r} s "
-                             f"(line {lines[-1]})")
+            raise ValueError(
+                f"{path}:{ln}: timestamps must strictly increase: t={t!r} s after t={ts[-1]!r} s (line {lines[-1]})"
+            )
         ts.append(t)
         rows.append(vals[1:])
         lines.append(ln)
@@ -109,11 +118,19 @@ def _vec(v: Any) -> list[float]:
 def prediction_to_dict(pr, method: str) -> dict[str, Any]:
     """The `predict --json` contract."""
     return {
-        "ready": pr.ready, "method": method,
-        "bounce": None if pr.bounce is None else {"t": pr.bounce.t, "pos": _vec(pr.bounce.pos),
-                                                   "vel_in": _vec(pr.bounce.vel_in), "vel_out": _vec(pr.bounce.vel_out)},
+        "ready": pr.ready,
+        "method": method,
+        "bounce": None
+        if pr.bounce is None
+        else {
+            "t": pr.bounce.t,
+            "pos": _vec(pr.bounce.pos),
+            "vel_in": _vec(pr.bounce.vel_in),
+            "vel_out": _vec(pr.bounce.vel_out),
+        },
         "hit": None if pr.hit is None else {"t": pr.hit.t, "pos": _vec(pr.hit.pos), "vel": _vec(pr.hit.vel)},
-        "params": {k: float(v) for k, v in pr.params.items()}, "reason": pr.reason,
+        "params": {k: float(v) for k, v in pr.params.items()},
+        "reason": pr.reason,
         # rad/s, world frame; a NaN sd (a component the frames do not reveal) is null; None without a spin model
         "spin": None if pr.spin is None else _vec(pr.spin),
         "spin_sd": None if pr.spin_sd is None else [None if not math.isfinite(v) else float(v) for v in pr.spin_sd],
@@ -131,8 +148,10 @@ def _predict(args: argparse.Namespace):
     t, pos, line_no = read_frames_csv_lines(args.csv)
     if args.until is not None and args.until < t[0]:
         t0, t1 = float(t[0]), float(t[-1])
-        raise ValueError(f"--until {args.until} is before the first frame of {args.csv} (t={t0!r} s, line "
-                         f"{line_no[0]}): no frames to predict from; give a time in [{t0!r}, {t1!r}] s")
+        raise ValueError(
+            f"--until {args.until} is before the first frame of {args.csv} (t={t0!r} s, line "
+            f"{line_no[0]}): no frames to predict from; give a time in [{t0!r}, {t1!r}] s"
+        )
     pred = make_predictor(args.method, hit_plane_x=args.hit_plane_x, model=args.model, filter=args.filter)
     use = t <= args.until if args.until is not None else np.ones(len(t), dtype=bool)
     n = int(use.sum())
@@ -140,9 +159,11 @@ def _predict(args: argparse.Namespace):
     need = int(getattr(pred, "min_frames", 1))
     if n_finite < need:
         until = f" with t <= {args.until}" if args.until is not None else ""
-        raise ValueError(f"too few frames in {args.csv}: {n_finite} with a finite position{until} "
-                         f"({n - n_finite} frames with a NaN/inf position dropped); the {args.method} predictor "
-                         f"needs at least {need}")
+        raise ValueError(
+            f"too few frames in {args.csv}: {n_finite} with a finite position{until} "
+            f"({n - n_finite} frames with a NaN/inf position dropped); the {args.method} predictor "
+            f"needs at least {need}"
+        )
     for tt, pp in zip(t[use], pos[use]):
         pred.update(float(tt), pp)
     pr = pred.predict()
@@ -155,13 +176,19 @@ def _predict(args: argparse.Namespace):
         lines.append(pr.reason)
     else:
         b, h = pr.bounce, pr.hit
-        lines.append("bounce: none" if b is None else
-                     f"bounce: t={b.t:.4f} s pos=({b.pos[0]:.4f}, {b.pos[1]:.4f}, {b.pos[2]:.4f}) m "
-                     f"v_in=({b.vel_in[0]:.3f}, {b.vel_in[1]:.3f}, {b.vel_in[2]:.3f}) v_out=({b.vel_out[0]:.3f}, "
-                     f"{b.vel_out[1]:.3f}, {b.vel_out[2]:.3f}) m/s")
-        lines.append("hit: none" if h is None else
-                     f"hit:    t={h.t:.4f} s pos=({h.pos[0]:.4f}, {h.pos[1]:.4f}, {h.pos[2]:.4f}) m "
-                     f"vel=({h.vel[0]:.3f}, {h.vel[1]:.3f}, {h.vel[2]:.3f}) m/s")
+        lines.append(
+            "bounce: none"
+            if b is None
+            else f"bounce: t={b.t:.4f} s pos=({b.pos[0]:.4f}, {b.pos[1]:.4f}, {b.pos[2]:.4f}) m "
+            f"v_in=({b.vel_in[0]:.3f}, {b.vel_in[1]:.3f}, {b.vel_in[2]:.3f}) v_out=({b.vel_out[0]:.3f}, "
+            f"{b.vel_out[1]:.3f}, {b.vel_out[2]:.3f}) m/s"
+        )
+        lines.append(
+            "hit: none"
+            if h is None
+            else f"hit:    t={h.t:.4f} s pos=({h.pos[0]:.4f}, {h.pos[1]:.4f}, {h.pos[2]:.4f}) m "
+            f"vel=({h.vel[0]:.3f}, {h.vel[1]:.3f}, {h.vel[2]:.3f}) m/s"
+        )
         if pr.reason:
             lines.append(pr.reason)
     return data, "\n".join(lines)
@@ -217,26 +244,42 @@ def _fit(args: argparse.Namespace):
         if spinning and len(free) >= 20:
             # the fixed parameters and [14]'s constants: the spin-free serves with their effective flight
             base = identify_dataset_true(ds.subset(free), progress=not args.json, k_magnus=None)
-        model, report = fit_identified(ids, vpx, cfg, progress=not args.json, meta=meta,
-                                       inlier_columns=[0, 1, 2, 3, 4, 5, 7] if spinning else None, baseline=base)
+        model, report = fit_identified(
+            ids,
+            vpx,
+            cfg,
+            progress=not args.json,
+            meta=meta,
+            inlier_columns=[0, 1, 2, 3, 4, 5, 7] if spinning else None,
+            baseline=base,
+        )
     else:
         model, report = fit_model(trajectories_from_dataset(ds), vpx, hpx, cfg, progress=not args.json, meta=meta)
     # the table as the spin-aware rebound sees it: mu and e_t fitted to the dataset's bounces with their spin
     vin, win, vout = _table_events(ds)
     mu, e_t, rms = fit_table_rebound(vin, win, vout, model.fixed.eta_z)
-    model.meta["spin"] = {"k_magnus": K_MAGNUS, "friction": mu, "tangential_restitution": e_t,
-                          "magnus_free_targets": bool(args.targets == "true" and spinning), "rebound_rms_mps": rms}
+    model.meta["spin"] = {
+        "k_magnus": K_MAGNUS,
+        "friction": mu,
+        "tangential_restitution": e_t,
+        "magnus_free_targets": bool(args.targets == "true" and spinning),
+        "rebound_rms_mps": rms,
+    }
     report["spin"] = model.meta["spin"]
     model.save(args.out)
     report["out"] = str(args.out)
     fp = report["fixed_params"]
-    text = [f"identified {report['n_identified']}/{report['n_trajectories']} trajectories, used {report['n_used']}",
-            "fixed (median) params: " + ", ".join(f"{k}={v:.4f}" for k, v in fp.items()),
-            f"identification residual before bounce: median {report['resid_before_mm']['median']:.2f} mm, "
-            f"after: {report['resid_after_mm']['median']:.2f} mm"]
+    text = [
+        f"identified {report['n_identified']}/{report['n_trajectories']} trajectories, used {report['n_used']}",
+        "fixed (median) params: " + ", ".join(f"{k}={v:.4f}" for k, v in fp.items()),
+        f"identification residual before bounce: median {report['resid_before_mm']['median']:.2f} mm, "
+        f"after: {report['resid_after_mm']['median']:.2f} mm",
+    ]
     for name, s in report["maps"].items():
-        text.append(f"map {name}: val rmse {np.round(s['val_rmse'], 4).tolist()} (target std "
-                    f"{np.round(s['target_std'], 4).tolist()}), best epoch {s['best_epoch']}")
+        text.append(
+            f"map {name}: val rmse {np.round(s['val_rmse'], 4).tolist()} (target std "
+            f"{np.round(s['target_std'], 4).tolist()}), best epoch {s['best_epoch']}"
+        )
     text.append(f"wrote {args.out}")
     return report, "\n".join(text)
 
@@ -246,25 +289,45 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     from . import DEFAULT_HIT_PLANE_X, METHODS
 
     p = add("predict", _predict, "predict the bounce and hit-plane state of a ball from a t,x,y,z csv (world frame)")
-    p.add_argument("--csv", required=True, help="rows t,x,y,z [s, m] in the world frame, t strictly increasing; "
-                   "an optional header names the columns t, x, y, z (any order, extra columns ignored); "
-                   "nan x, y, z: a missed frame (dropped)")
-    p.add_argument("--until", type=float, default=None,
-                   help="use only frames with t <= UNTIL [s] (finite, not before the first frame)")
-    p.add_argument("--model", default=None, help="model file (default: the packaged model; for --method learned a "
-                   "file from `pingpong train-learned`)")
+    p.add_argument(
+        "--csv",
+        required=True,
+        help="rows t,x,y,z [s, m] in the world frame, t strictly increasing; "
+        "an optional header names the columns t, x, y, z (any order, extra columns ignored); "
+        "nan x, y, z: a missed frame (dropped)",
+    )
+    p.add_argument(
+        "--until",
+        type=float,
+        default=None,
+        help="use only frames with t <= UNTIL [s] (finite, not before the first frame)",
+    )
+    p.add_argument(
+        "--model",
+        default=None,
+        help="model file (default: the packaged model; for --method learned a file from `pingpong train-learned`)",
+    )
     p.add_argument("--method", default="adaptive", help=f"one of {', '.join(METHODS)} (default adaptive)")
     p.add_argument("--hit-plane-x", type=float, default=DEFAULT_HIT_PLANE_X, help="hit plane x [m], in (0, 4]")
-    p.add_argument("--filter", default="default", choices=["default", "spin"],
-                   help="for experts: default (each method's own filter; adaptive: spin and drag adapted from the frames, "
-                        "for spinning and spin-free balls alike) or spin (the paper's per-axis filter with a q_z offset "
-                        "state, the filter of an earlier release)")
+    p.add_argument(
+        "--filter",
+        default="default",
+        choices=["default", "spin"],
+        help="for experts: default (each method's own filter; adaptive: spin and drag adapted from the frames, "
+        "for spinning and spin-free balls alike) or spin (the paper's per-axis filter with a q_z offset "
+        "state, the filter of an earlier release)",
+    )
     f = add("fit-predictor", _fit, "identify a recorded dataset (section 4) and train the predictor's neural maps")
-    f.add_argument("--data", required=True, nargs="+", help="dataset file(s) from `pingpong collect` (several are merged)")
+    f.add_argument(
+        "--data", required=True, nargs="+", help="dataset file(s) from `pingpong collect` (several are merged)"
+    )
     f.add_argument("--out", required=True, help="model file to write (.npz)")
     f.add_argument("--epochs", type=int, default=1500, help="max training epochs per map (early stopping)")
     f.add_argument("--seed", type=int, default=0, help="seed of the split and the initial weights")
-    f.add_argument("--targets", default="smoother",
-                   help="smoother: identify from the camera frames with the Kalman smoother (the paper; default); "
-                        "true: from a simulated dataset's true states (no smoother error; the shipped model: bounce x at "
-                        "the virtual plane 3.5 mm against 4.8 mm with smoother targets, 200 paper serves)")
+    f.add_argument(
+        "--targets",
+        default="smoother",
+        help="smoother: identify from the camera frames with the Kalman smoother (the paper; default); "
+        "true: from a simulated dataset's true states (no smoother error; the shipped model: bounce x at "
+        "the virtual plane 3.5 mm against 4.8 mm with smoother targets, 200 paper serves)",
+    )

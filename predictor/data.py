@@ -35,7 +35,18 @@ import numpy as np
 DATASET_FORMAT = "pingpong-trajectory-dataset"
 DATASET_VERSION = 1
 EVENT_KINDS = ("table", "net", "floor", "paddle")
-_VEC_KEYS = ("serve_pos", "serve_vel", "serve_spin", "v_pos", "v_vel", "r_pos", "r_vel_in", "r_vel_out", "h_pos", "h_vel")
+_VEC_KEYS = (
+    "serve_pos",
+    "serve_vel",
+    "serve_spin",
+    "v_pos",
+    "v_vel",
+    "r_pos",
+    "r_vel_in",
+    "r_vel_out",
+    "h_pos",
+    "h_vel",
+)
 _SCALAR_KEYS = ("v_t", "r_t", "h_t")
 
 
@@ -72,27 +83,46 @@ class Dataset:
         t0, t1 = a["true_off"][i], a["true_off"][i + 1]
         ev = {k: a[k][i] for k in _VEC_KEYS + _SCALAR_KEYS}
         spin = a["true_spin"][t0:t1] if "true_spin" in a else None
-        return TrajectoryRecord(i, a["frame_t"][f0:f1], a["frame_pos"][f0:f1], a["frame_true"][f0:f1],
-                                a["true_t"][t0:t1], a["true_pos"][t0:t1], a["true_vel"][t0:t1], ev, spin)
+        return TrajectoryRecord(
+            i,
+            a["frame_t"][f0:f1],
+            a["frame_pos"][f0:f1],
+            a["frame_true"][f0:f1],
+            a["true_t"][t0:t1],
+            a["true_pos"][t0:t1],
+            a["true_vel"][t0:t1],
+            ev,
+            spin,
+        )
 
-    def subset(self, idx: np.ndarray) -> "Dataset":
+    def subset(self, idx: np.ndarray) -> Dataset:
         """A new dataset with trajectories ``idx`` (in that order)."""
         recs = [self[int(i)] for i in idx]
         a = self.arrays
         out = {k: a[k][idx] for k in _VEC_KEYS + _SCALAR_KEYS + ("serve_preset",)}
-        for name, keys, getter in (("frame", ("frame_t", "frame_pos", "frame_true"), lambda r: (r.frame_t, r.frame_pos, r.frame_true)),
-                                   ("true", ("true_t", "true_pos", "true_vel"), lambda r: (r.true_t, r.true_pos, r.true_vel))):
+        for name, keys, getter in (
+            ("frame", ("frame_t", "frame_pos", "frame_true"), lambda r: (r.frame_t, r.frame_pos, r.frame_true)),
+            ("true", ("true_t", "true_pos", "true_vel"), lambda r: (r.true_t, r.true_pos, r.true_vel)),
+        ):
             parts = [getter(r) for r in recs]
             out[f"{name}_off"] = np.concatenate([[0], np.cumsum([len(p[0]) for p in parts])]).astype(np.int64)
             for j, k in enumerate(keys):
                 out[k] = np.concatenate([p[j] for p in parts]) if parts else a[k][:0]
-        ts = [a["true_spin"][a["true_off"][int(i)]:a["true_off"][int(i) + 1]] for i in idx]
+        ts = [a["true_spin"][a["true_off"][int(i)] : a["true_off"][int(i) + 1]] for i in idx]
         out["true_spin"] = np.concatenate(ts) if ts else a["true_spin"][:0]
         eo = a["event_off"]
         sl = [np.arange(eo[int(i)], eo[int(i) + 1]) for i in idx]
         ei = np.concatenate(sl) if sl else np.zeros(0, dtype=np.int64)
         out["event_off"] = np.concatenate([[0], np.cumsum([len(s) for s in sl])]).astype(np.int64)
-        for k in ("event_kind", "event_t", "event_pos", "event_vel_in", "event_vel_out", "event_spin_in", "event_spin_out"):
+        for k in (
+            "event_kind",
+            "event_t",
+            "event_pos",
+            "event_vel_in",
+            "event_vel_out",
+            "event_spin_in",
+            "event_spin_out",
+        ):
             out[k] = a[k][ei]
         return Dataset(out, dict(self.meta, subset_of=len(self)))
 
@@ -111,7 +141,7 @@ def merge_datasets(datasets: list[Dataset]) -> Dataset:
             raise ValueError(f"datasets recorded for different {key} ({sorted(map(str, vals))}) cannot be merged")
     out: dict[str, np.ndarray] = {}
     first = datasets[0].arrays
-    for k, v in first.items():
+    for k in first:
         if k.endswith("_off"):
             offs, base = [np.zeros(1, dtype=np.int64)], 0
             for d in datasets:
@@ -132,18 +162,40 @@ def save_dataset(ds: Dataset, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "wb") as fh:
-        np.savez_compressed(fh, format=np.array(DATASET_FORMAT), version=np.array(DATASET_VERSION),
-                            meta=np.array(json.dumps(ds.meta)), **ds.arrays)
+        np.savez_compressed(
+            fh,
+            format=np.array(DATASET_FORMAT),
+            version=np.array(DATASET_VERSION),
+            meta=np.array(json.dumps(ds.meta)),
+            **ds.arrays,
+        )
     return path
 
 
 _SHAPES: dict[str, tuple[str, ...]] = {
-    "serve_pos": ("n", 3), "serve_vel": ("n", 3), "serve_spin": ("n", 3), "serve_preset": ("n",),
-    "true_off": ("n1",), "true_t": ("M",), "true_pos": ("M", 3), "true_vel": ("M", 3), "true_spin": ("M", 3),
-    "frame_off": ("n1",), "frame_t": ("F",), "frame_pos": ("F", 3), "frame_true": ("F", 3),
-    "event_off": ("n1",), "event_kind": ("E",), "event_t": ("E",), "event_pos": ("E", 3), "event_vel_in": ("E", 3),
-    "event_vel_out": ("E", 3), "event_spin_in": ("E", 3), "event_spin_out": ("E", 3),
-    **{k: ("n", 3) for k in _VEC_KEYS[3:]}, **{k: ("n",) for k in _SCALAR_KEYS},
+    "serve_pos": ("n", 3),
+    "serve_vel": ("n", 3),
+    "serve_spin": ("n", 3),
+    "serve_preset": ("n",),
+    "true_off": ("n1",),
+    "true_t": ("M",),
+    "true_pos": ("M", 3),
+    "true_vel": ("M", 3),
+    "true_spin": ("M", 3),
+    "frame_off": ("n1",),
+    "frame_t": ("F",),
+    "frame_pos": ("F", 3),
+    "frame_true": ("F", 3),
+    "event_off": ("n1",),
+    "event_kind": ("E",),
+    "event_t": ("E",),
+    "event_pos": ("E", 3),
+    "event_vel_in": ("E", 3),
+    "event_vel_out": ("E", 3),
+    "event_spin_in": ("E", 3),
+    "event_spin_out": ("E", 3),
+    **{k: ("n", 3) for k in _VEC_KEYS[3:]},
+    **{k: ("n",) for k in _SCALAR_KEYS},
 }
 
 
@@ -183,14 +235,22 @@ def load_dataset(path: str | Path) -> Dataset:
             raise ValueError(f"{path}: format {str(z['format'])!r} is not {DATASET_FORMAT!r}")
         ver = int(z["version"])
         if ver != DATASET_VERSION:
-            raise ValueError(f"{path}: dataset version {ver} is not supported (this code reads version {DATASET_VERSION})")
+            raise ValueError(
+                f"{path}: dataset version {ver} is not supported (this code reads version {DATASET_VERSION})"
+            )
         missing = [k for k in _SHAPES if k not in z.files]
         if missing:
             raise ValueError(f"{path}: dataset is missing arrays {missing}")
         arrays = {k: z[k] for k in _SHAPES}
         meta = json.loads(str(z["meta"]))
     n = arrays["serve_pos"].shape[0] if arrays["serve_pos"].ndim == 2 else -1
-    dims = {"n": n, "n1": n + 1, "M": arrays["true_t"].shape[0], "F": arrays["frame_t"].shape[0], "E": arrays["event_t"].shape[0]}
+    dims = {
+        "n": n,
+        "n1": n + 1,
+        "M": arrays["true_t"].shape[0],
+        "F": arrays["frame_t"].shape[0],
+        "E": arrays["event_t"].shape[0],
+    }
     for k, spec in _SHAPES.items():
         want = tuple(dims[s] if isinstance(s, str) else s for s in spec)
         if arrays[k].shape != want:

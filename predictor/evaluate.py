@@ -11,8 +11,9 @@ the variance) so that units match.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -45,15 +46,29 @@ def stats(err: np.ndarray) -> dict[str, Any]:
     ok = np.all(np.isfinite(err), axis=1)
     e = np.abs(err[ok]) * 1000.0
     if len(e) == 0:
-        return {"mean_mm": [math.nan] * err.shape[1], "var_mm": [math.nan] * err.shape[1],
-                "median_mm": [math.nan] * err.shape[1], "n": 0, "n_failed": int((~ok).sum())}
-    return {"mean_mm": e.mean(0).round(3).tolist(), "var_mm": e.std(0).round(3).tolist(),
-            "median_mm": np.median(e, 0).round(3).tolist(), "n": int(ok.sum()), "n_failed": int((~ok).sum())}
+        return {
+            "mean_mm": [math.nan] * err.shape[1],
+            "var_mm": [math.nan] * err.shape[1],
+            "median_mm": [math.nan] * err.shape[1],
+            "n": 0,
+            "n_failed": int((~ok).sum()),
+        }
+    return {
+        "mean_mm": e.mean(0).round(3).tolist(),
+        "var_mm": e.std(0).round(3).tolist(),
+        "median_mm": np.median(e, 0).round(3).tolist(),
+        "n": int(ok.sum()),
+        "n_failed": int((~ok).sum()),
+    }
 
 
-def errors_at(make: Callable[[], Any] | BatchFit, frames: Sequence[tuple[np.ndarray, np.ndarray]],
-              t_until: Sequence[float], bounce_true: np.ndarray, hit_true: np.ndarray | None = None
-              ) -> dict[str, np.ndarray]:
+def errors_at(
+    make: Callable[[], Any] | BatchFit,
+    frames: Sequence[tuple[np.ndarray, np.ndarray]],
+    t_until: Sequence[float],
+    bounce_true: np.ndarray,
+    hit_true: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
     """Signed errors per trajectory: bounce (n, 2) [x, y], hit (n, 2) [y, z] (NaN where no prediction), of a
     predictor (``make``: its factory) or a :class:`BatchFit` fed the frames with t <= t_until."""
     pred = None if isinstance(make, BatchFit) else make()
@@ -86,14 +101,21 @@ def successive(make: Callable[[], Any], t: np.ndarray, pos: np.ndarray, t_stop: 
             break
         pred.update(float(tt), pp)
         pr = pred.predict()
-        out.append({"t": float(tt), "ready": pr.ready,
-                    "bounce": None if pr.bounce is None else pr.bounce.pos.tolist(),
-                    "hit": None if pr.hit is None else pr.hit.pos.tolist(), "params": pr.params})
+        out.append(
+            {
+                "t": float(tt),
+                "ready": pr.ready,
+                "bounce": None if pr.bounce is None else pr.bounce.pos.tolist(),
+                "hit": None if pr.hit is None else pr.hit.pos.tolist(),
+                "params": pr.params,
+            }
+        )
     return out
 
 
-def real_bounce(t: np.ndarray, pos: np.ndarray, k: int, n_fit: int = 6,
-                z_contact: float = 0.02) -> tuple[float, np.ndarray] | None:
+def real_bounce(
+    t: np.ndarray, pos: np.ndarray, k: int, n_fit: int = 6, z_contact: float = 0.02
+) -> tuple[float, np.ndarray] | None:
     """Bounce time and point of a real recording around its lowest frame k: intersect quadratic fits of the
     n_fit frames before and after the contact (z) and take x, y from the pre-contact fits (x quadratic, y
     linear). None when there are too few frames or the fits meet more than 15 mm from ``z_contact`` [m]."""
@@ -194,7 +216,9 @@ def naive_fit_bounce(t: np.ndarray, pos: np.ndarray) -> np.ndarray | None:
     return np.asarray(pc)[:2]
 
 
-def real_errors(make: Callable[[], Any] | BatchFit | None, balls: Sequence[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+def real_errors(
+    make: Callable[[], Any] | BatchFit | None, balls: Sequence[tuple[np.ndarray, np.ndarray]]
+) -> np.ndarray:
     """Signed bounce errors (n, 2) [m] (predicted minus true, x and y; NaN where no prediction or no clear
     bounce) of a predictor (``make``: its factory; a :class:`BatchFit`; None: :func:`naive_fit_bounce`) on
     recorded balls (t, pos) under :func:`real_protocol`."""
@@ -223,13 +247,17 @@ def real_stats(err: np.ndarray, clear: np.ndarray) -> dict[str, Any]:
     e = np.asarray(err, float)[np.asarray(clear, bool)]
     ok = np.all(np.isfinite(e), axis=1)
     d = np.linalg.norm(e[ok], axis=1) * 1000.0
-    return {"n": int(len(e)), "failed": int((~ok).sum()),
-            "median_2d_mm": float(np.median(d)) if len(d) else math.nan,
-            "mean_abs_mm": (np.abs(e[ok]).mean(axis=0) * 1000.0).round(3).tolist() if len(d) else [math.nan] * 2}
+    return {
+        "n": int(len(e)),
+        "failed": int((~ok).sum()),
+        "median_2d_mm": float(np.median(d)) if len(d) else math.nan,
+        "mean_abs_mm": (np.abs(e[ok]).mean(axis=0) * 1000.0).round(3).tolist() if len(d) else [math.nan] * 2,
+    }
 
 
-def real_table(makers: dict[str, Callable[[], Any] | None], balls: Sequence[tuple[np.ndarray, np.ndarray]],
-               labels: Sequence[str]) -> dict[str, Any]:
+def real_table(
+    makers: dict[str, Callable[[], Any] | None], balls: Sequence[tuple[np.ndarray, np.ndarray]], labels: Sequence[str]
+) -> dict[str, Any]:
     """The real-ball protocol per method and per set: {method: {"all": stats, label: stats, ...}} with
     :func:`real_stats` over the balls that have a clear bounce (:func:`real_protocol`); ``makers`` maps a method
     name to a predictor factory, a :class:`BatchFit` or None (:func:`naive_fit_bounce`); ``labels`` gives each
@@ -245,8 +273,13 @@ def real_table(makers: dict[str, Callable[[], Any] | None], balls: Sequence[tupl
     return out
 
 
-def spin_errors(pred, frames: Sequence[tuple[np.ndarray, np.ndarray]], t_until: Sequence[float],
-                spin_true: np.ndarray, vel_true: np.ndarray) -> np.ndarray:
+def spin_errors(
+    pred,
+    frames: Sequence[tuple[np.ndarray, np.ndarray]],
+    t_until: Sequence[float],
+    spin_true: np.ndarray,
+    vel_true: np.ndarray,
+) -> np.ndarray:
     """The spin estimate against the truth, per trajectory (n, 2) [rad/s]: the error of the estimated spin's part
     across the true velocity (the part the flight reveals) and that part's true magnitude; NaN where the predictor
     gives no spin. ``pred``: a predictor with a spin estimate (``Prediction.spin``); ``spin_true``, ``vel_true``
@@ -276,7 +309,11 @@ def spin_stats(e: np.ndarray, small: float = 30.0, rel: float = 0.2) -> dict[str
     err, mag = e[ok, 0], e[ok, 1]
     big = mag >= small
     within = err <= np.maximum(rel * mag, small)
-    return {"n": int(ok.sum()), "median_err_rad_s": float(np.median(err)) if ok.any() else math.nan,
-            "median_spin_rad_s": float(np.median(mag)) if ok.any() else math.nan,
-            "median_rel_err": float(np.median(err[big] / mag[big])) if big.any() else math.nan,
-            "n_spinning": int(big.sum()), "within": float(within.mean()) if ok.any() else math.nan}
+    return {
+        "n": int(ok.sum()),
+        "median_err_rad_s": float(np.median(err)) if ok.any() else math.nan,
+        "median_spin_rad_s": float(np.median(mag)) if ok.any() else math.nan,
+        "median_rel_err": float(np.median(err[big] / mag[big])) if big.any() else math.nan,
+        "n_spinning": int(big.sum()),
+        "within": float(within.mean()) if ok.any() else math.nan,
+    }

@@ -57,7 +57,7 @@ class ModelParams:
         return np.array([*self.before.as_tuple(), *self.after.as_tuple(), self.eta_x, self.eta_z])
 
     @classmethod
-    def from_array(cls, a: np.ndarray | list[float]) -> "ModelParams":
+    def from_array(cls, a: np.ndarray | list[float]) -> ModelParams:
         a = [float(v) for v in np.asarray(a, dtype=float).reshape(8)]
         return cls(FlightParams(a[0], a[1], a[2]), FlightParams(a[3], a[4], a[5]), a[6], a[7])
 

@@ -90,8 +90,9 @@ class Identified:
     reason: str = ""
 
 
-def smooth_axis(t: np.ndarray, z: np.ndarray, p: float, q: float, meas_sigma: float, accel_psd: float,
-                vel0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def smooth_axis(
+    t: np.ndarray, z: np.ndarray, p: float, q: float, meas_sigma: float, accel_psd: float, vel0: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Filter + RTS-smooth one axis of one segment with filterpy; returns (positions, velocities) at t."""
     t0 = t[0]
     forced_s = q * _psi(p, t - t0)  # response to q from rest at t0 (exact)
@@ -126,11 +127,18 @@ def smooth_segment(t, pos, fp: FlightParams, cfg: SmootherConfig) -> tuple[np.nd
     return P, V
 
 
-
-def fit_flight(t0: float, s0: np.ndarray, v0: np.ndarray, t: np.ndarray, pos: np.ndarray,
-               guess: FlightParams, sigma: float = 0.001, physical_prior: bool = False,
-               prior_sigma_z: tuple[float, float] = PRIOR_SIGMA[1:],
-               magnus: np.ndarray | None = None) -> tuple[FlightParams, float]:
+def fit_flight(
+    t0: float,
+    s0: np.ndarray,
+    v0: np.ndarray,
+    t: np.ndarray,
+    pos: np.ndarray,
+    guess: FlightParams,
+    sigma: float = 0.001,
+    physical_prior: bool = False,
+    prior_sigma_z: tuple[float, float] = PRIOR_SIGMA[1:],
+    magnus: np.ndarray | None = None,
+) -> tuple[FlightParams, float]:
     """(9)-(12) fit: the (p_x, p_z, q_z) whose flight from (s0, v0) at t0 best matches pos(t); rms resid [m].
 
     Position residuals are scaled by ``sigma`` [m]; a weak prior (``PRIOR_SIGMA`` around ``guess``) keeps
@@ -153,13 +161,21 @@ def fit_flight(t0: float, s0: np.ndarray, v0: np.ndarray, t: np.ndarray, pos: np
     dt = t - t0
     g = np.array(guess.as_tuple())
     sx = lambda p: s0[:2][None, :] + v0[:2][None, :] * _phi(p, dt)[:, None]  # noqa: E731  (11), x and y
-    rx = least_squares(lambda a: np.append((sx(a[0]) - pos[:, :2]).ravel() / sigma, (a[0] - g[0]) / PRIOR_SIGMA[0]),
-                       [guess.p_x], bounds=([-5.0], [1.0]))
+    rx = least_squares(
+        lambda a: np.append((sx(a[0]) - pos[:, :2]).ravel() / sigma, (a[0] - g[0]) / PRIOR_SIGMA[0]),
+        [guess.p_x],
+        bounds=([-5.0], [1.0]),
+    )
     if physical_prior:
         g = np.array([g[0], float(rx.x[0]), Q_Z_BUOYANT])
-    rz = least_squares(lambda a: np.append((position_z(s0[2], v0[2], a[0], a[1], dt) - pos[:, 2]) / sigma,  # (12)
-                                           (a - g[1:]) / np.array(prior_sigma_z)),
-                       g[1:], bounds=([-5.0, -20.0], [2.0, 0.0]))
+    rz = least_squares(
+        lambda a: np.append(
+            (position_z(s0[2], v0[2], a[0], a[1], dt) - pos[:, 2]) / sigma,  # (12)
+            (a - g[1:]) / np.array(prior_sigma_z),
+        ),
+        g[1:],
+        bounds=([-5.0, -20.0], [2.0, 0.0]),
+    )
     res = np.concatenate([rx.fun[:-1].reshape(-1, 2), rz.fun[:-2, None]], axis=1) * sigma
     return FlightParams(float(rx.x[0]), float(rz.x[0]), float(rz.x[1])), float(np.sqrt(np.mean(res**2)))
 
@@ -177,8 +193,15 @@ def split_at_bounce(t: np.ndarray, pos: np.ndarray, table_z: float = 0.08) -> in
     return None
 
 
-def identify(t: np.ndarray, pos: np.ndarray, virtual_plane_x: float, hit_plane_x: float,
-             cfg: SmootherConfig | None = None, prior: ModelParams = IDENT_PRIOR, min_frames: int = 6) -> Identified:
+def identify(
+    t: np.ndarray,
+    pos: np.ndarray,
+    virtual_plane_x: float,
+    hit_plane_x: float,
+    cfg: SmootherConfig | None = None,
+    prior: ModelParams = IDENT_PRIOR,
+    min_frames: int = 6,
+) -> Identified:
     """Identify one trajectory from its frames (t (n,), pos (n, 3), finite; a flight towards +x with one bounce)."""
     cfg = cfg or SmootherConfig()
     t = np.asarray(t, dtype=float)
@@ -192,7 +215,7 @@ def identify(t: np.ndarray, pos: np.ndarray, virtual_plane_x: float, hit_plane_x
     t1, p1, t2, p2 = t[:k], pos[:k], t[k:], pos[k:]
     # the after-bounce segment ends at the hit plane (beyond it the ball is the robot's, or falls to the floor)
     n2 = int(np.searchsorted(p2[:, 0] > hit_plane_x + 0.05, True))
-    t2, p2 = t2[:max(n2, min(len(t2), min_frames))], p2[:max(n2, min(len(t2), min_frames))]
+    t2, p2 = t2[: max(n2, min(len(t2), min_frames))], p2[: max(n2, min(len(t2), min_frames))]
     if len(t1) < min_frames or len(t2) < min_frames:
         return Identified(False, nan8, reason=f"too few frames around the bounce ({len(t1)} before, {len(t2)} after)")
     before, after = prior.before, prior.after
@@ -229,21 +252,41 @@ def identify(t: np.ndarray, pos: np.ndarray, virtual_plane_x: float, hit_plane_x
             return Identified(False, nan8, reason="too few frames between the virtual plane and the bounce")
         tt = np.append(t1[m1], t_r)
         pp = np.vstack([S1[m1], sr[None, :]])
-        before, r1 = fit_flight(t_v, sv, vv, tt, pp, prior.before, physical_prior=cfg.physical_prior,
-                                prior_sigma_z=cfg.prior_sigma_z)
+        before, r1 = fit_flight(
+            t_v, sv, vv, tt, pp, prior.before, physical_prior=cfg.physical_prior, prior_sigma_z=cfg.prior_sigma_z
+        )
         sr2 = sr.copy()
         sr2[2] = BALL_RADIUS
         after, r2 = fit_flight(t_r, sr2, vout, np.append(t_r, t2), np.vstack([sr2[None, :], S2]), prior.after)
         eta = (float(vout[0] / vin[0]), float(vout[2] / vin[2]))
-        out = Identified(True, np.array([*before.as_tuple(), *after.as_tuple(), *eta]), float(t_v), sv, vv,
-                         float(t_r), sr, vin, vout, float(t2[j] + dh) if np.isfinite(sh[0]) else math.nan,
-                         sh, vh, 1000 * r1, 1000 * r2)
+        out = Identified(
+            True,
+            np.array([*before.as_tuple(), *after.as_tuple(), *eta]),
+            float(t_v),
+            sv,
+            vv,
+            float(t_r),
+            sr,
+            vin,
+            vout,
+            float(t2[j] + dh) if np.isfinite(sh[0]) else math.nan,
+            sh,
+            vh,
+            1000 * r1,
+            1000 * r2,
+        )
     return out
 
 
-def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess: ModelParams = IDENT_PRIOR,
-                  cfg: SmootherConfig | None = None, true_spin: np.ndarray | None = None,
-                  k_magnus: float | None = None) -> Identified:
+def identify_true(
+    true_t: np.ndarray,
+    true_pos: np.ndarray,
+    events: dict,
+    guess: ModelParams = IDENT_PRIOR,
+    cfg: SmootherConfig | None = None,
+    true_spin: np.ndarray | None = None,
+    k_magnus: float | None = None,
+) -> Identified:
     """Identify one SIMULATED trajectory from its true states instead of smoothed camera frames.
 
     ``events`` holds the dataset's true event states (``v_t``, ``v_pos``, ``v_vel``, ``r_t``, ``r_pos``,
@@ -273,8 +316,17 @@ def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess:
         m1 = k_magnus * np.array([np.interp(t_v, true_t, true_spin[:, i]) for i in range(3)])
         after_r = np.nonzero(true_t > t_r)[0]
         m2_ = k_magnus * true_spin[after_r[0]] if len(after_r) else None
-    before, r1 = fit_flight(t_v, ev["v_pos"], ev["v_vel"], tt1, pp1, guess.before,
-                            physical_prior=cfg.physical_prior, prior_sigma_z=cfg.prior_sigma_z, magnus=m1)
+    before, r1 = fit_flight(
+        t_v,
+        ev["v_pos"],
+        ev["v_vel"],
+        tt1,
+        pp1,
+        guess.before,
+        physical_prior=cfg.physical_prior,
+        prior_sigma_z=cfg.prior_sigma_z,
+        magnus=m1,
+    )
     sr2 = sr.copy()
     sr2[2] = BALL_RADIUS
     tt2 = np.concatenate([[t_r], true_t[m2]])
@@ -282,5 +334,19 @@ def identify_true(true_t: np.ndarray, true_pos: np.ndarray, events: dict, guess:
     after, r2 = fit_flight(t_r, sr2, ev["r_vel_out"], tt2, pp2, guess.after, magnus=m2_)
     vin, vout = ev["r_vel_in"], ev["r_vel_out"]
     eta = (float(vout[0] / vin[0]), float(vout[2] / vin[2]))
-    return Identified(True, np.array([*before.as_tuple(), *after.as_tuple(), *eta]), t_v, ev["v_pos"], ev["v_vel"],
-                      t_r, sr, vin, vout, t_h, ev["h_pos"], ev["h_vel"], 1000 * r1, 1000 * r2)
+    return Identified(
+        True,
+        np.array([*before.as_tuple(), *after.as_tuple(), *eta]),
+        t_v,
+        ev["v_pos"],
+        ev["v_vel"],
+        t_r,
+        sr,
+        vin,
+        vout,
+        t_h,
+        ev["h_pos"],
+        ev["h_vel"],
+        1000 * r1,
+        1000 * r2,
+    )

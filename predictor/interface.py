@@ -46,7 +46,8 @@ class Prediction:
 
     ``ready`` is False until enough frames have arrived (then ``bounce`` and ``hit`` are None and ``reason``
     says why). ``bounce`` is None when no table contact is ahead (already bounced, or the ball misses the
-    table: its centre comes down to table height over one ball radius beyond an edge, ``flight.BOUNCE_EDGE_MARGIN``); ``hit`` is None when the ball is not predicted to reach the hit plane (``reason`` says so).
+    table: its centre comes down to table height over one ball radius beyond an edge, ``flight.BOUNCE_EDGE_MARGIN``);
+    ``hit`` is None when the ball is not predicted to reach the hit plane (``reason`` says so).
     ``params`` are the model parameters used (names depend on the method). ``spin`` [rad/s] (3,) is the estimated
     spin in the world frame and ``spin_sd`` (3,) its standard deviation, NaN for a component the frames do not
     reveal (the spin about the direction of flight bends nothing); both None for a predictor without a spin model.

@@ -119,9 +119,18 @@ def _z_predict(s, v, b, P, p, q, dt, qa, qb):
     r11 = e * d + phi * f
     r12 = e * f + phi * g
     dt2 = dt * dt
-    return (s + phi * v + psi * (q + b), e * v + phi * (q + b),
-            [r00 + phi * r01 + psi * r02 + qa * dt2 * dt / 3.0, e * r01 + phi * r02 + qa * dt2 / 2.0, r02,
-             e * r11 + phi * r12 + qa * dt, r12, g + qb * dt])
+    return (
+        s + phi * v + psi * (q + b),
+        e * v + phi * (q + b),
+        [
+            r00 + phi * r01 + psi * r02 + qa * dt2 * dt / 3.0,
+            e * r01 + phi * r02 + qa * dt2 / 2.0,
+            r02,
+            e * r11 + phi * r12 + qa * dt,
+            r12,
+            g + qb * dt,
+        ],
+    )
 
 
 # Named filter settings. "default": tuned for the shipped model's conditions (spin-free launcher serves, the
@@ -239,8 +248,11 @@ class BallFilter:
         z = Pc[2]
         # the offset restarts at the bounce (the spin, and so the Magnus force, changes there)
         xc[6] = 0.0
-        Pc = [[Pc[0][0], Pc[0][1] * ex, Pc[0][2] * ex * ex], [Pc[1][0], Pc[1][1] * ex, Pc[1][2] * ex * ex],
-              [z[0], z[1] * ez, 0.0, z[3] * ez * ez, 0.0, cfg.z_accel_sigma**2]]
+        Pc = [
+            [Pc[0][0], Pc[0][1] * ex, Pc[0][2] * ex * ex],
+            [Pc[1][0], Pc[1][1] * ex, Pc[1][2] * ex * ex],
+            [z[0], z[1] * ez, 0.0, z[3] * ez * ez, 0.0, cfg.z_accel_sigma**2],
+        ]
         xb, Pb = self._propagate(xc, Pc, self.t + tc, t, True, cfg.accel_psd + cfg.bounce_accel_psd)
         return x, P, True, (xb, Pb), self.t + tc
 
@@ -286,8 +298,9 @@ class BallFilter:
             return False
         self._consecutive_outliers = 0
         if self.n_frames >= 3:  # log-likelihood of the innovation (model comparison, predictor.spinpredictor)
-            self.loglik += -0.5 * (nis + math.log((P[0][0] + r2) * (P[1][0] + r2) * (P[2][0] + r2))
-                                   + 3.0 * math.log(2.0 * math.pi))
+            self.loglik += -0.5 * (
+                nis + math.log((P[0][0] + r2) * (P[1][0] + r2) * (P[2][0] + r2)) + 3.0 * math.log(2.0 * math.pi)
+            )
         for k in (0, 1):  # (23): H = [1 0]
             P00, P01, P11 = P[k]
             S = P00 + r2

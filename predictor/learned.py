@@ -29,9 +29,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -44,8 +45,21 @@ LEARNED_FORMAT = "pingpong-learned-predictor"
 LEARNED_VERSION = 1
 DEFAULT_LEARNED_PATH = Path(__file__).resolve().parent / "models" / "learned.npz"
 OUTPUTS: tuple[str, ...] = (
-    "bounce_x", "bounce_y", "bounce_dt", "bounce_vin_x", "bounce_vin_y", "bounce_vin_z", "bounce_vout_x",
-    "bounce_vout_y", "bounce_vout_z", "hit_y", "hit_z", "hit_dt", "hit_vx", "hit_vy", "hit_vz",
+    "bounce_x",
+    "bounce_y",
+    "bounce_dt",
+    "bounce_vin_x",
+    "bounce_vin_y",
+    "bounce_vin_z",
+    "bounce_vout_x",
+    "bounce_vout_y",
+    "bounce_vout_z",
+    "hit_y",
+    "hit_z",
+    "hit_dt",
+    "hit_vx",
+    "hit_vy",
+    "hit_vz",
 )
 N_OUT = len(OUTPUTS)
 #: How far the hit plane may lie from the plane the model was trained for [m]: the predicted hit state is carried
@@ -56,9 +70,33 @@ G = 9.81  # [m/s^2], the drag-free shift to another hit plane
 
 #: The front end's features (:func:`fit_features`), each standardised before the network.
 FEATURES: tuple[str, ...] = (
-    "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "span", "n_used", "rms",  # the fit before the bounce
-    "x2", "y2", "z2", "vx2", "vy2", "vz2", "ax2", "ay2", "az2", "span2", "n_used2", "rms2",  # after it (0 without)
-    "bounced", "since_bounce", "rebound_guess",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "ax",
+    "ay",
+    "az",
+    "span",
+    "n_used",
+    "rms",  # the fit before the bounce
+    "x2",
+    "y2",
+    "z2",
+    "vx2",
+    "vy2",
+    "vz2",
+    "ax2",
+    "ay2",
+    "az2",
+    "span2",
+    "n_used2",
+    "rms2",  # after it (0 without)
+    "bounced",
+    "since_bounce",
+    "rebound_guess",
 )
 N_FEATURES = len(FEATURES)
 N_IN = N_FEATURES + N_OUT  # the features and the first guess of the outputs (:func:`ballistic_guess`)
@@ -131,7 +169,8 @@ GUESS_E_T, GUESS_E_N = 0.75, 0.93
 
 def ballistic_guess(f: np.ndarray, hit_plane_x: float) -> np.ndarray:
     """A physics-light first guess of the outputs (..., N_OUT) from features f (..., N_FEATURES): the fitted
-    position, velocity and acceleration (of the rebound once ``rebound_guess``, else of the flight before it) (a_z clipped to [-15, -3], a_x, a_y to [-5, 5] m/s^2) carried at constant
+    position, velocity and acceleration (of the rebound once ``rebound_guess``, else of the flight before it) (a_z
+    clipped to [-15, -3], a_x, a_y to [-5, 5] m/s^2) carried at constant
     acceleration to the table height (back to the past contact when the fit is of the rebound), a rebound with
     :data:`GUESS_E_T`, :data:`GUESS_E_N`, then gravity alone to the hit plane. The network learns the correction."""
     f = np.asarray(f, float)
@@ -156,8 +195,9 @@ def ballistic_guess(f: np.ndarray, hit_plane_x: float) -> np.ndarray:
     hz = BALL_RADIUS + vout[..., 2] * th - 0.5 * G * th * th
     hv = np.stack([vout[..., 0], vout[..., 1], vout[..., 2] - G * th], axis=-1)
     t = tau[..., 0]
-    return np.concatenate([pb[..., :2], t[..., None], vin, vout, hy[..., None], hz[..., None], (t + th)[..., None],
-                           hv], axis=-1)
+    return np.concatenate(
+        [pb[..., :2], t[..., None], vin, vout, hy[..., None], hz[..., None], (t + th)[..., None], hv], axis=-1
+    )
 
 
 @dataclass
@@ -184,8 +224,15 @@ class LearnedModel:
             raise ValueError(f"n_frames must be >= 3, got {self.n_frames}")
         self.n_frames = k
         n_in = N_IN
-        arrs = [("lin_W", (N_OUT, n_in)), ("lin_b", (N_OUT,)), ("in_mean", (n_in,)), ("in_std", (n_in,)),
-                ("out_mean", (N_OUT,)), ("out_std", (N_OUT,)), ("use_guess", (N_OUT,))]
+        arrs = [
+            ("lin_W", (N_OUT, n_in)),
+            ("lin_b", (N_OUT,)),
+            ("in_mean", (n_in,)),
+            ("in_std", (n_in,)),
+            ("out_mean", (N_OUT,)),
+            ("out_std", (N_OUT,)),
+            ("use_guess", (N_OUT,)),
+        ]
         for name, shape in arrs:
             a = np.asarray(getattr(self, name), dtype=float)
             if a.shape != shape or not np.all(np.isfinite(a)):
@@ -200,11 +247,15 @@ class LearnedModel:
         prev = n_in
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             if w.ndim != 2 or w.shape[1] != prev or b.shape != (w.shape[0],) or not np.all(np.isfinite(w)):
-                raise ValueError(f"learned model: layer {i} has shapes W{w.shape}, b{b.shape}; expected W(k, {prev}) "
-                                 f"and b(k,), finite")
+                raise ValueError(
+                    f"learned model: layer {i} has shapes W{w.shape}, b{b.shape}; expected W(k, {prev}) "
+                    f"and b(k,), finite"
+                )
             prev = w.shape[0]
         if prev != N_OUT:
-            raise ValueError(f"learned model: the last layer outputs {prev} values, expected {N_OUT} ({', '.join(OUTPUTS)})")
+            raise ValueError(
+                f"learned model: the last layer outputs {prev} values, expected {N_OUT} ({', '.join(OUTPUTS)})"
+            )
         # inference in float32 with the input standardisation folded into the first layers
         w0 = self.weights[0] / self.in_std[None, :]
         lw = self.lin_W / self.in_std[None, :]
@@ -221,7 +272,7 @@ class LearnedModel:
         base = ballistic_guess(feats, self.hit_plane_x)
         xc = np.concatenate([feats, base], axis=1).astype(np.float32) - self._mu
         z = xc @ self._first + self._b0
-        h, lin = z[:, : self._h0], z[:, self._h0:]
+        h, lin = z[:, : self._h0], z[:, self._h0 :]
         if self._rest:
             h = np.tanh(h)
             for i, (w, b) in enumerate(self._rest):
@@ -240,11 +291,18 @@ class LearnedModel:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays: dict[str, np.ndarray] = {
-            "format": np.array(LEARNED_FORMAT), "version": np.array(LEARNED_VERSION),
-            "n_frames": np.array(self.n_frames), "hit_plane_x": np.array(float(self.hit_plane_x)),
-            "n_layers": np.array(len(self.weights)), "meta": np.array(json.dumps(self.meta)),
-            "lin_W": self.lin_W.astype(np.float32), "lin_b": self.lin_b.astype(np.float32),
-            "in_mean": self.in_mean, "in_std": self.in_std, "out_mean": self.out_mean, "out_std": self.out_std,
+            "format": np.array(LEARNED_FORMAT),
+            "version": np.array(LEARNED_VERSION),
+            "n_frames": np.array(self.n_frames),
+            "hit_plane_x": np.array(float(self.hit_plane_x)),
+            "n_layers": np.array(len(self.weights)),
+            "meta": np.array(json.dumps(self.meta)),
+            "lin_W": self.lin_W.astype(np.float32),
+            "lin_b": self.lin_b.astype(np.float32),
+            "in_mean": self.in_mean,
+            "in_std": self.in_std,
+            "out_mean": self.out_mean,
+            "out_std": self.out_std,
             "use_guess": self.use_guess,
         }
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
@@ -262,6 +320,7 @@ def load_learned(path: str | Path | None = None) -> LearnedModel:
     path = DEFAULT_LEARNED_PATH if path is None else Path(path)
     z = open_npz(path, "learned predictor model", LEARNED_FORMAT)
     with z:
+
         def need(key: str) -> np.ndarray:
             if key not in z.files:
                 raise ValueError(f"{path}: not a valid {LEARNED_FORMAT} file: missing entry {key!r}")
@@ -269,18 +328,31 @@ def load_learned(path: str | Path | None = None) -> LearnedModel:
 
         fmt = str(need("format"))
         if fmt != LEARNED_FORMAT:
-            raise ValueError(f"{path}: format {fmt!r} is not {LEARNED_FORMAT!r} (a model of the adaptive predictor "
-                             f"goes to make_predictor('adaptive', model=...))")
+            raise ValueError(
+                f"{path}: format {fmt!r} is not {LEARNED_FORMAT!r} (a model of the adaptive predictor "
+                f"goes to make_predictor('adaptive', model=...))"
+            )
         ver = int(need("version"))
         if ver != LEARNED_VERSION:
-            raise ValueError(f"{path}: learned model version {ver} is not supported (this code reads version "
-                             f"{LEARNED_VERSION})")
+            raise ValueError(
+                f"{path}: learned model version {ver} is not supported (this code reads version {LEARNED_VERSION})"
+            )
         n = int(need("n_layers"))
         try:
-            return LearnedModel(need("lin_W"), need("lin_b"), [need(f"W{i}") for i in range(n)],
-                                [need(f"b{i}") for i in range(n)], need("in_mean"), need("in_std"), need("out_mean"),
-                                need("out_std"), int(need("n_frames")), float(need("hit_plane_x")),
-                                json.loads(str(need("meta"))), need("use_guess"))
+            return LearnedModel(
+                need("lin_W"),
+                need("lin_b"),
+                [need(f"W{i}") for i in range(n)],
+                [need(f"b{i}") for i in range(n)],
+                need("in_mean"),
+                need("in_std"),
+                need("out_mean"),
+                need("out_std"),
+                int(need("n_frames")),
+                float(need("hit_plane_x")),
+                json.loads(str(need("meta"))),
+                need("use_guess"),
+            )
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
 
@@ -294,9 +366,11 @@ class LearnedPredictor(_FrameInput):
     def __init__(self, model: LearnedModel, hit_plane_x: float = DEFAULT_HIT_PLANE_X, min_frames: int = 5) -> None:
         self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
         if abs(self.hit_plane_x - model.hit_plane_x) > HIT_PLANE_SHIFT_MAX + 1e-12:
-            raise ValueError(f"hit_plane_x {self.hit_plane_x} m is more than {HIT_PLANE_SHIFT_MAX} m from the plane the "
-                             f"learned model was trained for (x = {model.hit_plane_x} m); train one for this plane "
-                             f"(`pingpong train-learned --hit-plane-x`)")
+            raise ValueError(
+                f"hit_plane_x {self.hit_plane_x} m is more than {HIT_PLANE_SHIFT_MAX} m from the plane the "
+                f"learned model was trained for (x = {model.hit_plane_x} m); train one for this plane "
+                f"(`pingpong train-learned --hit-plane-x`)"
+            )
         self.min_frames = self._checked_min_frames(min_frames)
         self.model = model
         self.n_outliers = 0
@@ -316,12 +390,24 @@ class LearnedPredictor(_FrameInput):
             return Prediction(False, None, None, pd, f"not ready: {n} of {self.min_frames} frames")
         f = fit_features(np.array(self._t), np.array(self._p), self.model.n_frames)
         y = self.model(f)
-        return prediction_from_output(y, self._t[-1], self.hit_plane_x, self.model.hit_plane_x, pd,
-                                      bounced=bool(f[FEATURES.index("bounced")] > 0.5))
+        return prediction_from_output(
+            y,
+            self._t[-1],
+            self.hit_plane_x,
+            self.model.hit_plane_x,
+            pd,
+            bounced=bool(f[FEATURES.index("bounced")] > 0.5),
+        )
 
 
-def prediction_from_output(y: np.ndarray, t_new: float, hit_plane_x: float, model_plane_x: float,
-                           params: dict[str, float] | None = None, bounced: bool = False) -> Prediction:
+def prediction_from_output(
+    y: np.ndarray,
+    t_new: float,
+    hit_plane_x: float,
+    model_plane_x: float,
+    params: dict[str, float] | None = None,
+    bounced: bool = False,
+) -> Prediction:
     """The :class:`Prediction` of one network output y (N_OUT,) for frames whose newest is at t_new [s]; no bounce
     ahead when the frames show one (``bounced``) or the predicted bounce time is not after t_new."""
     pd = params or {}
@@ -329,16 +415,22 @@ def prediction_from_output(y: np.ndarray, t_new: float, hit_plane_x: float, mode
     bounce = None
     if y[2] > 0.0 and not bounced:
         if not over_table(y[0], y[1], BOUNCE_EDGE_MARGIN):
-            return Prediction(True, None, None, pd, f"no bounce: the ball misses the table (reaches table height at "
-                                                    f"x={y[0]:.3f}, y={y[1]:.3f} m); no hit")
-        bounce = BouncePrediction(t_new + y[2], np.array([y[0], y[1], BALL_RADIUS]), np.array(y[3:6]),
-                                  np.array(y[6:9]))
+            return Prediction(
+                True,
+                None,
+                None,
+                pd,
+                f"no bounce: the ball misses the table (reaches table height at x={y[0]:.3f}, y={y[1]:.3f} m); no hit",
+            )
+        bounce = BouncePrediction(t_new + y[2], np.array([y[0], y[1], BALL_RADIUS]), np.array(y[3:6]), np.array(y[6:9]))
     th, vel = y[11], np.array(y[12:15])
     pos = np.array([model_plane_x, y[9], y[10]])
     dx = hit_plane_x - model_plane_x
     if dx != 0.0:
         if not vel[0] > 0.1:
-            return Prediction(True, bounce, None, pd, f"no hit: the ball does not reach the hit plane x={hit_plane_x} m")
+            return Prediction(
+                True, bounce, None, pd, f"no hit: the ball does not reach the hit plane x={hit_plane_x} m"
+            )
         dt = dx / vel[0]
         pos = pos + vel * dt - np.array([0.0, 0.0, 0.5 * G * dt * dt])
         vel = vel - np.array([0.0, 0.0, G * dt])
@@ -347,7 +439,9 @@ def prediction_from_output(y: np.ndarray, t_new: float, hit_plane_x: float, mode
     if not th > 0.0:
         return Prediction(True, bounce, None, pd, f"no hit: the ball is past the hit plane x={hit_plane_x} m")
     if pos[2] < FLOOR_Z + BALL_RADIUS:
-        return Prediction(True, bounce, None, pd, f"no hit: the ball reaches the floor before the hit plane x={hit_plane_x} m")
+        return Prediction(
+            True, bounce, None, pd, f"no hit: the ball reaches the floor before the hit plane x={hit_plane_x} m"
+        )
     return Prediction(True, bounce, HitPrediction(t_new + th, pos, vel), pd, "")
 
 
@@ -392,14 +486,16 @@ class LearnedConfig:
         if self.noise_range is not None:
             lo, hi = (float(v) for v in self.noise_range)
             if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi <= 0.1):
-                raise ValueError(f"LearnedConfig.noise_range must be (lo, hi) with 0 <= lo <= hi <= 0.1 m, "
-                                 f"got {self.noise_range!r}")
+                raise ValueError(
+                    f"LearnedConfig.noise_range must be (lo, hi) with 0 <= lo <= hi <= 0.1 m, got {self.noise_range!r}"
+                )
         if self.loss not in ("l1", "mse"):
             raise ValueError(f"LearnedConfig.loss must be 'l1' or 'mse', got {self.loss!r}")
 
 
-def flight_samples(t: np.ndarray, pos: np.ndarray, ev: dict[str, Any], cfg: LearnedConfig,
-                   x_meas: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def flight_samples(
+    t: np.ndarray, pos: np.ndarray, ev: dict[str, Any], cfg: LearnedConfig, x_meas: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(X (m, N_FEATURES), Y (m, N_OUT)) of one flight's truncation points: frames t (n,), pos (n, 3), the truth ``ev``
     (``r_t``, ``r_pos``, ``r_vel_in``, ``r_vel_out``, ``h_t``, ``h_pos``, ``h_vel``, as in a dataset record's
     events); the truncation points are picked on ``x_meas`` (default pos[:, 0])."""
@@ -412,15 +508,25 @@ def flight_samples(t: np.ndarray, pos: np.ndarray, ev: dict[str, Any], cfg: Lear
     X = np.zeros((len(pick), N_FEATURES))
     Y = np.zeros((len(pick), N_OUT))
     for j, i in enumerate(pick):
-        X[j] = fit_features(t[:i + 1], pos[:i + 1], k)
+        X[j] = fit_features(t[: i + 1], pos[: i + 1], k)
         tn = t[i]
-        Y[j] = [ev["r_pos"][0], ev["r_pos"][1], ev["r_t"] - tn, *ev["r_vel_in"], *ev["r_vel_out"],
-                ev["h_pos"][1], ev["h_pos"][2], ev["h_t"] - tn, *ev["h_vel"]]
+        Y[j] = [
+            ev["r_pos"][0],
+            ev["r_pos"][1],
+            ev["r_t"] - tn,
+            *ev["r_vel_in"],
+            *ev["r_vel_out"],
+            ev["h_pos"][1],
+            ev["h_pos"][2],
+            ev["h_t"] - tn,
+            *ev["h_vel"],
+        ]
     return X, Y
 
 
-def dataset_samples(ds, idx: np.ndarray, cfg: LearnedConfig, rng: np.random.Generator,
-                    augment: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def dataset_samples(
+    ds, idx: np.ndarray, cfg: LearnedConfig, rng: np.random.Generator, augment: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """The truncation samples of trajectories ``idx`` of a :class:`predictor.data.Dataset`: the recorded frames and
     ``augment`` copies with fresh noise (sd drawn from cfg.noise_range per copy, or the dataset's camera
     ``noise_std``) and dropped frames (cfg.dropout)."""
@@ -443,12 +549,17 @@ def dataset_samples(ds, idx: np.ndarray, cfg: LearnedConfig, rng: np.random.Gene
     return np.concatenate(Xs), np.concatenate(Ys)
 
 
-def train_learned(ds, cfg: LearnedConfig | None = None, hit_plane_x: float | None = None,
-                  progress: Callable[[int, float, float], None] | None = None,
-                  meta: dict[str, Any] | None = None) -> tuple[LearnedModel, dict[str, Any]]:
+def train_learned(
+    ds,
+    cfg: LearnedConfig | None = None,
+    hit_plane_x: float | None = None,
+    progress: Callable[[int, float, float], None] | None = None,
+    meta: dict[str, Any] | None = None,
+) -> tuple[LearnedModel, dict[str, Any]]:
     """Train the network on a dataset of flights (:class:`predictor.data.Dataset`; flights without a bounce or a
     hit-plane crossing are skipped), with a seeded held-out split of whole flights. ``progress(epoch, train_loss,
-    val_loss)`` after each epoch (the loss of the standardised outputs, :attr:`LearnedConfig.loss`). Returns the model and a report (sizes, the held-out errors per output: median
+    val_loss)`` after each epoch (the loss of the standardised outputs, :attr:`LearnedConfig.loss`). Returns the model
+    and a report (sizes, the held-out errors per output: median
     absolute [mm, ms, mm/s as the unit]). Seeded: numpy Generator and torch.manual_seed from ``cfg.seed``."""
     import torch
 
@@ -464,9 +575,14 @@ def train_learned(ds, cfg: LearnedConfig | None = None, hit_plane_x: float | Non
         torch.set_num_threads(threads)
 
 
-def _train(ds, cfg: LearnedConfig, hpx: float, rng: np.random.Generator,
-           progress: Callable[[int, float, float], None] | None,
-           meta: dict[str, Any] | None) -> tuple[LearnedModel, dict[str, Any]]:
+def _train(
+    ds,
+    cfg: LearnedConfig,
+    hpx: float,
+    rng: np.random.Generator,
+    progress: Callable[[int, float, float], None] | None,
+    meta: dict[str, Any] | None,
+) -> tuple[LearnedModel, dict[str, Any]]:
     import torch
 
     n = len(ds)
@@ -476,8 +592,10 @@ def _train(ds, cfg: LearnedConfig, hpx: float, rng: np.random.Generator,
     Xt, Yt = dataset_samples(ds, tr_idx, cfg, rng, int(cfg.augment))
     Xv, Yv = dataset_samples(ds, val_idx, cfg, rng, 0)
     if len(Xt) < 10 or len(Xv) < 1:
-        raise ValueError(f"too few training samples ({len(Xt)} train, {len(Xv)} held out) from {n} flights: collect "
-                         f"more flights (each needs a table bounce and a hit-plane crossing)")
+        raise ValueError(
+            f"too few training samples ({len(Xt)} train, {len(Xv)} held out) from {n} flights: collect "
+            f"more flights (each needs a table bounce and a hit-plane crossing)"
+        )
     k = cfg.n_frames
     Bt, Bv = ballistic_guess(Xt, hpx), ballistic_guess(Xv, hpx)
     Zt = np.concatenate([Xt, Bt], axis=1)
@@ -518,9 +636,9 @@ def _train(ds, cfg: LearnedConfig, hpx: float, rng: np.random.Generator,
         order = torch.randperm(len(tX), generator=gen)
         tot = 0.0
         for s in range(steps_per_epoch):
-            b = order[s * cfg.batch_size:(s + 1) * cfg.batch_size]
+            b = order[s * cfg.batch_size : (s + 1) * cfg.batch_size]
             d = fwd(tX[b]) - tY[b]
-            loss = torch.mean(torch.abs(d)) if cfg.loss == "l1" else torch.mean(d ** 2)
+            loss = torch.mean(torch.abs(d)) if cfg.loss == "l1" else torch.mean(d**2)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -528,11 +646,14 @@ def _train(ds, cfg: LearnedConfig, hpx: float, rng: np.random.Generator,
             tot += float(loss.detach()) * len(b)
         with torch.no_grad():
             dv = fwd(vX) - vY
-            val = float(torch.mean(torch.abs(dv)) if cfg.loss == "l1" else torch.mean(dv ** 2))
+            val = float(torch.mean(torch.abs(dv)) if cfg.loss == "l1" else torch.mean(dv**2))
         hist.append((tot / len(tX), val))
         if val < best:
             best, best_epoch = val, ep
-            best_state = ([p.detach().clone() for p in mlp.parameters()], [p.detach().clone() for p in lin.parameters()])
+            best_state = (
+                [p.detach().clone() for p in mlp.parameters()],
+                [p.detach().clone() for p in lin.parameters()],
+            )
         if progress:
             progress(ep, tot / len(tX), val)
     assert best_state is not None
@@ -540,16 +661,35 @@ def _train(ds, cfg: LearnedConfig, hpx: float, rng: np.random.Generator,
         for p, q in zip(list(mlp.parameters()) + list(lin.parameters()), best_state[0] + best_state[1]):
             p.copy_(q)
     lins = [m for m in mlp if isinstance(m, torch.nn.Linear)]
-    model = LearnedModel(lin.weight.detach().numpy().astype(float), lin.bias.detach().numpy().astype(float),
-                         [m.weight.detach().numpy().astype(float) for m in lins],
-                         [m.bias.detach().numpy().astype(float) for m in lins], in_mean, in_std, out_mean, out_std, k,
-                         hpx, {}, use_guess.astype(float))
+    model = LearnedModel(
+        lin.weight.detach().numpy().astype(float),
+        lin.bias.detach().numpy().astype(float),
+        [m.weight.detach().numpy().astype(float) for m in lins],
+        [m.bias.detach().numpy().astype(float) for m in lins],
+        in_mean,
+        in_std,
+        out_mean,
+        out_std,
+        k,
+        hpx,
+        {},
+        use_guess.astype(float),
+    )
     err = np.abs(model(Xv) - Yv)
     unit = np.array([1000.0] * N_OUT)  # m -> mm, s -> ms, m/s -> mm/s
-    report = {"n_flights": n, "n_train_flights": int(len(tr_idx)), "n_val_flights": int(len(val_idx)),
-              "n_train_samples": int(len(Xt)), "n_val_samples": int(len(Xv)), "n_params": model.n_params,
-              "best_epoch": best_epoch, "val_loss": best, "train_loss": hist[best_epoch][0],
-              "val_median_abs": {name: float(v) for name, v in zip(OUTPUTS, np.median(err, 0) * unit)},
-              "config": {**asdict(cfg), "hidden": list(cfg.hidden)}, "hit_plane_x": hpx}
+    report = {
+        "n_flights": n,
+        "n_train_flights": int(len(tr_idx)),
+        "n_val_flights": int(len(val_idx)),
+        "n_train_samples": int(len(Xt)),
+        "n_val_samples": int(len(Xv)),
+        "n_params": model.n_params,
+        "best_epoch": best_epoch,
+        "val_loss": best,
+        "train_loss": hist[best_epoch][0],
+        "val_median_abs": {name: float(v) for name, v in zip(OUTPUTS, np.median(err, 0) * unit)},
+        "config": {**asdict(cfg), "hidden": list(cfg.hidden)},
+        "hit_plane_x": hpx,
+    }
     model.meta = {**(meta or {}), "train": report}
     return model, report

@@ -114,9 +114,9 @@ def stack_maps(maps: dict[str, MLPMap]) -> tuple[np.ndarray, ...] | None:
         m = maps[name]
         a, b = ins[name]
         k = m._fw[0].shape[1]
-        W0[a:b, h:h + k] = m._fw[0]
-        b0[h:h + k] = m._fb[0]
-        W1[h:h + k, list(outs)] = m._fw[1]
+        W0[a:b, h : h + k] = m._fw[0]
+        b0[h : h + k] = m._fb[0]
+        W1[h : h + k, list(outs)] = m._fw[1]
         b1[list(outs)] = m._fb[1]
         h += k
     return W0, b0, W1, b1
@@ -155,8 +155,11 @@ class PredictorModel:
     def spin_filter_settings(self) -> dict[str, float]:
         """The spin filter's physical settings this model records (``meta["spin"]``: k_magnus, friction,
         tangential_restitution of the table); {} for a model without them (the filter's defaults)."""
-        return {k: float(v) for k, v in self.meta.get("spin", {}).items()
-                if k in ("k_magnus", "friction", "tangential_restitution")}
+        return {
+            k: float(v)
+            for k, v in self.meta.get("spin", {}).items()
+            if k in ("k_magnus", "friction", "tangential_restitution")
+        }
 
     def save(self, path: str | Path) -> Path:
         """Write the versioned model file (npz); returns the path."""
@@ -207,12 +210,16 @@ def load_model(path: str | Path | None = None) -> PredictorModel:
             raise ValueError(f"{path}: format {fmt!r} is not {MODEL_FORMAT!r}")
         ver = int(_need(z, "version", path))
         if ver not in READABLE_VERSIONS:
-            raise ValueError(f"{path}: model version {ver} is not supported (this code reads versions "
-                             f"{', '.join(map(str, READABLE_VERSIONS))})")
+            raise ValueError(
+                f"{path}: model version {ver} is not supported (this code reads versions "
+                f"{', '.join(map(str, READABLE_VERSIONS))})"
+            )
         fixed = np.asarray(_need(z, "fixed", path), dtype=float)
         poly = np.asarray(_need(z, "poly", path), dtype=float)
         if fixed.shape != (8,) or not np.all(np.isfinite(fixed)):
-            raise ValueError(f"{path}: 'fixed' must be 8 finite parameters {ModelParams.NAMES}, got shape {fixed.shape}")
+            raise ValueError(
+                f"{path}: 'fixed' must be 8 finite parameters {ModelParams.NAMES}, got shape {fixed.shape}"
+            )
         if poly.shape != (8,) or not np.all(np.isfinite(poly)):
             raise ValueError(f"{path}: 'poly' must be 8 finite constants {POLY_NAMES}, got shape {poly.shape}")
         vpx = float(_need(z, "virtual_plane_x", path))
@@ -226,13 +233,17 @@ def load_model(path: str | Path | None = None) -> PredictorModel:
                 n = int(_need(z, f"{name}/n_layers", path))
                 ws = [np.asarray(_need(z, f"{name}/W{i}", path), dtype=float) for i in range(n)]
                 bs = [np.asarray(_need(z, f"{name}/b{i}", path), dtype=float) for i in range(n)]
-                stats = {k: np.asarray(_need(z, f"{name}/{k}", path), dtype=float)
-                         for k in ("in_mean", "in_std", "out_mean", "out_std")}
+                stats = {
+                    k: np.asarray(_need(z, f"{name}/{k}", path), dtype=float)
+                    for k in ("in_mean", "in_std", "out_mean", "out_std")
+                }
                 prev = n_in
                 for i, (w, b) in enumerate(zip(ws, bs)):
                     if w.ndim != 2 or w.shape[1] != prev or b.shape != (w.shape[0],):
-                        raise ValueError(f"{path}: map {name!r} layer {i} has shapes W{w.shape}, b{b.shape}; "
-                                         f"expected W(k, {prev}) and b(k,)")
+                        raise ValueError(
+                            f"{path}: map {name!r} layer {i} has shapes W{w.shape}, b{b.shape}; "
+                            f"expected W(k, {prev}) and b(k,)"
+                        )
                     prev = w.shape[0]
                 if prev != n_out:
                     raise ValueError(f"{path}: map {name!r} outputs {prev} values, expected {n_out}")

@@ -71,20 +71,28 @@ def _rk4(x: np.ndarray, h: float, k: float, g: float) -> np.ndarray:
     v4 = (vx + h * a3[0], vy + h * a3[1], vz + h * a3[2])
     a4 = acc(*v4)
     out = x.copy()
-    out[0:3] = (sx + h / 6.0 * (vx + 2.0 * v2[0] + 2.0 * v3[0] + v4[0]),
-                sy + h / 6.0 * (vy + 2.0 * v2[1] + 2.0 * v3[1] + v4[1]),
-                sz + h / 6.0 * (vz + 2.0 * v2[2] + 2.0 * v3[2] + v4[2]))
-    out[3:6] = (vx + h / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
-                vy + h / 6.0 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
-                vz + h / 6.0 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
+    out[0:3] = (
+        sx + h / 6.0 * (vx + 2.0 * v2[0] + 2.0 * v3[0] + v4[0]),
+        sy + h / 6.0 * (vy + 2.0 * v2[1] + 2.0 * v3[1] + v4[1]),
+        sz + h / 6.0 * (vz + 2.0 * v2[2] + 2.0 * v3[2] + v4[2]),
+    )
+    out[3:6] = (
+        vx + h / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
+        vy + h / 6.0 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
+        vz + h / 6.0 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]),
+    )
     return out
 
 
 class PhysicsPredictor(_FrameInput):
     """``make_predictor("physics")``: the filter and prediction of the module docstring."""
 
-    def __init__(self, hit_plane_x: float = DEFAULT_HIT_PLANE_X, filter_config: SpinFilterConfig | None = None,
-                 min_frames: int = 5) -> None:
+    def __init__(
+        self,
+        hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+        filter_config: SpinFilterConfig | None = None,
+        min_frames: int = 5,
+    ) -> None:
         self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
         self.min_frames = self._checked_min_frames(min_frames)
         self.filter = PhysicsFilter(filter_config)
@@ -124,10 +132,10 @@ class PhysicsPredictor(_FrameInput):
                 h -= (xc[2] - BALL_RADIUS) / xc[5]
                 xc = _rk4(x, h, k, g)
                 if not over_table(xc[0], xc[1], BOUNCE_EDGE_MARGIN):
-                    return Prediction(True, None, None, params, "no bounce: the ball misses the table; no hit",
-                                      spin=w, spin_sd=sd)
-                vout, wout = table_rebound(xc[3:6], xc[6:9] / c.k_magnus, f.eta_z, c.friction,
-                                           c.tangential_restitution)
+                    return Prediction(
+                        True, None, None, params, "no bounce: the ball misses the table; no hit", spin=w, spin_sd=sd
+                    )
+                vout, wout = table_rebound(xc[3:6], xc[6:9] / c.k_magnus, f.eta_z, c.friction, c.tangential_restitution)
                 bounce = BouncePrediction(t + h, xc[0:3].copy(), xc[3:6].copy(), np.array(vout))
                 x = xc.copy()
                 x[3:6], x[6:9] = vout, np.asarray(wout) * c.k_magnus
@@ -139,10 +147,12 @@ class PhysicsPredictor(_FrameInput):
                 xh = _rk4(x, h, k, g)
                 h -= (xh[0] - X) / xh[3]
                 xh = _rk4(x, h, k, g)
-                return Prediction(True, bounce, HitPrediction(t + h, xh[0:3].copy(), xh[3:6].copy()), params, "",
-                                  spin=w, spin_sd=sd)
+                return Prediction(
+                    True, bounce, HitPrediction(t + h, xh[0:3].copy(), xh[3:6].copy()), params, "", spin=w, spin_sd=sd
+                )
             if xn[2] < FLOOR_Z + BALL_RADIUS:
                 break
             x, t = xn, t + STEP
-        return Prediction(True, bounce, None, params, f"no hit: the ball does not reach the hit plane x={X} m",
-                          spin=w, spin_sd=sd)
+        return Prediction(
+            True, bounce, None, params, f"no hit: the ball does not reach the hit plane x={X} m", spin=w, spin_sd=sd
+        )

@@ -112,8 +112,10 @@ class _ModelInput(_FrameInput):
 
     def _init_model(self, model: PredictorModel, adaptive: bool, hit_plane_x: float, min_frames: int) -> None:
         if adaptive and not model.adaptive:
-            raise ValueError("adaptive prediction needs a model with trained maps; this model has none "
-                             "(train one with `pingpong fit-predictor`, or use method='fixed')")
+            raise ValueError(
+                "adaptive prediction needs a model with trained maps; this model has none "
+                "(train one with `pingpong fit-predictor`, or use method='fixed')"
+            )
         self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
         self.min_frames = self._checked_min_frames(min_frames)
         self.model = model
@@ -150,8 +152,10 @@ def _prop(pos, vel, fp: tuple[float, float, float], t: float):
         ez = math.exp(pz * t)
         phz = (ez - 1.0) / pz
         psz = (phz - t) / pz
-    return ([pos[0] + vel[0] * phx, pos[1] + vel[1] * phx, pos[2] + vel[2] * phz + qz * psz],
-            [vel[0] * ex, vel[1] * ex, vel[2] * ez + qz * phz])
+    return (
+        [pos[0] + vel[0] * phx, pos[1] + vel[1] * phx, pos[2] + vel[2] * phz + qz * psz],
+        [vel[0] * ex, vel[1] * ex, vel[2] * ez + qz * phz],
+    )
 
 
 def stacked_map_step(stack: tuple, cur: list[float], sv: list[float], vv: list[float]) -> list[float] | None:
@@ -180,8 +184,15 @@ def _cross_x(s0: float, v0: float, p: float, x_plane: float) -> float:
     return math.log1p(arg) / p
 
 
-def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hit_plane_x: float, bounced: bool,
-                       param_dict: dict[str, float] | None = None) -> Prediction:
+def predict_from_state(
+    t: float,
+    pos,
+    vel,
+    params: ModelParams | list[float],
+    hit_plane_x: float,
+    bounced: bool,
+    param_dict: dict[str, float] | None = None,
+) -> Prediction:
     """Section 5.2: bounce time/point/velocities (24), (20) and the hit-plane state from one estimate (t, pos, vel)."""
     if isinstance(params, ModelParams):
         pl = params.as_array().tolist()
@@ -199,9 +210,14 @@ def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hi
             return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height")
         pc, vin = _prop(pos, vel, b, tc)
         if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
-            return Prediction(True, None, None, pd,
-                              f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
-                              f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit")
+            return Prediction(
+                True,
+                None,
+                None,
+                pd,
+                f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
+                f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit",
+            )
         ex, ez = pl[6], pl[7]
         vout = [vin[0] * ex, vin[1] * ex, vin[2] * ez]  # (20)
         bounce = BouncePrediction(t + tc, np.array(pc), np.array(vin), np.array(vout))
@@ -214,7 +230,9 @@ def predict_from_state(t: float, pos, vel, params: ModelParams | list[float], hi
         return Prediction(True, bounce, None, pd, f"no hit: the ball {why} the hit plane x={hit_plane_x} m")
     ph, vh = _prop(p0, v0, a, th)
     if ph[2] < FLOOR_Z + BALL_RADIUS:
-        return Prediction(True, bounce, None, pd, f"no hit: the ball reaches the floor before the hit plane x={hit_plane_x} m")
+        return Prediction(
+            True, bounce, None, pd, f"no hit: the ball reaches the floor before the hit plane x={hit_plane_x} m"
+        )
     return Prediction(True, bounce, HitPrediction(t0 + th, np.array(ph), np.array(vh)), pd, "")
 
 
@@ -238,9 +256,15 @@ class AdaptConfig:
 class ModelPredictor(_ModelInput):
     """The paper's predictor (adaptive) or its fixed-parameter variant, one ball at a time."""
 
-    def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
-                 filter_config: FilterConfig | None = None, adapt_config: AdaptConfig | None = None,
-                 min_frames: int = 5) -> None:
+    def __init__(
+        self,
+        model: PredictorModel,
+        adaptive: bool = True,
+        hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+        filter_config: FilterConfig | None = None,
+        adapt_config: AdaptConfig | None = None,
+        min_frames: int = 5,
+    ) -> None:
         self._init_model(model, adaptive, hit_plane_x, min_frames)
         self.adapt_config = adapt_config or AdaptConfig()
         self.filter = BallFilter(model.fixed, filter_config)
@@ -272,7 +296,7 @@ class ModelPredictor(_ModelInput):
         cur = self._pl
         st = self._stack
         vref = 0.0
-        for it in range(self.adapt_config.max_iter):
+        for _ in range(self.adapt_config.max_iter):
             new = list(cur)
             if not f.bounced:
                 # trace the estimate to the virtual plane with the current parameters
@@ -318,8 +342,7 @@ class ModelPredictor(_ModelInput):
     def predict(self) -> Prediction:
         f = self.filter
         if f.n_frames < self.min_frames:
-            return Prediction(False, None, None, dict(self._pd),
-                              f"not ready: {f.n_frames} of {self.min_frames} frames")
+            return Prediction(False, None, None, dict(self._pd), f"not ready: {f.n_frames} of {self.min_frames} frames")
         t, pos, vel = f.state()
         pl = self._pl
         b = f.x[6]
@@ -357,8 +380,13 @@ class PolyConfig:
 class PolyPredictor(_FrameInput):
     """The baseline [14]: polynomial state fit + quadratic-drag discrete model with linear rebound."""
 
-    def __init__(self, model: PredictorModel, hit_plane_x: float = DEFAULT_HIT_PLANE_X, config: PolyConfig | None = None,
-                 min_frames: int = 5) -> None:
+    def __init__(
+        self,
+        model: PredictorModel,
+        hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+        config: PolyConfig | None = None,
+        min_frames: int = 5,
+    ) -> None:
         self.config = config or PolyConfig()
         self.hit_plane_x = self._checked_hit_plane(hit_plane_x)
         self.min_frames = max(int(min_frames), 4)
@@ -380,14 +408,26 @@ class PolyPredictor(_FrameInput):
             zs = [p[2] for p in self._p]
             i = int(np.argmin(zs))
             # a bounce: the lowest frame so far is near the table, the ball came down into it and rose since
-            if 2 <= i < len(zs) - 1 and zs[i] < 0.15 and zs[-1] > zs[i] + self.config.bounce_rise \
-                    and zs[i - 2] > zs[i - 1] > zs[i]:
+            if (
+                2 <= i < len(zs) - 1
+                and zs[i] < 0.15
+                and zs[-1] > zs[i] + self.config.bounce_rise
+                and zs[i - 2] > zs[i - 1] > zs[i]
+            ):
                 self.bounced = True
                 self._seg0 = i + 1
 
     def params(self) -> dict[str, float]:
-        return {"K_m": self.K_m, "g": self.g, "K_rx": self.K_r[0], "K_ry": self.K_r[1], "K_rz": self.K_r[2],
-                "b_x": self.b[0], "b_y": self.b[1], "b_z": self.b[2]}
+        return {
+            "K_m": self.K_m,
+            "g": self.g,
+            "K_rx": self.K_r[0],
+            "K_ry": self.K_r[1],
+            "K_rz": self.K_r[2],
+            "b_x": self.b[0],
+            "b_y": self.b[1],
+            "b_z": self.b[2],
+        }
 
     def _fit(self):
         n = len(self._t) - self._seg0

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import cmath
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -76,8 +76,11 @@ class MagnusTerms:
         gp = [-gpar * n0, -gpar * n1, gz - gpar * n2]
         # a~ = a_perp - i n x a
         self.lam = complex(p, w)
-        self.u = [complex(vp[0], n2 * a1 - n1 * a2), complex(vp[1], n0 * a2 - n2 * a0),
-                  complex(vp[2], n1 * a0 - n0 * a1)]
+        self.u = [
+            complex(vp[0], n2 * a1 - n1 * a2),
+            complex(vp[1], n0 * a2 - n2 * a0),
+            complex(vp[2], n1 * a0 - n0 * a1),
+        ]
         self.g = [complex(gp[0], -n1 * gz), complex(gp[1], n0 * gz), complex(gp[2], 0.0)]
         self.vp, self.gp = vp, gp
 
@@ -98,8 +101,10 @@ class MagnusTerms:
             return 0.0, 0.0
         e, cphi, cpsi, ep, rphi, rpsi = self._scalars(t)
         u, g, vp, gp = self.u[axis], self.g[axis], self.vp[axis], self.gp[axis]
-        return ((cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp,
-                (e * u).real - ep * vp + (cphi * g).real - rphi * gp)
+        return (
+            (cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp,
+            (e * u).real - ep * vp + (cphi * g).real - rphi * gp,
+        )
 
     def all(self, t: float) -> tuple[list[float], list[float]]:
         """(position [m], velocity [m/s]) corrections of the three axes at time t [s] (:meth:`both`, sharing its
@@ -114,8 +119,9 @@ class MagnusTerms:
         return ds, dv
 
 
-def magnus_correction(v0: Sequence[float], p: float, q_z: float, m: Sequence[float],
-                      t: float) -> tuple[np.ndarray, np.ndarray]:
+def magnus_correction(
+    v0: Sequence[float], p: float, q_z: float, m: Sequence[float], t: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(ds, dv) at time t [s]: what the Magnus rate m [1/s] adds to the paper's closed form for a launch with
     velocity v0 [m/s], drag rate p [1/s] and q_z [m/s^2] (see the module docstring)."""
     mt = MagnusTerms(v0, p, q_z, m)
@@ -123,8 +129,13 @@ def magnus_correction(v0: Sequence[float], p: float, q_z: float, m: Sequence[flo
     return np.array(ds), np.array(dv)
 
 
-def propagate_spin(pos: Sequence[float], vel: Sequence[float], fp: FlightParams | tuple[float, float, float],
-                   m: Sequence[float], t: float) -> tuple[np.ndarray, np.ndarray]:
+def propagate_spin(
+    pos: Sequence[float],
+    vel: Sequence[float],
+    fp: FlightParams | tuple[float, float, float],
+    m: Sequence[float],
+    t: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Position and velocity at time t [s] of the extended model (paper + Magnus) from (pos, vel) at 0."""
     p_x, p_z, q_z = fp.as_tuple() if isinstance(fp, FlightParams) else fp
     s, v = propagate(np.asarray(pos, float), np.asarray(vel, float), (p_x, p_z, q_z), t)
@@ -132,9 +143,14 @@ def propagate_spin(pos: Sequence[float], vel: Sequence[float], fp: FlightParams 
     return s + ds, v + dv
 
 
-def propagate_spin_scalar(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],
-                          m: Sequence[float], t: float,
-                          terms: MagnusTerms | None = None) -> tuple[list[float], list[float]]:
+def propagate_spin_scalar(
+    pos: Sequence[float],
+    vel: Sequence[float],
+    fp: tuple[float, float, float],
+    m: Sequence[float],
+    t: float,
+    terms: MagnusTerms | None = None,
+) -> tuple[list[float], list[float]]:
     """:func:`propagate_spin` in plain floats (the predictor's hot path): position and velocity lists. ``terms``:
     the launch's :class:`MagnusTerms` if already made (``MagnusTerms(vel, p_x, q_z, m)``)."""
     p_x, p_z, q_z = fp
@@ -212,9 +228,16 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = N
 _NEWTON_TOL = 1e-8
 
 
-def collision_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],
-                        m: Sequence[float], r: float = BALL_RADIUS, t_max: float = 1.5,
-                        guess: float = math.nan, terms: MagnusTerms | None = None) -> float:
+def collision_time_spin(
+    pos: Sequence[float],
+    vel: Sequence[float],
+    fp: tuple[float, float, float],
+    m: Sequence[float],
+    r: float = BALL_RADIUS,
+    t_max: float = 1.5,
+    guess: float = math.nan,
+    terms: MagnusTerms | None = None,
+) -> float:
     """Eq (24) for the extended model: the first t > 0 [s] with s_z(t) = r on the way down; NaN if none.
     ``terms``: as in :func:`propagate_spin_scalar`."""
     p_x, p_z, q_z = fp
@@ -229,9 +252,16 @@ def collision_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[fl
     return _root(fdf, guess, t_max, f0=s0 - r)  # every term but s0 is 0 at t = 0
 
 
-def crossing_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[float, float, float],
-                       m: Sequence[float], x_plane: float, t_max: float = 1.5, guess: float = math.nan,
-                       terms: MagnusTerms | None = None) -> float:
+def crossing_time_spin(
+    pos: Sequence[float],
+    vel: Sequence[float],
+    fp: tuple[float, float, float],
+    m: Sequence[float],
+    x_plane: float,
+    t_max: float = 1.5,
+    guess: float = math.nan,
+    terms: MagnusTerms | None = None,
+) -> float:
     """First t > 0 [s] at which the extended model's s_x(t) reaches x_plane moving +x; NaN if it does not.
     ``terms``: as in :func:`propagate_spin_scalar`."""
     p_x, _, q_z = fp
@@ -245,8 +275,15 @@ def crossing_time_spin(pos: Sequence[float], vel: Sequence[float], fp: tuple[flo
     return _root(fdf, guess, t_max, f0=x_plane - s0)
 
 
-def table_rebound(v_in: Sequence[float], w_in: Sequence[float], eta_z: float, mu: float, e_t: float,
-                  r: float = BALL_RADIUS, alpha: float = SHELL_INERTIA) -> tuple[list[float], list[float]]:
+def table_rebound(
+    v_in: Sequence[float],
+    w_in: Sequence[float],
+    eta_z: float,
+    mu: float,
+    e_t: float,
+    r: float = BALL_RADIUS,
+    alpha: float = SHELL_INERTIA,
+) -> tuple[list[float], list[float]]:
     """Velocity [m/s] and spin [rad/s] after a bounce on the table (normal +z; see the module docstring):
     v_z' = eta_z v_z (eta_z < 0), the tangential impulse min(mu (1 + |eta_z|) |v_z|, (1 + e_t) alpha/(1 + alpha) |s|)
     against the contact point's slip s = (v_x - r w_y, v_y + r w_x)."""
@@ -263,8 +300,9 @@ def table_rebound(v_in: Sequence[float], w_in: Sequence[float], eta_z: float, mu
     return [vx + px, vy + py, eta_z * vz], [wx + py / (alpha * r), wy - px / (alpha * r), wz]
 
 
-def fit_table_rebound(vel_in: np.ndarray, spin_in: np.ndarray, vel_out: np.ndarray, eta_z: float,
-                      r: float = BALL_RADIUS) -> tuple[float, float, float]:
+def fit_table_rebound(
+    vel_in: np.ndarray, spin_in: np.ndarray, vel_out: np.ndarray, eta_z: float, r: float = BALL_RADIUS
+) -> tuple[float, float, float]:
     """The table's friction mu and tangential restitution e_t that make :func:`table_rebound` reproduce recorded
     bounces (N, 3) (velocity and spin before, velocity after) with the normal rebound eta_z: least squares of the
     outgoing tangential velocity, robust (soft-L1, 5 cm/s). Returns (mu, e_t, rms residual [m/s])."""

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -77,8 +77,17 @@ class SpinFilterConfig:
     tangential_restitution: float = 0.25
 
     def __post_init__(self) -> None:
-        for name in ("meas_sigma", "accel_psd", "init_vel_sigma", "spin_sigma", "spin_along_sigma", "drag_sigma", "gate_chi2",
-                     "bounce_accel_psd", "k_magnus"):
+        for name in (
+            "meas_sigma",
+            "accel_psd",
+            "init_vel_sigma",
+            "spin_sigma",
+            "spin_along_sigma",
+            "drag_sigma",
+            "gate_chi2",
+            "bounce_accel_psd",
+            "k_magnus",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                 raise ValueError(f"SpinFilterConfig.{name} must be a finite number > 0, got {v!r}")
@@ -91,8 +100,9 @@ class SpinFilterConfig:
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"SpinFilterConfig.{name} must be a finite number >= 0, got {v!r}")
         if not (0.0 <= self.tangential_restitution <= 1.0):
-            raise ValueError(f"SpinFilterConfig.tangential_restitution must be in [0, 1], got "
-                             f"{self.tangential_restitution!r}")
+            raise ValueError(
+                f"SpinFilterConfig.tangential_restitution must be in [0, 1], got {self.tangential_restitution!r}"
+            )
         if not (isinstance(self.max_outliers, int) and self.max_outliers >= 1):
             raise ValueError(f"SpinFilterConfig.max_outliers must be an integer >= 1, got {self.max_outliers!r}")
 
@@ -101,8 +111,11 @@ def _adj3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
     """Adjugate and determinant of a 3 x 3 matrix (explicit cofactors, plain floats): M^-1 = adj / det."""
     (a, b, c), (d, e, f), (g, h, i) = M
     A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    return [[A, c * h - b * i, b * f - c * e], [B, a * i - c * g, c * d - a * f], [C, b * g - a * h, a * e - b * d]], \
-        a * A + b * B + c * C
+    return [
+        [A, c * h - b * i, b * f - c * e],
+        [B, a * i - c * g, c * d - a * f],
+        [C, b * g - a * h, a * e - b * d],
+    ], a * A + b * B + c * C
 
 
 def _inv3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
@@ -112,8 +125,9 @@ def _inv3(M: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
     return [[v * r for v in row] for row in adj], det
 
 
-def _innovation(x: np.ndarray, P: np.ndarray, z: Sequence[float],
-                r: float) -> tuple[list[float], list[list[float]], float, float]:
+def _innovation(
+    x: np.ndarray, P: np.ndarray, z: Sequence[float], r: float
+) -> tuple[list[float], list[list[float]], float, float]:
     """(nu, S^-1, det S, nu^T S^-1 nu) of a position frame z against the prediction (x, P), S = P[:3, :3] + r I
     (plain floats)."""
     M = P[0:3, 0:3].tolist()
@@ -124,8 +138,11 @@ def _innovation(x: np.ndarray, P: np.ndarray, z: Sequence[float],
     x0, x1, x2 = x[0:3].tolist()
     n0, n1, n2 = z[0] - x0, z[1] - x1, z[2] - x2
     s0, s1, s2 = Si
-    nis = (n0 * (s0[0] * n0 + s0[1] * n1 + s0[2] * n2) + n1 * (s1[0] * n0 + s1[1] * n1 + s1[2] * n2)
-           + n2 * (s2[0] * n0 + s2[1] * n1 + s2[2] * n2))
+    nis = (
+        n0 * (s0[0] * n0 + s0[1] * n1 + s0[2] * n2)
+        + n1 * (s1[0] * n0 + s1[1] * n1 + s1[2] * n2)
+        + n2 * (s2[0] * n0 + s2[1] * n1 + s2[2] * n2)
+    )
     return [n0, n1, n2], Si, det, nis
 
 
@@ -208,9 +225,11 @@ class SpinFilter:
         a = [ax * vx + my * vz - mz * vy, ay * vy + mz * vx - mx * vz, az * vz + mx * vy - my * vx + qz]
         if jac_sc:  # d(p(|v|) v)/dv = p I + (p / |v|^2) v v^T
             p0, p1, p2 = px * vx, px * vy, pz * vz
-            A = [[ax + p0 * vx * jac_sc, -mz + p0 * vy * jac_sc, my + p0 * vz * jac_sc],
-                 [mz + p1 * vx * jac_sc, ay + p1 * vy * jac_sc, -mx + p1 * vz * jac_sc],
-                 [-my + p2 * vx * jac_sc, mx + p2 * vy * jac_sc, az + p2 * vz * jac_sc]]
+            A = [
+                [ax + p0 * vx * jac_sc, -mz + p0 * vy * jac_sc, my + p0 * vz * jac_sc],
+                [mz + p1 * vx * jac_sc, ay + p1 * vy * jac_sc, -mx + p1 * vz * jac_sc],
+                [-my + p2 * vx * jac_sc, mx + p2 * vy * jac_sc, az + p2 * vz * jac_sc],
+            ]
         else:
             A = [[ax, -mz, my], [mz, ay, -mx], [-my, mx, az]]
         return a, A, [vx, vy, vz]
@@ -230,13 +249,22 @@ class SpinFilter:
         x0, x1, x2, vx, vy, vz = x[0:6].tolist()
         a0, a1, a2 = a
         A0, A1, A2 = A  # the velocity rows: d/dv (A), d/dm (d(m x v)/dm = -[v]x), d/dd
-        j0, j1, j2 = (A0[0] * a0 + A0[1] * a1 + A0[2] * a2, A1[0] * a0 + A1[1] * a1 + A1[2] * a2,
-                      A2[0] * a0 + A2[1] * a1 + A2[2] * a2)  # the jerk A a
+        j0, j1, j2 = (
+            A0[0] * a0 + A0[1] * a1 + A0[2] * a2,
+            A1[0] * a0 + A1[1] * a1 + A1[2] * a2,
+            A2[0] * a0 + A2[1] * a1 + A2[2] * a2,
+        )  # the jerk A a
         dt2 = dt * dt
         h2, h3 = 0.5 * dt2, dt2 * dt / 6.0
         xn = x.copy()
-        xn[0:6] = (x0 + vx * dt + a0 * h2 + j0 * h3, x1 + vy * dt + a1 * h2 + j1 * h3, x2 + vz * dt + a2 * h2 + j2 * h3,
-                   vx + a0 * dt + j0 * h2, vy + a1 * dt + j1 * h2, vz + a2 * dt + j2 * h2)
+        xn[0:6] = (
+            x0 + vx * dt + a0 * h2 + j0 * h3,
+            x1 + vy * dt + a1 * h2 + j1 * h3,
+            x2 + vz * dt + a2 * h2 + j2 * h3,
+            vx + a0 * dt + j0 * h2,
+            vy + a1 * dt + j1 * h2,
+            vz + a2 * dt + j2 * h2,
+        )
         J = self._J
         J[3:6, 3:10] = ((*A0, 0.0, vz, -vy, ad[0]), (*A1, -vz, 0.0, vx, ad[1]), (*A2, vy, -vx, 0.0, ad[2]))
         F = J @ (J * h2 + dt * self._I)
@@ -294,8 +322,9 @@ class SpinFilter:
             lin = self.linear_params(self.x, False)
             tc = collision_time_scalar(self.x[2], self.x[5], lin[1], lin[2], BALL_RADIUS)
             if self.x[6:9].any():
-                tc = collision_time_spin(self.x[0:3], self.x[3:6], lin, self.x[6:9], BALL_RADIUS, t_max=dt + 0.02,
-                                         guess=tc)
+                tc = collision_time_spin(
+                    self.x[0:3], self.x[3:6], lin, self.x[6:9], BALL_RADIUS, t_max=dt + 0.02, guess=tc
+                )
             if not tc == tc and contact_now(self.x[2], self.x[5]):
                 tc = 0.0
             if tc == tc and tc <= dt:
@@ -358,7 +387,9 @@ class SpinFilter:
             return
         c = self.config
         km = self._km
-        cov = (c.spin_sigma * km) ** 2 * np.eye(3) + ((c.spin_along_sigma * km) ** 2 - (c.spin_sigma * km) ** 2) * np.outer(u, u)
+        cov = (c.spin_sigma * km) ** 2 * np.eye(3) + (
+            (c.spin_along_sigma * km) ** 2 - (c.spin_sigma * km) ** 2
+        ) * np.outer(u, u)
         self.P[6:9, :] = 0.0
         self.P[:, 6:9] = 0.0
         self.P[6:9, 6:9] = cov
@@ -371,7 +402,7 @@ class SpinFilter:
         sp = math.hypot(vx, vy)
         return None if sp < 0.5 else np.array([vx / sp, vy / sp, 0.0])
 
-    def copy(self) -> "SpinFilter":
+    def copy(self) -> SpinFilter:
         """An independent copy (its estimate, covariance, caches and counters), for branching hypotheses."""
         g = copy.copy(self)
         g.x, g.P, g.prior_m = self.x.copy(), self.P.copy(), self.prior_m.copy()
@@ -436,8 +467,9 @@ class SpinFilter:
         out: dict[str, tuple[float, tuple[float, float, float, float] | None]] = {}
         ld_d = self._prior_terms("drag")
         c = B[3][3]
-        out["drag"] = (-0.5 * d * d / c - 0.5 * (math.log(c) - ld_d), (0.0, 0.0, 0.0, d / c)) if c > 0.0 else \
-            (-math.inf, None)
+        out["drag"] = (
+            (-0.5 * d * d / c - 0.5 * (math.log(c) - ld_d), (0.0, 0.0, 0.0, d / c)) if c > 0.0 else (-math.inf, None)
+        )
         adj, det = _adj3((B[0][0:3], B[1][0:3], B[2][0:3]))
         if not det > 0.0:
             out["spin"] = out["both"] = (-math.inf, None)
@@ -454,8 +486,10 @@ class SpinFilter:
                 out["both"] = (-math.inf, None)
             else:
                 r = (d - (bv[0] * y[0] + bv[1] * y[1] + bv[2] * y[2])) / sc
-                out["both"] = (-0.5 * (q + r * r * sc) - 0.5 * (ld + math.log(sc) - self._prior_terms("both")),
-                               (y[0] - Aib[0] * r, y[1] - Aib[1] * r, y[2] - Aib[2] * r, r))
+                out["both"] = (
+                    -0.5 * (q + r * r * sc) - 0.5 * (ld + math.log(sc) - self._prior_terms("both")),
+                    (y[0] - Aib[0] * r, y[1] - Aib[1] * r, y[2] - Aib[2] * r, r),
+                )
         out["along"] = out["along_drag"] = (-math.inf, None)
         u = self.along_axis
         if u is not None:
@@ -475,8 +509,10 @@ class SpinFilter:
                     d2 = d - kk * Bu[3] * mu
                     e2 = d2 / c2
                     s = kk * (mu - Bu[3] * e2)
-                    out["along_drag"] = (lbf - 0.5 * d2 * d2 / c2 - 0.5 * (math.log(c2) - ld_d),
-                                         (u0 * s, u1 * s, u2 * s, e2))
+                    out["along_drag"] = (
+                        lbf - 0.5 * d2 * d2 / c2 - 0.5 * (math.log(c2) - ld_d),
+                        (u0 * s, u1 * s, u2 * s, e2),
+                    )
         cache["nested"] = out
         return out
 
@@ -577,4 +613,3 @@ class SpinFilter:
         """The spin estimate w = m / k_m [rad/s] (world frame) and its standard deviation per component."""
         km = self._km
         return self.x[6:9] / km, np.sqrt(np.maximum(np.diag(self.P)[6:9], 0.0)) / km
-

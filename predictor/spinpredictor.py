@@ -24,12 +24,19 @@ import math
 
 import numpy as np
 
-from .flight import (BALL_RADIUS, BOUNCE_EDGE_MARGIN, FLOOR_Z, ModelParams, collision_time_scalar, contact_now,
-                     over_table)
+from .flight import (
+    BALL_RADIUS,
+    BOUNCE_EDGE_MARGIN,
+    FLOOR_Z,
+    ModelParams,
+    collision_time_scalar,
+    contact_now,
+    over_table,
+)
 from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
-from .model import PredictorModel
 from .kalman import BallFilter, FilterConfig
-from .predictors import _ModelInput, _cross_x, _prop, stacked_map_step
+from .model import PredictorModel
+from .predictors import _cross_x, _ModelInput, _prop, stacked_map_step
 from .spin import MagnusTerms, collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
 from .spinfilter import SpinFilter, SpinFilterConfig
 
@@ -38,15 +45,28 @@ class SpinPredictor(_ModelInput):
     """``update(t, xyz)`` / ``predict()`` / ``reset()`` (see the module docstring). ``adaptive``: query the maps
     (False: the model's fixed parameters, with the filter's spin and drag adaptation still on)."""
 
-    def __init__(self, model: PredictorModel, adaptive: bool = True, hit_plane_x: float = DEFAULT_HIT_PLANE_X,
-                 filter_config: SpinFilterConfig | None = None, min_frames: int = 5) -> None:
+    def __init__(
+        self,
+        model: PredictorModel,
+        adaptive: bool = True,
+        hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+        filter_config: SpinFilterConfig | None = None,
+        min_frames: int = 5,
+    ) -> None:
         self._init_model(model, adaptive, hit_plane_x, min_frames)
         cfg = filter_config or SpinFilterConfig(**model.spin_filter_settings())
         self.filter = SpinFilter(cfg)
         # and the paper's per-axis filter, spin- and offset-free: a ball without spin is tracked best by the model
         # without spin (a spin left free only adds its estimation noise); the frames weigh the models
-        self.ball = BallFilter(model.fixed, FilterConfig(meas_sigma=cfg.meas_sigma, accel_psd=cfg.accel_psd,
-                                                         gate_chi2=cfg.gate_chi2, max_outliers=cfg.max_outliers))
+        self.ball = BallFilter(
+            model.fixed,
+            FilterConfig(
+                meas_sigma=cfg.meas_sigma,
+                accel_psd=cfg.accel_psd,
+                gate_chi2=cfg.gate_chi2,
+                max_outliers=cfg.max_outliers,
+            ),
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -73,8 +93,10 @@ class SpinPredictor(_ModelInput):
         u = np.asarray(axis, float).reshape(3)
         n = float(np.linalg.norm(u))
         if not (math.isfinite(n) and n > 0.0 and math.isfinite(float(spin)) and math.isfinite(float(sd)) and sd > 0):
-            raise ValueError(f"observe_spin needs a finite nonzero axis, a finite spin and a finite sd > 0 [rad/s], "
-                             f"got {axis!r}, {spin!r}, {sd!r}")
+            raise ValueError(
+                f"observe_spin needs a finite nonzero axis, a finite spin and a finite sd > 0 [rad/s], "
+                f"got {axis!r}, {spin!r}, {sd!r}"
+            )
         if self.filter.t is None:
             raise ValueError("observe_spin needs the ball's frames first (no frame fed since reset)")
         for f in (self.filter,) if self._branch is None else (self.filter, self._branch[0]):
@@ -187,8 +209,13 @@ class SpinPredictor(_ModelInput):
 
     # -- prediction -----------------------------------------------------------------------------------------
     #: each nested model of :meth:`model_weights` and its block in :meth:`predictor.spinfilter.SpinFilter.nested`
-    _NESTED = (("spin0", "spin"), ("drag0", "drag"), ("both0", "both"), ("along0", "along"),
-               ("along_drag0", "along_drag"))
+    _NESTED = (
+        ("spin0", "spin"),
+        ("drag0", "drag"),
+        ("both0", "both"),
+        ("along0", "along"),
+        ("along_drag0", "along_drag"),
+    )
 
     def model_weights(self) -> dict[str, float]:
         """Posterior probabilities of the models the frames are weighed under: "full" (this filter:
@@ -205,17 +232,29 @@ class SpinPredictor(_ModelInput):
         spin at 0, and the per-axis filter, would predict the flight after the bounce without it); its two
         corkscrew branches are weighed by :meth:`corkscrew_weights`."""
         if self._weights is None and self.filter.bounced:
-            self._weights = {"full": 1.0, "spin0": 0.0, "drag0": 0.0, "both0": 0.0, "along0": 0.0, "along_drag0": 0.0,
-                             "paper": 0.0}
+            self._weights = {
+                "full": 1.0,
+                "spin0": 0.0,
+                "drag0": 0.0,
+                "both0": 0.0,
+                "along0": 0.0,
+                "along_drag0": 0.0,
+                "paper": 0.0,
+            }
         if self._weights is None:
             f = self.filter
             base = f.loglik
             nb = f.nested()
             la = f.config.along_log_prior
-            logp = {"full": base, "spin0": base + nb["spin"][0], "drag0": base + nb["drag"][0],
-                    "both0": base + nb["both"][0], "along0": base + nb["along"][0] + la,
-                    "along_drag0": base + nb["along_drag"][0] + la,
-                    "paper": self.ball.loglik + f.config.paper_log_prior}
+            logp = {
+                "full": base,
+                "spin0": base + nb["spin"][0],
+                "drag0": base + nb["drag"][0],
+                "both0": base + nb["both"][0],
+                "along0": base + nb["along"][0] + la,
+                "along_drag0": base + nb["along_drag"][0] + la,
+                "paper": self.ball.loglik + f.config.paper_log_prior,
+            }
             top = max(logp.values())
             w = {k: math.exp(v - top) for k, v in logp.items()}
             tot = sum(w.values())
@@ -286,26 +325,37 @@ class SpinPredictor(_ModelInput):
         c = f.config
         if not f.bounced:
             before = (pl[0] + d, pl[1] + d, pl[2])
-            guess = self._guess_tc - (t0 - self._guess_from) if self._guess_tc == self._guess_tc else \
-                collision_time_scalar(pos[2], vel[2], before[1], before[2], BALL_RADIUS)
+            guess = (
+                self._guess_tc - (t0 - self._guess_from)
+                if self._guess_tc == self._guess_tc
+                else collision_time_scalar(pos[2], vel[2], before[1], before[2], BALL_RADIUS)
+            )
             mt = MagnusTerms(vel, before[0], before[2], m)  # one launch: the bounce search and the flight to it
             tc = collision_time_spin(pos, vel, before, m, BALL_RADIUS, guess=guess, terms=mt)
             if not tc == tc and contact_now(pos[2], vel[2]):
                 tc = 0.0
             if not tc == tc:
                 self._guess_tc = math.nan
-                return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height",
-                                  spin=w, spin_sd=sd)
+                return Prediction(
+                    True, None, None, pd, "no bounce: the ball does not reach the table height", spin=w, spin_sd=sd
+                )
             self._guess_tc, self._guess_from = tc, t0
             pc, vin = propagate_spin_scalar(pos, vel, before, m, tc, terms=mt)
             if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
-                return Prediction(True, None, None, pd,
-                                  f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
-                                  f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit",
-                                  spin=w, spin_sd=sd)
+                return Prediction(
+                    True,
+                    None,
+                    None,
+                    pd,
+                    f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
+                    f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit",
+                    spin=w,
+                    spin_sd=sd,
+                )
             km = c.k_magnus
-            vout, w_out = table_rebound(vin, [m[0] / km, m[1] / km, m[2] / km], pl[7], c.friction,
-                                        c.tangential_restitution)
+            vout, w_out = table_rebound(
+                vin, [m[0] / km, m[1] / km, m[2] / km], pl[7], c.friction, c.tangential_restitution
+            )
             bounce = BouncePrediction(t0 + tc, np.array(pc), np.array(vin), np.array(vout))
             ts, ps, vs, ms = t0 + tc, pc, vout, [w_out[0] * km, w_out[1] * km, w_out[2] * km]
         else:
@@ -313,21 +363,41 @@ class SpinPredictor(_ModelInput):
         after = (pl[3] + d, pl[4] + d, pl[5])
         guess = _cross_x(ps[0], vs[0], after[0], self.hit_plane_x)
         if guess == guess and guess < 0.0:
-            return Prediction(True, bounce, None, pd, f"no hit: the ball is past the hit plane x={self.hit_plane_x} m",
-                              spin=w, spin_sd=sd)
+            return Prediction(
+                True,
+                bounce,
+                None,
+                pd,
+                f"no hit: the ball is past the hit plane x={self.hit_plane_x} m",
+                spin=w,
+                spin_sd=sd,
+            )
         if self._guess_hit == self._guess_hit and self._guess_hit > ts:
             guess = self._guess_hit - ts
         mt = MagnusTerms(vs, after[0], after[2], ms)
         th = crossing_time_spin(ps, vs, after, ms, self.hit_plane_x, guess=guess, terms=mt)
         self._guess_hit = ts + th
         if not th == th:
-            return Prediction(True, bounce, None, pd, f"no hit: the ball does not reach the hit plane x={self.hit_plane_x} m",
-                              spin=w, spin_sd=sd)
+            return Prediction(
+                True,
+                bounce,
+                None,
+                pd,
+                f"no hit: the ball does not reach the hit plane x={self.hit_plane_x} m",
+                spin=w,
+                spin_sd=sd,
+            )
         ph, vh = propagate_spin_scalar(ps, vs, after, ms, th, terms=mt)
         if ph[2] < FLOOR_Z + BALL_RADIUS:
-            return Prediction(True, bounce, None, pd,
-                              f"no hit: the ball reaches the floor before the hit plane x={self.hit_plane_x} m",
-                              spin=w, spin_sd=sd)
+            return Prediction(
+                True,
+                bounce,
+                None,
+                pd,
+                f"no hit: the ball reaches the floor before the hit plane x={self.hit_plane_x} m",
+                spin=w,
+                spin_sd=sd,
+            )
         km = c.k_magnus
         hit = HitPrediction(ts + th, np.array(ph), np.array(vh), spin=np.array(ms, float) / km)
         return Prediction(True, bounce, hit, pd, "", spin=w, spin_sd=sd)

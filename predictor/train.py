@@ -10,8 +10,8 @@ identified states. The result is a :class:`predictor.model.PredictorModel` (nump
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 
@@ -41,8 +41,13 @@ class TrainConfig:
             raise ValueError("max_epochs and patience must be >= 1")
 
 
-def identify_all(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_plane_x: float, hit_plane_x: float,
-                 smoother: SmootherConfig | None = None, progress: bool = False) -> list[Identified]:
+def identify_all(
+    trajectories: Iterable[tuple[np.ndarray, np.ndarray]],
+    virtual_plane_x: float,
+    hit_plane_x: float,
+    smoother: SmootherConfig | None = None,
+    progress: bool = False,
+) -> list[Identified]:
     """Identify each (t, pos) recording; failed ones come back with ok=False and a reason."""
     items = list(trajectories)
     it = items
@@ -53,8 +58,9 @@ def identify_all(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_
     return [identify(t, p, virtual_plane_x, hit_plane_x, smoother) for t, p in it]
 
 
-def identify_dataset_true(ds, progress: bool = False, smoother: SmootherConfig | None = None,
-                          k_magnus: float | None = None) -> list[Identified]:
+def identify_dataset_true(
+    ds, progress: bool = False, smoother: SmootherConfig | None = None, k_magnus: float | None = None
+) -> list[Identified]:
     """:func:`predictor.identify.identify_true` on every trajectory of a simulated dataset
     (:class:`predictor.data.Dataset`); with ``k_magnus`` the true spin's Magnus force is taken out of the fits."""
     it = range(len(ds))
@@ -65,8 +71,16 @@ def identify_dataset_true(ds, progress: bool = False, smoother: SmootherConfig |
     out = []
     for i in it:
         rec = ds[i]
-        out.append(identify_true(rec.true_t, rec.true_pos, rec.events, cfg=smoother,
-                                 true_spin=rec.true_spin if k_magnus is not None else None, k_magnus=k_magnus))
+        out.append(
+            identify_true(
+                rec.true_t,
+                rec.true_pos,
+                rec.events,
+                cfg=smoother,
+                true_spin=rec.true_spin if k_magnus is not None else None,
+                k_magnus=k_magnus,
+            )
+        )
     return out
 
 
@@ -110,7 +124,9 @@ def map_datasets(ids: list[Identified]) -> dict[str, tuple[np.ndarray, np.ndarra
     return {"flight": (X1, P[:, 0:3]), "bounce": (X2, P[:, 6:8]), "after": (X3, P[:, 3:6])}
 
 
-def train_map(X: np.ndarray, Y: np.ndarray, cfg: TrainConfig, name: str = "map", progress: bool = True) -> tuple[MLPMap, dict]:
+def train_map(
+    X: np.ndarray, Y: np.ndarray, cfg: TrainConfig, name: str = "map", progress: bool = True
+) -> tuple[MLPMap, dict]:
     """Train one tanh MLP on (X, Y) with a held-out split and early stopping; returns the numpy map and stats."""
     import torch
     from tqdm import tqdm
@@ -141,7 +157,7 @@ def train_map(X: np.ndarray, Y: np.ndarray, cfg: TrainConfig, name: str = "map",
         net.train()
         perm = torch.randperm(len(tX), generator=gen)
         for s in range(0, len(tX), cfg.batch_size):
-            b = perm[s:s + cfg.batch_size]
+            b = perm[s : s + cfg.batch_size]
             opt.zero_grad()
             loss = torch.mean((net(tX[b]) - tY[b]) ** 2)
             loss.backward()
@@ -168,23 +184,41 @@ def train_map(X: np.ndarray, Y: np.ndarray, cfg: TrainConfig, name: str = "map",
     mp = MLPMap(ws, bs, mu_x, sd_x, mu_y, sd_y)
     # baseline: how much of the target variance the map explains on the held-out split
     val_rmse = np.sqrt(np.mean((mp(X[vi]) - Y[vi]) ** 2, axis=0))
-    stats = {"n_train": int(len(ti)), "n_val": int(n_val), "best_epoch": int(best_epoch), "val_mse_norm": best,
-             "train_mse_norm": train_mse, "val_rmse": val_rmse.tolist(), "target_std": Y[vi].std(0).tolist()}
+    stats = {
+        "n_train": int(len(ti)),
+        "n_val": int(n_val),
+        "best_epoch": int(best_epoch),
+        "val_mse_norm": best,
+        "train_mse_norm": train_mse,
+        "val_rmse": val_rmse.tolist(),
+        "target_std": Y[vi].std(0).tolist(),
+    }
     return mp, stats
 
 
-def fit_model(trajectories: Iterable[tuple[np.ndarray, np.ndarray]], virtual_plane_x: float, hit_plane_x: float,
-              cfg: TrainConfig | None = None, smoother: SmootherConfig | None = None, progress: bool = True,
-              meta: dict | None = None) -> tuple[PredictorModel, dict]:
+def fit_model(
+    trajectories: Iterable[tuple[np.ndarray, np.ndarray]],
+    virtual_plane_x: float,
+    hit_plane_x: float,
+    cfg: TrainConfig | None = None,
+    smoother: SmootherConfig | None = None,
+    progress: bool = True,
+    meta: dict | None = None,
+) -> tuple[PredictorModel, dict]:
     """Identify, train the three maps, and assemble the model; returns (model, report)."""
     ids_all = identify_all(trajectories, virtual_plane_x, hit_plane_x, smoother, progress)
     return fit_identified(ids_all, virtual_plane_x, cfg, progress, meta)
 
 
-def fit_identified(ids_all: list[Identified], virtual_plane_x: float, cfg: TrainConfig | None = None,
-                   progress: bool = True, meta: dict | None = None,
-                   inlier_columns: list[int] | None = None,
-                   baseline: list[Identified] | None = None) -> tuple[PredictorModel, dict]:
+def fit_identified(
+    ids_all: list[Identified],
+    virtual_plane_x: float,
+    cfg: TrainConfig | None = None,
+    progress: bool = True,
+    meta: dict | None = None,
+    inlier_columns: list[int] | None = None,
+    baseline: list[Identified] | None = None,
+) -> tuple[PredictorModel, dict]:
     """Train the maps and assemble the model from identified trajectories (:func:`identify_all` or
     :func:`predictor.identify.identify_true`); returns (model, report). ``inlier_columns``: the parameters the
     outlier test looks at (default all; spinning balls' eta_x follows their spin, not their state, and is left
@@ -197,8 +231,9 @@ def fit_identified(ids_all: list[Identified], virtual_plane_x: float, cfg: Train
     ok = [r for r in ids_all if r.ok and np.all(np.isfinite(r.params))]
     if len(ok) < 20:
         reasons = sorted({r.reason for r in ids_all if not r.ok})
-        raise ValueError(f"only {len(ok)} of {len(ids_all)} trajectories could be identified (need >= 20); "
-                         f"reasons: {reasons}")
+        raise ValueError(
+            f"only {len(ok)} of {len(ids_all)} trajectories could be identified (need >= 20); reasons: {reasons}"
+        )
     P = np.array([r.params for r in ok])
     keep = _inliers(P, columns=inlier_columns)
     ids = [r for r, k in zip(ok, keep) if k]
@@ -220,16 +255,28 @@ def fit_identified(ids_all: list[Identified], virtual_plane_x: float, cfg: Train
     rb = np.array([r.resid_before_mm for r in ids])
     ra = np.array([r.resid_after_mm for r in ids])
     report = {
-        "n_trajectories": len(ids_all), "n_identified": len(ok), "n_used": len(ids),
+        "n_trajectories": len(ids_all),
+        "n_identified": len(ok),
+        "n_used": len(ids),
         "failed_reasons": sorted({r.reason for r in ids_all if not r.ok}),
-        "fixed_params": fixed.as_dict(), "param_median": np.median(P, 0).tolist(), "param_std": P.std(0).tolist(),
+        "fixed_params": fixed.as_dict(),
+        "param_median": np.median(P, 0).tolist(),
+        "param_std": P.std(0).tolist(),
         "resid_before_mm": {"median": float(np.median(rb)), "p95": float(np.percentile(rb, 95))},
         "resid_after_mm": {"median": float(np.median(ra)), "p95": float(np.percentile(ra, 95))},
-        "poly": poly.tolist(), "maps": stats,
+        "poly": poly.tolist(),
+        "maps": stats,
     }
     # the speed at which the fixed p_x, p_z hold: the filter scales p by |v|/ref_speed (FilterConfig.speed_drag)
     ref_speed = float(np.median([np.linalg.norm(r.V_v) for r in ids]))
     report["ref_speed"] = ref_speed
-    model = PredictorModel(fixed, maps, poly, float(virtual_plane_x),
-                           dict(meta or {}, ref_speed=ref_speed, train=report, train_config=vars(cfg) | {"hidden": list(cfg.hidden)}), lo, hi)
+    model = PredictorModel(
+        fixed,
+        maps,
+        poly,
+        float(virtual_plane_x),
+        dict(meta or {}, ref_speed=ref_speed, train=report, train_config=vars(cfg) | {"hidden": list(cfg.hidden)}),
+        lo,
+        hi,
+    )
     return model, report

@@ -48,23 +48,36 @@ def scan(decays: list[float]) -> dict:
         for s in SETS:
             e = real_errors(method, balls[s]) * 1e3
             e = e[np.all(np.isfinite(e), axis=1)]
-            row[s] = {"n": int(len(e)), "median_2d_mm": round(float(np.median(np.linalg.norm(e, axis=1))), 2),
-                      "mean_ex_mm": round(float(e[:, 0].mean()), 2)}
+            row[s] = {
+                "n": int(len(e)),
+                "median_2d_mm": round(float(np.median(np.linalg.norm(e, axis=1))), 2),
+                "mean_ex_mm": round(float(e[:, 0].mean()), 2),
+            }
         grid.append(row)
     default = min(grid, key=lambda r: abs(r["spin_decay"] - AeroParams().spin_decay))
     loo = {}
     for held, other in (("topspin", "backspin"), ("backspin", "topspin")):
         best = min(grid, key=lambda r: abs(r[other]["mean_ex_mm"]))
-        loo[held] = {"chosen_on": other, "spin_decay": best["spin_decay"], "at_chosen": best[held],
-                     "none_at_chosen": best["none"], "at_default": default[held],
-                     "default_spin_decay": default["spin_decay"]}
+        loo[held] = {
+            "chosen_on": other,
+            "spin_decay": best["spin_decay"],
+            "at_chosen": best[held],
+            "none_at_chosen": best["none"],
+            "at_default": default[held],
+            "default_spin_decay": default["spin_decay"],
+        }
     return {"grid": grid, "leave_one_out": loo}
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--decays", type=float, nargs="+", default=[0.005, 0.25, 0.4, 0.5, 0.6, 0.75, 1.0],
-                    help="spin decays c [1/s] to try, each in [0, 10] (the world's default 0.005)")
+    ap.add_argument(
+        "--decays",
+        type=float,
+        nargs="+",
+        default=[0.005, 0.25, 0.4, 0.5, 0.6, 0.75, 1.0],
+        help="spin decays c [1/s] to try, each in [0, 10] (the world's default 0.005)",
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON object for machines")
     args = ap.parse_args(argv)
     bad = [c for c in args.decays if not (math.isfinite(c) and 0.0 <= c <= 10.0)]
@@ -83,10 +96,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {r['spin_decay']:6.3f}: {cells}")
     for held, v in res["leave_one_out"].items():
         at, dflt = v["at_chosen"], v["at_default"]
-        print(f"{held} left out: decay {v['spin_decay']} chosen on {v['chosen_on']}; {held} there "
-              f"{at['median_2d_mm']:.1f} / {at['mean_ex_mm']:+.1f} mm, at the default {v['default_spin_decay']}: "
-              f"{dflt['median_2d_mm']:.1f} / {dflt['mean_ex_mm']:+.1f}; "
-              f"none there {v['none_at_chosen']['median_2d_mm']:.1f}")
+        print(
+            f"{held} left out: decay {v['spin_decay']} chosen on {v['chosen_on']}; {held} there "
+            f"{at['median_2d_mm']:.1f} / {at['mean_ex_mm']:+.1f} mm, at the default {v['default_spin_decay']}: "
+            f"{dflt['median_2d_mm']:.1f} / {dflt['mean_ex_mm']:+.1f}; "
+            f"none there {v['none_at_chosen']['median_2d_mm']:.1f}"
+        )
     print(f"({res['elapsed_s']} s)")
     return 0
 

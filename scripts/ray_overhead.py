@@ -20,8 +20,13 @@ import time
 import warnings
 from pathlib import Path
 
-TINY = dict(episodes=12, eval_episodes=6, curve_points=2, curve_eval_episodes=3,
-            overrides={"learning_starts": 4, "policy_kwargs": {"net_arch": [16, 16]}})
+TINY = dict(
+    episodes=12,
+    eval_episodes=6,
+    curve_points=2,
+    curve_eval_episodes=3,
+    overrides={"learning_starts": 4, "policy_kwargs": {"net_arch": [16, 16]}},
+)
 
 
 def _direct(root: Path, n: int) -> float:
@@ -30,8 +35,9 @@ def _direct(root: Path, n: int) -> float:
     from agents.ablation import MODE_ENV_IDS, _trial_summary, run_name
 
     torch.set_num_threads(1)
-    job = dict(root=str(root), env_ids=MODE_ENV_IDS, algo="sac", serve="paper", eval_seed=0, hyperparams_file=None,
-               **TINY)
+    job = dict(
+        root=str(root), env_ids=MODE_ENV_IDS, algo="sac", serve="paper", eval_seed=0, hyperparams_file=None, **TINY
+    )
     t0 = time.perf_counter()
     for s in range(n):
         _trial_summary(job, "oracle", s, {}, root / "runs" / run_name("oracle", s))
@@ -42,8 +48,9 @@ def _sweep(root: Path, n: int) -> float:
     from agents.ablation import AblationConfig, run_ablation
 
     t0 = time.perf_counter()
-    rep = run_ablation(AblationConfig(modes=("oracle",), seeds=tuple(range(n)), jobs=1, out=str(root), **TINY),
-                       progress=False)
+    rep = run_ablation(
+        AblationConfig(modes=("oracle",), seeds=tuple(range(n)), jobs=1, out=str(root), **TINY), progress=False
+    )
     assert rep["runs"] == n and not rep["trials_failed"], rep
     return time.perf_counter() - t0
 
@@ -64,10 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     med = {k: statistics.median(v) for k, v in times.items()}
     n = a.trials
     per_trial = ((med[f"ray_{n}"] - med["ray_1"]) - (med[f"direct_{n}"] - med["direct_1"])) / (n - 1)
-    out = {"runs_s": times, "median_s": med,
-           "ray_fixed_overhead_s": med["ray_1"] - med["direct_1"] - per_trial,
-           "ray_per_trial_overhead_s": per_trial,
-           "direct_trial_s": (med[f"direct_{n}"] - med["direct_1"]) / (n - 1)}
+    out = {
+        "runs_s": times,
+        "median_s": med,
+        "ray_fixed_overhead_s": med["ray_1"] - med["direct_1"] - per_trial,
+        "ray_per_trial_overhead_s": per_trial,
+        "direct_trial_s": (med[f"direct_{n}"] - med["direct_1"]) / (n - 1),
+    }
     print(json.dumps(out, indent=1))
     return 0
 

@@ -19,10 +19,13 @@ from pathlib import Path
 
 from agents.evaluation import evaluate
 
-MODES = {"adaptive": ("PingPong-v0", "PingPongReplan-v0"), "fixed": ("PingPongFixed-v0", "PingPongReplanFixed-v0"),
-         "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"),
-         "learned": ("PingPongLearned-v0", "PingPongReplanLearned-v0"),
-         "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0")}
+MODES = {
+    "adaptive": ("PingPong-v0", "PingPongReplan-v0"),
+    "fixed": ("PingPongFixed-v0", "PingPongReplanFixed-v0"),
+    "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"),
+    "learned": ("PingPongLearned-v0", "PingPongReplanLearned-v0"),
+    "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0"),
+}
 
 
 def _evaluate(env_id: str, serve: str, episodes: int, seed: int) -> dict:
@@ -65,20 +68,29 @@ def main() -> None:
         def cell(s):
             lo, hi = s["return_rate_ci95"]
             le = s.get("landing_error_returned_mean_m")
-            return (f"{100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}), "
-                    + ("n/a" if le is None else f"{100 * le:.1f} cm"))
+            return f"{100 * s['return_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}), " + (
+                "n/a" if le is None else f"{100 * le:.1f} cm"
+            )
 
-        rows.append(f"| {m} | {'n/a' if err is None else f'{1000 * err:.0f}'} | {cell(one)} | {cell(rep)} | "
-                    f"{100 * (rep['return_rate'] - one['return_rate']):+.1f} |")
+        rows.append(
+            f"| {m} | {'n/a' if err is None else f'{1000 * err:.0f}'} | {cell(one)} | {cell(rep)} | "
+            f"{100 * (rep['return_rate'] - one['return_rate']):+.1f} |"
+        )
     modes_arg = "" if modes == list(MODES) else f" --modes {','.join(modes)}"
-    lines = [f"# The scripted controller, one decision vs re-planning ({args.serve} serves, random targets)", "",
-             f"{args.episodes} seeded episodes (seeds {args.seed}..{args.seed + args.episodes - 1}), the same in "
-             "both envs. Return rate [%] (95 % CI), landing error of the returns; hit-point error of the "
-             "observation at the one-step decision (the re-planning env's first decision is the same).", "",
-             f"Command: `python scripts/replan_vs_onestep.py --serve {args.serve} --episodes {args.episodes} "
-             f"--seed {args.seed}{modes_arg} --jobs {args.jobs}`", "",
-             "| mode | hit-point error at the decision [mm] | one decision | re-planning | gain [points] |",
-             "|---|---|---|---|---|", *rows]
+    lines = [
+        f"# The scripted controller, one decision vs re-planning ({args.serve} serves, random targets)",
+        "",
+        f"{args.episodes} seeded episodes (seeds {args.seed}..{args.seed + args.episodes - 1}), the same in "
+        "both envs. Return rate [%] (95 % CI), landing error of the returns; hit-point error of the "
+        "observation at the one-step decision (the re-planning env's first decision is the same).",
+        "",
+        f"Command: `python scripts/replan_vs_onestep.py --serve {args.serve} --episodes {args.episodes} "
+        f"--seed {args.seed}{modes_arg} --jobs {args.jobs}`",
+        "",
+        "| mode | hit-point error at the decision [mm] | one decision | re-planning | gain [points] |",
+        "|---|---|---|---|---|",
+        *rows,
+    ]
     (out / "results.md").write_text("\n".join(lines) + "\n")
     (out / "results.json").write_text(json.dumps(record, indent=1, default=str))
     print("\n".join(lines))

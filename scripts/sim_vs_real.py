@@ -34,16 +34,23 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pingpong_env.world.realdata import RealBall, load_mpi  # noqa: E402
-from pingpong_env.world.calibration import (calibrate_table, compare, fit_state, fly_at,  # noqa: E402
-                                            recorded_bounces, topspin_axis)
+from pingpong_env.world.calibration import (
+    calibrate_table,
+    compare,
+    fit_state,
+    fly_at,  # noqa: E402
+    recorded_bounces,
+    topspin_axis,
+)
 from pingpong_env.world.flight import FlightIntegrator, WorldConfig  # noqa: E402
+from pingpong_env.world.realdata import RealBall, load_mpi  # noqa: E402
 
 HORIZONS = (0.1, 0.2, 0.3)
 
 
-def evaluate(balls: list[RealBall], fit_s: float = 0.2, fit_spin_all: bool = False,
-             config: WorldConfig = WorldConfig()) -> dict:
+def evaluate(
+    balls: list[RealBall], fit_s: float = 0.2, fit_spin_all: bool = False, config: WorldConfig = WorldConfig()
+) -> dict:
     """Per-ball and mean errors at :data:`HORIZONS` (see the module docstring)."""
     flight = FlightIntegrator(config)
     per = []
@@ -56,8 +63,13 @@ def evaluate(balls: list[RealBall], fit_s: float = 0.2, fit_spin_all: bool = Fal
         x = fit_state(t[m], pos[m], flight, fit_spin)
         sim = fly_at(flight, x, t)
         err = np.linalg.norm(sim - pos, axis=1)
-        row = {"name": b.name, "spin": b.spin, "fitted_spin": x[6:9].tolist(), "n_frames": int(len(t)),
-               "pre_bounce_s": float(t[-1])}
+        row = {
+            "name": b.name,
+            "spin": b.spin,
+            "fitted_spin": x[6:9].tolist(),
+            "n_frames": int(len(t)),
+            "pre_bounce_s": float(t[-1]),
+        }
         for h in HORIZONS:
             if t[-1] >= h - 0.003:
                 i = int(np.argmin(np.abs(t - h)))
@@ -94,15 +106,24 @@ def spin_along_flight(balls: list[RealBall], frac: float = 0.6, config: WorldCon
         side = topspin_axis(pos[min(5, len(t) - 1)] - pos[0])
         first = float(fit_state(t[:n], pos[:n], flight, True)[6:9] @ side)
         whole = float(fit_state(t, pos, flight, True)[6:9] @ side)
-        per.append({"name": b.name, "spin": b.spin, "topspin_first_rad_s": first, "topspin_whole_rad_s": whole,
-                    "ratio": first / whole if whole else float("nan")})
+        per.append(
+            {
+                "name": b.name,
+                "spin": b.spin,
+                "topspin_first_rad_s": first,
+                "topspin_whole_rad_s": whole,
+                "ratio": first / whole if whole else float("nan"),
+            }
+        )
     out: dict = {"fraction": frac, "balls": per}
     for lab in ("topspin", "backspin"):
         rows = [r for r in per if r["spin"] == lab]
-        out[lab] = {"n": len(rows),
-                    "median_first_rad_s": float(np.median([r["topspin_first_rad_s"] for r in rows])) if rows else float("nan"),
-                    "median_whole_rad_s": float(np.median([r["topspin_whole_rad_s"] for r in rows])) if rows else float("nan"),
-                    "median_ratio": float(np.median([r["ratio"] for r in rows])) if rows else float("nan")}
+        out[lab] = {
+            "n": len(rows),
+            "median_first_rad_s": float(np.median([r["topspin_first_rad_s"] for r in rows])) if rows else float("nan"),
+            "median_whole_rad_s": float(np.median([r["topspin_whole_rad_s"] for r in rows])) if rows else float("nan"),
+            "median_ratio": float(np.median([r["ratio"] for r in rows])) if rows else float("nan"),
+        }
     return out
 
 
@@ -121,7 +142,9 @@ def bounce_report(balls: list[RealBall], config: WorldConfig = WorldConfig()) ->
         test = [rb for rb in bounces if not any(rb is t for t in train)]
         fitted, rep = calibrate_table(train, config)
         cfg = replace(config, table_rebound=fitted)
-        out["folds"].append({"fitted": asdict(fitted), **rep, "train": compare(train, cfg), "held_out": compare(test, cfg)})
+        out["folds"].append(
+            {"fitted": asdict(fitted), **rep, "train": compare(train, cfg), "held_out": compare(test, cfg)}
+        )
     fitted, rep = calibrate_table(free, config)
     out["fit_all_spin_free"] = {"fitted": asdict(fitted), **rep}
     return out
@@ -129,8 +152,13 @@ def bounce_report(balls: list[RealBall], config: WorldConfig = WorldConfig()) ->
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--fit", type=float, nargs="+", default=[0.2],
-                    help="fit window(s) from the first frame [s] (default 0.2); several give one row each")
+    ap.add_argument(
+        "--fit",
+        type=float,
+        nargs="+",
+        default=[0.2],
+        help="fit window(s) from the first frame [s] (default 0.2); several give one row each",
+    )
     ap.add_argument("--fit-spin-all", action="store_true", help="fit the spin for the no-spin sets too")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -147,35 +175,56 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"fits": results, "bounce": bounce, "spin_along_flight": along, "elapsed_s": elapsed}))
         return 0
     for res in results:
-        print(f"{res['n_balls']} balls, initial state fitted on the frames of the first {res['fit_window_s'] * 1000:.0f} ms"
-              f" (pos, vel{', spin' if args.fit_spin_all else '; spin for the topspin/backspin sets'})")
+        print(
+            f"{res['n_balls']} balls, initial state fitted on the frames of the first "
+            f"{res['fit_window_s'] * 1000:.0f} ms"
+            f" (pos, vel{', spin' if args.fit_spin_all else '; spin for the topspin/backspin sets'})"
+        )
         for h in HORIZONS:
             k = f"err_{int(h * 1000)}ms"
-            print(f"  {int(h * 1000)} ms: mean {res['mean_' + k] * 1000:6.2f} mm, median {res['median_' + k] * 1000:6.2f} mm"
-                  f" (n={res['n_' + k]}; no spin {res['mean_' + k + '_none'] * 1000:.2f}, topspin "
-                  f"{res['mean_' + k + '_topspin'] * 1000:.2f}, backspin {res['mean_' + k + '_backspin'] * 1000:.2f})")
+            print(
+                f"  {int(h * 1000)} ms: mean {res['mean_' + k] * 1000:6.2f} mm, "
+                f"median {res['median_' + k] * 1000:6.2f} mm"
+                f" (n={res['n_' + k]}; no spin {res['mean_' + k + '_none'] * 1000:.2f}, topspin "
+                f"{res['mean_' + k + '_topspin'] * 1000:.2f}, backspin {res['mean_' + k + '_backspin'] * 1000:.2f})"
+            )
     tr = bounce["model"]
-    print(f"bounces (normal COR / vx ratio, medians; model: e {tr['restitution']:.3f}, mu {tr['friction']:.3f}, "
-          f"e_t {tr['tangential_restitution']:.3f}):")
+    print(
+        f"bounces (normal COR / vx ratio, medians; model: e {tr['restitution']:.3f}, mu {tr['friction']:.3f}, "
+        f"e_t {tr['tangential_restitution']:.3f}):"
+    )
     for lab, c in bounce["with_model"].items():
-        print(f"  {lab:9s} n={c['n']:2d}  real {c['real_cor']:.3f} / {c['real_vx_ratio']:.3f}   "
-              f"model {c['model_cor']:.3f} / {c['model_vx_ratio']:.3f}")
+        print(
+            f"  {lab:9s} n={c['n']:2d}  real {c['real_cor']:.3f} / {c['real_vx_ratio']:.3f}   "
+            f"model {c['model_cor']:.3f} / {c['model_vx_ratio']:.3f}"
+        )
     for i, f in enumerate(bounce["folds"]):
         p = f["fitted"]
-        print(f"  fold {i}: fitted on {f['n_bounces']} spin-free bounces: e {p['restitution']:.3f}, mu {p['friction']:.3f}, "
-              f"e_t {p['tangential_restitution']:.3f}; on the bounces left out:")
+        print(
+            f"  fold {i}: fitted on {f['n_bounces']} spin-free bounces: e {p['restitution']:.3f}, "
+            f"mu {p['friction']:.3f}, "
+            f"e_t {p['tangential_restitution']:.3f}; on the bounces left out:"
+        )
         for lab, c in f["held_out"].items():
-            print(f"    {lab:9s} n={c['n']:2d}  real {c['real_cor']:.3f} / {c['real_vx_ratio']:.3f}   "
-                  f"model {c['model_cor']:.3f} / {c['model_vx_ratio']:.3f}")
+            print(
+                f"    {lab:9s} n={c['n']:2d}  real {c['real_cor']:.3f} / {c['real_vx_ratio']:.3f}   "
+                f"model {c['model_cor']:.3f} / {c['model_vx_ratio']:.3f}"
+            )
     p = bounce["fit_all_spin_free"]["fitted"]
-    print(f"  fitted on all {bounce['fit_all_spin_free']['n_bounces']} spin-free bounces: e {p['restitution']:.4f}, "
-          f"mu {p['friction']:.4f}, e_t {p['tangential_restitution']:.4f}")
-    print(f"spin fitted on the first {along['fraction'] * 100:.0f} % of the pre-bounce frames / on all of them "
-          "(topspin component, medians, rad/s):")
+    print(
+        f"  fitted on all {bounce['fit_all_spin_free']['n_bounces']} spin-free bounces: e {p['restitution']:.4f}, "
+        f"mu {p['friction']:.4f}, e_t {p['tangential_restitution']:.4f}"
+    )
+    print(
+        f"spin fitted on the first {along['fraction'] * 100:.0f} % of the pre-bounce frames / on all of them "
+        "(topspin component, medians, rad/s):"
+    )
     for lab in ("topspin", "backspin"):
         a = along[lab]
-        print(f"  {lab:9s} n={a['n']:2d}  {a['median_first_rad_s']:7.1f} / {a['median_whole_rad_s']:7.1f}  "
-              f"(ratio per ball, median {a['median_ratio']:.3f})")
+        print(
+            f"  {lab:9s} n={a['n']:2d}  {a['median_first_rad_s']:7.1f} / {a['median_whole_rad_s']:7.1f}  "
+            f"(ratio per ball, median {a['median_ratio']:.3f})"
+        )
     print(f"({elapsed:.1f} s)")
     return 0
 

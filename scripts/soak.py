@@ -42,11 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{a.episodes} episodes per id, random actions; memory [MB] every {a.every} episodes")
     for e in r["per_id"]:
         mem = " ".join(f"{s['rss_mb']:.0f}" for s in e["samples"][1:])
-        print(f"  {e['env_id']:18s} RSS {mem}  (growth after the first {a.every}: {e['rss_growth_after_first_mb']:+.1f})"
-              f"; clients max {e['clients_max']}, after close {e['clients_after_close']}; exceptions {len(e['errors'])};"
-              f" {e['wall_s']:.0f} s")
-    print(f"exceptions {r['exceptions']}, clients open at most {r['clients_max']} per process, "
-          f"{r['clients_after_close']} after close; wall {r['wall_s']:.0f} s")
+        print(
+            f"  {e['env_id']:18s} RSS {mem}  (growth after the first {a.every}: {e['rss_growth_after_first_mb']:+.1f})"
+            f"; clients max {e['clients_max']}, after close {e['clients_after_close']}; exceptions {len(e['errors'])};"
+            f" {e['wall_s']:.0f} s"
+        )
+    print(
+        f"exceptions {r['exceptions']}, clients open at most {r['clients_max']} per process, "
+        f"{r['clients_after_close']} after close; wall {r['wall_s']:.0f} s"
+    )
     return 0
 
 

@@ -38,19 +38,37 @@ def main() -> int:
     hp["policy_kwargs"] = {"net_arch": [64, 64]}
     hp["buffer_size"] = max(args.episodes, 1000)
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = TrainConfig(env_id=ENV_ID, algo="sac", serve="paper", seed=args.seed, episodes=args.episodes,
-                          out=str(Path(tmp) / "run"), hyperparams=hp, eval_episodes=100,
-                          eval_every=max(1, args.episodes // 6))
+        cfg = TrainConfig(
+            env_id=ENV_ID,
+            algo="sac",
+            serve="paper",
+            seed=args.seed,
+            episodes=args.episodes,
+            out=str(Path(tmp) / "run"),
+            hyperparams=hp,
+            eval_episodes=100,
+            eval_every=max(1, args.episodes // 6),
+        )
         res = train(cfg)
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(Path(res.run_dir) / "best_model.zip", out)
-        meta = {"env_id": ENV_ID, "algo": "sac", "obs_mode": None, "serve": "paper", "seed": args.seed,
-                "episodes": args.episodes, "best_eval_score": res.best_score,
-                "made_by": "scripts/train_small_policy.py --episodes %d --seed %d" % (args.episodes, args.seed),
-                "hyperparams": hp}
+        meta = {
+            "env_id": ENV_ID,
+            "algo": "sac",
+            "obs_mode": None,
+            "serve": "paper",
+            "seed": args.seed,
+            "episodes": args.episodes,
+            "best_eval_score": res.best_score,
+            "made_by": f"scripts/train_small_policy.py --episodes {args.episodes} --seed {args.seed}",
+            "hyperparams": hp,
+        }
         out.with_suffix(".yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
-    print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB), best periodic-eval score {res.best_score:.4f} (return rate minus 0.01 x landing error [m])")
+    print(
+        f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB), best periodic-eval score {res.best_score:.4f} "
+        "(return rate minus 0.01 x landing error [m])"
+    )
     return 0
 
 

@@ -40,8 +40,9 @@ def simulate(pos0, vel0, spin=(0.0, 0.0, 0.0), t_end=1.2, rate=1000.0, eta=(0.75
         pb, vin = yb[:3], yb[3:]
         if abs(pb[0]) <= 1.37 and abs(pb[1]) <= 0.7625:
             vout = vin * np.array([eta[0], eta[0], eta[1]])
-            s2 = solve_ivp(_rhs, (tb, t_end), np.concatenate([pb, vout]), args=(w,), rtol=1e-10, atol=1e-12,
-                           dense_output=True)
+            s2 = solve_ivp(
+                _rhs, (tb, t_end), np.concatenate([pb, vout]), args=(w,), rtol=1e-10, atol=1e-12, dense_output=True
+            )
             segs.append((s2, tb, t_end))
             bounce = (tb, pb, vin, vout)
     t = np.arange(0.0, t_end, 1.0 / rate)

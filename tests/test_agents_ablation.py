@@ -20,16 +20,34 @@ from agents.ablation import AblationConfig, load_sweep, parse_grid, run_ablation
 from agents.cli import build_parser, main
 
 #: A few training episodes, a tiny net: each trial trains and evaluates in seconds.
-TINY = dict(episodes=12, eval_episodes=6, curve_points=2, curve_eval_episodes=3,
-            overrides={"learning_starts": 4, "policy_kwargs": {"net_arch": [16, 16]}})
-TINY_FLAGS = ["--episodes", "12", "--eval-episodes", "6", "--curve-points", "2", "--curve-eval-episodes", "3",
-              "--hp", "learning_starts=4", "--hp", "policy_kwargs={net_arch: [16, 16]}"]
+TINY = dict(
+    episodes=12,
+    eval_episodes=6,
+    curve_points=2,
+    curve_eval_episodes=3,
+    overrides={"learning_starts": 4, "policy_kwargs": {"net_arch": [16, 16]}},
+)
+TINY_FLAGS = [
+    "--episodes",
+    "12",
+    "--eval-episodes",
+    "6",
+    "--curve-points",
+    "2",
+    "--curve-eval-episodes",
+    "3",
+    "--hp",
+    "learning_starts=4",
+    "--hp",
+    "policy_kwargs={net_arch: [16, 16]}",
+]
 
 
 def _ray_processes(port: int | str) -> list[str]:
     """Ray's processes (GCS, raylet, workers, agents) of the cluster whose GCS listens on ``port``."""
-    out = subprocess.run(["pgrep", "-af", "raylet|gcs_server|ray/_private|default_worker"], capture_output=True,
-                         text=True).stdout
+    out = subprocess.run(
+        ["pgrep", "-af", "raylet|gcs_server|ray/_private|default_worker"], capture_output=True, text=True
+    ).stdout
     return [line for line in out.splitlines() if f":{port}" in line or f"={port}" in line]
 
 
@@ -63,24 +81,37 @@ def _strings(x):
 
 def test_local_sweep_over_camera_noise_writes_table_records_and_restores(tmp_path, ray_shutdown):
     root = tmp_path / "abl"
-    cfg = AblationConfig(modes=("adaptive",), seeds=(0,), grid={"camera.noise_std": [0.0, 0.02]}, jobs=2,
-                         out=str(root), **TINY)
+    cfg = AblationConfig(
+        modes=("adaptive",), seeds=(0,), grid={"camera.noise_std": [0.0, 0.02]}, jobs=2, out=str(root), **TINY
+    )
     rep = run_ablation(cfg, progress=False)
     assert not rep["interrupted"] and rep["trials"] == 2 and rep["trials_failed"] == 0
     assert not _ray_processes(rep["ray_address"].rsplit(":", 1)[1]), "the local Ray must be shut down"
-    for name in ("manifest.json", "results.csv", "results.md", "return_vs_error.png", "return_vs_setting.png",
-                 "learning_curves.png"):
+    for name in (
+        "manifest.json",
+        "results.csv",
+        "results.md",
+        "return_vs_error.png",
+        "return_vs_setting.png",
+        "learning_curves.png",
+    ):
         assert (root / name).is_file(), name
-    assert tuple(Path(p).name for p in rep["plots"]) == ("return_vs_error.png", "return_vs_setting.png",
-                                                         "learning_curves.png")
+    assert tuple(Path(p).name for p in rep["plots"]) == (
+        "return_vs_error.png",
+        "return_vs_setting.png",
+        "learning_curves.png",
+    )
     assert (root / "tune" / "sweep").is_dir()  # Tune's experiment inside the results folder
     rows = _rows(root)
     assert [(r["mode"], r["seed"], r["camera.noise_std"], r["status"]) for r in rows] == [
-        ("adaptive", "0", "0.0", "ok"), ("adaptive", "0", "0.02", "ok")]
+        ("adaptive", "0", "0.0", "ok"),
+        ("adaptive", "0", "0.02", "ok"),
+    ]
     evals = {}
     for r in rows:
-        ev = json.loads((root / "runs" / f"adaptive_s0_camera.noise_std={float(r['camera.noise_std']):g}"
-                         / "eval.json").read_text())
+        ev = json.loads(
+            (root / "runs" / f"adaptive_s0_camera.noise_std={float(r['camera.noise_std']):g}" / "eval.json").read_text()
+        )
         evals[float(r["camera.noise_std"])] = ev
         assert ev["episodes"] == 6 and sum(ev["outcomes"].values()) == 6
         assert float(r["return_rate"]) == ev["return_rate"]
@@ -112,10 +143,23 @@ def test_local_sweep_over_camera_noise_writes_table_records_and_restores(tmp_pat
 
 def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_path, capsys, ray_shutdown):
     port = _free_port()
-    head = subprocess.Popen(["ray", "start", "--head", "--port", str(port), "--num-cpus", "1", "--block",
-                             "--include-dashboard=false", "--disable-usage-stats"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"})
+    head = subprocess.Popen(
+        [
+            "ray",
+            "start",
+            "--head",
+            "--port",
+            str(port),
+            "--num-cpus",
+            "1",
+            "--block",
+            "--include-dashboard=false",
+            "--disable-usage-stats",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+    )
     try:
         deadline = time.monotonic() + 120
         while not any("raylet" in line for line in _ray_processes(port)):
@@ -124,8 +168,21 @@ def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_pa
         root = tmp_path / "abl"
         (root / "runs" / "raw_s0").mkdir(parents=True)
         (root / "runs" / "raw_s0" / "state.json").write_text("{not json")  # this trial crashes at its start
-        rc = main(["ablate", "--address", f"127.0.0.1:{port}", "--modes", "oracle,raw", "--seeds", "1",
-                   "--out", str(root), "--json", *TINY_FLAGS])
+        rc = main(
+            [
+                "ablate",
+                "--address",
+                f"127.0.0.1:{port}",
+                "--modes",
+                "oracle,raw",
+                "--seeds",
+                "1",
+                "--out",
+                str(root),
+                "--json",
+                *TINY_FLAGS,
+            ]
+        )
         out = capsys.readouterr().out
         assert rc == 0
         assert len(out.strip().splitlines()) == 1, "--json prints one JSON object, nothing from Ray"
@@ -161,8 +218,24 @@ def _finished(state: Path) -> bool:
 def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
     root = tmp_path / "abl"
     # 600 evaluation episodes: the first trial evaluates for seconds after its training has finished
-    cmd = [sys.executable, "-m", "agents.cli", "ablate", "--modes", "oracle", "--seed-list", "0,1", "--jobs", "1",
-           "--out", str(root), "--json", *TINY_FLAGS, "--eval-episodes", "600"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "ablate",
+        "--modes",
+        "oracle",
+        "--seed-list",
+        "0,1",
+        "--jobs",
+        "1",
+        "--out",
+        str(root),
+        "--json",
+        *TINY_FLAGS,
+        "--eval-episodes",
+        "600",
+    ]
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     state = root / "runs" / "oracle_s0" / "state.json"
     try:
@@ -193,17 +266,23 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
     assert json.loads((root / "runs" / "oracle_s1" / "eval.json").read_text())["episodes"] == 600
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--grid", "camera.nois=0,1"], r"unknown TaskConfig setting 'camera.nois'.*noise_std"),
-    (["--grid", "camera=0.1"], r"'camera' is a group"),
-    (["--grid", "camera.noise_std=0,fast"], r"CameraConfig\.noise_std must be one number or 3 numbers .* \[0, 1\] m"),
-    (["--grid", "camera.dropout=0,1.5"], r"CameraConfig\.dropout must be in \[0, 1\)"),
-    (["--grid", "decision_x=-2"], r"TaskConfig\.decision_x must be in \[-1.2, 1.2\] m"),
-    (["--grid", "camera.noise_std="], r"expected KEY=V1,V2"),
-    (["--grid", "serve=paper,mixed"], r"cannot be swept: --serve"),
-    (["--modes", "adaptive,kalman"], r"unknown observation mode 'kalman'; accepted adaptive, fixed"),
-    (["--address", "nonsense"], r"expected HOST:PORT"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--grid", "camera.nois=0,1"], r"unknown TaskConfig setting 'camera.nois'.*noise_std"),
+        (["--grid", "camera=0.1"], r"'camera' is a group"),
+        (
+            ["--grid", "camera.noise_std=0,fast"],
+            r"CameraConfig\.noise_std must be one number or 3 numbers .* \[0, 1\] m",
+        ),
+        (["--grid", "camera.dropout=0,1.5"], r"CameraConfig\.dropout must be in \[0, 1\)"),
+        (["--grid", "decision_x=-2"], r"TaskConfig\.decision_x must be in \[-1.2, 1.2\] m"),
+        (["--grid", "camera.noise_std="], r"expected KEY=V1,V2"),
+        (["--grid", "serve=paper,mixed"], r"cannot be swept: --serve"),
+        (["--modes", "adaptive,kalman"], r"unknown observation mode 'kalman'; accepted adaptive, fixed"),
+        (["--address", "nonsense"], r"expected HOST:PORT"),
+    ],
+)
 def test_bad_sweep_input_fails_before_any_trial(tmp_path, capsys, argv, message):
     import re
 
@@ -223,20 +302,38 @@ def test_unreachable_address_fails_before_any_trial(tmp_path, capsys):
 
 
 def test_grid_flags_and_sweep_file(tmp_path):
-    assert parse_grid(["camera.noise_std=0,0.002,1e-3", "decision_x=[-0.3, 0.0]",
-                       "camera.noise_std=[[0.001, 0.001, 0.004]]"]) == {
-        "camera.noise_std": [[0.001, 0.001, 0.004]], "decision_x": [-0.3, 0.0]}
+    assert parse_grid(
+        ["camera.noise_std=0,0.002,1e-3", "decision_x=[-0.3, 0.0]", "camera.noise_std=[[0.001, 0.001, 0.004]]"]
+    ) == {"camera.noise_std": [[0.001, 0.001, 0.004]], "decision_x": [-0.3, 0.0]}
     assert parse_grid(["camera.rate_hz=60,120"]) == {"camera.rate_hz": [60, 120]}
     sweep = tmp_path / "sweep.yaml"
-    sweep.write_text("modes: adaptive,oracle\nseeds: 2\nepisodes: 50\ngrid:\n  camera.latency: [0, 0.01]\n"
-                     "  camera.dropout: [0, 0.1]\nhp: {learning_starts: 4}\n")
+    sweep.write_text(
+        "modes: adaptive,oracle\nseeds: 2\nepisodes: 50\ngrid:\n  camera.latency: [0, 0.01]\n"
+        "  camera.dropout: [0, 0.1]\nhp: {learning_starts: 4}\n"
+    )
     kw = load_sweep(sweep)
-    assert kw == {"modes": ("adaptive", "oracle"), "seeds": (0, 1), "episodes": 50, "overrides": {"learning_starts": 4},
-                  "grid": {"camera.latency": [0, 0.01], "camera.dropout": [0, 0.1]}}
+    assert kw == {
+        "modes": ("adaptive", "oracle"),
+        "seeds": (0, 1),
+        "episodes": 50,
+        "overrides": {"learning_starts": 4},
+        "grid": {"camera.latency": [0, 0.01], "camera.dropout": [0, 0.1]},
+    }
     from agents.cli_train import ablation_config
 
-    args = build_parser().parse_args(["ablate", "--sweep", str(sweep), "--episodes", "20",
-                                      "--grid", "camera.dropout=0.2", "--grid", "decision_x=-0.2,0"])
+    args = build_parser().parse_args(
+        [
+            "ablate",
+            "--sweep",
+            str(sweep),
+            "--episodes",
+            "20",
+            "--grid",
+            "camera.dropout=0.2",
+            "--grid",
+            "decision_x=-0.2,0",
+        ]
+    )
     cfg = ablation_config(args)
     assert cfg.episodes == 20 and cfg.modes == ("adaptive", "oracle") and cfg.seeds == (0, 1)  # flags win
     assert cfg.grid == {"camera.latency": [0, 0.01], "camera.dropout": [0.2], "decision_x": [-0.2, 0]}
@@ -272,10 +369,23 @@ def test_replan_ablation_trains_the_replanning_ids():
 
 def _record(mode: str, first: float | None, last: float | None) -> dict:
     """An eval.json-like record of one finished trial (the keys write_report reads)."""
-    return {"mode": mode, "seed": 0, "settings": {}, "run": f"{mode}_s0", "status": "ok", "return_rate": 0.5,
-            "return_rate_ci95": [0.4, 0.6], "hit_rate": 0.6, "landing_error_mean_m": 0.1,
-            "landing_error_returned_mean_m": 0.05, "train_wall_s": 10.0, "hit_point_error_mean_m": first,
-            "bounce_error_mean_m": first, "prediction_first_error_m_mean": first, "prediction_error_m_mean": last}
+    return {
+        "mode": mode,
+        "seed": 0,
+        "settings": {},
+        "run": f"{mode}_s0",
+        "status": "ok",
+        "return_rate": 0.5,
+        "return_rate_ci95": [0.4, 0.6],
+        "hit_rate": 0.6,
+        "landing_error_mean_m": 0.1,
+        "landing_error_returned_mean_m": 0.05,
+        "train_wall_s": 10.0,
+        "hit_point_error_mean_m": first,
+        "bounce_error_mean_m": first,
+        "prediction_first_error_m_mean": first,
+        "prediction_error_m_mean": last,
+    }
 
 
 @pytest.mark.parametrize("replan", [True, False])

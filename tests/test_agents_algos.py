@@ -20,8 +20,12 @@ from agents.training import train
 RUNS = {
     "td3": ({"learning_starts": 20, "batch_size": 16, "policy_kwargs": {"net_arch": [16, 16]}}, 60, 30, 30),
     # PPO: rollouts of n_steps * n_envs = 32 steps, so a budget of 64 is exactly two rollouts
-    "ppo": ({"n_steps": 32, "batch_size": 16, "n_epochs": 2,
-             "policy_kwargs": {"net_arch": [16, 16], "log_std_init": -1.0}}, 64, 32, 32),
+    "ppo": (
+        {"n_steps": 32, "batch_size": 16, "n_epochs": 2, "policy_kwargs": {"net_arch": [16, 16], "log_std_init": -1.0}},
+        64,
+        32,
+        32,
+    ),
 }
 EVAL_EPISODES = 6
 
@@ -31,14 +35,31 @@ def test_short_run_writes_its_files_and_the_model_evaluates(tmp_path, capsys, al
     over, budget, every, ckpt_every = RUNS[algo]
     hp = load_hyperparams(algo, "PingPong-v0")
     hp.update(over)
-    cfg = TrainConfig(env_id="PingPong-v0", algo=algo, seed=2, timesteps=budget, out=str(tmp_path / algo),
-                      hyperparams=hp, eval_every=every, eval_episodes=EVAL_EPISODES, checkpoint_every=ckpt_every,
-                      progress=False)
+    cfg = TrainConfig(
+        env_id="PingPong-v0",
+        algo=algo,
+        seed=2,
+        timesteps=budget,
+        out=str(tmp_path / algo),
+        hyperparams=hp,
+        eval_every=every,
+        eval_episodes=EVAL_EPISODES,
+        checkpoint_every=ckpt_every,
+        progress=False,
+    )
     res = train(cfg)
     run = Path(res.run_dir)
     assert res.finished and not res.interrupted and res.num_timesteps == budget and res.episodes == budget
-    for name in ("config.yaml", "versions.json", "model.zip", "best_model.zip", "evaluations.csv",
-                 "train_episodes.csv", "timing.json", "state.json"):
+    for name in (
+        "config.yaml",
+        "versions.json",
+        "model.zip",
+        "best_model.zip",
+        "evaluations.csv",
+        "train_episodes.csv",
+        "timing.json",
+        "state.json",
+    ):
         assert (run / name).is_file(), name
     assert yaml.safe_load((run / "config.yaml").read_text())["algo"] == algo
     state = json.loads((run / "state.json").read_text())
@@ -61,8 +82,19 @@ def test_short_run_writes_its_files_and_the_model_evaluates(tmp_path, capsys, al
     assert type(model).__name__ == algo.upper() and model.num_timesteps == budget
     # `pingpong evaluate` on the run's own evaluation seeds gives the run's last periodic evaluation: the final
     # model, evaluated in another process path (resolve the run, make the env from its config, load the zip)
-    rc = cli_main(["evaluate", str(run), "--which", "final", "--episodes", str(EVAL_EPISODES),
-                   "--seed", str(cfg.eval_seed), "--json"])
+    rc = cli_main(
+        [
+            "evaluate",
+            str(run),
+            "--which",
+            "final",
+            "--episodes",
+            str(EVAL_EPISODES),
+            "--seed",
+            str(cfg.eval_seed),
+            "--json",
+        ]
+    )
     out = json.loads(capsys.readouterr().out)
     assert rc == 0, out
     assert out["env_id"] == "PingPong-v0" and out["policy"] == str(run / "model.zip")

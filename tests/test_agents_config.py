@@ -7,9 +7,20 @@ import yaml
 
 from agents.config import ALGOS, CONFIG_DIR, TrainConfig, load_hyperparams, parse_overrides, validate_hyperparams
 
-PINGPONG_IDS = ("PingPong-v0", "PingPongFixed-v0", "PingPongPoly-v0", "PingPongLearned-v0", "PingPongOracle-v0",
-                "PingPongRaw-v0", "PingPongReplan-v0", "PingPongReplanFixed-v0", "PingPongReplanPoly-v0",
-                "PingPongReplanLearned-v0", "PingPongReplanOracle-v0", "PingPongReplanRaw-v0")
+PINGPONG_IDS = (
+    "PingPong-v0",
+    "PingPongFixed-v0",
+    "PingPongPoly-v0",
+    "PingPongLearned-v0",
+    "PingPongOracle-v0",
+    "PingPongRaw-v0",
+    "PingPongReplan-v0",
+    "PingPongReplanFixed-v0",
+    "PingPongReplanPoly-v0",
+    "PingPongReplanLearned-v0",
+    "PingPongReplanOracle-v0",
+    "PingPongReplanRaw-v0",
+)
 
 
 @pytest.mark.parametrize("algo", ALGOS)
@@ -38,16 +49,19 @@ def test_missing_required_key_is_named():
         validate_hyperparams("sac", {"policy": "MlpPolicy"})
 
 
-@pytest.mark.parametrize("key,value,msg", [
-    ("batch_size", "big", r"key 'batch_size' must be an int"),
-    ("batch_size", 25.5, r"key 'batch_size' must be an int"),
-    ("learning_rate", "fast", r"key 'learning_rate' must be a number or 'lin_<number>'"),
-    ("gamma", True, r"key 'gamma' must be a number"),
-    ("policy_kwargs", [64, 64], r"key 'policy_kwargs' must be a mapping"),
-    ("train_freq", [1, "week"], r"key 'train_freq'"),
-    ("n_timesteps", "many", r"key 'n_timesteps' must be int or float"),
-    ("noise_type", "pink", r"key 'noise_type' must be one of normal, ornstein-uhlenbeck"),
-])
+@pytest.mark.parametrize(
+    "key,value,msg",
+    [
+        ("batch_size", "big", r"key 'batch_size' must be an int"),
+        ("batch_size", 25.5, r"key 'batch_size' must be an int"),
+        ("learning_rate", "fast", r"key 'learning_rate' must be a number or 'lin_<number>'"),
+        ("gamma", True, r"key 'gamma' must be a number"),
+        ("policy_kwargs", [64, 64], r"key 'policy_kwargs' must be a mapping"),
+        ("train_freq", [1, "week"], r"key 'train_freq'"),
+        ("n_timesteps", "many", r"key 'n_timesteps' must be int or float"),
+        ("noise_type", "pink", r"key 'noise_type' must be one of normal, ornstein-uhlenbeck"),
+    ],
+)
 def test_wrong_type_is_named(key, value, msg):
     hp = {"n_timesteps": 100, "policy": "MlpPolicy", key: value}
     with pytest.raises(ValueError, match=msg):
@@ -69,10 +83,16 @@ def test_bad_yaml_file_is_reported(tmp_path):
 
 
 def test_overrides_parse_yaml_values():
-    got = parse_overrides(["learning_rate=1e-3", "batch_size=64", "policy_kwargs={net_arch: [32, 32]}",
-                           "use_sde=true", "ent_coef=auto"])
-    assert got == {"learning_rate": 1e-3, "batch_size": 64, "policy_kwargs": {"net_arch": [32, 32]},
-                   "use_sde": True, "ent_coef": "auto"}
+    got = parse_overrides(
+        ["learning_rate=1e-3", "batch_size=64", "policy_kwargs={net_arch: [32, 32]}", "use_sde=true", "ent_coef=auto"]
+    )
+    assert got == {
+        "learning_rate": 1e-3,
+        "batch_size": 64,
+        "policy_kwargs": {"net_arch": [32, 32]},
+        "use_sde": True,
+        "ent_coef": "auto",
+    }
     with pytest.raises(ValueError, match="expected KEY=VALUE"):
         parse_overrides(["batch_size"])
 
@@ -99,22 +119,36 @@ def test_residual_file_validates_for_the_predictor_ids_and_wraps_the_scripted_co
     for env_id in PINGPONG_IDS[:4]:
         hp = load_hyperparams("sac", env_id, path)
         assert hp["env_wrapper"][0] == {"agents.wrappers.ResidualScripted": {"scale": 0.3}}
-        assert {k: v for k, v in hp.items() if k != "env_wrapper"} == {k: v for k, v in base.items() if k != "env_wrapper"}
+        assert {k: v for k, v in hp.items() if k != "env_wrapper"} == {
+            k: v for k, v in base.items() if k != "env_wrapper"
+        }
     with pytest.raises(ValueError, match="PingPongRaw-v0"):
         load_hyperparams("sac", "PingPongRaw-v0", path)
 
 
-@pytest.mark.parametrize("path,expected", [("runs/x", "runs/x"), ("{run}", "."), ("{run}/model.zip", "model.zip"),
-                                           ("{repo}/agents/configs/sac.yaml", "<repo>/agents/configs/sac.yaml"),
-                                           ("/elsewhere/data/flights.npz", "<outside>/flights.npz")])
+@pytest.mark.parametrize(
+    "path,expected",
+    [
+        ("runs/x", "runs/x"),
+        ("{run}", "."),
+        ("{run}/model.zip", "model.zip"),
+        ("{repo}/agents/configs/sac.yaml", "<repo>/agents/configs/sac.yaml"),
+        ("/elsewhere/data/flights.npz", "<outside>/flights.npz"),
+    ],
+)
 def test_recorded_paths_are_portable(tmp_path, path, expected):
     from agents.training import REPO_ROOT, portable_argv, portable_path
 
     run = tmp_path / "run"
     p = path.format(run=run, repo=REPO_ROOT)
     assert portable_path(p, run) == expected
-    assert portable_argv(["pingpong", "train", "--out", p, f"--config={p}"], run) == \
-        ["pingpong", "train", "--out", expected, f"--config={expected}"]
+    assert portable_argv(["pingpong", "train", "--out", p, f"--config={p}"], run) == [
+        "pingpong",
+        "train",
+        "--out",
+        expected,
+        f"--config={expected}",
+    ]
 
 
 @pytest.mark.parametrize("name, base_name", [("sac_spin.yaml", None), ("sac_residual_spin.yaml", "sac_residual.yaml")])
@@ -141,8 +175,9 @@ def test_the_residual_spin_file_has_every_replan_mode_and_raw_frames_train_sac_a
     for mode, env_id in REPLAN_MODE_ENV_IDS.items():
         wrappers = [next(iter(w)) for w in load_hyperparams("sac", env_id, path)["env_wrapper"]]
         assert ("agents.wrappers.ResidualScripted" in wrappers) == (mode != "raw"), (mode, wrappers)
-    assert load_hyperparams("sac", "PingPongReplanRaw-v0", path) == \
-        load_hyperparams("sac", "PingPongReplanRaw-v0", CONFIG_DIR / "sac_spin.yaml")
+    assert load_hyperparams("sac", "PingPongReplanRaw-v0", path) == load_hyperparams(
+        "sac", "PingPongReplanRaw-v0", CONFIG_DIR / "sac_spin.yaml"
+    )
 
 
 def test_env_kwargs_must_be_a_mapping_of_keyword_names():

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 import yaml
+from test_agents_harness import ENV_ID, HP  # registers the one-step bandit env
 
 from agents.cli import main as cli_main
 from agents.config import TrainConfig, load_hyperparams
 from agents.evaluation import evaluate
 from agents.training import train
-from test_agents_harness import ENV_ID, HP  # registers the one-step bandit env
 
 RAW_SPACE = "Box(-10.0, 10.0, (42,), float32)"  # PingPongRaw-v0: 8 frames x 5 numbers + the target
 PRED_SPACE = "Box(-10.0, 10.0, (18,), float32)"  # PingPong-v0 and the other predictor modes
@@ -27,8 +27,17 @@ def raw_run(tmp_path_factory) -> Path:
     hp = load_hyperparams("sac", "PingPongRaw-v0")
     hp.update(learning_starts=10, batch_size=16, policy_kwargs={"net_arch": [16, 16]})
     out = tmp_path_factory.mktemp("raw") / "run"
-    res = train(TrainConfig(env_id="PingPongRaw-v0", algo="sac", timesteps=40, out=str(out), hyperparams=hp,
-                            eval_episodes=0, progress=False))
+    res = train(
+        TrainConfig(
+            env_id="PingPongRaw-v0",
+            algo="sac",
+            timesteps=40,
+            out=str(out),
+            hyperparams=hp,
+            eval_episodes=0,
+            progress=False,
+        )
+    )
     assert res.finished and (out / "model.zip").is_file() and (out / "checkpoints" / "ckpt_40.zip").is_file()
     return out
 
@@ -36,8 +45,17 @@ def raw_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def bandit_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("bandit") / "run"
-    res = train(TrainConfig(env_id=ENV_ID, algo="sac", seed=1, out=str(out), hyperparams=dict(HP, n_timesteps=100),
-                            eval_episodes=0, progress=False))
+    res = train(
+        TrainConfig(
+            env_id=ENV_ID,
+            algo="sac",
+            seed=1,
+            out=str(out),
+            hyperparams=dict(HP, n_timesteps=100),
+            eval_episodes=0,
+            progress=False,
+        )
+    )
     assert res.finished and res.num_timesteps == 100
     return out
 
@@ -91,15 +109,19 @@ def test_resume_refuses_a_config_that_no_longer_gives_the_checkpoints_env(raw_ru
 
 def test_train_resume_with_another_env_exits_2(raw_run, tmp_path, capsys):
     run = _copy(raw_run, tmp_path)
-    for opt, value, own in (("--env", "PingPong-v0", "PingPongRaw-v0"), ("--obs", "adaptive", None),
-                            ("--serve", "topspin", None)):
+    for opt, value, own in (
+        ("--env", "PingPong-v0", "PingPongRaw-v0"),
+        ("--obs", "adaptive", None),
+        ("--serve", "topspin", None),
+    ):
         for as_json in (True, False):
             rc, err = _cli(capsys, ["train", "--resume", str(run), opt, value, "--no-progress"], as_json)
             assert rc == 2, err
             assert f"{opt} {value}: train --resume {run} continues the run's own environment ({opt} {own}" in err
     # naming the run's own env is fine: it resumes
-    rc, out = _cli(capsys, ["train", "--resume", str(run), "--env", "PingPongRaw-v0", "--timesteps", "4",
-                            "--no-progress"], True)
+    rc, out = _cli(
+        capsys, ["train", "--resume", str(run), "--env", "PingPongRaw-v0", "--timesteps", "4", "--no-progress"], True
+    )
     assert rc == 0, out
     assert json.loads((run / "state.json").read_text())["num_timesteps"] == 44
 
@@ -117,6 +139,7 @@ def _edit(**changes):
             else:
                 d[k] = v
         return json.dumps(d)
+
     return f
 
 

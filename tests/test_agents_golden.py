@@ -3,7 +3,6 @@ must reproduce tests/golden/eval_golden.json exactly (regenerate on purpose: scr
 
 from __future__ import annotations
 
-
 from agents.golden import GOLDEN_FILE, SMALL_POLICY, compare, golden_records, load_golden
 
 
@@ -16,8 +15,10 @@ def test_seeded_evaluation_matches_golden_file():
     expected = load_golden(GOLDEN_FILE)
     got = golden_records(SMALL_POLICY)
     diffs = compare(expected, got)
-    assert not diffs, ("seeded evaluation differs from the golden file (if the change is deliberate, run "
-                       "`.venv/bin/python scripts/regen_golden.py`):\n" + "\n".join(diffs[:30]))
+    assert not diffs, (
+        "seeded evaluation differs from the golden file (if the change is deliberate, run "
+        "`.venv/bin/python scripts/regen_golden.py`):\n" + "\n".join(diffs[:30])
+    )
     # the golden cases are not degenerate: the scripted controller returns some balls and misses others
     outcomes = {r["outcome"] for case in expected.values() for r in case["records"]}
     assert "return" in outcomes and len(outcomes) >= 2

@@ -53,13 +53,28 @@ ENV_ID = "AgentsTestOneStep-v0"
 if ENV_ID not in gym.registry:
     gym.register(ENV_ID, entry_point=OneStepTarget, max_episode_steps=1)
 
-HP = {"n_timesteps": 300, "policy": "MlpPolicy", "learning_starts": 50, "batch_size": 64, "gamma": 0.0,
-      "train_freq": 1, "gradient_steps": 1, "policy_kwargs": {"net_arch": [32, 32]}}
+HP = {
+    "n_timesteps": 300,
+    "policy": "MlpPolicy",
+    "learning_starts": 50,
+    "batch_size": 64,
+    "gamma": 0.0,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "policy_kwargs": {"net_arch": [32, 32]},
+}
 
 
 def _cfg(tmp_path: Path, **kw) -> TrainConfig:
-    base = dict(env_id=ENV_ID, algo="sac", seed=3, out=str(tmp_path / "run"), hyperparams=dict(HP),
-                eval_episodes=20, progress=False)
+    base = dict(
+        env_id=ENV_ID,
+        algo="sac",
+        seed=3,
+        out=str(tmp_path / "run"),
+        hyperparams=dict(HP),
+        eval_episodes=20,
+        progress=False,
+    )
     base.update(kw)
     return TrainConfig(**base)
 
@@ -71,8 +86,16 @@ def test_train_writes_its_files_and_resume_continues_steps_and_replay_buffer(tmp
     wall_s = time.perf_counter() - t0
     run = Path(res.run_dir)
     assert res.finished and not res.interrupted and res.num_timesteps == 300 and res.episodes == 300
-    for name in ("config.yaml", "versions.json", "model.zip", "best_model.zip", "evaluations.csv",
-                 "train_episodes.csv", "timing.json", "state.json"):
+    for name in (
+        "config.yaml",
+        "versions.json",
+        "model.zip",
+        "best_model.zip",
+        "evaluations.csv",
+        "train_episodes.csv",
+        "timing.json",
+        "state.json",
+    ):
         assert (run / name).is_file(), name
     assert list((run / "tb").rglob("events.out.tfevents.*")), "no TensorBoard event file"
     assert TrainConfig.from_dict(yaml.safe_load((run / "config.yaml").read_text())) == cfg
@@ -139,14 +162,22 @@ def test_an_episode_budget_checkpoints_every_fifth_and_a_killed_run_resumes_with
     # The step bound (n_timesteps 300) is 3x what the 100 episodes take: checkpoints follow the episodes
     # (20, 40, ...), not a fifth of the steps (60, 120, ...), so a run killed before its end has one.
     out = tmp_path / "run"
-    script = (f"import sys; sys.path.insert(0, {str(ROOT / 'tests')!r}); import test_agents_harness as t; "
-              f"from agents.training import train; from pathlib import Path; "
-              f"train(t._cfg(Path({str(tmp_path)!r}), env_id=t.DIES_ID, episodes=100, eval_episodes=5, "
-              f"eval_every_episodes=10))")
+    script = (
+        f"import sys; sys.path.insert(0, {str(ROOT / 'tests')!r}); import test_agents_harness as t; "
+        f"from agents.training import train; from pathlib import Path; "
+        f"train(t._cfg(Path({str(tmp_path)!r}), env_id=t.DIES_ID, episodes=100, eval_episodes=5, "
+        f"eval_every_episodes=10))"
+    )
     # a step per training episode + 5 per evaluation (at 0, 10, ...): the evaluation after episode 90 is logged
     # (and the training log flushed), the run dies in episode 95, its newest checkpoint is the one after episode 80
-    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=dict(os.environ, DIES_AT_STEP="145"),
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=ROOT,
+        env=dict(os.environ, DIES_AT_STEP="145"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 137, proc.stderr[-3000:]
     state = json.loads((out / "state.json").read_text())
     assert state["episodes"] == 80 and not state["finished"]
@@ -212,8 +243,9 @@ def test_evaluation_is_seeded_and_scores_independently(tmp_path):
     assert off["landing_error_mean_m"] == pytest.approx(0.3, abs=1e-6)
 
 
-@pytest.mark.parametrize("k,n,lo,hi", [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605),
-                                       (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)])
+@pytest.mark.parametrize(
+    "k,n,lo,hi", [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)]
+)
 def test_wilson_interval_matches_newcombe_1998(k, n, lo, hi):
     got = wilson_interval(k, n)
     assert got == pytest.approx((lo, hi), abs=6e-5)
@@ -250,11 +282,26 @@ def _end_group(proc: subprocess.Popen) -> None:
 @pytest.mark.slow
 def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     run = tmp_path / "int"
-    cmd = [str(ROOT / ".venv" / "bin" / "pingpong") if (ROOT / ".venv/bin/pingpong").exists() else "pingpong",
-           "train", "--env", "Pendulum-v1", "--timesteps", "200000", "--n-envs", "2", "--out", str(run),
-           "--eval-episodes", "1", "--eval-every", "100000", "--no-progress"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    cmd = [
+        str(ROOT / ".venv" / "bin" / "pingpong") if (ROOT / ".venv/bin/pingpong").exists() else "pingpong",
+        "train",
+        "--env",
+        "Pendulum-v1",
+        "--timesteps",
+        "200000",
+        "--n-envs",
+        "2",
+        "--out",
+        str(run),
+        "--eval-episodes",
+        "1",
+        "--eval-every",
+        "100000",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         # Interrupt once training steps are running: both workers have finished an episode (200 steps each,
         # past learning_starts = 100, so gradient updates are happening too).
@@ -281,8 +328,14 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     assert (run / "checkpoints" / f"ckpt_{n0}.zip").is_file()
     assert (run / "checkpoints" / f"ckpt_{n0}_replay.pkl").is_file()
     assert sorted(p.name for p in (run / "monitor").iterdir()) == ["env0.monitor.csv", "env1.monitor.csv"]
-    resume = subprocess.Popen(cmd[:2] + ["--resume", str(run), "--timesteps", "100", "--no-progress"], cwd=ROOT,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    resume = subprocess.Popen(
+        cmd[:2] + ["--resume", str(run), "--timesteps", "100", "--no-progress"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         _, err = resume.communicate(timeout=120)
     finally:
@@ -331,8 +384,19 @@ def test_the_shipped_yaml_trains_and_evaluates_a_replanning_id(tmp_path):
     hp = load_hyperparams("sac", "PingPongReplan-v0")
     assert hp["gamma"] > 0.9 and hp["env_kwargs"] == {"replan": {"every": 3}}
     hp.update(learning_starts=10, policy_kwargs={"net_arch": [16, 16]})
-    res = train(TrainConfig(env_id="PingPongReplan-v0", algo="sac", seed=0, episodes=4, out=str(tmp_path / "run"),
-                            hyperparams=hp, eval_episodes=1, eval_every_episodes=2, progress=False))
+    res = train(
+        TrainConfig(
+            env_id="PingPongReplan-v0",
+            algo="sac",
+            seed=0,
+            episodes=4,
+            out=str(tmp_path / "run"),
+            hyperparams=hp,
+            eval_episodes=1,
+            eval_every_episodes=2,
+            progress=False,
+        )
+    )
     assert res.episodes == 4 and res.num_timesteps > 4 * 5  # ~16 decisions an episode at 40 Hz
     # the periodic evaluation counts training episodes, not decisions (as pingpong ablate asks for its curves)
     rows = list(csv.DictReader(open(tmp_path / "run" / "evaluations.csv")))
@@ -354,8 +418,25 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
 
     def run(extra):
         out_csv = tmp_path / f"e{len(extra)}.csv"
-        rc = cli_main(["evaluate", "--policy", "scripted", "--env", "PingPongOracle-v0", "--serve", "topspin",
-                       "--episodes", "2", "--seed", "19", "--csv", str(out_csv), "--json", *extra])
+        rc = cli_main(
+            [
+                "evaluate",
+                "--policy",
+                "scripted",
+                "--env",
+                "PingPongOracle-v0",
+                "--serve",
+                "topspin",
+                "--episodes",
+                "2",
+                "--seed",
+                "19",
+                "--csv",
+                str(out_csv),
+                "--json",
+                *extra,
+            ]
+        )
         out = json.loads(capsys.readouterr().out)
         assert rc == 0, out
         return out, list(csv.DictReader(open(out_csv)))
@@ -372,9 +453,11 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
         assert abs(info["landing_error_m"] - float(row["landing_error_m"])) < 1e-9
     env.close()
     assert float(rows_on[1]["landing_error_m"]) != float(rows_off[1]["landing_error_m"])
-    for bad, msg in ((["--set", "stroke.fastest=1"], "unknown task setting(s) stroke.fastest"),
-                     (["--set", "stroke.limit_margin=2"], "StrokeConfig.limit_margin"),
-                     (["--set", "oops"], "expected KEY=VALUE")):
+    for bad, msg in (
+        (["--set", "stroke.fastest=1"], "unknown task setting(s) stroke.fastest"),
+        (["--set", "stroke.limit_margin=2"], "StrokeConfig.limit_margin"),
+        (["--set", "oops"], "expected KEY=VALUE"),
+    ):
         rc = cli_main(["evaluate", "--policy", "scripted", "--episodes", "1", "--json", *bad])
         assert rc == 2 and msg in capsys.readouterr().out, bad
 
@@ -388,15 +471,41 @@ def test_evaluate_over_worker_processes_gives_the_records_of_one_process(tmp_pat
 
     hp = load_hyperparams("sac", "PingPong-v0")
     hp.update(learning_starts=5, batch_size=8, policy_kwargs={"net_arch": [16, 16]})
-    res = train(TrainConfig(env_id="PingPong-v0", algo="sac", seed=0, episodes=12, out=str(tmp_path / "run"),
-                            hyperparams=hp, eval_episodes=0, progress=False))
+    res = train(
+        TrainConfig(
+            env_id="PingPong-v0",
+            algo="sac",
+            seed=0,
+            episodes=12,
+            out=str(tmp_path / "run"),
+            hyperparams=hp,
+            eval_episodes=0,
+            progress=False,
+        )
+    )
     one = evaluate(res.run_dir, episodes=5, seed=3, which="final")
     two = evaluate(res.run_dir, episodes=5, seed=3, which="final", jobs=2)
     assert two[1].records == one[1].records and json.dumps(two[0]) == json.dumps(one[0])
     assert [r["seed"] for r in two[1].records] == [3, 4, 5, 6, 7]
     serial = evaluate(policy="scripted", env_id="PingPong-v0", serve="topspin", episodes=3, seed=11)
-    rc = cli_main(["evaluate", "--policy", "scripted", "--serve", "topspin", "--episodes", "3", "--seed", "11",
-                   "--jobs", "2", "--csv", str(tmp_path / "s.csv"), "--json"])
+    rc = cli_main(
+        [
+            "evaluate",
+            "--policy",
+            "scripted",
+            "--serve",
+            "topspin",
+            "--episodes",
+            "3",
+            "--seed",
+            "11",
+            "--jobs",
+            "2",
+            "--csv",
+            str(tmp_path / "s.csv"),
+            "--json",
+        ]
+    )
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and {k: v for k, v in out.items() if k != "csv"} == json.loads(json.dumps(serial[0]))
     assert [r["outcome"] for r in csv.DictReader(open(out["csv"]))] == [r["outcome"] for r in serial[1].records]

@@ -8,11 +8,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from test_agents_harness import ENV_ID  # registers the one-step test env
 
 from agents.config import validate_hyperparams
 from agents.wrappers import LandingShaping, apply_wrappers, parse_wrapper_spec
-
-from test_agents_harness import ENV_ID  # registers the one-step test env
 
 
 def test_landing_shaping_adds_the_closed_form_bell():
@@ -24,7 +23,7 @@ def test_landing_shaping_adds_the_closed_form_bell():
         o2, _ = env.reset(seed=seed)
         assert np.array_equal(o, o2)
         a = o - np.array([offset * np.sign(o[0]), 0.0], np.float32)
-        _, r0, *_ , info0 = base.step(a)
+        _, r0, *_, info0 = base.step(a)
         _, r1, *_, info1 = env.step(a)
         expect = 0.8 * math.exp(-((offset / 0.15) ** 2))
         assert r1 - r0 == pytest.approx(expect, abs=1e-6) and info1["shaping"] == pytest.approx(expect, abs=1e-6)
@@ -46,9 +45,8 @@ def _residual_replays_scripted(action, seeds=(0, 1, 2)) -> None:
     import warnings
 
     import pingpong_env  # noqa: F401
-    from pingpong_env.scripted import ScriptedController
-
     from agents.wrappers import ResidualScripted
+    from pingpong_env.scripted import ScriptedController
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -62,7 +60,8 @@ def _residual_replays_scripted(action, seeds=(0, 1, 2)) -> None:
             *_, info_b = wrapped.step(action(o2))
             assert info_b["outcome"] == info_a["outcome"]
             assert info_b["landing_error_m"] == info_a["landing_error_m"] or (
-                math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"]))
+                math.isnan(info_a["landing_error_m"]) and math.isnan(info_b["landing_error_m"])
+            )
 
 
 def test_residual_scripted_with_zero_action_is_the_scripted_controller():
@@ -113,10 +112,25 @@ def test_zero_init_actor_starts_a_residual_policy_at_exactly_its_base(tmp_path):
     models = {}
     for zero in (True, False):
         hp = load_hyperparams("sac", "PingPong-v0")
-        hp.update({"learning_starts": 1000, "batch_size": 16, "policy_kwargs": {"net_arch": [16, 16]},
-                   "env_wrapper": wrapper, "zero_init_actor": zero})
-        cfg = TrainConfig(env_id="PingPong-v0", algo="sac", seed=3, timesteps=4, out=str(tmp_path / str(zero)),
-                          hyperparams=hp, eval_episodes=0, progress=False)
+        hp.update(
+            {
+                "learning_starts": 1000,
+                "batch_size": 16,
+                "policy_kwargs": {"net_arch": [16, 16]},
+                "env_wrapper": wrapper,
+                "zero_init_actor": zero,
+            }
+        )
+        cfg = TrainConfig(
+            env_id="PingPong-v0",
+            algo="sac",
+            seed=3,
+            timesteps=4,
+            out=str(tmp_path / str(zero)),
+            hyperparams=hp,
+            eval_episodes=0,
+            progress=False,
+        )
         models[zero] = load_model(Path(train(cfg).run_dir) / "model.zip")
 
     def act(obs):
@@ -151,10 +165,25 @@ def test_actor_burn_in_holds_the_actor_while_the_critic_learns(tmp_path):
 
     def run(name: str, steps: int, burn_in: int):
         hp = load_hyperparams("sac", "PingPong-v0")
-        hp.update({"learning_starts": 10, "batch_size": 8, "policy_kwargs": {"net_arch": [16, 16]},
-                   "actor_burn_in_steps": burn_in, "env_wrapper": [{"agents.wrappers.ResidualScripted": {}}]})
-        cfg = TrainConfig(env_id="PingPong-v0", algo="sac", seed=5, timesteps=steps, out=str(tmp_path / name),
-                          hyperparams=hp, eval_episodes=0, progress=False)
+        hp.update(
+            {
+                "learning_starts": 10,
+                "batch_size": 8,
+                "policy_kwargs": {"net_arch": [16, 16]},
+                "actor_burn_in_steps": burn_in,
+                "env_wrapper": [{"agents.wrappers.ResidualScripted": {}}],
+            }
+        )
+        cfg = TrainConfig(
+            env_id="PingPong-v0",
+            algo="sac",
+            seed=5,
+            timesteps=steps,
+            out=str(tmp_path / name),
+            hyperparams=hp,
+            eval_episodes=0,
+            progress=False,
+        )
         return load_model(Path(train(cfg).run_dir) / "model.zip")
 
     def params(module: torch.nn.Module) -> torch.Tensor:
@@ -173,9 +202,8 @@ def test_actor_burn_in_holds_the_actor_while_the_critic_learns(tmp_path):
 def test_residual_scale_per_channel_reaches_the_env_channel_by_channel():
     """A per-channel ``scale``: the env receives the scripted action plus scale_k times the agent's action on
     channel k (recorded below the wrapper, in the real env), clipped to [-1, 1]; a wrong count is refused."""
-    from pingpong_env.scripted import ScriptedController
-
     from agents.wrappers import ResidualScripted
+    from pingpong_env.scripted import ScriptedController
 
     class Record(gym.Wrapper):
         def step(self, action):

@@ -110,8 +110,9 @@ def test_a_wider_rail_reaches_balls_far_to_the_side_and_pybullet_holds_its_limit
         for target_y, expected in ((1.0, 1.0), (1.5, 1.2)):  # the motor drives it there; the joint limit stops it
             arm.reset(arm.kin.home)
             for _ in range(3000):
-                pb.setJointMotorControl2(arm.body, rail, pb.POSITION_CONTROL, targetPosition=target_y, force=2000,
-                                         physicsClientId=cid)
+                pb.setJointMotorControl2(
+                    arm.body, rail, pb.POSITION_CONTROL, targetPosition=target_y, force=2000, physicsClientId=cid
+                )
                 pb.stepSimulation(physicsClientId=cid)
             assert pb.getJointState(arm.body, rail, physicsClientId=cid)[0] == pytest.approx(expected, abs=2e-3)
     finally:

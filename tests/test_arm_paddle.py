@@ -24,8 +24,9 @@ def _hit(v_ball, paddle_vel=np.zeros(3), R=EYE, cfg=CFG, spin=np.zeros(3)):
     res = swept_contact(p0, p1, np.zeros(3), R, c1, R, H, cfg.radius)
     assert res is not None
     s, face = res
-    contact, *_ = apply_contact(s, face, 0.0, dt, p0, v_ball, p1, v_ball, spin, s * c1, R, paddle_vel,
-                                np.zeros(3), cfg, R_BALL, gravity=0.0)
+    contact, *_ = apply_contact(
+        s, face, 0.0, dt, p0, v_ball, p1, v_ball, spin, s * c1, R, paddle_vel, np.zeros(3), cfg, R_BALL, gravity=0.0
+    )
     return contact
 
 

@@ -60,8 +60,12 @@ def test_without_stretch_a_late_swing_is_none_and_every_other_plan_the_same(arm)
     kin, rng = arm.kin, np.random.default_rng(4)
     late = 0
     for _ in range(40):
-        cmd = PaddleCommand(rng.uniform(0.05, 0.5), np.array([1.6, rng.uniform(-0.8, 0.8), rng.uniform(-0.1, 0.5)]),
-                            N, rng.uniform(0.0, 8.0))
+        cmd = PaddleCommand(
+            rng.uniform(0.05, 0.5),
+            np.array([1.6, rng.uniform(-0.8, 0.8), rng.uniform(-0.1, 0.5)]),
+            N,
+            rng.uniform(0.0, 8.0),
+        )
         full, quick = plan_stroke(kin, cmd, 0.0), plan_stroke(kin, cmd, 0.0, stretch=False)
         if "late" in full.reasons:
             late += 1
@@ -103,12 +107,22 @@ def test_peak_acceleration_is_the_reference_velocitys_slope():
     first = plan_stroke(kin, PaddleCommand(0.4, np.array([1.6, -0.3, 0.25]), N, 2.5), 0.0)
     t = 0.2
     q, qd, qdd = first.state(t)
-    again = plan_stroke(kin, PaddleCommand(0.4, np.array([1.6, -0.25, 0.3]), N, 2.0), t, q, None, qd_start=qd,
-                        qdd_start=qdd, min_time=0.04, q_seed=first.q_c)
+    again = plan_stroke(
+        kin,
+        PaddleCommand(0.4, np.array([1.6, -0.25, 0.3]), N, 2.0),
+        t,
+        q,
+        None,
+        qd_start=qd,
+        qdd_start=qdd,
+        min_time=0.04,
+        q_seed=first.q_c,
+    )
     for plan in (first, again):
         h = 1e-5
-        ts = np.concatenate([np.linspace(plan.t0 + 2 * h, plan.t_c - h, 2001),
-                             np.linspace(plan.t_c + 2 * h, plan.t_f - 2 * h, 2001)])
+        ts = np.concatenate(
+            [np.linspace(plan.t0 + 2 * h, plan.t_c - h, 2001), np.linspace(plan.t_c + 2 * h, plan.t_f - 2 * h, 2001)]
+        )
         acc = (plan.at(ts + h)[1] - plan.at(ts - h)[1]) / (2 * h)
         np.testing.assert_allclose(plan.peak_accel(), np.abs(acc).max(axis=0), rtol=0.01, atol=1e-3)
 
@@ -192,8 +206,14 @@ def test_flat_top_swing_meets_the_boundary_values_and_peaks_lower():
     quintic (random boundary values); its velocity integrates (trapezoid rule) to its position and its
     acceleration is the velocity's slope (central differences); rest to rest, its velocity peaks at 1.432 of its
     mean (the quintic's at 15/8), its acceleration at 6.64 times the move over the duration squared (5.77)."""
-    from pingpong_env.robot.stroke import FLAT_TOP, FLAT_TOP_PEAK, QUINTIC_PEAK, quintic_accel, quintic_coeffs, \
-        quintic_eval
+    from pingpong_env.robot.stroke import (
+        FLAT_TOP,
+        FLAT_TOP_PEAK,
+        QUINTIC_PEAK,
+        quintic_accel,
+        quintic_coeffs,
+        quintic_eval,
+    )
 
     rng = np.random.default_rng(11)
     for _ in range(5):

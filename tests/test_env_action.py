@@ -62,8 +62,7 @@ def _assert_command(got, want, tol=1e-12):
 
 def test_mapping_function_predictor_and_fallback():
     rng = np.random.default_rng(0)
-    est = HitEstimate(np.array([0.4, 0.1, 0.02]), 0.33, np.array([1.5, -0.21, 0.18]), np.array([4.5, -0.3, -1.0]),
-                      0.61)
+    est = HitEstimate(np.array([0.4, 0.1, 0.02]), 0.33, np.array([1.5, -0.21, 0.18]), np.array([4.5, -0.3, -1.0]), 0.61)
     no_hit = HitEstimate(np.array([0.4, 0.1, 0.02]), 0.33, None, None, None)
     for a in _actions(rng):
         _assert_command(action_to_command(a, est, 0.2, 1.5, ActionScale()), _expected(a, (0.61, -0.21, 0.18), 0.2, 1.5))
@@ -74,6 +73,7 @@ def test_mapping_function_predictor_and_fallback():
 def test_channel_meanings():
     """+pitch opens the face upward, +yaw turns it to +y, (0, 0) faces the opponent (-x); speed 0..4 m/s; the
     normal is a unit vector."""
+
     def cmd(a):
         return action_to_command(np.asarray(a, float), None, 0.0, 1.5, ActionScale())
 
@@ -159,6 +159,9 @@ def test_contact_x_is_the_configured_hit_plane(envs):
     obs, info = orc.reset(seed=5)
     dec = obs[:10].astype(float) * SCALE + OFFSET
     orc.step(a)
-    _assert_command(_planned(orc), _expected(a, (info["decision_time"] + dec[8], dec[3], dec[4]),
-                                             info["decision_time"], 1.7), tol=1e-6)
+    _assert_command(
+        _planned(orc),
+        _expected(a, (info["decision_time"] + dec[8], dec[3], dec[4]), info["decision_time"], 1.7),
+        tol=1e-6,
+    )
     assert orc.unwrapped.estimate.hit_pos[0] == pytest.approx(1.7, abs=1e-9)

@@ -77,17 +77,25 @@ def test_illegal_serve_option(env, name):
 NOT_A_SERVE = r"reset option 'serve' must be a pingpong_env\.world\.flight\.Serve\(pos, vel, spin\) or None"
 
 
-@pytest.mark.parametrize("options, match", [
-    ({"serve": "not a serve"}, NOT_A_SERVE),
-    ({"serve": {"pos": [-1.5, 0, 0.3], "vel": [6, 0, 0]}}, r"reset option 'serve' must be a .*Serve"),
-    ({"bogus": 1}, r"unknown reset option\(s\) \['bogus'\]; accepted: \['serve', 'target'\]"),
-    ({"serve": None, "seed": 3}, r"unknown reset option\(s\) \['seed'\]; accepted: \['serve', 'target'\]"),
-    ("serve", r"reset options must be None or a dict with keys \['serve', 'target'\]"),
-    *[({"target": bad}, r"reset option 'target' must be 2 finite numbers \(x, y\) \[m\] on the opponent's half "
-                        r"\(-1\.37 < x < 0, \|y\| <= 0\.7625\)")
-      for bad in [(0.5, 0.0), (-0.8, 0.9), (np.nan, 0.0), (-0.8,), np.zeros((2, 2)), "a", (-1.37, 0.0)]],
-    ([("serve", None)], r"reset options must be None or a dict"),
-])
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"serve": "not a serve"}, NOT_A_SERVE),
+        ({"serve": {"pos": [-1.5, 0, 0.3], "vel": [6, 0, 0]}}, r"reset option 'serve' must be a .*Serve"),
+        ({"bogus": 1}, r"unknown reset option\(s\) \['bogus'\]; accepted: \['serve', 'target'\]"),
+        ({"serve": None, "seed": 3}, r"unknown reset option\(s\) \['seed'\]; accepted: \['serve', 'target'\]"),
+        ("serve", r"reset options must be None or a dict with keys \['serve', 'target'\]"),
+        *[
+            (
+                {"target": bad},
+                r"reset option 'target' must be 2 finite numbers \(x, y\) \[m\] on the opponent's half "
+                r"\(-1\.37 < x < 0, \|y\| <= 0\.7625\)",
+            )
+            for bad in [(0.5, 0.0), (-0.8, 0.9), (np.nan, 0.0), (-0.8,), np.zeros((2, 2)), "a", (-1.37, 0.0)]
+        ],
+        ([("serve", None)], r"reset options must be None or a dict"),
+    ],
+)
 def test_bad_reset_options(env, options, match):
     env.reset(seed=1)
     before = env.unwrapped._episode

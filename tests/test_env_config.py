@@ -24,89 +24,234 @@ WRONG_TYPES = ["1", None, True, [0.5]]  # a string, nothing, a bool, a list: nev
 # (class, field, values refused, boundary values accepted, regex the message must match: field then range)
 CASES = [
     # RewardConfig: weights in [0, 100], scales in (0, 10] m
-    *[(RewardConfig, f, [-1e-9, 100.0 + 1e-9, NAN, INF, *WRONG_TYPES], [0.0, 100.0, 0, 100], rf"{f}\b.*\[0, 100\]")
-      for f in ("w_return", "w_hit", "w_landing", "w_miss")],
-    *[(RewardConfig, f, [0.0, -0.1, 10.0 + 1e-9, NAN, INF, *WRONG_TYPES], [1e-9, 10.0], rf"{f}\b.*\(0, 10\] m")
-      for f in ("landing_scale", "miss_scale")],
+    *[
+        (RewardConfig, f, [-1e-9, 100.0 + 1e-9, NAN, INF, *WRONG_TYPES], [0.0, 100.0, 0, 100], rf"{f}\b.*\[0, 100\]")
+        for f in ("w_return", "w_hit", "w_landing", "w_miss")
+    ],
+    *[
+        (RewardConfig, f, [0.0, -0.1, 10.0 + 1e-9, NAN, INF, *WRONG_TYPES], [1e-9, 10.0], rf"{f}\b.*\(0, 10\] m")
+        for f in ("landing_scale", "miss_scale")
+    ],
     # TaskConfig
-    (TaskConfig, "hit_plane_x", [1.4 - 1e-9, 2.0 + 1e-9, NAN, -INF, *WRONG_TYPES], [1.4, 2.0],
-     r"hit_plane_x\b.*\[1\.4, 2(\.0)?\] m"),
-    (TaskConfig, "decision_x", [-1.2 - 1e-9, 1.2 + 1e-9, NAN, INF, *WRONG_TYPES], [-1.2, 1.2],
-     r"decision_x\b.*\[-1\.2, 1\.2\] m"),
-    *[(TaskConfig, f, [0.005 - 1e-9, 0.2 + 1e-9, NAN, *WRONG_TYPES], [0.005, 0.2], rf"{f}\b.*\[0\.005, 0\.2\] s")
-      for f in ("window_pre", "window_post")],
-    (TaskConfig, "return_duration", [0.5 - 1e-9, 5.0 + 1e-9, NAN, *WRONG_TYPES], [0.5, 5.0],
-     r"return_duration\b.*\[0\.5, 5\] s"),
-    *[(TaskConfig, f, [0.0, -0.001, 0.002 + 1e-9, NAN, *WRONG_TYPES], [1e-6, 0.002], rf"{f}\b.*\(0, 0\.002\] s")
-      for f in ("return_dt", "incoming_dt")],
-    (TaskConfig, "clear_steps", [0, -1, 3, 2.0, True, "2", None], [1, 2],
-     r"clear_steps must be an integer >= 1 with clear_steps \* max\(return_dt, incoming_dt\) <= 0\.004 s"),
+    (
+        TaskConfig,
+        "hit_plane_x",
+        [1.4 - 1e-9, 2.0 + 1e-9, NAN, -INF, *WRONG_TYPES],
+        [1.4, 2.0],
+        r"hit_plane_x\b.*\[1\.4, 2(\.0)?\] m",
+    ),
+    (
+        TaskConfig,
+        "decision_x",
+        [-1.2 - 1e-9, 1.2 + 1e-9, NAN, INF, *WRONG_TYPES],
+        [-1.2, 1.2],
+        r"decision_x\b.*\[-1\.2, 1\.2\] m",
+    ),
+    *[
+        (TaskConfig, f, [0.005 - 1e-9, 0.2 + 1e-9, NAN, *WRONG_TYPES], [0.005, 0.2], rf"{f}\b.*\[0\.005, 0\.2\] s")
+        for f in ("window_pre", "window_post")
+    ],
+    (
+        TaskConfig,
+        "return_duration",
+        [0.5 - 1e-9, 5.0 + 1e-9, NAN, *WRONG_TYPES],
+        [0.5, 5.0],
+        r"return_duration\b.*\[0\.5, 5\] s",
+    ),
+    *[
+        (TaskConfig, f, [0.0, -0.001, 0.002 + 1e-9, NAN, *WRONG_TYPES], [1e-6, 0.002], rf"{f}\b.*\(0, 0\.002\] s")
+        for f in ("return_dt", "incoming_dt")
+    ],
+    (
+        TaskConfig,
+        "clear_steps",
+        [0, -1, 3, 2.0, True, "2", None],
+        [1, 2],
+        r"clear_steps must be an integer >= 1 with clear_steps \* max\(return_dt, incoming_dt\) <= 0\.004 s",
+    ),
     (TaskConfig, "serve", ["bogus", "", None, 3, ["paper"]], list(PRESETS), r"serve preset.*accepted: paper"),
-    (TaskConfig, "full_physics", ["no", 1, 0, None], [True, False, np.bool_(True)],
-     r"full_physics must be True or False"),
-    (TaskConfig, "target",
-     [(-1.37, 0.0), (0.0, 0.0), (0.5, 0.0), (-0.8, 0.7625 + 1e-9), (-0.8, -0.7625 - 1e-9), (NAN, 0.0), (-0.8, NAN),
-      (-0.8,), (-0.8, 0.0, 0.0), "ab", -0.8, (True, 0.0)],
-     [(-1.37 + 1e-9, 0.7625), (-1e-9, -0.7625), [-0.8, 0.0], np.array([-0.5, 0.1])],
-     r"target\b.*\(-1\.37 < x < 0, \|y\| <= 0\.7625\)"),
-    (TaskConfig, "target_region",
-     [(-1.37, -0.1, -0.5, 0.5), (-1.2, 0.0, -0.5, 0.5), (-0.5, -0.6, -0.5, 0.5), (-1.2, -0.2, 0.5, 0.4),
-      (-1.2, -0.2, -0.8, 0.5), (-1.2, -0.2, -0.5, 0.77), (NAN, -0.2, -0.5, 0.5), (-1.2, -0.2, -0.5), None, "abcd"],
-     [(-1.2, -0.2, -0.5, 0.5), (-0.8, -0.8, 0.0, 0.0), [-1.36, -0.01, -0.7625, 0.7625]],
-     r"target_region must be 4 finite numbers \(x_min, x_max, y_min, y_max\) \[m\] with x_min <= x_max, "
-     r"y_min <= y_max, on the opponent's half \(-1\.37 < x < 0, \|y\| <= 0\.7625\)"),
+    (
+        TaskConfig,
+        "full_physics",
+        ["no", 1, 0, None],
+        [True, False, np.bool_(True)],
+        r"full_physics must be True or False",
+    ),
+    (
+        TaskConfig,
+        "target",
+        [
+            (-1.37, 0.0),
+            (0.0, 0.0),
+            (0.5, 0.0),
+            (-0.8, 0.7625 + 1e-9),
+            (-0.8, -0.7625 - 1e-9),
+            (NAN, 0.0),
+            (-0.8, NAN),
+            (-0.8,),
+            (-0.8, 0.0, 0.0),
+            "ab",
+            -0.8,
+            (True, 0.0),
+        ],
+        [(-1.37 + 1e-9, 0.7625), (-1e-9, -0.7625), [-0.8, 0.0], np.array([-0.5, 0.1])],
+        r"target\b.*\(-1\.37 < x < 0, \|y\| <= 0\.7625\)",
+    ),
+    (
+        TaskConfig,
+        "target_region",
+        [
+            (-1.37, -0.1, -0.5, 0.5),
+            (-1.2, 0.0, -0.5, 0.5),
+            (-0.5, -0.6, -0.5, 0.5),
+            (-1.2, -0.2, 0.5, 0.4),
+            (-1.2, -0.2, -0.8, 0.5),
+            (-1.2, -0.2, -0.5, 0.77),
+            (NAN, -0.2, -0.5, 0.5),
+            (-1.2, -0.2, -0.5),
+            None,
+            "abcd",
+        ],
+        [(-1.2, -0.2, -0.5, 0.5), (-0.8, -0.8, 0.0, 0.0), [-1.36, -0.01, -0.7625, 0.7625]],
+        r"target_region must be 4 finite numbers \(x_min, x_max, y_min, y_max\) \[m\] with x_min <= x_max, "
+        r"y_min <= y_max, on the opponent's half \(-1\.37 < x < 0, \|y\| <= 0\.7625\)",
+    ),
     (TaskConfig, "reach_hit_plane", ["no", 1, None], [True, False], r"reach_hit_plane must be True or False"),
     (TaskConfig, "min_hit_plane_vx", [-0.1, 5.1, NAN, None, "1"], [0.0, 1.0, 5.0], r"min_hit_plane_vx\b.*\[0, 5\] m/s"),
-    *[(TaskConfig, f, [{}, None, "default", wrong()], [right()], rf"TaskConfig\.{f} must be an? {right.__name__}")
-      for f, right, wrong in (("reward", RewardConfig, StrokeConfig), ("arm", ArmConfig, RewardConfig),
-                              ("stroke", StrokeConfig, PaddleConfig), ("paddle", PaddleConfig, ArmConfig),
-                              ("camera", CameraConfig, WorldConfig), ("world", WorldConfig, CameraConfig))],
+    *[
+        (TaskConfig, f, [{}, None, "default", wrong()], [right()], rf"TaskConfig\.{f} must be an? {right.__name__}")
+        for f, right, wrong in (
+            ("reward", RewardConfig, StrokeConfig),
+            ("arm", ArmConfig, RewardConfig),
+            ("stroke", StrokeConfig, PaddleConfig),
+            ("paddle", PaddleConfig, ArmConfig),
+            ("camera", CameraConfig, WorldConfig),
+            ("world", WorldConfig, CameraConfig),
+        )
+    ],
     # CameraConfig
-    (CameraConfig, "rate_hz", [1.0 - 1e-9, 10000.0 + 1e-6, NAN, INF, *WRONG_TYPES], [1.0, 10000.0],
-     r"rate_hz\b.*\[1, 10000\] Hz"),
-    (CameraConfig, "noise_std",
-     [(0.003, 0.003), (0.003,) * 4, (NAN, 0.0, 0.0), (-1e-9, 0.0, 0.0), (0.0, 0.0, 1.0 + 1e-9), "0.003", None, -0.1,
-      NAN, (True, 0.0, 0.0)],
-     [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0.003, [0.001, 0.002, 0.003]], r"noise_std\b.*\[0, 1\] m"),
-    *[(CameraConfig, f, [-1e-9, 1.0, NAN, *WRONG_TYPES], [0.0, 1.0 - 1e-9], rf"{f}\b.*\[0, 1\)")
-      for f in ("dropout", "outlier_prob")],
+    (
+        CameraConfig,
+        "rate_hz",
+        [1.0 - 1e-9, 10000.0 + 1e-6, NAN, INF, *WRONG_TYPES],
+        [1.0, 10000.0],
+        r"rate_hz\b.*\[1, 10000\] Hz",
+    ),
+    (
+        CameraConfig,
+        "noise_std",
+        [
+            (0.003, 0.003),
+            (0.003,) * 4,
+            (NAN, 0.0, 0.0),
+            (-1e-9, 0.0, 0.0),
+            (0.0, 0.0, 1.0 + 1e-9),
+            "0.003",
+            None,
+            -0.1,
+            NAN,
+            (True, 0.0, 0.0),
+        ],
+        [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0.003, [0.001, 0.002, 0.003]],
+        r"noise_std\b.*\[0, 1\] m",
+    ),
+    *[
+        (CameraConfig, f, [-1e-9, 1.0, NAN, *WRONG_TYPES], [0.0, 1.0 - 1e-9], rf"{f}\b.*\[0, 1\)")
+        for f in ("dropout", "outlier_prob")
+    ],
     (CameraConfig, "jitter_std", [-1e-9, 0.1 + 1e-9, NAN, *WRONG_TYPES], [0.0, 0.1], r"jitter_std\b.*\[0, 0\.1\]"),
-    *[(CameraConfig, f, [-1e-9, 10.0 + 1e-9, NAN, INF, *WRONG_TYPES], [0.0, 10.0], rf"{f}\b.*\[0, 10\]")
-      for f in ("latency", "outlier_scale")],
-    (CameraConfig, "phase", [-1e-9, 1.0 / 120.0, NAN, *WRONG_TYPES], [0.0, 1.0 / 120.0 - 1e-9],
-     r"phase\b.*\[0, 0\.00833\d*\) s"),
+    *[
+        (CameraConfig, f, [-1e-9, 10.0 + 1e-9, NAN, INF, *WRONG_TYPES], [0.0, 10.0], rf"{f}\b.*\[0, 10\]")
+        for f in ("latency", "outlier_scale")
+    ],
+    (
+        CameraConfig,
+        "phase",
+        [-1e-9, 1.0 / 120.0, NAN, *WRONG_TYPES],
+        [0.0, 1.0 / 120.0 - 1e-9],
+        r"phase\b.*\[0, 0\.00833\d*\) s",
+    ),
     # StrokeConfig
-    *[(StrokeConfig, f, [0.02 - 1e-9, 1.0 + 1e-9, NAN, *WRONG_TYPES], [0.02, 1.0], rf"{f}\b.*\[0\.02, 1\] s")
-      for f in ("follow_through", "min_swing")],
+    *[
+        (StrokeConfig, f, [0.02 - 1e-9, 1.0 + 1e-9, NAN, *WRONG_TYPES], [0.02, 1.0], rf"{f}\b.*\[0\.02, 1\] s")
+        for f in ("follow_through", "min_swing")
+    ],
     (StrokeConfig, "limit_margin", [0.0, 1.0 + 1e-9, NAN, *WRONG_TYPES], [1e-9, 1.0], r"limit_margin\b.*\(0, 1\]"),
-    (StrokeConfig, "blade_half_thickness", [0.0, -0.001, 0.01 + 1e-9, NAN, *WRONG_TYPES], [1e-6, 0.01],
-     r"blade_half_thickness\b.*\(0, 0\.01\] m"),
-    (StrokeConfig, "samples", [1, 0, -3, 41.0, True, "41", None], [2, 41, np.int64(5)],
-     r"samples must be an integer >= 2"),
+    (
+        StrokeConfig,
+        "blade_half_thickness",
+        [0.0, -0.001, 0.01 + 1e-9, NAN, *WRONG_TYPES],
+        [1e-6, 0.01],
+        r"blade_half_thickness\b.*\(0, 0\.01\] m",
+    ),
+    (
+        StrokeConfig,
+        "samples",
+        [1, 0, -3, 41.0, True, "41", None],
+        [2, 41, np.int64(5)],
+        r"samples must be an integer >= 2",
+    ),
     # PaddleConfig
-    (PaddleConfig, "radius", [0.05 - 1e-9, 0.10 + 1e-9, NAN, *WRONG_TYPES], [0.05, 0.10],
-     r"radius\b.*\[0\.05, 0\.1\] m"),
-    (PaddleConfig, "half_thickness", [0.0, 0.01 + 1e-9, NAN, *WRONG_TYPES], [1e-6, 0.01],
-     r"half_thickness\b.*\(0, 0\.01\] m"),
-    *[(PaddleConfig, f, [-1e-9, 1.0 + 1e-9, NAN, *WRONG_TYPES], [0.0, 1.0], rf"{f}\b.*\[0, 1\]")
-      for f in ("restitution_slow", "restitution_fast")],
-    (PaddleConfig, "speed_slow", [-1e-9, 20.0, 25.0, NAN, *WRONG_TYPES], [0.0, 20.0 - 1e-9],
-     r"speed_slow and speed_fast must be finite numbers with 0 <= speed_slow < speed_fast \[m/s\]"),
-    (PaddleConfig, "speed_fast", [2.0, 1.0, INF, NAN, *WRONG_TYPES], [2.0 + 1e-9, 1e6],
-     r"speed_slow and speed_fast must be finite numbers with 0 <= speed_slow < speed_fast \[m/s\]"),
+    (
+        PaddleConfig,
+        "radius",
+        [0.05 - 1e-9, 0.10 + 1e-9, NAN, *WRONG_TYPES],
+        [0.05, 0.10],
+        r"radius\b.*\[0\.05, 0\.1\] m",
+    ),
+    (
+        PaddleConfig,
+        "half_thickness",
+        [0.0, 0.01 + 1e-9, NAN, *WRONG_TYPES],
+        [1e-6, 0.01],
+        r"half_thickness\b.*\(0, 0\.01\] m",
+    ),
+    *[
+        (PaddleConfig, f, [-1e-9, 1.0 + 1e-9, NAN, *WRONG_TYPES], [0.0, 1.0], rf"{f}\b.*\[0, 1\]")
+        for f in ("restitution_slow", "restitution_fast")
+    ],
+    (
+        PaddleConfig,
+        "speed_slow",
+        [-1e-9, 20.0, 25.0, NAN, *WRONG_TYPES],
+        [0.0, 20.0 - 1e-9],
+        r"speed_slow and speed_fast must be finite numbers with 0 <= speed_slow < speed_fast \[m/s\]",
+    ),
+    (
+        PaddleConfig,
+        "speed_fast",
+        [2.0, 1.0, INF, NAN, *WRONG_TYPES],
+        [2.0 + 1e-9, 1e6],
+        r"speed_slow and speed_fast must be finite numbers with 0 <= speed_slow < speed_fast \[m/s\]",
+    ),
     (PaddleConfig, "friction", [-1e-9, 5.0 + 1e-9, NAN, *WRONG_TYPES], [0.0, 5.0], r"friction\b.*\[0, 5\]"),
     # ArmConfig
-    (ArmConfig, "base_pos", [(1.37, 0.0, -0.3), (0.0, 0.0, 0.0), (NAN, 0.0, -0.3), (2.4, 0.0), (2.4, 0.0, -0.3, 0.0),
-                             "abc", None, 2.4],
-     [(1.37 + 1e-9, 0.0, -0.3), [2.4, 0.0, -0.3]], r"base_pos\b.*(3 finite numbers|x > 1\.37 m)"),
+    (
+        ArmConfig,
+        "base_pos",
+        [(1.37, 0.0, -0.3), (0.0, 0.0, 0.0), (NAN, 0.0, -0.3), (2.4, 0.0), (2.4, 0.0, -0.3, 0.0), "abc", None, 2.4],
+        [(1.37 + 1e-9, 0.0, -0.3), [2.4, 0.0, -0.3]],
+        r"base_pos\b.*(3 finite numbers|x > 1\.37 m)",
+    ),
     (ArmConfig, "base_yaw", [NAN, INF, *WRONG_TYPES], [0.0, -math.pi, math.pi], r"base_yaw\b.*finite number"),
-    (ArmConfig, "ready_pos", [(NAN, 0.0, 0.15), (1.65, 0.0), (1.65, 0.0, 0.15, 0.0), "abc", None],
-     [(1.65, 0.0, 0.15), [1.6, 0.1, 0.2]], r"ready_pos\b.*3 finite numbers"),
-    (ArmConfig, "ready_pitch", [NAN, math.pi / 2 + 1e-6, -math.pi / 2 - 1e-6, *WRONG_TYPES],
-     [-math.pi / 2, math.pi / 2],
-     r"ready_pitch\b.*\[-1\.5708, 1\.5708\] rad"),
-    *[(ArmConfig, f, [0.0, 1.0 + 1e-9, NAN, *WRONG_TYPES], [1e-9, 1.0], rf"{f}\b.*\(0, 1\]")
-      for f in ("position_gain", "velocity_gain")],
+    (
+        ArmConfig,
+        "ready_pos",
+        [(NAN, 0.0, 0.15), (1.65, 0.0), (1.65, 0.0, 0.15, 0.0), "abc", None],
+        [(1.65, 0.0, 0.15), [1.6, 0.1, 0.2]],
+        r"ready_pos\b.*3 finite numbers",
+    ),
+    (
+        ArmConfig,
+        "ready_pitch",
+        [NAN, math.pi / 2 + 1e-6, -math.pi / 2 - 1e-6, *WRONG_TYPES],
+        [-math.pi / 2, math.pi / 2],
+        r"ready_pitch\b.*\[-1\.5708, 1\.5708\] rad",
+    ),
+    *[
+        (ArmConfig, f, [0.0, 1.0 + 1e-9, NAN, *WRONG_TYPES], [1e-9, 1.0], rf"{f}\b.*\(0, 1\]")
+        for f in ("position_gain", "velocity_gain")
+    ],
     (ArmConfig, "urdf", [None, 3], ["", "arm.urdf"], r"urdf must be a path"),
     # WorldConfig
     (WorldConfig, "dt", [1e-5 - 1e-12, 1e-3 + 1e-12, NAN, INF], [1e-5, 1e-3], r"dt\b.*\[1e-5, 1e-3\] s"),
@@ -173,6 +318,7 @@ def test_defaults_build():
 
 
 # --- settings by dotted path (the accuracy axes of an ablation sweep)
+
 
 def test_task_config_with_sets_nested_fields_and_checks_them():
     from pingpong_env.task import ACCURACY_KEYS, task_config_keys, task_config_with

@@ -91,9 +91,17 @@ def test_her_replay_buffer_trains_on_it_unchanged():
     from stable_baselines3 import SAC, HerReplayBuffer
 
     env = gym.make("PingPongGoal-v0")
-    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
-                replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-                learning_starts=40, batch_size=32, policy_kwargs=dict(net_arch=[32, 32]), seed=0, verbose=0)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+        learning_starts=40,
+        batch_size=32,
+        policy_kwargs=dict(net_arch=[32, 32]),
+        seed=0,
+        verbose=0,
+    )
     model.learn(120)
     buf = model.replay_buffer
     assert buf.size() == 120

@@ -1,6 +1,7 @@
 """Observation layouts against their sources, per mode (the table in ``pingpong_env.observations``).
 
-* predictor modes (adaptive, fixed, poly, learned): the observation decoded with the documented offsets/scales equals what
+* predictor modes (adaptive, fixed, poly, learned): the observation decoded with the documented offsets/scales equals
+what
   a fresh predictor of that method answers when fed the episode's seen frames (its spin at the hit plane and the
   estimate's sd, 600 rad/s where unknown);
 * oracle: equals the true flight: the first table contact after the decision time and the hit-plane crossing
@@ -33,7 +34,12 @@ SD_UNKNOWN = 600.0  # rad/s, the sd entry of an unrevealed or unmodelled spin co
 RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
 RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
 SEEDS = range(6)
-MODE_IDS = {"adaptive": "PingPong-v0", "fixed": "PingPongFixed-v0", "poly": "PingPongPoly-v0", "learned": "PingPongLearned-v0"}
+MODE_IDS = {
+    "adaptive": "PingPong-v0",
+    "fixed": "PingPongFixed-v0",
+    "poly": "PingPongPoly-v0",
+    "learned": "PingPongLearned-v0",
+}
 
 
 def _f32_tol(obs, scale):
@@ -256,7 +262,7 @@ def test_raw_observation_is_the_last_k_frames(envs, k):
         assert n == min(k, info["frames_seen"])
         assert np.all(np.abs(o - want) <= 1e-7 * np.maximum(1.0, np.abs(o))), np.abs(o - want).max()
         assert np.all(o[: k - n] == 0.0)  # padding in front
-        assert np.all(np.diff(o[k - n:, 0]) > 0)  # oldest first
+        assert np.all(np.diff(o[k - n :, 0]) > 0)  # oldest first
         assert o[-1, 4] == 1.0 and o[-1, 0] == pytest.approx(0.0, abs=1e-9)  # newest = the decision frame at t_d
         if k == 64:
             assert n < 64 and o[0, 4] == 0.0  # padding appears
@@ -286,7 +292,7 @@ def test_decision_time_and_seen_frames_with_latency(envs):
         assert ep.t_d == pytest.approx(fr.t[first] + lat, abs=1e-12)
         assert info["decision_time"] == ep.t_d
         assert np.array_equal(ep.seen_t, fr.t[fr.arrival <= ep.t_d])
-        assert np.all(fr.pos[: first, 0] < -0.3)
+        assert np.all(fr.pos[:first, 0] < -0.3)
         o = obs[:-2].reshape(4, 5)
         assert o[-1, 0] == pytest.approx(-lat / 0.25, abs=1e-7)
         want, _ = _expected_raw(ep, 4)
@@ -301,8 +307,14 @@ def test_the_predictors_filters_take_the_cameras_noise():
     env = gym.make("PingPong-v0", config={"camera.noise_std": 0.01})
     assert env.unwrapped.predictor.filter.config.meas_sigma == 0.01
     assert env.unwrapped.predictor.ball.config.meas_sigma == 0.01
-    assert gym.make("PingPongFixed-v0", config={"camera.noise_std": 0.01}).unwrapped.predictor.filter.config.meas_sigma == 0.01
-    assert gym.make("PingPong-v0", config={"camera.noise_std": 0.001}).unwrapped.predictor.filter.config.meas_sigma == 0.003
+    assert (
+        gym.make("PingPongFixed-v0", config={"camera.noise_std": 0.01}).unwrapped.predictor.filter.config.meas_sigma
+        == 0.01
+    )
+    assert (
+        gym.make("PingPong-v0", config={"camera.noise_std": 0.001}).unwrapped.predictor.filter.config.meas_sigma
+        == 0.003
+    )
     matched, default = [], []
     for seed in range(8):
         _, info = env.reset(seed=10000 + seed)

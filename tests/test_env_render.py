@@ -10,8 +10,22 @@ from agents.cli import main
 
 def test_render_writes_gif(tmp_path, capsys):
     out = tmp_path / "ep.gif"
-    code = main(["render", "--env", "PingPongOracle-v0", "--episodes", "1", "--width", "80", "--height", "60",
-                 "--out", str(out), "--json"])
+    code = main(
+        [
+            "render",
+            "--env",
+            "PingPongOracle-v0",
+            "--episodes",
+            "1",
+            "--width",
+            "80",
+            "--height",
+            "60",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
     assert code == 0
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     frames = iio.imread(out, index=None)
@@ -29,8 +43,27 @@ def test_render_a_replanning_episode_draws_the_arm_along_its_replans(tmp_path, c
     from pingpong_env.scripted import ScriptedController
 
     out = tmp_path / "replan.gif"
-    assert main(["render", "--env", "PingPongReplan-v0", "--serve", "mixed", "--episodes", "1", "--width", "64",
-                 "--height", "48", "--out", str(out), "--json"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--env",
+                "PingPongReplan-v0",
+                "--serve",
+                "mixed",
+                "--episodes",
+                "1",
+                "--width",
+                "64",
+                "--height",
+                "48",
+                "--out",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert data["frames"] > 10 and out.is_file()
     env = gym.make("PingPongReplan-v0", serve="mixed")
@@ -56,16 +89,46 @@ def test_render_takes_task_settings_as_evaluate_does(tmp_path, capsys):
     rail's reach (missed by the true-state controller) and within the wider rail's (returned)."""
     outcomes = []
     for extra in ([], ["--set", "arm.rail_limit=1.2"]):
-        assert main(["render", "--env", "PingPongOracle-v0", "--serve", "mixed", "--seed", "28", "--episodes", "1",
-                     "--width", "32", "--height", "24", "--out", str(tmp_path / "r.gif"), "--json", *extra]) == 0
+        assert (
+            main(
+                [
+                    "render",
+                    "--env",
+                    "PingPongOracle-v0",
+                    "--serve",
+                    "mixed",
+                    "--seed",
+                    "28",
+                    "--episodes",
+                    "1",
+                    "--width",
+                    "32",
+                    "--height",
+                    "24",
+                    "--out",
+                    str(tmp_path / "r.gif"),
+                    "--json",
+                    *extra,
+                ]
+            )
+            == 0
+        )
         outcomes.append(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["episodes"][0]["outcome"])
     assert outcomes == ["miss", "return"]
 
 
-@pytest.mark.parametrize("args,msg", [
-    (["--episodes", "0"], "episodes"), (["--out", "x.avi"], ".gif"), (["--env", "Nope-v0"], "unknown env"),
-    (["--policy", "/no/such.zip"], "not found"), (["--set", "arm.rail_limit=9"], "(0, 3] m"),
-    (["--set", "nope=1"], "unknown task"), (["--set", "=1"], "expected KEY=VALUE")])
+@pytest.mark.parametrize(
+    "args,msg",
+    [
+        (["--episodes", "0"], "episodes"),
+        (["--out", "x.avi"], ".gif"),
+        (["--env", "Nope-v0"], "unknown env"),
+        (["--policy", "/no/such.zip"], "not found"),
+        (["--set", "arm.rail_limit=9"], "(0, 3] m"),
+        (["--set", "nope=1"], "unknown task"),
+        (["--set", "=1"], "expected KEY=VALUE"),
+    ],
+)
 def test_render_bad_arguments(args, msg, capsys):
     assert main(["render", *args]) == 2
     assert msg in capsys.readouterr().err
@@ -78,14 +141,16 @@ def test_human_render_without_a_display_raises_at_once_and_check_env_finishes():
     import subprocess
     import sys
 
-    code = ("import gymnasium as gym, pingpong_env\n"
-            "from gymnasium.utils.env_checker import check_env\n"
-            "from pingpong_env.world.client import DisplayUnavailableError\n"
-            "try:\n"
-            "    check_env(gym.make('PingPong-v0').unwrapped)\n"
-            "    print('PASSED')\n"
-            "except DisplayUnavailableError as e:\n"
-            "    print('ERROR', e)\n")
+    code = (
+        "import gymnasium as gym, pingpong_env\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "from pingpong_env.world.client import DisplayUnavailableError\n"
+        "try:\n"
+        "    check_env(gym.make('PingPong-v0').unwrapped)\n"
+        "    print('PASSED')\n"
+        "except DisplayUnavailableError as e:\n"
+        "    print('ERROR', e)\n"
+    )
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -110,8 +175,25 @@ def test_human_render_errors_name_the_problem(monkeypatch, display, msg):
 
 def test_render_writes_mp4(tmp_path, capsys):
     out = tmp_path / "ep.mp4"
-    assert main(["render", "--env", "PingPongOracle-v0", "--episodes", "1", "--width", "96", "--height", "72",
-                 "--out", str(out), "--json"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--env",
+                "PingPongOracle-v0",
+                "--episodes",
+                "1",
+                "--width",
+                "96",
+                "--height",
+                "72",
+                "--out",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     frames = iio.imread(out, index=None)
     assert frames.shape == (data["frames"], 72, 96, 3)
@@ -126,8 +208,10 @@ def test_markers_are_drawn_where_the_points_are():
     import pingpong_env  # noqa: F401
     from pingpong_env.render import HIT_COLOUR
 
-    envs = [gym.make("PingPongOracle-v0", render_mode="rgb_array", render_size=(320, 240), render_markers=m)
-            for m in (False, True)]
+    envs = [
+        gym.make("PingPongOracle-v0", render_mode="rgb_array", render_size=(320, 240), render_markers=m)
+        for m in (False, True)
+    ]
     try:
         for e in envs:
             e.reset(seed=4)
@@ -140,7 +224,11 @@ def test_markers_are_drawn_where_the_points_are():
         ys, xs = np.nonzero(np.abs(u._frame().astype(int) - without).sum(axis=-1) > 60)  # the ball's pixels
         assert len(xs) > 3
         px = u._camera.project(p[None])[0][0]
-        assert abs(xs.mean() + 0.5 - px[0]) < 1.5 and abs(ys.mean() + 0.5 - px[1]) < 1.5, (xs.mean(), ys.mean(), px)  # pixel i spans [i, i + 1)
+        assert abs(xs.mean() + 0.5 - px[0]) < 1.5 and abs(ys.mean() + 0.5 - px[1]) < 1.5, (
+            xs.mean(),
+            ys.mean(),
+            px,
+        )  # pixel i spans [i, i + 1)
         hit = envs[1].unwrapped.estimate.hit_pos
         hx, hy = envs[1].unwrapped._camera.project(np.asarray(hit)[None])[0][0]
         plain, marked = envs[0].unwrapped._frame(), envs[1].unwrapped._frame()

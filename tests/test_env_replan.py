@@ -209,8 +209,9 @@ def test_a_wider_rail_meets_balls_that_cross_the_hit_plane_far_to_the_side():
     to the nearest pose (``ik``) and the ball missed; on a rail of +-1.2 m (``ArmConfig.rail_limit``) both are
     returned, the rail driven past 0.80 m."""
     for rail in (None, 1.2):
-        env = gym.make("PingPongReplanOracle-v0", serve="mixed", replan={"every": 3},
-                       config={"arm": {"rail_limit": rail}})
+        env = gym.make(
+            "PingPongReplanOracle-v0", serve="mixed", replan={"every": 3}, config={"arm": {"rail_limit": rail}}
+        )
         c = ScriptedController(env)
         for seed in (28, 66):
             _, info, _ = _play(env, c.act, seed)

@@ -30,8 +30,17 @@ def _constant_action(env, seed: int, stroke) -> np.ndarray:
     sc = env.scale
     env.reset(seed=seed)
     est = env._estimate
-    return np.array([0.0, (c[1] - est.hit_pos[1]) / sc.dy_pred, (c[2] - est.hit_pos[2]) / sc.dz_pred,
-                     pitch / sc.max_angle, yaw / sc.max_angle, 2.0 * u / sc.max_speed - 1.0], np.float32)
+    return np.array(
+        [
+            0.0,
+            (c[1] - est.hit_pos[1]) / sc.dy_pred,
+            (c[2] - est.hit_pos[2]) / sc.dz_pred,
+            pitch / sc.max_angle,
+            yaw / sc.max_angle,
+            2.0 * u / sc.max_speed - 1.0,
+        ],
+        np.float32,
+    )
 
 
 @pytest.mark.parametrize("seed", [65, 48])
@@ -101,9 +110,16 @@ def test_a_ball_the_controller_returns_is_returnable(serve, seed, in_time):
         env.close()
 
 
-@pytest.mark.parametrize("kw,msg", [({"faces": 4}, "odd integer"), ({"faces": 1}, "odd integer"),
-                                    ({"speeds": 1}, ">= 2"), ({"offset_fractions": (0.5, 1.0)}, "(0, 1)"),
-                                    ({"flight_s": 0.0}, "(0, 3]")])
+@pytest.mark.parametrize(
+    "kw,msg",
+    [
+        ({"faces": 4}, "odd integer"),
+        ({"faces": 1}, "odd integer"),
+        ({"speeds": 1}, ">= 2"),
+        ({"offset_fractions": (0.5, 1.0)}, "(0, 1)"),
+        ({"flight_s": 0.0}, "(0, 3]"),
+    ],
+)
 def test_returnable_config_rejects_bad_grids(kw, msg):
     with pytest.raises(ValueError, match=msg.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
         ReturnableConfig(**kw)
@@ -115,8 +131,12 @@ def test_cli_counts_the_returnable_episodes(capsys):
     assert out["episodes"] == 3 and out["returnable"] == 2 and out["ceiling"] == pytest.approx(2 / 3)
     assert out["unreturnable_by_reason"] == {"reach": 1, "landing": 0, "no_crossing": 0}
     assert [r["seed"] for r in out["unreturnable"]] == [66] and out["in_time"] == 2
-    for args, msg in ((["--episodes", "0"], "--episodes"), (["--jobs", "0"], "--jobs"),
-                      (["--env", "Nope-v0"], "unknown env"), (["--serve", "nope"], "unknown serve"),
-                      (["--set", "nope=1"], "unknown task")):
+    for args, msg in (
+        (["--episodes", "0"], "--episodes"),
+        (["--jobs", "0"], "--jobs"),
+        (["--env", "Nope-v0"], "unknown env"),
+        (["--serve", "nope"], "unknown serve"),
+        (["--set", "nope=1"], "unknown task"),
+    ):
         assert main(["returnable", *args]) == 2
         assert msg in capsys.readouterr().err

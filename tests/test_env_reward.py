@@ -46,8 +46,9 @@ FAR = np.array([0, 1, 1, 0, 0, -1.0])  # raw mode: 0.75 m to the side and 0.5 m 
 def _land_alone(world, res):
     """Landing point after the hit and outcome, from the ball's state at the end of the stroke window."""
     tw = res.traj_window
-    tr, _ = world.fly(tw.state(len(tw) - 1), float(tw.t[-1]), float(tw.t[-1]) + 2.5,
-                      stop_on=("table", "floor", "off_table"))
+    tr, _ = world.fly(
+        tw.state(len(tw) - 1), float(tw.t[-1]), float(tw.t[-1]) + 2.5, stop_on=("table", "floor", "off_table")
+    )
     ends = [e for e in tr.events if e.kind in ("table", "floor")]
     nets = [e for e in tr.events if e.kind == "net"]
     if ends:
@@ -93,8 +94,12 @@ def episodes():
     ctl = ScriptedController(oracle)
     found = {}
     for seed in range(8):
-        strokes = [ctl.act, lambda o: np.clip(ctl.act(o) + LONG, -1, 1), lambda o: np.clip(ctl.act(o) + SHORT, -1, 1),
-                   *ACTIONS.values()]
+        strokes = [
+            ctl.act,
+            lambda o: np.clip(ctl.act(o) + LONG, -1, 1),
+            lambda o: np.clip(ctl.act(o) + SHORT, -1, 1),
+            *ACTIONS.values(),
+        ]
         for a in strokes:
             ep = _episode(oracle, seed, a)
             key = ep["info"]["outcome"]

@@ -113,11 +113,11 @@ def _landing_scipy(p, v, w, aero):
 
     def f(_, s):
         vel, spin = s[3:6], s[6:9]
-        return np.concatenate([vel, -kd * np.linalg.norm(vel) * vel + km * np.cross(spin, vel) - [0, 0, g],
-                               -c * spin])
+        return np.concatenate([vel, -kd * np.linalg.norm(vel) * vel + km * np.cross(spin, vel) - [0, 0, g], -c * spin])
 
     def down(_, s):
         return s[2] - 0.02
+
     down.terminal, down.direction = True, -1
     sol = solve_ivp(f, (0.0, 3.0), np.concatenate([p, v, w]), events=down, rtol=1e-10, atol=1e-12)
     return sol.y_events[0][0][:2]
@@ -132,8 +132,7 @@ def _stroke_landing(u, tr, pitch: float, yaw: float, speed: float) -> np.ndarray
 
     n = face_normal(pitch, yaw)
     vn = float((tr.hit_vel - speed * n) @ n)
-    v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02,
-                           surface_vel=speed * n)
+    v_out, w_out = rebound(tr.hit_vel, tr.hit_spin, n, u.config.paddle.rebound_params(vn), 0.02, surface_vel=speed * n)
     return _landing_scipy(tr.hit_pos, v_out, w_out, u.config.world.aero)
 
 
@@ -308,15 +307,24 @@ def test_an_evaluation_counts_its_failures_by_the_executed_strokes_clip_reasons(
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        summary, res = evaluate(policy="scripted", env_id="PingPongOracle-v0", serve="mixed", episodes=3, seed=65,
-                                csv_path=tmp_path / "episodes.csv")
+        summary, res = evaluate(
+            policy="scripted",
+            env_id="PingPongOracle-v0",
+            serve="mixed",
+            episodes=3,
+            seed=65,
+            csv_path=tmp_path / "episodes.csv",
+        )
         env = gym.make("PingPongOracle-v0", serve="mixed").unwrapped
         env.reset(seed=66)
         y_cross = float(env._episode.truth.hit_pos[1])
         env.close()
     assert abs(y_cross) > 1.5
-    assert [(r["seed"], r["outcome"], r["stroke_clip_reasons"]) for r in res.records] == \
-        [(65, "return", ""), (66, "miss", "ik+joint_limit"), (67, "return", "")]
+    assert [(r["seed"], r["outcome"], r["stroke_clip_reasons"]) for r in res.records] == [
+        (65, "return", ""),
+        (66, "miss", "ik+joint_limit"),
+        (67, "return", ""),
+    ]
     assert summary["failure_reasons"] == {"miss": {"ik+joint_limit": 1}}
     assert "miss: ik+joint_limit 1" in format_summary(summary)
     import csv

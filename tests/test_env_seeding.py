@@ -51,8 +51,10 @@ def test_same_seed_same_episode_different_seed_differs():
 
 def test_bit_identical_across_two_processes():
     code = SCRIPT % ACTION.tolist()
-    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
-            for _ in range(2)]
+    runs = [
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+        for _ in range(2)
+    ]
     a, b = (json.loads(r.stdout.strip().splitlines()[-1]) for r in runs)
     assert a == b
     env = gym.make("PingPong-v0")  # and this process agrees with them

@@ -64,8 +64,12 @@ def _layer(module: str) -> int:
 
 
 def test_no_import_points_up_a_layer():
-    bad = [f"{m} -> {d}" for m, deps in _graph().items() for d in deps
-           if _layer(d) > _layer(m) and not (m == "pingpong_env" and d == "pingpong_env.registration")]
+    bad = [
+        f"{m} -> {d}"
+        for m, deps in _graph().items()
+        for d in deps
+        if _layer(d) > _layer(m) and not (m == "pingpong_env" and d == "pingpong_env.registration")
+    ]
     assert not bad, "imports that point from a lower layer to a higher one:\n" + "\n".join(sorted(bad))
 
 

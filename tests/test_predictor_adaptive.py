@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from predictor_refsim import world_dataset
 
 from predictor import make_predictor
 from predictor.batch import adapt_batch, predict_batch
@@ -11,7 +12,6 @@ from predictor.commands import trajectories_from_dataset
 from predictor.evaluate import errors_at
 from predictor.model import load_model
 from predictor.predictors import predict_from_state
-from predictor_refsim import world_dataset
 
 
 @pytest.fixture(scope="module")

@@ -22,15 +22,48 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     m = load_model(model)
     assert m.adaptive and -1.5 < m.fixed.before.p_x < -0.2 and 0.5 < m.fixed.eta_x < 1.0
     assert 4.0 < m.ref_speed < 8.0  # median speed at the virtual plane [m/s] (the filter's drag reference)
-    assert main(["fit-predictor", "--data", str(data), "--out", str(tmp_path / "mt.npz"), "--epochs", "60",
-                 "--targets", "true", "--json"]) == 0
+    assert (
+        main(
+            [
+                "fit-predictor",
+                "--data",
+                str(data),
+                "--out",
+                str(tmp_path / "mt.npz"),
+                "--epochs",
+                "60",
+                "--targets",
+                "true",
+                "--json",
+            ]
+        )
+        == 0
+    )
     ft = json.loads(capsys.readouterr().out)
     # from the true contact velocities, eta_z is the world table's normal restitution exactly (v_n+ = -e v_n-)
     from pingpong_env.world.bounce import TABLE_REBOUND
 
     assert ft["n_used"] >= 30 and abs(ft["fixed_params"]["eta_z"] + TABLE_REBOUND.restitution) < 1e-6
-    assert main(["eval-predictor", "--data", str(data), "--model", str(model), "--plots", str(tmp_path / "p"),
-                 "--spin-presets", "topspin", "--spin-n", "12", "--world-fit", "--json"]) == 0
+    assert (
+        main(
+            [
+                "eval-predictor",
+                "--data",
+                str(data),
+                "--model",
+                str(model),
+                "--plots",
+                str(tmp_path / "p"),
+                "--spin-presets",
+                "topspin",
+                "--spin-n",
+                "12",
+                "--world-fit",
+                "--json",
+            ]
+        )
+        == 0
+    )
     e = json.loads(capsys.readouterr().out)
     for tab, kinds in (("table2", ("bounce", "hit")), ("table4", ("bounce",))):
         for meth in ("poly", "fixed", "adaptive"):
@@ -65,8 +98,11 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     wf = e["real"]["world_fit"]
     assert wf["all"]["n"] >= 60 and wf["all"]["failed"] == 0 and wf["all"]["median_2d_mm"] < 30.0
     assert set(wf) == {"all", "none", "topspin", "backspin"}
-    assert {p.name for p in (tmp_path / "p").iterdir()} >= {"fig5_table2_errors.png", "fig6_successive.png",
-                                                         "fig7_table4_bounce_errors.png"}
+    assert {p.name for p in (tmp_path / "p").iterdir()} >= {
+        "fig5_table2_errors.png",
+        "fig6_successive.png",
+        "fig7_table4_bounce_errors.png",
+    }
 
 
 def test_bad_arguments_name_the_range(tmp_path, capsys):
@@ -78,7 +114,9 @@ def test_bad_arguments_name_the_range(tmp_path, capsys):
     bad.write_bytes(b"junk")
     assert main(["fit-predictor", "--data", str(bad), "--out", str(tmp_path / "m.npz"), "--json"]) == 2
     assert "not a readable dataset" in json.loads(capsys.readouterr().out)["error"]
-    assert main(["fit-predictor", "--data", str(bad), "--out", str(tmp_path / "m.npz"), "--targets", "x", "--json"]) == 2
+    assert (
+        main(["fit-predictor", "--data", str(bad), "--out", str(tmp_path / "m.npz"), "--targets", "x", "--json"]) == 2
+    )
     assert "'smoother' or 'true'" in json.loads(capsys.readouterr().out)["error"]
 
 
@@ -93,8 +131,10 @@ def test_a_fit_on_spinning_and_spin_free_serves_keeps_the_baselines_those_of_the
     capsys.readouterr()
     both, alone = tmp_path / "both.npz", tmp_path / "alone.npz"
     for data, out in (([str(p), str(t)], both), ([str(p)], alone)):
-        assert main(["fit-predictor", "--data", *data, "--out", str(out), "--epochs", "20", "--targets", "true",
-                     "--json"]) == 0
+        assert (
+            main(["fit-predictor", "--data", *data, "--out", str(out), "--epochs", "20", "--targets", "true", "--json"])
+            == 0
+        )
         capsys.readouterr()
     mb, ma = load_model(both), load_model(alone)
     assert np.allclose(mb.fixed.as_array(), ma.fixed.as_array()) and np.allclose(mb.poly, ma.poly)

@@ -62,14 +62,20 @@ BAD_CSVS = {
     # a bad first data row right after the header is an error too, not a second header to skip
     "bad first row": ("t,x,y,z\n10.0,0.1,oops,0.3\n" + "\n".join(_rows()[1:]) + "\n", ["column 'y'", "'oops'", ":2:"]),
     "empty cell": ("t,x,y,z\n" + "\n".join(_rows()[:3]) + "\n10.03,0.1,,0.3\n", ["column 'y'", "''", ":5:"]),
-    "repeated time": ("t,x,y,z\n" + "\n".join(_rows()[:3] + [_rows()[2]]) + "\n",
-                      ["strictly increase", ":5:", "line 4"]),
+    "repeated time": (
+        "t,x,y,z\n" + "\n".join(_rows()[:3] + [_rows()[2]]) + "\n",
+        ["strictly increase", ":5:", "line 4"],
+    ),
     "time going back": ("t,x,y,z\n" + "\n".join(_rows()[:4] + [_rows()[1]]) + "\n", ["strictly increase", ":6:"]),
     "nan time": ("t,x,y,z\n" + "\n".join(_rows()[:3]) + "\nnan,0.1,0.1,0.3\n", ["not finite", ":5:"]),
-    "too few rows": ("t,x,y,z\n" + "\n".join(_rows(3)) + "\n", ["too few frames", "3 with a finite position",
-                                                                "at least 5"]),
-    "too few finite rows": ("t,x,y,z\n" + "\n".join(_rows(4) + [f"{float(T[k])!r},nan,nan,nan" for k in range(4, 12)])
-                            + "\n", ["too few frames", "4 with a finite position", "8 frames with a NaN"]),
+    "too few rows": (
+        "t,x,y,z\n" + "\n".join(_rows(3)) + "\n",
+        ["too few frames", "3 with a finite position", "at least 5"],
+    ),
+    "too few finite rows": (
+        "t,x,y,z\n" + "\n".join(_rows(4) + [f"{float(T[k])!r},nan,nan,nan" for k in range(4, 12)]) + "\n",
+        ["too few frames", "4 with a finite position", "8 frames with a NaN"],
+    ),
     "empty file": ("", ["no t,x,y,z rows"]),
     "only header and comments": ("# recorded by camera 2\nt,x,y,z\n\n# nothing\n", ["no t,x,y,z rows"]),
 }
@@ -122,8 +128,10 @@ def test_nan_frames_are_dropped_like_missing_frames(tmp_path, capsys, method):
 
 def test_header_names_the_columns_in_any_order(tmp_path, capsys):
     f = tmp_path / "ball.csv"
-    rows = [f"{k},{float(z)!r},{float(tt)!r},{float(y)!r},{float(x)!r},cam2" for k, (tt, (x, y, z))
-            in enumerate(zip(T, POS))]
+    rows = [
+        f"{k},{float(z)!r},{float(tt)!r},{float(y)!r},{float(x)!r},cam2"
+        for k, (tt, (x, y, z)) in enumerate(zip(T, POS))
+    ]
     f.write_text("frame, Z (m), T [s], y, X, source\n" + "\n".join(rows) + "\n")
     rc, out = _run(capsys, ["--csv", str(f)], True)
     assert rc == 0, out
@@ -135,10 +143,12 @@ def test_header_names_the_columns_in_any_order(tmp_path, capsys):
 @pytest.mark.parametrize("method", ["adaptive", "poly"])
 def test_until_uses_exactly_the_frames_up_to_that_time(tmp_path, capsys, method):
     f = _write(tmp_path / "ball.csv")
-    cases = [(float(T[12]), 13),  # on a frame: that frame is used
-             (float(T[12]) + 0.004, 13),  # between frames
-             (float(T[5]) - 1e-9, 5),  # just before a frame: not used
-             (float(T[-1]) + 5.0, len(T))]  # after the last frame: all of them
+    cases = [
+        (float(T[12]), 13),  # on a frame: that frame is used
+        (float(T[12]) + 0.004, 13),  # between frames
+        (float(T[5]) - 1e-9, 5),  # just before a frame: not used
+        (float(T[-1]) + 5.0, len(T)),
+    ]  # after the last frame: all of them
     bounces = set()
     for until, n in cases:
         rc, out = _run(capsys, ["--csv", str(f), "--until", repr(until), "--method", method], True)

@@ -90,7 +90,7 @@ def test_speed_scaled_drag_removes_the_quadratic_drag_bias():
     """On a quadratic-drag flight (independent solve_ivp, no spin), p = -k_d |v| holds only at one speed: with
     FilterConfig.speed_drag and the reference speed set, the velocity estimate at the virtual plane from
     noise-free frames is several times closer to the truth than with the paper's constant p."""
-    from predictor_refsim import G, KD, camera, simulate
+    from predictor_refsim import KD, G, camera, simulate
 
     t, pos, vel, _ = simulate(np.array([-1.6, 0.1, 0.25]), np.array([7.5, -0.3, 1.0]), t_end=0.6)
     tf, pf = camera(t, pos, sigma=0.0)

@@ -14,7 +14,9 @@ def frames(s0, v0, fps=120.0, t_end=0.95):
     tc = collision_time(s0[2], v0[2], TRUE.before.p_z, TRUE.before.q_z)
     pc, vin = propagate(s0, v0, TRUE.before, tc)
     vout = rebound(vin, TRUE.eta_x, TRUE.eta_z)
-    pos = [propagate(s0, v0, TRUE.before, tt)[0] if tt < tc else propagate(pc, vout, TRUE.after, tt - tc)[0] for tt in t]
+    pos = [
+        propagate(s0, v0, TRUE.before, tt)[0] if tt < tc else propagate(pc, vout, TRUE.after, tt - tc)[0] for tt in t
+    ]
     return t, np.array(pos), float(tc), pc
 
 
@@ -66,15 +68,27 @@ def test_identify_from_true_states_reproduces_an_independent_flight():
     """identify_true on the true states of an independent drag + Magnus flight (solve_ivp): the identified
     before-bounce flight launched at the virtual plane lands within 2 mm of the true bounce, and eta is the
     true velocity ratio (20)."""
-    from predictor.identify import identify_true
     from predictor_refsim import simulate
 
-    t, pos, vel, (tb, pb, vin, vout) = simulate(np.array([-1.6, 0.1, 0.25]), np.array([6.5, -0.3, 1.2]),
-                                                spin=(0.0, 15.0, 5.0), t_end=0.8)
+    from predictor.identify import identify_true
+
+    t, pos, vel, (tb, pb, vin, vout) = simulate(
+        np.array([-1.6, 0.1, 0.25]), np.array([6.5, -0.3, 1.2]), spin=(0.0, 15.0, 5.0), t_end=0.8
+    )
     iv = int(np.searchsorted(pos[:, 0], -0.3))
     ih = int(np.searchsorted(np.where(t > tb, pos[:, 0], -9.0), 1.6))
-    ev = {"v_t": t[iv], "v_pos": pos[iv], "v_vel": vel[iv], "r_t": tb, "r_pos": pb, "r_vel_in": vin,
-          "r_vel_out": vout, "h_t": t[ih], "h_pos": pos[ih], "h_vel": vel[ih]}
+    ev = {
+        "v_t": t[iv],
+        "v_pos": pos[iv],
+        "v_vel": vel[iv],
+        "r_t": tb,
+        "r_pos": pb,
+        "r_vel_in": vin,
+        "r_vel_out": vout,
+        "h_t": t[ih],
+        "h_pos": pos[ih],
+        "h_vel": vel[ih],
+    }
     r = identify_true(t, pos, ev)
     assert r.ok, r.reason
     fp = ModelParams.from_array(r.params).before
@@ -92,20 +106,33 @@ def test_spinless_flight_identifies_isotropic_drag_and_buoyant_gravity():
     (drag along the velocity) and q_z ~ -9.81, the data's gravity, not the prior's -- while the v -> r segment
     alone with the paper's Table 1 prior ends farther from it; the prediction made at v lands within 1 mm of the
     true bounce."""
-    from predictor.identify import identify_true
     from predictor_refsim import G, simulate
 
-    t, pos, vel, (tb, pb, vin, vout) = simulate(np.array([-1.6, 0.1, 0.25]), np.array([6.0, -0.3, 1.4]),
-                                                spin=(0.0, 0.0, 0.0), t_end=0.8)
+    from predictor.identify import identify_true
+
+    t, pos, vel, (tb, pb, vin, vout) = simulate(
+        np.array([-1.6, 0.1, 0.25]), np.array([6.0, -0.3, 1.4]), spin=(0.0, 0.0, 0.0), t_end=0.8
+    )
     iv = int(np.searchsorted(pos[:, 0], 0.0))
     ih = int(np.searchsorted(np.where(t > tb, pos[:, 0], -9.0), 1.5))
-    ev = {"v_t": t[iv], "v_pos": pos[iv], "v_vel": vel[iv], "r_t": tb, "r_pos": pb, "r_vel_in": vin,
-          "r_vel_out": vout, "h_t": t[ih], "h_pos": pos[ih], "h_vel": vel[ih]}
+    ev = {
+        "v_t": t[iv],
+        "v_pos": pos[iv],
+        "v_vel": vel[iv],
+        "r_t": tb,
+        "r_pos": pb,
+        "r_vel_in": vin,
+        "r_vel_out": vout,
+        "h_t": t[ih],
+        "h_pos": pos[ih],
+        "h_vel": vel[ih],
+    }
     fp = ModelParams.from_array(identify_true(t, pos, ev).params).before
     assert abs(fp.p_z - fp.p_x) < 0.05 and abs(fp.q_z + G) < 0.05, fp
     tc = float(collision_time(pos[iv, 2], vel[iv, 2], fp.p_z, fp.q_z))
     pc, _ = propagate(pos[iv], vel[iv], fp, tc)
     assert np.linalg.norm(pc[:2] - pb[:2]) < 0.001
-    short = ModelParams.from_array(identify_true(t, pos, ev, cfg=SmootherConfig(fit_before_v=0.0,
-                                                                                physical_prior=False)).params).before
+    short = ModelParams.from_array(
+        identify_true(t, pos, ev, cfg=SmootherConfig(fit_before_v=0.0, physical_prior=False)).params
+    ).before
     assert abs(short.q_z + G) > abs(fp.q_z + G) + 0.05, short

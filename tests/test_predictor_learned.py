@@ -46,8 +46,10 @@ def test_learned_hit_point_within_twice_the_adaptive_error_on_held_out_paper_ser
     ds = paper_serves
     a = ds.arrays
     frames = [(ds[i].frame_t, ds[i].frame_pos) for i in range(len(ds))]
-    res = {m: errors_at(lambda m=m: make_predictor(m), frames, a["v_t"], a["r_pos"], a["h_pos"])
-           for m in ("learned", "adaptive")}
+    res = {
+        m: errors_at(lambda m=m: make_predictor(m), frames, a["v_t"], a["r_pos"], a["h_pos"])
+        for m in ("learned", "adaptive")
+    }
     for kind in ("hit", "bounce"):
         assert np.all(np.isfinite(res["learned"][kind])), kind  # a prediction for every serve
         learned, adaptive = _median_2d(res["learned"][kind]), _median_2d(res["adaptive"][kind])
@@ -63,21 +65,28 @@ def test_learned_hit_point_holds_from_a_noise_free_to_a_10_mm_camera(paper_serve
     rng = np.random.default_rng(5)
     med = {}
     for sd in (0.0, 0.003, 0.01):
-        frames = [(ds[i].frame_t, ds[i].frame_true + rng.normal(0.0, sd, ds[i].frame_true.shape)) for i in range(len(ds))]
-        med[sd] = _median_2d(errors_at(lambda: make_predictor("learned"), frames, a["v_t"], a["r_pos"], a["h_pos"])["hit"])
+        frames = [
+            (ds[i].frame_t, ds[i].frame_true + rng.normal(0.0, sd, ds[i].frame_true.shape)) for i in range(len(ds))
+        ]
+        med[sd] = _median_2d(
+            errors_at(lambda: make_predictor("learned"), frames, a["v_t"], a["r_pos"], a["h_pos"])["hit"]
+        )
     assert med[0.0] < 1.2 * med[0.003] and med[0.01] < 0.04, med
 
 
 def test_noise_augmentation_draws_its_sd_from_the_range():
     """A noise range of (0, 0) makes each augmented copy the true frames themselves; a bad range is refused."""
-    from predictor.learned import dataset_samples, flight_samples
     from pingpong_env.world.dataset import collect
+    from predictor.learned import dataset_samples, flight_samples
 
     ds = collect(3, "paper", 3)
     cfg = LearnedConfig(noise_range=(0.0, 0.0), dropout=0.0)
     X, Y = dataset_samples(ds, np.arange(len(ds)), cfg, np.random.default_rng(0), augment=1)
-    want = [flight_samples(ds[i].frame_t, p, ds[i].events, cfg)[0] for i in range(len(ds))
-            for p in (ds[i].frame_pos, ds[i].frame_true)]
+    want = [
+        flight_samples(ds[i].frame_t, p, ds[i].events, cfg)[0]
+        for i in range(len(ds))
+        for p in (ds[i].frame_pos, ds[i].frame_true)
+    ]
     np.testing.assert_array_equal(X, np.concatenate(want))
     assert len(X) > 0 and not np.array_equal(want[0], want[1])  # the recorded frames carry noise, the copy none
     for bad in ((0.01, 0.0), (-0.001, 0.01), (0.0, math.nan), (0.0, 0.2)):
@@ -167,7 +176,7 @@ def test_model_file_round_trips_and_bad_files_are_named(tmp_path):
     assert DEFAULT_LEARNED_PATH.stat().st_size < 1_000_000
     out = m.save(tmp_path / "m.npz")
     m2 = load_learned(out)
-    x = np.stack([fit_features(T[: k], POS[: k], m.n_frames) for k in (6, 12, 30)])
+    x = np.stack([fit_features(T[:k], POS[:k], m.n_frames) for k in (6, 12, 30)])
     assert x.shape == (3, N_FEATURES)
     np.testing.assert_allclose(m2(x), m(x), rtol=1e-6, atol=1e-9)
     assert m(x).shape == (3, N_OUT) and m(x[0]).shape == (N_OUT,)

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from predictor_refsim import world_dataset as _world_dataset
 
 from predictor.data import load_dataset, save_dataset
 from predictor.model import MODEL_VERSION, MLPMap, PredictorModel, load_model
 from predictor.train import TrainConfig, train_map
-from predictor_refsim import world_dataset as _world_dataset
 
 
 @pytest.fixture(scope="module")
@@ -18,8 +18,14 @@ def small_model():
     rng = np.random.default_rng(0)
     maps = {}
     for name, (ni, no) in {"flight": (5, 3), "bounce": (3, 2), "after": (3, 3)}.items():
-        maps[name] = MLPMap([rng.normal(size=(8, ni)), rng.normal(size=(no, 8))], [rng.normal(size=8), rng.normal(size=no)],
-                            rng.normal(size=ni), rng.uniform(0.5, 2, ni), rng.normal(size=no), rng.uniform(0.5, 2, no))
+        maps[name] = MLPMap(
+            [rng.normal(size=(8, ni)), rng.normal(size=(no, 8))],
+            [rng.normal(size=8), rng.normal(size=no)],
+            rng.normal(size=ni),
+            rng.uniform(0.5, 2, ni),
+            rng.normal(size=no),
+            rng.uniform(0.5, 2, no),
+        )
     return PredictorModel(maps=maps, virtual_plane_x=-0.25, meta={"a": 1}, param_lo=-np.ones(8), param_hi=np.ones(8))
 
 
@@ -32,7 +38,9 @@ def test_save_load_round_trip(tmp_path):
     # the folded normalisation equals the plain formula
     w, b = m.maps["flight"].weights, m.maps["flight"].biases
     mm = m.maps["flight"]
-    ref = (w[1] @ np.tanh(w[0] @ ((x - mm.in_mean) / mm.in_std).T + b[0][:, None]) + b[1][:, None]).T * mm.out_std + mm.out_mean
+    ref = (
+        w[1] @ np.tanh(w[0] @ ((x - mm.in_mean) / mm.in_std).T + b[0][:, None]) + b[1][:, None]
+    ).T * mm.out_std + mm.out_mean
     np.testing.assert_allclose(m2.maps["flight"](x), ref, atol=1e-12)
     assert m2.virtual_plane_x == -0.25 and m2.meta == {"a": 1}
     np.testing.assert_array_equal(m2.fixed.as_array(), m.fixed.as_array())

@@ -37,9 +37,14 @@ def _predict(method: str, frames: np.ndarray = FRAMES, **kw):
 
 
 def _same(a, b) -> bool:
-    return (a.ready == b.ready and a.params == b.params and np.array_equal(a.bounce.pos, b.bounce.pos)
-            and a.bounce.t == b.bounce.t and np.array_equal(a.hit.pos, b.hit.pos)
-            and np.array_equal(a.hit.vel, b.hit.vel))
+    return (
+        a.ready == b.ready
+        and a.params == b.params
+        and np.array_equal(a.bounce.pos, b.bounce.pos)
+        and a.bounce.t == b.bounce.t
+        and np.array_equal(a.hit.pos, b.hit.pos)
+        and np.array_equal(a.hit.vel, b.hit.vel)
+    )
 
 
 @pytest.mark.parametrize("method", ["adaptive", "fixed", "poly"])
@@ -99,8 +104,11 @@ def test_bad_model_arguments_give_clear_errors(tmp_path):
     with pytest.raises(ValueError, match=r"not a readable predictor model file .*not a regular file"):
         make_predictor("fixed", model=tmp_path)
     for wrong in (42, [str(DEFAULT_MODEL_PATH)], {"fixed": OWN}, OWN):
-        with pytest.raises(TypeError, match=r"model must be a model file path \(str or pathlib.Path\), a "
-                                            r"predictor.model.PredictorModel or None .*got " + type(wrong).__name__):
+        with pytest.raises(
+            TypeError,
+            match=r"model must be a model file path \(str or pathlib.Path\), a "
+            r"predictor.model.PredictorModel or None .*got " + type(wrong).__name__,
+        ):
             make_predictor("fixed", model=wrong)
 
 

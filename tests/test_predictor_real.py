@@ -5,11 +5,11 @@ import json
 
 import numpy as np
 import pytest
+from predictor_refsim import camera, simulate
 
 from pingpong_env.world.realdata import load_mpi
 from predictor import make_predictor
 from predictor.evaluate import errors_at, real_bounce, real_errors, real_protocol, real_stats
-from predictor_refsim import camera, simulate
 
 
 def test_real_balls_bounce_point_is_predicted_to_centimetres():
@@ -36,14 +36,17 @@ def test_real_balls_bounce_point_is_predicted_to_centimetres():
 
 def _reference_balls(n: int, seed: int, noise: float = 0.001):
     """Reference flights (scipy, drag + Magnus, not the project's world) with topspin or backspin up to 150 rad/s
-    that bounce on the robot's half, seen by a 180 Hz camera with ``noise`` [m] (1 sigma) up to 60 ms after the bounce."""
+    that bounce on the robot's half, seen by a 180 Hz camera with ``noise`` [m] (1 sigma) up to 60 ms after the
+    bounce."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:
         spin = (0.0, rng.uniform(-150.0, 150.0), 0.0)
-        t, pos, vel, bounce = simulate(np.array([-1.6, rng.uniform(-0.2, 0.2), 0.3]),
-                                       np.array([rng.uniform(5, 7), rng.uniform(-0.3, 0.3), rng.uniform(0.0, 2.0)]),
-                                       spin=spin)
+        t, pos, vel, bounce = simulate(
+            np.array([-1.6, rng.uniform(-0.2, 0.2), 0.3]),
+            np.array([rng.uniform(5, 7), rng.uniform(-0.3, 0.3), rng.uniform(0.0, 2.0)]),
+            spin=spin,
+        )
         if bounce is None or not 0.2 < bounce[1][0] < 1.2:
             continue
         tf, pf = camera(t, pos, 180.0, noise, rng)
@@ -79,8 +82,11 @@ def test_on_the_mpi_balls_adaptive_beats_the_baselines_under_the_protocol():
     clear = np.array([real_protocol(t, p) is not None for t, p in balls])
     assert clear.sum() >= 70
     med = {}
-    for name, make in (("adaptive", lambda: make_predictor("adaptive")), ("poly", lambda: make_predictor("poly")),
-                       ("naive", None)):
+    for name, make in (
+        ("adaptive", lambda: make_predictor("adaptive")),
+        ("poly", lambda: make_predictor("poly")),
+        ("naive", None),
+    ):
         s = real_stats(real_errors(make, balls), clear)
         assert s["failed"] == 0
         med[name] = s["median_2d_mm"]
@@ -101,8 +107,10 @@ def test_eval_predictor_real_csv_runs_the_protocol_on_a_folder(tmp_path, capsys)
     data = tmp_path / "d.npz"
     assert main(["collect", "--n", "20", "--serve", "paper", "--seed", "2", "--out", str(data), "--json"]) == 0
     capsys.readouterr()
-    assert main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(folder),
-                 "--json"]) == 0
+    assert (
+        main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(folder), "--json"])
+        == 0
+    )
     e = json.loads(capsys.readouterr().out)
     assert e["real_info"]["n_total"] == 6 and e["real_info"]["n_balls"] == 6 and e["real_info"]["sets"] == {"csv": 6}
     for m in ("adaptive", "fixed", "poly", "physics", "naive"):
@@ -112,8 +120,9 @@ def test_eval_predictor_real_csv_runs_the_protocol_on_a_folder(tmp_path, capsys)
     # a folder without csv files, or a preset that does not exist: the error names the problem
     empty = tmp_path / "empty"
     empty.mkdir()
-    assert main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(empty),
-                 "--json"]) == 2
+    assert (
+        main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(empty), "--json"]) == 2
+    )
     assert "no .csv files" in json.loads(capsys.readouterr().out)["error"]
     assert main(["eval-predictor", "--data", str(data), "--spin-presets", "curve", "--json"]) == 2
     assert "topspin" in json.loads(capsys.readouterr().out)["error"]
@@ -129,6 +138,8 @@ def test_a_bad_csv_in_the_folder_is_named(tmp_path, capsys, bad):
     data = tmp_path / "d.npz"
     assert main(["collect", "--n", "3", "--serve", "paper", "--seed", "2", "--out", str(data), "--json"]) == 0
     capsys.readouterr()
-    assert main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(folder),
-                 "--json"]) == 2
+    assert (
+        main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(folder), "--json"])
+        == 2
+    )
     assert "bad.csv" in json.loads(capsys.readouterr().out)["error"]

@@ -9,12 +9,19 @@ import warnings
 
 import numpy as np
 import pytest
+from predictor_refsim import KD, KM, camera, simulate
 from scipy.integrate import solve_ivp
 
 from predictor import make_predictor
-from predictor.spin import (K_MAGNUS, collision_time_spin, crossing_time_spin, fit_table_rebound, propagate_spin,
-                            propagate_spin_scalar, table_rebound)
-from predictor_refsim import KD, KM, camera, simulate
+from predictor.spin import (
+    K_MAGNUS,
+    collision_time_spin,
+    crossing_time_spin,
+    fit_table_rebound,
+    propagate_spin,
+    propagate_spin_scalar,
+    table_rebound,
+)
 
 R = 0.02
 
@@ -33,8 +40,9 @@ def _linear_flight(s0, v0, px, pz, qz, m, T, table=True):
     hit.terminal, hit.direction = table, -1
     cross = lambda t, y: y[0] - 1.5  # noqa: E731
     cross.direction = 1
-    return solve_ivp(f, (0, T), np.concatenate([s0, v0]), rtol=1e-12, atol=1e-13, events=(hit, cross),
-                     dense_output=True)
+    return solve_ivp(
+        f, (0, T), np.concatenate([s0, v0]), rtol=1e-12, atol=1e-13, events=(hit, cross), dense_output=True
+    )
 
 
 SPINS = [(0.0, 0.0, 0.0), (0.0, 0.4, 0.0), (0.0, -2.4, 0.0), (0.0, 0.0, 4.9), (1.0, 3.0, -2.0), (0.3, -4.9, 0.5)]
@@ -191,7 +199,7 @@ def _spinning_flights(n: int, seed: int):
 
 def test_adaptive_beats_the_fixed_predictor_on_spinning_balls():
     errs = {"adaptive": [], "fixed": [], "poly": [], "physics": []}
-    for spin, bounce, tf, pf in _spinning_flights(8, 9):
+    for _spin, bounce, tf, pf in _spinning_flights(8, 9):
         for m in errs:
             pr = _up_to_the_net(m, tf, pf).predict()
             errs[m].append(np.inf if pr.bounce is None else np.linalg.norm(pr.bounce.pos[:2] - bounce[1][:2]))
@@ -210,8 +218,15 @@ def test_a_model_without_the_spin_model_runs_the_papers_filter_with_a_warning(tm
     from predictor.predictors import ModelPredictor
 
     m = load_model()
-    old = type(m)(m.fixed, m.maps, m.poly, m.virtual_plane_x, {k: v for k, v in m.meta.items() if k != "spin"},
-                  m.param_lo, m.param_hi)
+    old = type(m)(
+        m.fixed,
+        m.maps,
+        m.poly,
+        m.virtual_plane_x,
+        {k: v for k, v in m.meta.items() if k != "spin"},
+        m.param_lo,
+        m.param_hi,
+    )
     path = old.save(tmp_path / "old.npz")
     with pytest.warns(RuntimeWarning, match="no spin model"):
         p = make_predictor("adaptive", model=path)
@@ -300,8 +315,13 @@ def test_the_narrow_corkscrew_models_replace_the_prior_in_closed_form():
     h[6:9] = u
     mu, S = float(h @ f.x), float(h @ f.P @ h)
     s_w, s_n = float(u @ f.prior_m @ u), (f.config.spin_along_sigma * f.config.k_magnus) ** 2
-    ratio = quad(lambda a: norm.pdf(a, mu, np.sqrt(S)) * norm.pdf(a, 0, np.sqrt(s_n)) / norm.pdf(a, 0, np.sqrt(s_w)),
-                 mu - 12 * np.sqrt(S), mu + 12 * np.sqrt(S), points=[0.0], limit=200)[0]
+    ratio = quad(
+        lambda a: norm.pdf(a, mu, np.sqrt(S)) * norm.pdf(a, 0, np.sqrt(s_n)) / norm.pdf(a, 0, np.sqrt(s_w)),
+        mu - 12 * np.sqrt(S),
+        mu + 12 * np.sqrt(S),
+        points=[0.0],
+        limit=200,
+    )[0]
     lbf, xs = f.along_null("along")
     assert lbf == pytest.approx(np.log(ratio), rel=1e-6, abs=1e-6)
     r = 1.0 / (1.0 / s_n - 1.0 / s_w)  # the pseudo-measurement 0 = h.x with variance r
@@ -407,9 +427,10 @@ def test_the_corkscrew_spin_is_weighed_by_the_frames_after_the_bounce():
     Re-predicted 30 ms after the bounce, the frames since have weighed them: the wide prior wins on the balls that
     carry over 150 rad/s of it and loses on those with under 50 (the world's true spin just before the bounce),
     and the hit's y error against the world's crossing is smaller than with the single decision at the bounce."""
+    from predictor_refsim import world_dataset
+
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import feed_and_predict
-    from predictor_refsim import world_dataset
 
     ds = world_dataset(40, "mixed", 11)
     a = ds.arrays

@@ -41,13 +41,16 @@ def closed_form_table(v, w, e, mu, alpha=2 / 3, r=R, et=0.0):
 
 def drop(world, v_in, w_in, x=0.6, y=0.1):
     """Fly a ball into the table so that it arrives with about v_in, w_in; return the table event."""
-    traj, _ = world.fly(BallState([x, y, 0.0205], v_in, w_in), 0.0, 0.2,
-                        stop_on=("table",))
+    traj, _ = world.fly(BallState([x, y, 0.0205], v_in, w_in), 0.0, 0.2, stop_on=("table",))
     return traj.events[0]
 
 
-GRID = [(s, ang, spin) for s in (1.0, 4.0, 8.0, 15.0) for ang in (15.0, 45.0, 80.0)
-        for spin in (-600.0, -150.0, 0.0, 150.0, 600.0)]
+GRID = [
+    (s, ang, spin)
+    for s in (1.0, 4.0, 8.0, 15.0)
+    for ang in (15.0, 45.0, 80.0)
+    for spin in (-600.0, -150.0, 0.0, 150.0, 600.0)
+]
 
 
 @pytest.mark.parametrize("table", [TABLE_REBOUND, LEGACY_TABLE_REBOUND], ids=["calibrated", "legacy"])
@@ -60,8 +63,9 @@ def test_world_bounce_matches_closed_form(speed, angle, spin, table):
         ev = drop(world, v, w)
     assert ev.kind == "table" and ev.side == "robot"
     assert abs(ev.pos[2] - R) < 1e-9  # located exactly at contact
-    v_exp, w_exp = closed_form_table(ev.vel_in, ev.spin_in, table.restitution, table.friction,
-                                     et=table.tangential_restitution)
+    v_exp, w_exp = closed_form_table(
+        ev.vel_in, ev.spin_in, table.restitution, table.friction, et=table.tangential_restitution
+    )
     assert np.allclose(ev.vel_out, v_exp, atol=1e-9)
     assert np.allclose(ev.spin_out, w_exp, atol=1e-6)
 

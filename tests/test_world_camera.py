@@ -27,8 +27,15 @@ def test_rate_and_noise_statistics(traj):
 
 
 def test_dropout_jitter_latency_outliers(traj):
-    cfg = CameraConfig(rate_hz=200, dropout=0.3, jitter_std=5e-4, latency=0.02, outlier_prob=0.1,
-                       outlier_scale=0.2, noise_std=(0.0, 0.0, 0.0))
+    cfg = CameraConfig(
+        rate_hz=200,
+        dropout=0.3,
+        jitter_std=5e-4,
+        latency=0.02,
+        outlier_prob=0.1,
+        outlier_scale=0.2,
+        noise_std=(0.0, 0.0, 0.0),
+    )
     fr = Camera(cfg, np.random.default_rng(2)).observe(traj)
     n = 201
     assert 0.6 * n < len(fr) < 0.8 * n

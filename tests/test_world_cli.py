@@ -14,8 +14,25 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_simulate_json_contract(tmp_path):
     png = tmp_path / "s.png"
-    out = subprocess.run([sys.executable, "-m", "agents.cli", "simulate", "--serve", "backspin", "--seed", "2",
-                          "--json", "--plot", str(png)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "agents.cli",
+            "simulate",
+            "--serve",
+            "backspin",
+            "--seed",
+            "2",
+            "--json",
+            "--plot",
+            str(png),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert set(d["serve"]) == {"pos", "vel", "spin"}
@@ -36,29 +53,49 @@ def test_simulate_exact_serve_and_rate(capsys):
     assert d["trajectory"]["t"][1] == pytest.approx(0.01)
 
 
-@pytest.mark.parametrize("argv,msg", [
-    (["--serve", "lob"], "unknown serve preset"),
-    (["--duration", "-1"], "--duration"),
-    (["--pos", "-1.5", "0", "nan", "--vel", "5", "0", "1"], "finite"),
-    (["--pos", "-1.5", "0", "0.3", "--vel", "99", "0", "1"], "speed"),
-    (["--pos", "-1.5", "0", "0.3"], "--vel"),
-    (["--rate", "0"], "--rate"),
-])
+@pytest.mark.parametrize(
+    "argv,msg",
+    [
+        (["--serve", "lob"], "unknown serve preset"),
+        (["--duration", "-1"], "--duration"),
+        (["--pos", "-1.5", "0", "nan", "--vel", "5", "0", "1"], "finite"),
+        (["--pos", "-1.5", "0", "0.3", "--vel", "99", "0", "1"], "speed"),
+        (["--pos", "-1.5", "0", "0.3"], "--vel"),
+        (["--rate", "0"], "--rate"),
+    ],
+)
 def test_simulate_bad_input(argv, msg, capsys):
     rc = main(["simulate", *argv, "--json"])
     d = json.loads(capsys.readouterr().out)
     assert rc == 2 and msg in d["error"]
 
 
-BENCH_KEYS = ("physics_steps_per_s", "lockstep_steps_per_s", "bare_steps_per_s", "physics_to_bare_ratio", "serves_per_s",
-              "serve_steps_mean", "predictor_update_us", "predictor_update_cpu_us", "predictor_batch_us_per_traj",
-              "kf10_us", "predictor_update_per_kf10",
-              "stroke_episodes_per_s", "scripted_act_ms",
-              "replan_episodes_per_s", "replan_decisions_per_episode", "replan_every3_episodes_per_s",
-              "scripted_replan_act_ms",
-              "vec_speedup_2", "vec_speedup_2_constant_env", "cpu_parallel_speedup_2",
-              "scripted_return_rate_paper", "scripted_return_rate_mixed", "scripted_return_rate_paper_oracle",
-              "scripted_return_rate_mixed_oracle")
+BENCH_KEYS = (
+    "physics_steps_per_s",
+    "lockstep_steps_per_s",
+    "bare_steps_per_s",
+    "physics_to_bare_ratio",
+    "serves_per_s",
+    "serve_steps_mean",
+    "predictor_update_us",
+    "predictor_update_cpu_us",
+    "predictor_batch_us_per_traj",
+    "kf10_us",
+    "predictor_update_per_kf10",
+    "stroke_episodes_per_s",
+    "scripted_act_ms",
+    "replan_episodes_per_s",
+    "replan_decisions_per_episode",
+    "replan_every3_episodes_per_s",
+    "scripted_replan_act_ms",
+    "vec_speedup_2",
+    "vec_speedup_2_constant_env",
+    "cpu_parallel_speedup_2",
+    "scripted_return_rate_paper",
+    "scripted_return_rate_mixed",
+    "scripted_return_rate_paper_oracle",
+    "scripted_return_rate_mixed_oracle",
+)
 
 
 def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys):
@@ -73,17 +110,43 @@ def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys)
     from pingpong_env.world.flight import BallWorld
     from pingpong_env.world.serves import PRESETS, ServeSampler
 
-    out = subprocess.run([sys.executable, "-m", "agents.cli", "bench", "--quick", "--json"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "agents.cli", "bench", "--quick", "--json"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "pybullet build time" not in out.stdout + out.stderr  # PyBullet's banner stays out of the output
     r = json.loads(out.stdout)
     for k in BENCH_KEYS + tuple(f"serve_acceptance_{p}" for p in PRESETS):
         assert isinstance(r[k], float) and math.isfinite(r[k]) and r[k] >= 0, k
-    for serve, env_id in (("paper", "PingPong-v0"), ("mixed", "PingPong-v0"), ("paper", "PingPongOracle-v0"),
-                          ("mixed", "PingPongOracle-v0")):
-        assert main(["evaluate", "--policy", "scripted", "--env", env_id, "--serve", serve, "--episodes", "40",
-                     "--seed", "0", "--json"]) == 0
+    for serve, env_id in (
+        ("paper", "PingPong-v0"),
+        ("mixed", "PingPong-v0"),
+        ("paper", "PingPongOracle-v0"),
+        ("mixed", "PingPongOracle-v0"),
+    ):
+        assert (
+            main(
+                [
+                    "evaluate",
+                    "--policy",
+                    "scripted",
+                    "--env",
+                    env_id,
+                    "--serve",
+                    serve,
+                    "--episodes",
+                    "40",
+                    "--seed",
+                    "0",
+                    "--json",
+                ]
+            )
+            == 0
+        )
         ev = json.loads(capsys.readouterr().out)
         key = f"scripted_return_rate_{serve}" + ("_oracle" if env_id == "PingPongOracle-v0" else "")
         assert r[key] == pytest.approx(ev["return_rate"], abs=1e-12), key

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pingpong_env.world.bounce import NET_REBOUND
-from pingpong_env.world.scene import FLOOR_Z, NET_HEIGHT, NET_THICKNESS
 from pingpong_env.world.flight import BallState, BallWorld, ContactEvent
+from pingpong_env.world.scene import FLOOR_Z, NET_HEIGHT, NET_THICKNESS
 
 R = 0.02
 
@@ -30,8 +30,9 @@ def test_net_contact_event(world):
 
 
 def test_net_top_edge_normal_is_oblique(world):
-    traj, _ = world.fly(BallState([-0.1, 0.0, NET_HEIGHT + 0.012], [5.0, 0.0, 0.0], [0, 0, 0]), 0.0, 0.2,
-                        stop_on=("net",))
+    traj, _ = world.fly(
+        BallState([-0.1, 0.0, NET_HEIGHT + 0.012], [5.0, 0.0, 0.0], [0, 0, 0]), 0.0, 0.2, stop_on=("net",)
+    )
     ev = traj.events[0]
     assert ev.kind == "net" and -0.99 < ev.normal[0] < -0.1 and ev.normal[2] > 0.1
     assert np.linalg.norm(ev.pos - np.array([-NET_THICKNESS / 2, 0.0, NET_HEIGHT])) == pytest.approx(R, abs=1e-9)
@@ -84,8 +85,9 @@ def test_on_step_replaces_state_and_records_paddle_event(world):
             return new, ev
         return None
 
-    traj, final = world.fly(BallState([0.5, 0.0, 0.4], [2.0, 0.0, 0.0], [0, 0, 0]), 0.0, 1.0,
-                            stop_on=("floor", "paddle"), on_step=on_step)
+    traj, final = world.fly(
+        BallState([0.5, 0.0, 0.4], [2.0, 0.0, 0.0], [0, 0, 0]), 0.0, 1.0, stop_on=("floor", "paddle"), on_step=on_step
+    )
     assert traj.stop_reason == "paddle" and traj.events[-1].kind == "paddle"
     assert calls[0] == (pytest.approx(0.001), pytest.approx(0.001))
     assert final.vel[0] < 0

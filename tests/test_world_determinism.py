@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from pingpong_env.world.camera import Camera, CameraConfig
-from pingpong_env.world.serves import ServeSampler
 from pingpong_env.world.flight import BallWorld
+from pingpong_env.world.serves import ServeSampler
 
 ROOT = Path(__file__).resolve().parents[1]
 SNIPPET = """
@@ -21,7 +21,8 @@ s = ServeSampler('mixed', rng).sample()
 with BallWorld() as w:
     tr = w.simulate(s)
 fr = Camera(CameraConfig(dropout=0.1, jitter_std=1e-3, outlier_prob=0.05), rng).observe(tr)
-h = hashlib.sha256(np.concatenate([tr.t, tr.pos.ravel(), tr.vel.ravel(), tr.spin.ravel(), fr.t, fr.pos.ravel()]).tobytes())
+arrays = [tr.t, tr.pos.ravel(), tr.vel.ravel(), tr.spin.ravel(), fr.t, fr.pos.ravel()]
+h = hashlib.sha256(np.concatenate(arrays).tobytes())
 sys.stdout.write(h.hexdigest())
 """
 
@@ -34,8 +35,9 @@ def _run_here():
     with BallWorld() as w:
         tr = w.simulate(s)
     fr = Camera(CameraConfig(dropout=0.1, jitter_std=1e-3, outlier_prob=0.05), rng).observe(tr)
-    return hashlib.sha256(np.concatenate([tr.t, tr.pos.ravel(), tr.vel.ravel(), tr.spin.ravel(), fr.t,
-                                          fr.pos.ravel()]).tobytes()).hexdigest()
+    return hashlib.sha256(
+        np.concatenate([tr.t, tr.pos.ravel(), tr.vel.ravel(), tr.spin.ravel(), fr.t, fr.pos.ravel()]).tobytes()
+    ).hexdigest()
 
 
 def test_two_worlds_side_by_side_bit_identical():
@@ -54,6 +56,10 @@ def test_two_worlds_side_by_side_bit_identical():
 
 def test_two_processes_bit_identical():
     here = _run_here()
-    outs = [subprocess.run([sys.executable, "-c", SNIPPET], cwd=ROOT, capture_output=True, text=True, check=True,
-                           timeout=120).stdout.strip() for _ in range(2)]
+    outs = [
+        subprocess.run(
+            [sys.executable, "-c", SNIPPET], cwd=ROOT, capture_output=True, text=True, check=True, timeout=120
+        ).stdout.strip()
+        for _ in range(2)
+    ]
     assert outs[0] == outs[1] == here

@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pingpong_env.world.aero import AeroParams, acceleration, buoyancy_force, drag_force, magnus_force
+from pingpong_env.world.flight import OFF_TABLE, BallState, BallWorld, WorldConfig, make_rk4
 from pingpong_env.world.scene import HALF_WIDTH, ROBOT_END_X, TABLE_Z
 from pingpong_env.world.scene import NET_HEIGHT as NET_HEIGHT_
-from pingpong_env.world.flight import OFF_TABLE, BallState, BallWorld, WorldConfig, make_rk4
 
 RHO, CD, CL, R, M, G = 1.18, 0.47, 1.47, 0.02, 0.0027, 9.81
 A = math.pi * R**2
@@ -48,8 +48,15 @@ def test_free_flight_matches_solve_ivp(drag, magnus, buoy):
         traj, final = w.fly(s0, 0.0, 1.0, stop_on=())
     assert traj.events == [] and abs(traj.t[-1] - 1.0) < 1e-12
     y0 = np.concatenate([s0.pos, s0.vel, s0.spin])
-    ref = solve_ivp(reference_rhs(drag, magnus, buoy, 0.005), (0, 1.0), y0, method="DOP853", rtol=1e-12,
-                    atol=1e-13, dense_output=True)
+    ref = solve_ivp(
+        reference_rhs(drag, magnus, buoy, 0.005),
+        (0, 1.0),
+        y0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-13,
+        dense_output=True,
+    )
     for t in (0.25, 0.5, 1.0):
         i = int(round(t / 0.001))
         err = np.linalg.norm(traj.pos[i] - ref.sol(t)[0:3])
@@ -72,8 +79,9 @@ def test_rk4_steps_in_one_call_are_the_single_steps_and_the_flight():
         s = rk4(s, h)
         steps.append(s[:3])
     assert end == s and path == steps
-    ref = solve_ivp(reference_rhs(True, True, True, a.spin_decay), (0, 0.8), np.array(s0), method="DOP853",
-                    rtol=1e-12, atol=1e-13)
+    ref = solve_ivp(
+        reference_rhs(True, True, True, a.spin_decay), (0, 0.8), np.array(s0), method="DOP853", rtol=1e-12, atol=1e-13
+    )
     assert np.linalg.norm(np.array(end[:3]) - ref.y[0:3, -1]) < 2e-5  # 32 ms steps: ~3 um off over the flight
     assert np.allclose(end[6:], np.array(s0[6:]) * math.exp(-a.spin_decay * 0.8), rtol=1e-12)
 
@@ -124,7 +132,8 @@ def test_force_laws_magnitudes_published():
 
 
 def test_coarser_free_flight_step_lands_where_the_world_step_does():
-    """BallWorld.fly(dt=MAX_FREE_DT) (used for the incoming and the return flights) against the default 1 kHz step: the same
+    """BallWorld.fly(dt=MAX_FREE_DT) (used for the incoming and the return flights) against the default 1 kHz step: the
+    same
     contacts, within 1e-6 m and 1e-7 s, for returns up to 12 m/s over the net (a net-top contact included), and
     a step beyond MAX_FREE_DT or with the lock-step is refused."""
     from pingpong_env.world.flight import MAX_FREE_DT, BallState, BallWorld
@@ -158,10 +167,13 @@ _plane_event.terminal = True
 _plane_event.direction = -1
 
 
-@pytest.mark.parametrize("start", [
-    ([-1.0, 0.1, 0.4], [-4.0, 0.5, 1.0], [0.0, 150.0, 20.0]),  # long, past the opponent's end line
-    ([0.5, 0.3, 0.3], [-1.0, 3.0, 0.5], [0.0, 0.0, -200.0]),  # wide, past the side line
-])
+@pytest.mark.parametrize(
+    "start",
+    [
+        ([-1.0, 0.1, 0.4], [-4.0, 0.5, 1.0], [0.0, 150.0, 20.0]),  # long, past the opponent's end line
+        ([0.5, 0.3, 0.3], [-1.0, 3.0, 0.5], [0.0, 0.0, -200.0]),  # wide, past the side line
+    ],
+)
 def test_off_table_stop_is_the_plane_crossing_of_an_independent_integration(start):
     """A ball coming down beside the table stops where its centre crosses z = TABLE_Z + r (solve_ivp event)."""
     s0 = BallState(*start)
@@ -170,8 +182,15 @@ def test_off_table_stop_is_the_plane_crossing_of_an_independent_integration(star
     assert traj.stop_reason == OFF_TABLE and traj.events == []
     assert abs(final.pos[0]) > ROBOT_END_X + R or abs(final.pos[1]) > HALF_WIDTH + R
     y0 = np.concatenate([s0.pos, s0.vel, s0.spin])
-    ref = solve_ivp(reference_rhs(True, True, True, 0.005), (0, 2.0), y0, method="DOP853", rtol=1e-12,
-                    atol=1e-13, events=_plane_event)
+    ref = solve_ivp(
+        reference_rhs(True, True, True, 0.005),
+        (0, 2.0),
+        y0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-13,
+        events=_plane_event,
+    )
     t_ref, y_ref = ref.t_events[0][0], ref.y_events[0][0]
     assert abs(traj.t[-1] - t_ref) < 1e-8
     assert np.linalg.norm(final.pos - y_ref[0:3]) < 1e-7
@@ -181,16 +200,29 @@ def test_off_table_stop_is_the_plane_crossing_of_an_independent_integration(star
 def test_off_table_stop_leaves_bounces_and_low_starts_alone():
     with BallWorld() as w:
         # comes down on the table: a bounce, not an off-table stop
-        traj, _ = w.fly(BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 0.0, 2.0,
-                        stop_on=("table", "floor", OFF_TABLE))
+        traj, _ = w.fly(
+            BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+            0.0,
+            2.0,
+            stop_on=("table", "floor", OFF_TABLE),
+        )
         assert traj.stop_reason == "table" and traj.events[0].kind == "table"
         # already below the playing surface beside the table: only the floor ends it
-        traj, final = w.fly(BallState([1.6, 0.0, -0.1], [1.0, 0.0, 0.5], [0.0, 0.0, 0.0]), 0.0, 2.0,
-                            stop_on=("table", "floor", OFF_TABLE))
+        traj, final = w.fly(
+            BallState([1.6, 0.0, -0.1], [1.0, 0.0, 0.5], [0.0, 0.0, 0.0]),
+            0.0,
+            2.0,
+            stop_on=("table", "floor", OFF_TABLE),
+        )
         assert traj.stop_reason == "floor"
         with pytest.raises(ValueError, match="fast path"):
-            w.fly(BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]), 0.0, 0.1,
-                  stop_on=(OFF_TABLE,), on_step=lambda *a: None)
+            w.fly(
+                BallState([-1.0, 0.0, 0.4], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+                0.0,
+                0.1,
+                stop_on=(OFF_TABLE,),
+                on_step=lambda *a: None,
+            )
 
 
 CLEAR_CASES = [
@@ -240,11 +272,10 @@ def test_the_world_model_fitted_to_frames_predicts_the_bounce_of_a_strongly_spin
     mirrored minimum (launched upwards with topspin; its bounce 1.3 m short, on the opponent's half); with the
     spinless fit's starts as well, the bounce of the camera's noisy frames up to the virtual plane is within 3 cm
     of the world's and, from noise-free frames, within 1 mm."""
-    from predictor.commands import trajectories_from_dataset
-
     from pingpong_env.world.calibration import fit_state, predict_by_fit
     from pingpong_env.world.dataset import collect
     from pingpong_env.world.flight import FlightIntegrator
+    from predictor.commands import trajectories_from_dataset
 
     ds = collect(5, "backspin", 4242)
     a, rec = ds.arrays, ds[4]
@@ -267,11 +298,10 @@ def test_the_world_fit_with_the_corkscrew_spin_free_is_exact_on_a_mixed_serve_th
     flight and is launched upwards at 3.8 m/s, so that spin bends it sideways (m x v through the vertical velocity).
     From the noise-free frames up to the virtual plane the fit of all three spin components puts the bounce within
     1 mm of the world's; the fit of the two across the flight (the corkscrew held at 0) misses it by over 10 cm."""
-    from predictor.commands import trajectories_from_dataset
-
     from pingpong_env.world.calibration import predict_by_fit, topspin_axis
     from pingpong_env.world.dataset import collect
     from pingpong_env.world.flight import FlightIntegrator
+    from predictor.commands import trajectories_from_dataset
 
     ds = collect(2, "mixed", 4242)
     a, rec = ds.arrays, ds[1]

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from pingpong_env.world.flight import BallWorld
 from pingpong_env.world.scene import HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
 from pingpong_env.world.serves import PRESETS, Serve, ServeSampler
-from pingpong_env.world.flight import BallWorld
 
 R = 0.02
 
@@ -92,8 +92,7 @@ def _solve_ivp_descent(serve, aero):
     net = lambda t, y: y[0]  # noqa: E731
     land = lambda t, y: y[2] - r  # noqa: E731
     land.terminal, land.direction = True, -1
-    sol = solve_ivp(f, (0.0, 3.0), np.concatenate([serve.pos, serve.vel]), events=[net, land], rtol=1e-11,
-                    atol=1e-12)
+    sol = solve_ivp(f, (0.0, 3.0), np.concatenate([serve.pos, serve.vel]), events=[net, land], rtol=1e-11, atol=1e-12)
     yn = sol.y_events[0][0] if len(sol.t_events[0]) else None
     yl = sol.y_events[1][0] if len(sol.t_events[1]) else None
     return yn, yl
@@ -106,8 +105,8 @@ def test_serve_precheck_matches_an_independent_integration_and_rejects_no_legal_
     2 mm margin), it never rejects a serve that the exact flight finds legal, and it rejects most illegal ones
     (so few are flown: over 1,500 draws of each preset it caught 98 % of the illegal paper draws, 91 % of mixed,
     none of them legal)."""
-    from pingpong_env.world.serves import coarse_first_descent, surely_illegal
     from pingpong_env.task import HittingTask, TaskConfig
+    from pingpong_env.world.serves import coarse_first_descent, surely_illegal
 
     task = HittingTask(TaskConfig(serve=preset, reach_hit_plane=False))  # legality alone, as the pre-check judges it
     aero = task.config.world.aero
@@ -130,13 +129,12 @@ def test_serve_precheck_matches_an_independent_integration_and_rejects_no_legal_
     assert illegal >= 10 and pre >= 0.85 * illegal, (pre, illegal)
 
 
-
 def test_a_hit_on_the_tables_side_face_is_not_a_bounce(world):
     """A ball thrown at the side of the table below the playing surface hits the table block (a 'table'
     contact on the robot's half) but not the playing surface: not a legal serve; the same ball 1 cm higher
     clips the top edge, which is."""
-    from pingpong_env.world.serves import is_legal
     from pingpong_env.world.flight import BallState
+    from pingpong_env.world.serves import is_legal
 
     def first_contact(z):
         traj, _ = world.fly(BallState([0.6, -0.85, z], [0.0, 6.0, 0.0]), 0.0, 0.5, stop_on=("table", "floor"))

@@ -17,8 +17,8 @@ def bench(quick: bool = False) -> dict[str, float]:
     ``lockstep_steps_per_s`` (PyBullet stepped and the ball synced every step, as the envs run it),
     ``bare_steps_per_s`` (PyBullet stepping the same scene, no aerodynamics), ``physics_to_bare_ratio``, and per
     preset the legal serves sampled per second (draw + aim + legality flights) and the acceptance rate."""
-    from pingpong_env.world.serves import PRESETS, ServeSampler
     from pingpong_env.world.flight import BallState, BallWorld
+    from pingpong_env.world.serves import PRESETS, ServeSampler
 
     repeats = 2 if quick else 3
     n_serves = 20 if quick else 100

@@ -41,7 +41,8 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -123,8 +124,9 @@ def _make_constant(work: int, rank: int):
     return _pinned(lambda: ConstantCostEnv(work), rank, clock=True)
 
 
-def scripted_return_rate(env_id: str, serve: str, episodes: int, seed: int = 0,
-                         **env_kwargs: Any) -> tuple[float, float, float, float]:
+def scripted_return_rate(
+    env_id: str, serve: str, episodes: int, seed: int = 0, **env_kwargs: Any
+) -> tuple[float, float, float, float]:
     """(return rate, episodes per wall second, episodes per CPU second, the controller's CPU ms per decision) of
     the scripted controller on ``env_id`` made with ``env_kwargs`` (a re-planning env decides many times an
     episode: each decision aims the stroke anew from the arm's state on its current plan); the episode rates count
@@ -192,9 +194,13 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     # name -> (vector env, its number of envs)
-    vecs = {f"sub{n}": (SubprocVecEnv([_make(env_id, "paper", rank, clock=True) for rank in range(n)],
-                                      start_method="fork"), n)
-            for n in (1, 2)}
+    vecs = {
+        f"sub{n}": (
+            SubprocVecEnv([_make(env_id, "paper", rank, clock=True) for rank in range(n)], start_method="fork"),
+            n,
+        )
+        for n in (1, 2)
+    }
     # the env in this process: no pipes, no other core
     vecs["dummy1"] = (DummyVecEnv([_make(env_id, "paper", clock=True)]), 1)
     if control_s > 0:
@@ -215,7 +221,7 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
         costs: dict[str, list[np.ndarray]] = {name: [] for name in vecs}
         cpus = []
         for i in range(pairs):
-            for name in (list(vecs) if i % 2 == 0 else list(vecs)[::-1]):
+            for name in list(vecs) if i % 2 == 0 else list(vecs)[::-1]:
                 vec, n = vecs[name]
                 acts = rng.uniform(-0.3, 0.3, (steps, n, 6)).astype(np.float32)
                 t0 = time.perf_counter()
@@ -304,11 +310,13 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["replan_episodes_per_s"], out["replan_episodes_per_cpu_s"] = r_eps, r_eps_cpu
         out["replan_decisions_per_episode"] = r_dec
         # the training configs' setting (agents/configs: replan every 3rd frame)
-        out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = \
-            replan_episodes(5 if quick else 30, every=3)
+        out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = replan_episodes(
+            5 if quick else 30, every=3
+        )
         # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)
-        out["scripted_replan_act_ms"] = scripted_return_rate("PingPongReplan-v0", "mixed", 3 if quick else 20,
-                                                             seed=10_000, replan={"every": 3})[3]
+        out["scripted_replan_act_ms"] = scripted_return_rate(
+            "PingPongReplan-v0", "mixed", 3 if quick else 20, seed=10_000, replan={"every": 3}
+        )[3]
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from typing import Callable
+from collections.abc import Callable
 
 _MODULES = ("pingpong_env.cli.world", "pingpong_env.cli.data", "pingpong_env.cli.learned", "pingpong_env.cli.env")
 

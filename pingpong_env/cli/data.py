@@ -5,8 +5,9 @@ or on the user's own csv recordings)."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -36,11 +37,20 @@ def _collect(args: argparse.Namespace):
         bar.close()
     save_dataset(ds, args.out)
     a = ds.arrays
-    data = {"out": str(args.out), "n": len(ds), "serve": args.serve, "seed": args.seed, "frames": int(len(a["frame_t"])),
-            "with_bounce": int(np.isfinite(a["r_t"]).sum()), "with_hit": int(np.isfinite(a["h_t"]).sum()),
-            "acceptance_rate": ds.meta["acceptance_rate"]}
-    return data, (f"wrote {args.out}: {data['n']} serves ({args.serve}, seed {args.seed}), "
-                                          f"{data['frames']} camera frames, {data['with_hit']} reach the hit plane")
+    data = {
+        "out": str(args.out),
+        "n": len(ds),
+        "serve": args.serve,
+        "seed": args.seed,
+        "frames": int(len(a["frame_t"])),
+        "with_bounce": int(np.isfinite(a["r_t"]).sum()),
+        "with_hit": int(np.isfinite(a["h_t"]).sum()),
+        "acceptance_rate": ds.meta["acceptance_rate"],
+    }
+    return data, (
+        f"wrote {args.out}: {data['n']} serves ({args.serve}, seed {args.seed}), "
+        f"{data['frames']} camera frames, {data['with_hit']} reach the hit plane"
+    )
 
 
 def _similar_subset(ds, frac: float = 0.3) -> np.ndarray:
@@ -68,10 +78,9 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learne
     4 also records the hit errors (``hit``) in its JSON."""
     from predictor.commands import trajectories_from_dataset
     from predictor.evaluate import errors_at, stats
+    from predictor.flight import ModelParams
     from predictor.model import PredictorModel
     from predictor.train import _inliers, fit_poly_constants, identify_all
-
-    from predictor.flight import ModelParams
 
     hpx = float(table4_ds.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
     out: dict[str, Any] = {"table2": {}, "table4": {}}
@@ -82,9 +91,15 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learne
     ids = [r for r in identify_all(trajectories_from_dataset(sub), model.virtual_plane_x, hpx) if r.ok]
     P = np.array([r.params for r in ids])
     ids = [r for r, k in zip(ids, _inliers(P)) if k]
-    tuned = PredictorModel(ModelParams.from_array(np.median([r.params for r in ids], 0)), model.maps,
-                           fit_poly_constants(ids), model.virtual_plane_x, {"spin": model.meta["spin"]}
-                           if model.has_spin_model else {}, model.param_lo, model.param_hi)
+    tuned = PredictorModel(
+        ModelParams.from_array(np.median([r.params for r in ids], 0)),
+        model.maps,
+        fit_poly_constants(ids),
+        model.virtual_plane_x,
+        {"spin": model.meta["spin"]} if model.has_spin_model else {},
+        model.param_lo,
+        model.param_hi,
+    )
     for name, ds, mdl in (("table2", sub, tuned), ("table4", table4_ds, model)):
         frames = trajectories_from_dataset(ds)
         a = ds.arrays
@@ -92,8 +107,11 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learne
             e = errors_at(_method_factory(m, mdl, hpx, learned=learned), frames, a["v_t"], a["r_pos"], a["h_pos"])
             raw[name][m] = e
             out[name][m] = {"bounce": stats(e["bounce"]), "hit": stats(e["hit"])}
-    out["table2_info"] = {"n_serves": int(len(idx)), "fixed_params": tuned.fixed.as_dict(),
-                          "poly_params": tuned.poly.tolist()}
+    out["table2_info"] = {
+        "n_serves": int(len(idx)),
+        "fixed_params": tuned.fixed.as_dict(),
+        "poly_params": tuned.poly.tolist(),
+    }
     out["table4_info"] = {"n_serves": len(table4_ds)}
     if plots is not None:
         _plots(plots, raw, table4_ds, model, hpx)
@@ -127,17 +145,17 @@ def real_balls_csv(folder: Path) -> tuple[list[tuple[np.ndarray, np.ndarray]], l
     return balls, [f.name for f in files]
 
 
-def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False, along: bool = False,
-                     config: Any = None):
+def world_fit_method(
+    hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = False, along: bool = False, config: Any = None
+):
     """The world's own model fitted to a ball's seen frames as a :class:`predictor.evaluate.BatchFit`
     (:func:`pingpong_env.world.calibration.predict_by_fit`; ``drag``: the ball's drag coefficient fitted too, for
     real balls; ``along``: the spin about the horizontal direction of flight too, for serves that carry it;
     ``config``: a :class:`pingpong_env.world.flight.WorldConfig` in place of the world's, e.g. other aerodynamics);
     no prediction from fewer than 6 frames."""
-    from predictor.evaluate import BatchFit
-
     from pingpong_env.world.calibration import predict_by_fit
     from pingpong_env.world.flight import FlightIntegrator
+    from predictor.evaluate import BatchFit
 
     flight = FlightIntegrator() if config is None else FlightIntegrator(config)
 
@@ -147,8 +165,13 @@ def world_fit_method(hit_plane_x: float = DEFAULT_HIT_PLANE_X, drag: bool = Fals
     return BatchFit(predict)
 
 
-def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path | None = None, learned: Any = None,
-                  world_fit: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
+def evaluate_real(
+    model,
+    hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+    csv_dir: Path | None = None,
+    learned: Any = None,
+    world_fit: bool = False,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Bounce errors on recorded balls under the real-ball protocol (:func:`predictor.evaluate.real_protocol`:
     the predictor sees the first 60 % of the frames before the lowest frame; the true bounce is where a quadratic
     fit of the 6 frames before it reaches contact height), every method with its default settings. Without
@@ -168,8 +191,9 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
         balls, names = real_balls_csv(csv_dir)
         labels = ["csv"] * len(balls)
         source = str(csv_dir)
-    makers = {m: (None if m == "naive" else _method_factory(m, model, hit_plane_x, learned=learned))
-              for m in REAL_METHODS}
+    makers = {
+        m: (None if m == "naive" else _method_factory(m, model, hit_plane_x, learned=learned)) for m in REAL_METHODS
+    }
     if world_fit:
         makers["world_fit"] = world_fit_method(hit_plane_x, drag=True)
     out = real_table(makers, balls, labels)
@@ -177,30 +201,41 @@ def evaluate_real(model, hit_plane_x: float = DEFAULT_HIT_PLANE_X, csv_dir: Path
     info: dict[str, Any] = {}
     if csv_dir is not None:
         info["files_without_clear_bounce"] = [n for n, c in zip(names, clear) if not c]
-    return out, {**info, "source": source, "n_balls": int(sum(clear)), "n_total": len(balls),
-                 "sets": {s: labels.count(s) for s in sorted(set(labels))},
-                 "protocol": "first 60 % of the frames before the lowest frame seen; true bounce: quadratic fits of "
-                             "the 6 frames before it at z = 0.02 m; median 2-D error, mean |ex|, |ey|"}
+    return out, {
+        **info,
+        "source": source,
+        "n_balls": int(sum(clear)),
+        "n_total": len(balls),
+        "sets": {s: labels.count(s) for s in sorted(set(labels))},
+        "protocol": "first 60 % of the frames before the lowest frame seen; true bounce: quadratic fits of "
+        "the 6 frames before it at z = 0.02 m; median 2-D error, mean |ex|, |ey|",
+    }
 
 
-def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
-                          hit_plane_x: float = DEFAULT_HIT_PLANE_X, learned: Any = None,
-                          world_fit: bool = False) -> dict[str, Any]:
+def evaluate_spin_presets(
+    model,
+    presets: tuple[str, ...],
+    n: int,
+    seed: int,
+    hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+    learned: Any = None,
+    world_fit: bool = False,
+) -> dict[str, Any]:
     """Per spin preset (``n`` serves, ``seed``), the prediction at the virtual plane: bounce x/y and hit y/z errors
     of every method (:func:`predictor.evaluate.stats`: mean |error|, sd, failures), and for ``adaptive`` also the
     spin estimate against the truth (:func:`predictor.evaluate.spin_errors`, the part across the flight), the hit
     error once the one spin component that the flight before the bounce reveals least (about the direction of
-    flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up to 30 ms after the bounce.
+    flight: the spin filter's least-revealed axis) is given by an oracle, and the hit re-predicted from the frames up
+    to 30 ms after the bounce.
     ``world_fit``: also the world's own model fitted to the same frames (:func:`world_fit_method`, key
     ``"world_fit"``), the reference of what the frames up to the virtual plane allow (about 1 s per serve). On a
     preset whose spin lies across the flight that fit is told so (the spin about the horizontal direction of flight
     held at 0); ``"world_fit_axis_free"`` is the same fit not told (all three spin components free, as a predictor
     that also serves ``mixed`` balls must leave them)."""
-    from predictor.commands import trajectories_from_dataset
-    from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
-
     from pingpong_env.world.dataset import collect
     from pingpong_env.world.serves import PRESET_TABLE
+    from predictor.commands import trajectories_from_dataset
+    from predictor.evaluate import errors_at, feed_and_predict, spin_errors, spin_stats, stats
 
     out: dict[str, Any] = {}
     for preset in presets:
@@ -214,8 +249,9 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
         has_h = np.all(np.isfinite(a["h_pos"]), axis=1)
         res["n_with_bounce"], res["n_with_hit"] = int(has_b.sum()), int(has_h.sum())
         for m in SPIN_METHODS:
-            e = errors_at(_method_factory(m, model, hit_plane_x, learned=learned), frames, a["v_t"], a["r_pos"],
-                          a["h_pos"])
+            e = errors_at(
+                _method_factory(m, model, hit_plane_x, learned=learned), frames, a["v_t"], a["r_pos"], a["h_pos"]
+            )
             res[m] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h])}
         recs = [ds[i] for i in range(len(ds))]
         tv = a["v_t"]
@@ -249,8 +285,12 @@ def evaluate_spin_presets(model, presets: tuple[str, ...], n: int, seed: int,
             wf = world_fit_method(hit_plane_x, along=along)
             e = errors_at(wf, frames, tv, a["r_pos"], a["h_pos"])
             # the hit after the bounce too: the fit runs through the world's table contact
-            res["world_fit"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h]),
-                                "hit_after_bounce": hit_after_bounce(wf), "spin_along_fitted": along}
+            res["world_fit"] = {
+                "bounce": stats(e["bounce"][has_b]),
+                "hit": stats(e["hit"][has_h]),
+                "hit_after_bounce": hit_after_bounce(wf),
+                "spin_along_fitted": along,
+            }
             if not along:  # told that the spin lies across the flight; the same fit not told, as a filter is not
                 e = errors_at(world_fit_method(hit_plane_x, along=True), frames, tv, a["r_pos"], a["h_pos"])
                 res["world_fit_axis_free"] = {"bounce": stats(e["bounce"][has_b]), "hit": stats(e["hit"][has_h])}
@@ -268,8 +308,10 @@ def _plots(folder: Path, raw: dict, ds, model, hpx: float) -> None:
     from predictor.evaluate import successive
 
     folder.mkdir(parents=True, exist_ok=True)
-    for fig_name, table, kinds in (("fig5_table2_errors.png", "table2", ("bounce", "hit")),
-                                   ("fig7_table4_bounce_errors.png", "table4", ("bounce",))):
+    for fig_name, table, kinds in (
+        ("fig5_table2_errors.png", "table2", ("bounce", "hit")),
+        ("fig7_table4_bounce_errors.png", "table4", ("bounce",)),
+    ):
         axes_lbl = {"bounce": ("x", "y"), "hit": ("y", "z")}
         fig, axs = plt.subplots(len(kinds), 2, figsize=(11, 3.2 * len(kinds)), squeeze=False)
         for r, kind in enumerate(kinds):
@@ -314,17 +356,17 @@ def _spin_presets(text: str) -> tuple[str, ...]:
     names = tuple(x.strip() for x in text.split(",") if x.strip() and x.strip() != "none")
     bad = [x for x in names if x not in PRESETS]
     if bad:
-        raise ValueError(f"--spin-presets: unknown preset(s) {bad}; accepted: {', '.join(PRESETS)} (comma-separated, "
-                         f"or none)")
+        raise ValueError(
+            f"--spin-presets: unknown preset(s) {bad}; accepted: {', '.join(PRESETS)} (comma-separated, or none)"
+        )
     return names
 
 
 def _eval(args: argparse.Namespace):
 
+    from pingpong_env.world.dataset import collect, load_dataset
     from predictor.learned import load_learned
     from predictor.model import load_model
-
-    from pingpong_env.world.dataset import collect, load_dataset
 
     if not 1 <= args.n <= 100_000 or not 1 <= args.spin_n <= 100_000:
         raise ValueError(f"--n and --spin-n must be in [1, 100000], got {args.n}, {args.spin_n}")
@@ -339,14 +381,18 @@ def _eval(args: argparse.Namespace):
         t2 = t4
     hpx = float(t4.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
     out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None, learned)
-    out["spin_presets"] = evaluate_spin_presets(model, presets, args.spin_n, args.spin_seed, hpx, learned,
-                                                world_fit=args.world_fit)
-    out["real"], out["real_info"] = evaluate_real(model, hpx, Path(args.real_csv) if args.real_csv else None, learned,
-                                                  world_fit=args.world_fit)
+    out["spin_presets"] = evaluate_spin_presets(
+        model, presets, args.spin_n, args.spin_seed, hpx, learned, world_fit=args.world_fit
+    )
+    out["real"], out["real_info"] = evaluate_real(
+        model, hpx, Path(args.real_csv) if args.real_csv else None, learned, world_fit=args.world_fit
+    )
     lines = []
     for tab in ("table2", "table4"):
-        lines.append(f"{tab} ({out[tab + '_info']['n_serves']} serves)        bounce x/y mean (sd) [mm]"
-                     "        hit y/z mean (sd) [mm]")
+        lines.append(
+            f"{tab} ({out[tab + '_info']['n_serves']} serves)        bounce x/y mean (sd) [mm]"
+            "        hit y/z mean (sd) [mm]"
+        )
         for m in METHODS:
             b = out[tab][m]["bounce"]
             s = f"  {m:9s} {b['mean_mm'][0]:7.2f} {b['mean_mm'][1]:7.2f}  ({b['var_mm'][0]:.2f}, {b['var_mm'][1]:.2f})"
@@ -354,64 +400,98 @@ def _eval(args: argparse.Namespace):
             s += f"   {h['mean_mm'][0]:7.2f} {h['mean_mm'][1]:7.2f}  ({h['var_mm'][0]:.2f}, {h['var_mm'][1]:.2f})"
             lines.append(s)
     for preset, res in out["spin_presets"].items():
-        lines.append(f"{preset} ({res['n_serves']} serves, seed {res['seed']}; {res['n_with_bounce']} bounce, "
-                     f"{res['n_with_hit']} reach the hit plane) at the virtual plane: bounce x/y, hit y/z mean [mm] "
-                     "(failed)")
+        lines.append(
+            f"{preset} ({res['n_serves']} serves, seed {res['seed']}; {res['n_with_bounce']} bounce, "
+            f"{res['n_with_hit']} reach the hit plane) at the virtual plane: bounce x/y, hit y/z mean [mm] "
+            "(failed)"
+        )
         for m in SPIN_METHODS + tuple(k for k in ("world_fit", "world_fit_axis_free") if k in res):
             b, h = res[m]["bounce"], res[m]["hit"]
-            lines.append(f"  {m:9s} {b['mean_mm'][0]:7.1f} {b['mean_mm'][1]:7.1f} ({b['n_failed']})   "
-                         f"{h['mean_mm'][0]:7.1f} {h['mean_mm'][1]:7.1f} ({h['n_failed']})")
+            lines.append(
+                f"  {m:9s} {b['mean_mm'][0]:7.1f} {b['mean_mm'][1]:7.1f} ({b['n_failed']})   "
+                f"{h['mean_mm'][0]:7.1f} {h['mean_mm'][1]:7.1f} ({h['n_failed']})"
+            )
         ad = res["adaptive"]
         sp, ho, ha = ad["spin"], ad["hit_oracle_along"], ad["hit_after_bounce"]
-        lines.append(f"  adaptive hit with the spin along the flight known: {ho['mean_mm'][0]:.1f} {ho['mean_mm'][1]:.1f}; "
-                     f"re-predicted 30 ms after the bounce: {ha['mean_mm'][0]:.1f} {ha['mean_mm'][1]:.1f} mm")
+        lines.append(
+            f"  adaptive hit with the spin along the flight known: {ho['mean_mm'][0]:.1f} {ho['mean_mm'][1]:.1f}; "
+            f"re-predicted 30 ms after the bounce: {ha['mean_mm'][0]:.1f} {ha['mean_mm'][1]:.1f} mm"
+        )
         if "world_fit" in res:
             wa = res["world_fit"]["hit_after_bounce"]
-            lines.append(f"  world_fit hit re-predicted 30 ms after the bounce: {wa['mean_mm'][0]:.1f} "
-                         f"{wa['mean_mm'][1]:.1f} mm ({wa['n_failed']} failed)"
-                         + ("; the spin along the flight fitted too" if res["world_fit"]["spin_along_fitted"] else ""))
-        lines.append(f"  adaptive spin across the flight: median error {sp['median_err_rad_s']:.1f} rad/s of "
-                     f"{sp['median_spin_rad_s']:.1f} (relative {sp['median_rel_err']:.2f}; within max(20 %, "
-                     f"30 rad/s): {sp['within']:.2f})")
+            lines.append(
+                f"  world_fit hit re-predicted 30 ms after the bounce: {wa['mean_mm'][0]:.1f} "
+                f"{wa['mean_mm'][1]:.1f} mm ({wa['n_failed']} failed)"
+                + ("; the spin along the flight fitted too" if res["world_fit"]["spin_along_fitted"] else "")
+            )
+        lines.append(
+            f"  adaptive spin across the flight: median error {sp['median_err_rad_s']:.1f} rad/s of "
+            f"{sp['median_spin_rad_s']:.1f} (relative {sp['median_rel_err']:.2f}; within max(20 %, "
+            f"30 rad/s): {sp['within']:.2f})"
+        )
     ri = out["real_info"]
-    lines.append(f"real balls, {ri['source']} ({ri['n_balls']} of {ri['n_total']} with a clear bounce): "
-                 "median 2-D, mean |ex| |ey| [mm] (failed)")
+    lines.append(
+        f"real balls, {ri['source']} ({ri['n_balls']} of {ri['n_total']} with a clear bounce): "
+        "median 2-D, mean |ex| |ey| [mm] (failed)"
+    )
     sets = [s for s in out["real"]["adaptive"] if s != "all"]
     for m in REAL_METHODS + (("world_fit",) if "world_fit" in out["real"] else ()):
         r = out["real"][m]
         cells = [f"{k} {r[k]['median_2d_mm']:6.1f}" for k in ["all"] + sets]
         a = r["all"]
-        lines.append(f"  {m:9s} " + "  ".join(cells) + f"   |ex| {a['mean_abs_mm'][0]:.1f} |ey| {a['mean_abs_mm'][1]:.1f}"
-                     f" ({a['failed']})")
+        lines.append(
+            f"  {m:9s} " + "  ".join(cells) + f"   |ex| {a['mean_abs_mm'][0]:.1f} |ey| {a['mean_abs_mm'][1]:.1f}"
+            f" ({a['failed']})"
+        )
     return out, "\n".join(lines)
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("collect", _collect, "record simulated serves (true states, camera frames, events) into a dataset file")
     p.add_argument("--n", type=int, default=1107, help="number of serves (default 1107, as in the paper)")
-    p.add_argument("--serve", default="mixed", help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed, rally")
+    p.add_argument(
+        "--serve", default="mixed", help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed, rally"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of serves and camera noise")
     p.add_argument("--out", required=True, help="dataset file to write (.npz)")
-    e = add("eval-predictor", _eval, "the paper's Tables 2 and 4 (simulated paper serves), the spin presets with the "
-                  "spin estimate, and the real-ball protocol per method and spin set")
+    e = add(
+        "eval-predictor",
+        _eval,
+        "the paper's Tables 2 and 4 (simulated paper serves), the spin presets with the "
+        "spin estimate, and the real-ball protocol per method and spin set",
+    )
     e.add_argument("--data", default=None, help="dataset file (default: collect paper serves with a fixed seed)")
     e.add_argument("--n", type=int, default=EVAL_N, help="serves to collect when no --data is given")
     e.add_argument("--model", default=None, help="predictor model (default: the packaged model)")
-    e.add_argument("--learned-model", default=None,
-                   help="the learned predictor's model (default: the packaged predictor/models/learned.npz)")
+    e.add_argument(
+        "--learned-model",
+        default=None,
+        help="the learned predictor's model (default: the packaged predictor/models/learned.npz)",
+    )
     e.add_argument("--plots", default=None, help="folder for the figures (Figs 5, 6, 7 analogs)")
-    e.add_argument("--spin-presets", default=",".join(SPIN_PRESETS),
-                   help=f"serve presets evaluated at the virtual plane with the spin estimate (comma-separated, or "
-                        f"none; default {','.join(SPIN_PRESETS)})")
+    e.add_argument(
+        "--spin-presets",
+        default=",".join(SPIN_PRESETS),
+        help=f"serve presets evaluated at the virtual plane with the spin estimate (comma-separated, or "
+        f"none; default {','.join(SPIN_PRESETS)})",
+    )
     e.add_argument("--spin-n", type=int, default=EVAL_N, help=f"serves per spin preset (default {EVAL_N})")
-    e.add_argument("--spin-seed", type=int, default=SPIN_SEED, help=f"seed of the spin presets' serves (default {SPIN_SEED})")
-    e.add_argument("--world-fit", action="store_true",
-                   help="also fit the world's own flight model (its drag, Magnus and contacts) to each ball's seen "
-                        "frames by least squares (state and spin across the flight) and predict from it (row "
-                        "world_fit, about 1 s per ball): on the spin presets, where it is the exact model, the "
-                        "reference of what the frames up to the virtual plane allow (on the presets whose spin lies "
-                        "across the flight also with all three spin components free, row world_fit_axis_free); on "
-                        "the real balls, with the ball's drag fitted too, a batch physics baseline")
-    e.add_argument("--real-csv", default=None,
-                   help="folder of your own recorded balls, one t,x,y,z world-frame csv per ball (as for pingpong "
-                        "predict): the real-ball protocol runs on them instead of the shared MPI balls")
+    e.add_argument(
+        "--spin-seed", type=int, default=SPIN_SEED, help=f"seed of the spin presets' serves (default {SPIN_SEED})"
+    )
+    e.add_argument(
+        "--world-fit",
+        action="store_true",
+        help="also fit the world's own flight model (its drag, Magnus and contacts) to each ball's seen "
+        "frames by least squares (state and spin across the flight) and predict from it (row "
+        "world_fit, about 1 s per ball): on the spin presets, where it is the exact model, the "
+        "reference of what the frames up to the virtual plane allow (on the presets whose spin lies "
+        "across the flight also with all three spin components free, row world_fit_axis_free); on "
+        "the real balls, with the ball's drag fitted too, a batch physics baseline",
+    )
+    e.add_argument(
+        "--real-csv",
+        default=None,
+        help="folder of your own recorded balls, one t,x,y,z world-frame csv per ball (as for pingpong "
+        "predict): the real-ball protocol runs on them instead of the shared MPI balls",
+    )

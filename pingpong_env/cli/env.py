@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import argparse
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -56,8 +56,14 @@ def _render(args: argparse.Namespace):
     settings = parse_task_settings(args.set)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        env = gym.make(args.env, serve=args.serve, render_mode="rgb_array", render_size=(args.width, args.height),
-                       render_markers=not args.no_markers, **({"config": settings} if settings else {}))
+        env = gym.make(
+            args.env,
+            serve=args.serve,
+            render_mode="rgb_array",
+            render_size=(args.width, args.height),
+            render_markers=not args.no_markers,
+            **({"config": settings} if settings else {}),
+        )
     try:
         if args.policy == "scripted":
             ctl = ScriptedController(env)
@@ -114,25 +120,41 @@ def _returnable(args: argparse.Namespace):
         k, r = divmod(len(seeds), jobs)
         blocks, start = [], 0
         for j in range(jobs):
-            blocks.append(seeds[start:start + k + (j < r)])
+            blocks.append(seeds[start : start + k + (j < r)])
             start += k + (j < r)
         with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            rows = [row for part in pool.map(returnable_block, [args.env] * jobs, blocks, [kw] * jobs,
-                                             [cfg] * jobs) for row in part]
+            rows = [
+                row
+                for part in pool.map(returnable_block, [args.env] * jobs, blocks, [kw] * jobs, [cfg] * jobs)
+                for row in part
+            ]
     n_ok = sum(r["returnable"] for r in rows)
     n_time = sum(r["in_time"] for r in rows)
     reasons = {why: sum(r["reason"] == why for r in rows) for why in ("reach", "landing", "no_crossing")}
-    data = {"env_id": args.env, "serve": args.serve, "settings": settings, "episodes": len(rows), "seed": args.seed,
-            "faces": cfg.faces, "speeds": cfg.speeds, "returnable": n_ok, "ceiling": n_ok / len(rows),
-            "in_time": n_time, "unreturnable_by_reason": reasons,
-            "unreturnable": [{k: r[k] for k in ("seed", "reason", "hit_pos", "reachable_faces")}
-                             for r in rows if not r["returnable"]],
-            "returnable_not_in_time": [r["seed"] for r in rows if r["returnable"] and not r["in_time"]]}
-    text = (f"{args.env} on {args.serve!r} serves{' ' + str(settings) if settings else ''}, seeds {args.seed}-"
-            f"{args.seed + len(rows) - 1}: {n_ok} of {len(rows)} episodes returnable by some stroke the action space "
-            f"commands ({100 * n_ok / len(rows):.1f} %, the ceiling of any policy's return rate on these seeds; "
-            f"{n_time} by a stroke the planner swings in time from the first decision); unreturnable: "
-            + ", ".join(f"{k} {v}" for k, v in reasons.items()))
+    data = {
+        "env_id": args.env,
+        "serve": args.serve,
+        "settings": settings,
+        "episodes": len(rows),
+        "seed": args.seed,
+        "faces": cfg.faces,
+        "speeds": cfg.speeds,
+        "returnable": n_ok,
+        "ceiling": n_ok / len(rows),
+        "in_time": n_time,
+        "unreturnable_by_reason": reasons,
+        "unreturnable": [
+            {k: r[k] for k in ("seed", "reason", "hit_pos", "reachable_faces")} for r in rows if not r["returnable"]
+        ],
+        "returnable_not_in_time": [r["seed"] for r in rows if r["returnable"] and not r["in_time"]],
+    }
+    text = (
+        f"{args.env} on {args.serve!r} serves{' ' + str(settings) if settings else ''}, seeds {args.seed}-"
+        f"{args.seed + len(rows) - 1}: {n_ok} of {len(rows)} episodes returnable by some stroke the action space "
+        f"commands ({100 * n_ok / len(rows):.1f} %, the ceiling of any policy's return rate on these seeds; "
+        f"{n_time} by a stroke the planner swings in time from the first decision); unreturnable: "
+        + ", ".join(f"{k} {v}" for k, v in reasons.items())
+    )
     for r in data["unreturnable"]:
         hp = r["hit_pos"]
         where = "" if hp is None else f" (crossing y = {hp[1]:+.2f} m, z = {hp[2]:+.2f} m)"
@@ -143,32 +165,56 @@ def _returnable(args: argparse.Namespace):
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("render", _render, "render hitting episodes to a GIF/MP4 with the scripted or a trained policy")
     p.add_argument("--env", default="PingPong-v0", help=f"environment id ({', '.join(RENDER_IDS)})")
-    p.add_argument("--serve", default="paper", help="serve preset (paper, paper_spin, topspin, backspin, sidespin, mixed, rally)")
+    p.add_argument(
+        "--serve", default="paper", help="serve preset (paper, paper_spin, topspin, backspin, sidespin, mixed, rally)"
+    )
     p.add_argument("--policy", default="scripted", help="'scripted' or the path of a stable-baselines3 model zip")
     p.add_argument("--episodes", type=int, default=3, help="number of episodes, 1-100")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...)")
     p.add_argument("--fps", type=int, default=30, help="frames per second of the output, 1-120")
     p.add_argument("--width", type=int, default=640, help="image width [px] (default 640)")
     p.add_argument("--height", type=int, default=480, help="image height [px] (default 480)")
-    p.add_argument("--no-markers", action="store_true",
-                   help="plain frames: no ball trail, predicted bounce / hit markers or landing target")
+    p.add_argument(
+        "--no-markers",
+        action="store_true",
+        help="plain frames: no ball trail, predicted bounce / hit markers or landing target",
+    )
     p.add_argument("--out", default="episodes.gif", help="output file: .gif or .mp4")
-    p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
-                   help="a task setting for the episodes, as for pingpong evaluate (repeatable; e.g. "
-                        "arm.rail_limit=1.2; the keys are pingpong_env.task.task_config_keys())")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="a task setting for the episodes, as for pingpong evaluate (repeatable; e.g. "
+        "arm.rail_limit=1.2; the keys are pingpong_env.task.task_config_keys())",
+    )
 
-    p = add("returnable", _returnable, "which seeded episodes some stroke of the action space can return (the "
-            "ball's true crossing of the hit plane met on the blade, every reachable face and paddle speed on a grid, "
-            "the world's rubber and flight): the ceiling of any policy's return rate on those seeds")
-    p.add_argument("--env", default="PingPongReplan-v0",
-                   help="environment id (its first decision, hit plane and arm; default PingPongReplan-v0)")
+    p = add(
+        "returnable",
+        _returnable,
+        "which seeded episodes some stroke of the action space can return (the "
+        "ball's true crossing of the hit plane met on the blade, every reachable face and paddle speed on a grid, "
+        "the world's rubber and flight): the ceiling of any policy's return rate on those seeds",
+    )
+    p.add_argument(
+        "--env",
+        default="PingPongReplan-v0",
+        help="environment id (its first decision, hit plane and arm; default PingPongReplan-v0)",
+    )
     p.add_argument("--serve", default="mixed", help="serve preset (default mixed)")
     p.add_argument("--episodes", type=int, default=500, help="number of seeded episodes, 1-100000 (default 500)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (then seed+1, ...; default 0)")
-    p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
-                   help="a task setting, as for pingpong evaluate (repeatable; e.g. arm.rail_limit=1.2)")
-    p.add_argument("--faces", type=int, default=13, help="grid points per face angle over +-60 deg (odd, >= 3; "
-                   "default 13)")
-    p.add_argument("--speeds", type=int, default=17, help="grid points of the paddle speed over 0-4 m/s (>= 2; "
-                   "default 17)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="a task setting, as for pingpong evaluate (repeatable; e.g. arm.rail_limit=1.2)",
+    )
+    p.add_argument(
+        "--faces", type=int, default=13, help="grid points per face angle over +-60 deg (odd, >= 3; default 13)"
+    )
+    p.add_argument(
+        "--speeds", type=int, default=17, help="grid points of the paddle speed over 0-4 m/s (>= 2; default 17)"
+    )
     p.add_argument("--jobs", type=int, default=1, help=f"worker processes, 1-{MAX_JOBS} (default 1)")

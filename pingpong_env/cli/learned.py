@@ -9,12 +9,19 @@ the default camera, seed 1 for every preset.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 #: Serve presets and flight counts of the default training set (those of the packaged adaptive model's data).
-MIXTURE: tuple[tuple[str, int], ...] = (("paper", 1107), ("topspin", 300), ("backspin", 300), ("sidespin", 300),
-                                        ("mixed", 300), ("rally", 300))
+MIXTURE: tuple[tuple[str, int], ...] = (
+    ("paper", 1107),
+    ("topspin", 300),
+    ("backspin", 300),
+    ("sidespin", 300),
+    ("mixed", 300),
+    ("rally", 300),
+)
 DEFAULT_FLIGHTS = sum(n for _, n in MIXTURE)
 
 
@@ -40,8 +47,10 @@ def _train_learned(args: argparse.Namespace):
     if args.data:
         ds = merge_datasets([load_dataset(p) for p in args.data])
         if args.hit_plane_x is not None and float(ds.meta.get("hit_plane_x", hpx)) != hpx:
-            raise ValueError(f"--hit-plane-x {hpx} differs from the datasets' hit plane x = "
-                             f"{ds.meta.get('hit_plane_x')} m (their hit-plane states are recorded there)")
+            raise ValueError(
+                f"--hit-plane-x {hpx} differs from the datasets' hit plane x = "
+                f"{ds.meta.get('hit_plane_x')} m (their hit-plane states are recorded there)"
+            )
         hpx = float(ds.meta.get("hit_plane_x", hpx))
         source: dict[str, Any] = {"data": [Path(p).name for p in args.data]}
     else:
@@ -53,8 +62,10 @@ def _train_learned(args: argparse.Namespace):
             from tqdm import tqdm
 
             bar = tqdm(total=args.flights, desc="collect", unit="flight")
-        dss = [collect(n, preset, args.seed, hit_plane_x=hpx, progress=(lambda i: bar.update(1)) if bar else None)
-               for preset, n in parts]
+        dss = [
+            collect(n, preset, args.seed, hit_plane_x=hpx, progress=(lambda i: bar.update(1)) if bar else None)
+            for preset, n in parts
+        ]
         if bar:
             bar.close()
         ds = merge_datasets(dss)
@@ -80,26 +91,46 @@ def _train_learned(args: argparse.Namespace):
     report["out"] = str(out)
     report["file_bytes"] = out.stat().st_size
     med = report["val_median_abs"]
-    text = [f"trained on {report['n_train_flights']} flights ({report['n_train_samples']} truncation samples), "
-            f"{report['n_val_flights']} held out; best epoch {report['best_epoch']}",
-            "held-out median |error|: bounce x/y {:.1f} / {:.1f} mm, t {:.1f} ms; hit y/z {:.1f} / {:.1f} mm, t {:.1f} ms"
-            .format(med["bounce_x"], med["bounce_y"], med["bounce_dt"], med["hit_y"], med["hit_z"], med["hit_dt"]),
-            f"wrote {out} ({report['n_params']} parameters, {report['file_bytes']} bytes)"]
+    text = [
+        f"trained on {report['n_train_flights']} flights ({report['n_train_samples']} truncation samples), "
+        f"{report['n_val_flights']} held out; best epoch {report['best_epoch']}",
+        f"held-out median |error|: bounce x/y {med['bounce_x']:.1f} / {med['bounce_y']:.1f} mm, "
+        f"t {med['bounce_dt']:.1f} ms; hit y/z {med['hit_y']:.1f} / {med['hit_z']:.1f} mm, t {med['hit_dt']:.1f} ms",
+        f"wrote {out} ({report['n_params']} parameters, {report['file_bytes']} bytes)",
+    ]
     return report, "\n".join(text)
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     from predictor.learned import LearnedConfig
 
-    p = add("train-learned", _train_learned, "collect simulated flights and train the learned predictor (a neural "
-            "network from the last camera frames to the bounce and hit-plane state)")
-    p.add_argument("--flights", type=int, default=DEFAULT_FLIGHTS,
-                   help=f"flights to collect, split over the serve presets as "
-                        f"{', '.join(f'{s} {n}' for s, n in MIXTURE)} (default {DEFAULT_FLIGHTS})")
-    p.add_argument("--data", nargs="+", default=None,
-                   help="train on these dataset files (from `pingpong collect`, merged) instead of collecting")
+    p = add(
+        "train-learned",
+        _train_learned,
+        "collect simulated flights and train the learned predictor (a neural "
+        "network from the last camera frames to the bounce and hit-plane state)",
+    )
+    p.add_argument(
+        "--flights",
+        type=int,
+        default=DEFAULT_FLIGHTS,
+        help=f"flights to collect, split over the serve presets as "
+        f"{', '.join(f'{s} {n}' for s, n in MIXTURE)} (default {DEFAULT_FLIGHTS})",
+    )
+    p.add_argument(
+        "--data",
+        nargs="+",
+        default=None,
+        help="train on these dataset files (from `pingpong collect`, merged) instead of collecting",
+    )
     p.add_argument("--out", required=True, help="model file to write (.npz)")
-    p.add_argument("--epochs", type=int, default=LearnedConfig.epochs, help=f"training epochs (default {LearnedConfig.epochs})")
+    p.add_argument(
+        "--epochs", type=int, default=LearnedConfig.epochs, help=f"training epochs (default {LearnedConfig.epochs})"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the flights, the split and the weights (default 0)")
-    p.add_argument("--hit-plane-x", type=float, default=None,
-                   help="hit plane x [m] the model predicts the crossing of (default 1.5; with --data the datasets' own)")
+    p.add_argument(
+        "--hit-plane-x",
+        type=float,
+        default=None,
+        help="hit plane x [m] the model predicts the crossing of (default 1.5; with --data the datasets' own)",
+    )

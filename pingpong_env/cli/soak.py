@@ -61,8 +61,14 @@ def soak_env(env_id: str, episodes: int, every: int = 1000, seed: int = 0) -> di
             _, _, _, _, info = env.step(rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32))
             outcomes[info["outcome"]] = outcomes.get(info["outcome"], 0) + 1
         except Exception as exc:  # recorded; the soak goes on
-            errors.append({"episode": i, "type": type(exc).__name__, "message": str(exc)[:500],
-                           "where": traceback.format_exc(limit=3)[-800:]})
+            errors.append(
+                {
+                    "episode": i,
+                    "type": type(exc).__name__,
+                    "message": str(exc)[:500],
+                    "where": traceback.format_exc(limit=3)[-800:],
+                }
+            )
         if (i + 1) % every == 0 or i + 1 == episodes:
             samples.append({"episode": i + 1, "rss_mb": rss_mb(), "clients": clients_connected()})
     env.close()

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 
 def _simulate(args: argparse.Namespace):
     from pingpong_env.world.camera import Camera, CameraConfig
-    from pingpong_env.world.serves import PRESETS, Serve, ServeSampler
     from pingpong_env.world.flight import BallWorld, WorldConfig
+    from pingpong_env.world.serves import PRESETS, Serve, ServeSampler
 
     if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= 60):
         raise ValueError(f"--duration must be in (0, 60] s, got {args.duration}")
@@ -47,19 +47,29 @@ def _simulate(args: argparse.Namespace):
         "preset": preset,
         "seed": args.seed,
         "acceptance_rate": acceptance,
-        "trajectory": {"t": traj.t.tolist(), "pos": traj.pos.tolist(), "vel": traj.vel.tolist(),
-                       "spin": traj.spin.tolist()},
+        "trajectory": {
+            "t": traj.t.tolist(),
+            "pos": traj.pos.tolist(),
+            "vel": traj.vel.tolist(),
+            "spin": traj.spin.tolist(),
+        },
         "events": [e.to_dict() for e in traj.events],
         "stop_reason": traj.stop_reason,
         "frames": {"t": frames.t.tolist(), "pos": frames.pos.tolist()},
     }
-    lines = [f"serve pos {np.round(serve.pos, 3).tolist()} m, vel {np.round(serve.vel, 3).tolist()} m/s, "
-             f"spin {np.round(serve.spin, 1).tolist()} rad/s" + (f" (preset {preset}, seed {args.seed})" if preset else "")]
+    lines = [
+        f"serve pos {np.round(serve.pos, 3).tolist()} m, vel {np.round(serve.vel, 3).tolist()} m/s, "
+        f"spin {np.round(serve.spin, 1).tolist()} rad/s" + (f" (preset {preset}, seed {args.seed})" if preset else "")
+    ]
     for e in traj.events:
-        lines.append(f"  {e.kind:6s} t={e.t:.4f} s pos={np.round(e.pos, 3).tolist()} "
-                     f"vel {np.round(e.vel_in, 2).tolist()} -> {np.round(e.vel_out, 2).tolist()}"
-                     + (f" ({e.side} half)" if e.side else ""))
-    lines.append(f"{len(traj)} samples over {traj.duration:.3f} s, stop: {traj.stop_reason}; {len(frames)} camera frames")
+        lines.append(
+            f"  {e.kind:6s} t={e.t:.4f} s pos={np.round(e.pos, 3).tolist()} "
+            f"vel {np.round(e.vel_in, 2).tolist()} -> {np.round(e.vel_out, 2).tolist()}"
+            + (f" ({e.side} half)" if e.side else "")
+        )
+    lines.append(
+        f"{len(traj)} samples over {traj.duration:.3f} s, stop: {traj.stop_reason}; {len(frames)} camera frames"
+    )
     if args.plot:
         plot_trajectory(traj, frames, args.plot)
         data["plot"] = args.plot
@@ -93,7 +103,9 @@ def plot_trajectory(traj, frames, path: str) -> None:
     ax1.set_title("side view")
     ax1.legend(fontsize=8)
     ax1.set_aspect("equal", adjustable="datalim")
-    ax2.add_patch(plt.Rectangle((-ROBOT_END_X, -HALF_WIDTH), 2 * ROBOT_END_X, 2 * HALF_WIDTH, color="tab:blue", alpha=0.3))
+    ax2.add_patch(
+        plt.Rectangle((-ROBOT_END_X, -HALF_WIDTH), 2 * ROBOT_END_X, 2 * HALF_WIDTH, color="tab:blue", alpha=0.3)
+    )
     ax2.plot([0, 0], [-NET_HALF_SPAN, NET_HALF_SPAN], color="k", lw=2)
     ax2.plot(traj.pos[:, 0], traj.pos[:, 1], color="tab:orange")
     if len(frames):
@@ -112,14 +124,21 @@ def plot_trajectory(traj, frames, path: str) -> None:
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     """Add ``simulate``."""
     p = add("simulate", _simulate, "simulate one serve in the ball world (trajectory, contacts, camera frames)")
-    p.add_argument("--serve", metavar="PRESET", default=None,
-                   help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed, rally (default paper)")
+    p.add_argument(
+        "--serve",
+        metavar="PRESET",
+        default=None,
+        help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed, rally (default paper)",
+    )
     p.add_argument("--pos", nargs=3, type=float, metavar=("X", "Y", "Z"), help="exact serve position [m]")
     p.add_argument("--vel", nargs=3, type=float, metavar=("VX", "VY", "VZ"), help="exact serve velocity [m/s]")
     p.add_argument("--spin", nargs=3, type=float, metavar=("WX", "WY", "WZ"), help="exact serve spin [rad/s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the serve draw and the camera noise")
     p.add_argument("--duration", type=float, default=None, help="flight time cap [s] (default 3)")
-    p.add_argument("--until-duration", action="store_true",
-                   help="run the whole --duration instead of stopping at the second bounce")
+    p.add_argument(
+        "--until-duration",
+        action="store_true",
+        help="run the whole --duration instead of stopping at the second bounce",
+    )
     p.add_argument("--rate", type=float, default=None, help="trajectory sample rate [Hz] (default physics rate)")
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write side and top views to this PNG")

@@ -102,8 +102,9 @@ def rail_urdf(path: str, limit: float) -> str:
     root = ET.fromstring(text)
     rails = [j for j in root.findall("joint") if j.get("type") == "prismatic"]
     if len(rails) != 1:
-        raise ValueError(f"ArmConfig.rail_limit needs a URDF with exactly one prismatic joint (the rail), {path} has "
-                         f"{len(rails)}")
+        raise ValueError(
+            f"ArmConfig.rail_limit needs a URDF with exactly one prismatic joint (the rail), {path} has {len(rails)}"
+        )
     joint = rails[0]
     lim = joint.find("limit")
     if lim is None:
@@ -165,7 +166,7 @@ def _mat(R: tuple) -> np.ndarray:
     return np.array(R).reshape(3, 3)
 
 
-def _compile(j: "JointSpec") -> tuple:
+def _compile(j: JointSpec) -> tuple:
     """A joint as plain floats for :func:`_chain_fk`: (offset or None, rotation (row-major 9) or None for the
     identity, kind code 0 fixed / 1 prismatic / 2 revolute, coordinate-axis index or -1, axis sign, unit axis)."""
     xyz = tuple(float(v) for v in j.xyz)
@@ -180,9 +181,17 @@ def _compile(j: "JointSpec") -> tuple:
 def _matmul(A: tuple, B: tuple) -> tuple:
     a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
     b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
-    return (a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8,
-            a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8,
-            a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8)
+    return (
+        a0 * b0 + a1 * b3 + a2 * b6,
+        a0 * b1 + a1 * b4 + a2 * b7,
+        a0 * b2 + a1 * b5 + a2 * b8,
+        a3 * b0 + a4 * b3 + a5 * b6,
+        a3 * b1 + a4 * b4 + a5 * b7,
+        a3 * b2 + a4 * b5 + a5 * b8,
+        a6 * b0 + a7 * b3 + a8 * b6,
+        a6 * b1 + a7 * b4 + a8 * b7,
+        a6 * b2 + a7 * b5 + a8 * b8,
+    )
 
 
 def _chain_fk(steps: list, base: tuple, q: list) -> tuple[list, list, tuple, tuple]:
@@ -310,10 +319,13 @@ class Kinematics:
         # the ready pose: IK from a folded posture to the configured paddle pose
         self.home = np.clip(np.array([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0]), self.lower, self.upper)
         pitch = self.config.ready_pitch
-        ready = self.ik(np.asarray(self.config.ready_pos, float),
-                        np.array([-np.cos(pitch), 0.0, np.sin(pitch)]), max_iter=80)
+        ready = self.ik(
+            np.asarray(self.config.ready_pos, float), np.array([-np.cos(pitch), 0.0, np.sin(pitch)]), max_iter=80
+        )
         if not ready.ok:
-            raise ValueError(f"ArmConfig.ready_pos {self.config.ready_pos} is not reachable from base {self.config.base_pos}")
+            raise ValueError(
+                f"ArmConfig.ready_pos {self.config.ready_pos} is not reachable from base {self.config.base_pos}"
+            )
         self.home = ready.q
 
     def joint_velocity(self, q: np.ndarray, v_lin: np.ndarray) -> np.ndarray:
@@ -385,7 +397,7 @@ class Kinematics:
         W = self.vel_limit**2 / np.max(self.vel_limit**2)
         hist: list[float] = []
         tx, ty, tz = (float(v) for v in n_t)
-        for it in range(1, max_iter + 1):
+        for _it in range(1, max_iter + 1):
             J, p, R = self._jac_fk(q)
             n = R[:, 2]
             nx, ny, nz = (float(v) for v in n)
@@ -424,8 +436,17 @@ class Kinematics:
         -> q; a rest-to-rest quintic peaks at 15/8 of its mean velocity, so it needs 15/8 of this."""
         return float(np.max(np.abs(np.asarray(q, float) - np.asarray(q_from, float)) / self.vel_limit))
 
-    def fastest_pose(self, pos: np.ndarray, normal: np.ndarray, q: np.ndarray, q_from: np.ndarray,
-                     rounds: int = 6, power: int = 16, max_step: float = 0.3, goal: float = 0.0) -> IKResult:
+    def fastest_pose(
+        self,
+        pos: np.ndarray,
+        normal: np.ndarray,
+        q: np.ndarray,
+        q_from: np.ndarray,
+        rounds: int = 6,
+        power: int = 16,
+        max_step: float = 0.3,
+        goal: float = 0.0,
+    ) -> IKResult:
         """Among the joint vectors that put the paddle centre at ``pos`` [m] with face normal ``normal`` (the 5
         constraints of :meth:`ik`; the arm has 7 joints, so 2 are free), the one that the arm reaches soonest from
         ``q_from``: the least :meth:`swing_cost`, found from a solution ``q`` of those constraints.
@@ -442,8 +463,12 @@ class Kinematics:
         q_from = np.asarray(q_from, dtype=float)
         vmax = self.vel_limit
         p, R = self.fk(q)
-        best = IKResult(q=np.asarray(q, float).copy(), pos_error=float(np.linalg.norm(pos - p)),
-                        normal_error=float(math.acos(min(max(float(R[:, 2] @ n_t), -1.0), 1.0))), iterations=0)
+        best = IKResult(
+            q=np.asarray(q, float).copy(),
+            pos_error=float(np.linalg.norm(pos - p)),
+            normal_error=float(math.acos(min(max(float(R[:, 2] @ n_t), -1.0), 1.0))),
+            iterations=0,
+        )
         best_cost = self.swing_cost(best.q, q_from)
         cur = best.q
         proj = np.eye(3) - np.outer(n_t, n_t)

@@ -19,7 +19,6 @@ contact point for the rest of the step.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,8 +55,10 @@ class PaddleConfig:
             check_real(getattr(self, name), f"PaddleConfig.{name}", 0.0, 1.0)
         slow, fast = self.speed_slow, self.speed_fast
         if not (is_real(slow) and is_real(fast) and math.isfinite(fast) and 0.0 <= slow < fast):
-            raise ValueError("PaddleConfig.speed_slow and speed_fast must be finite numbers with 0 <= speed_slow < "
-                             f"speed_fast [m/s], got speed_slow {slow!r}, speed_fast {fast!r}")
+            raise ValueError(
+                "PaddleConfig.speed_slow and speed_fast must be finite numbers with 0 <= speed_slow < "
+                f"speed_fast [m/s], got speed_slow {slow!r}, speed_fast {fast!r}"
+            )
         check_real(self.friction, "PaddleConfig.friction", 0.0, 5.0)
 
     def restitution(self, normal_speed: float) -> float:
@@ -167,6 +168,7 @@ def apply_contact(
     g = np.array([0.0, 0.0, -gravity])
     p_end = pc + v_out * rest + 0.5 * g * rest * rest
     v_end = v_out + g * rest
-    contact = ContactEvent("paddle", t0 + s * dt, pc, vc, v_out, np.asarray(spin, float).copy(), w_out,
-                           point=point, normal=n)
+    contact = ContactEvent(
+        "paddle", t0 + s * dt, pc, vc, v_out, np.asarray(spin, float).copy(), w_out, point=point, normal=n
+    )
     return contact, p_end, v_end, w_out

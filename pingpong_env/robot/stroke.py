@@ -58,8 +58,10 @@ def check_accel_limit(value, name: str) -> tuple[float, ...]:
     and what it accepts: a non-empty list or tuple of finite numbers > 0."""
     lim = tuple(value) if isinstance(value, (tuple, list)) else None
     if not lim or not all(is_real(v) and math.isfinite(float(v)) and v > 0 for v in lim):
-        raise ValueError(f"{name} must be a sequence of finite numbers > 0 (one per joint, rail first: m/s^2, then "
-                         f"rad/s^2), got {value!r}")
+        raise ValueError(
+            f"{name} must be a sequence of finite numbers > 0 (one per joint, rail first: m/s^2, then "
+            f"rad/s^2), got {value!r}"
+        )
     return tuple(float(v) for v in lim)
 
 
@@ -82,7 +84,9 @@ class PaddleCommand:
         n = np.asarray(self.normal, dtype=float)
         if pos.shape != (3,) or n.shape != (3,):
             raise ValueError(f"PaddleCommand pos and normal must have shape (3,), got {pos.shape} and {n.shape}")
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(n)) and np.isfinite(self.t) and np.isfinite(self.speed)):
+        if not (
+            np.all(np.isfinite(pos)) and np.all(np.isfinite(n)) and np.isfinite(self.t) and np.isfinite(self.speed)
+        ):
             raise ValueError("PaddleCommand fields must be finite")
         nn = np.linalg.norm(n)
         if nn < 1e-9:
@@ -381,8 +385,12 @@ def plan_stroke(
     q_c = ik.q
     contact_pos, qd_unit, seg = contact(q_c)
     goal = cfg.limit_margin * T1 / QUINTIC_PEAK  # the swing cost a rest-to-rest quintic (peak 15/8 of its mean) allows
-    if (cfg.fastest_posture and ik.ok and kin.swing_cost(q_c, q0) < 2.0 * goal
-            and (move_ratio := seg.check(0.0, vmax, kin.lower, kin.upper)[0]) > 1.0):
+    if (
+        cfg.fastest_posture
+        and ik.ok
+        and kin.swing_cost(q_c, q0) < 2.0 * goal
+        and (move_ratio := seg.check(0.0, vmax, kin.lower, kin.upper)[0]) > 1.0
+    ):
         # the move alone is too fast from here to this posture: the contact posture the arm reaches soonest (the
         # same paddle point and normal, the arm's two redundant joints chosen for the swing's time), if better.
         # Not tried for a posture over twice too far (the redundancy bought at most ~30 % on oracle topspin
@@ -409,10 +417,25 @@ def plan_stroke(
         qd_c, q_f, ratio, over = segments(k, seg)
 
     def plan(t_c: float, qd_c, q_f, k: float, reasons: list[str], flat: float = 0.0) -> StrokePlan:
-        return StrokePlan(t0=float(t_start), t_c=float(t_c), t_f=float(t_c + Tf), q0=q0, q_c=q_c, qd_c=qd_c,
-                          q_f=np.clip(q_f, kin.lower, kin.upper), lower=kin.lower, upper=kin.upper, command=cmd,
-                          speed=speed * k, contact_pos=contact_pos, ik_error_m=float(ik.pos_error), reasons=reasons,
-                          qd0=None if qd_start is None else qd0, qdd0=None if qdd_start is None else qdd0, flat=flat)
+        return StrokePlan(
+            t0=float(t_start),
+            t_c=float(t_c),
+            t_f=float(t_c + Tf),
+            q0=q0,
+            q_c=q_c,
+            qd_c=qd_c,
+            q_f=np.clip(q_f, kin.lower, kin.upper),
+            lower=kin.lower,
+            upper=kin.upper,
+            command=cmd,
+            speed=speed * k,
+            contact_pos=contact_pos,
+            ik_error_m=float(ik.pos_error),
+            reasons=reasons,
+            qd0=None if qd_start is None else qd0,
+            qdd0=None if qdd_start is None else qdd0,
+            flat=flat,
+        )
 
     if ratio > 1.0 and cfg.flat_top:
         # the quintic can only make it late: the flat-top swing to the same contact (lower peak velocity, higher
@@ -427,8 +450,10 @@ def plan_stroke(
             f_qd_c, f_q_f, f_ratio, f_over = segments(fk, fseg, 1e-3)
         if f_ratio <= 1.0:
             if len(cfg.accel_limit) != kin.n:
-                raise ValueError(f"StrokeConfig.accel_limit needs one limit per joint of the arm ({kin.n}: "
-                                 f"{', '.join(kin.names)}), got {len(cfg.accel_limit)}")
+                raise ValueError(
+                    f"StrokeConfig.accel_limit needs one limit per joint of the arm ({kin.n}: "
+                    f"{', '.join(kin.names)}), got {len(cfg.accel_limit)}"
+                )
             f_reasons = [r for r in reasons if r != "speed"] + (["speed"] if fk < 1.0 else [])
             f_reasons += ["joint_limit"] if f_over else []
             alt = plan(t_c, f_qd_c, f_q_f, fk, f_reasons, FLAT_TOP)

@@ -50,7 +50,9 @@ class ReboundParams:
         if not (0.0 < self.inertia <= 1.0):
             raise ValueError(f"ReboundParams.inertia must be in (0, 1], got {self.inertia}")
         if not (0.0 <= self.tangential_restitution <= 1.0):
-            raise ValueError(f"ReboundParams.tangential_restitution must be in [0, 1], got {self.tangential_restitution}")
+            raise ValueError(
+                f"ReboundParams.tangential_restitution must be in [0, 1], got {self.tangential_restitution}"
+            )
 
 
 # The table, calibrated on the 57 spin-free recorded bounces of the MPI-IS launcher set (scripts/sim_vs_real.py,
@@ -115,8 +117,20 @@ def rebound(
 
 
 def rebound_scalar(
-    vx: float, vy: float, vz: float, wx: float, wy: float, wz: float,
-    nx: float, ny: float, nz: float, e: float, mu: float, alpha: float, radius: float, et: float = 0.0,
+    vx: float,
+    vy: float,
+    vz: float,
+    wx: float,
+    wy: float,
+    wz: float,
+    nx: float,
+    ny: float,
+    nz: float,
+    e: float,
+    mu: float,
+    alpha: float,
+    radius: float,
+    et: float = 0.0,
 ) -> tuple[float, float, float, float, float, float]:
     """Same model as :func:`rebound` for a resting surface, in plain floats (the flight integrator's hot path);
     ``et``: the tangential restitution."""

@@ -15,14 +15,14 @@ to a set of recorded bounces by least squares of those measured outgoing velocit
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 import numpy as np
-from predictor.evaluate import contact_time
 
 from pingpong_env.world.bounce import LEGACY_TABLE_REBOUND, ReboundParams
 from pingpong_env.world.flight import FlightIntegrator, WorldConfig, _to_trajectory
+from predictor.evaluate import contact_time
 
 #: Frames of each side of the bounce that the measurement fits (about 65 ms at the MPI rig's ~180 Hz), and the
 #: fewest it accepts after the bounce (the spin sets' recordings end a few frames after it).
@@ -45,8 +45,9 @@ def topspin_axis(v: np.ndarray) -> np.ndarray:
     return np.cross([0.0, 0.0, 1.0], d / (np.linalg.norm(d) or 1.0))
 
 
-def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool = True,
-              start: np.ndarray | None = None) -> np.ndarray:
+def fit_state(
+    t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool = True, start: np.ndarray | None = None
+) -> np.ndarray:
     """Least-squares launch state (pos0, vel0, spin0) (9,) at t[0] from frames (t, pos) of one free flight (no
     contact among them). ``spin``: also fit the spin components across the flight (about the vertical and the
     horizontal axis normal to the launch direction; the component along the flight does not bend it and stays
@@ -55,8 +56,15 @@ def fit_state(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bo
     return _fit(t, pos, flight, spin, start)[0]
 
 
-def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, start: np.ndarray | None,
-         drag: bool = False, along: bool = False) -> tuple[np.ndarray, float, FlightIntegrator]:
+def _fit(
+    t: np.ndarray,
+    pos: np.ndarray,
+    flight: FlightIntegrator,
+    spin: bool,
+    start: np.ndarray | None,
+    drag: bool = False,
+    along: bool = False,
+) -> tuple[np.ndarray, float, FlightIntegrator]:
     """:func:`fit_state`, its cost (half the sum of squared residuals [m^2]) and the flight it was fitted through:
     ``flight`` itself, or with ``drag`` its drag coefficient scaled by a fitted factor too. ``along`` (with
     ``spin``): the spin about the horizontal direction of flight fitted as well (the corkscrew, which bends a flight
@@ -87,17 +95,30 @@ def _fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, spin: bool, s
     def resid(q: np.ndarray) -> np.ndarray:
         return (fly_at(flight_of(q), state(q), t) - p).ravel()
 
-    q0 = np.concatenate([x0[0:6], [float(x0[6:9] @ side), float(x0[8])] if spin else [],
-                         [float(x0[6:9] @ fwd)] if along else [], [1.0] if drag else []])
-    scale = [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else []) + ([50.0] if along else []) + \
-        ([0.1] if drag else [])
+    q0 = np.concatenate(
+        [
+            x0[0:6],
+            [float(x0[6:9] @ side), float(x0[8])] if spin else [],
+            [float(x0[6:9] @ fwd)] if along else [],
+            [1.0] if drag else [],
+        ]
+    )
+    scale = (
+        [0.01] * 3 + [0.1] * 3 + ([50.0, 50.0] if spin else []) + ([50.0] if along else []) + ([0.1] if drag else [])
+    )
     sol = least_squares(resid, q0, x_scale=scale, diff_step=1e-6, xtol=1e-10, ftol=1e-10)
     return state(sol.x), float(sol.cost), flight_of(sol.x)
 
 
-def predict_by_fit(t: np.ndarray, pos: np.ndarray, flight: FlightIntegrator, hit_plane_x: float,
-                   max_s: float = 3.0, drag: bool = False,
-                   along: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
+def predict_by_fit(
+    t: np.ndarray,
+    pos: np.ndarray,
+    flight: FlightIntegrator,
+    hit_plane_x: float,
+    max_s: float = 3.0,
+    drag: bool = False,
+    along: bool = False,
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The world's own model as a predictor: the state fitted to the frames (t, pos) (:func:`fit_state`, spin
     across the flight), flown on through the world (contacts included, up to ``max_s`` [s] after the first
     frame). Returns (first table contact's ball-centre position, position where the flight then crosses x =
@@ -147,8 +168,14 @@ class BounceMeasure:
         return float(self.vel_out[0] / self.vel_in[0])
 
 
-def measure_bounce(t: np.ndarray, pos: np.ndarray, k: int, r: float = 0.02, n_fit: int = BOUNCE_FIT_FRAMES,
-                   min_post: int = BOUNCE_MIN_POST) -> BounceMeasure | None:
+def measure_bounce(
+    t: np.ndarray,
+    pos: np.ndarray,
+    k: int,
+    r: float = 0.02,
+    n_fit: int = BOUNCE_FIT_FRAMES,
+    min_post: int = BOUNCE_MIN_POST,
+) -> BounceMeasure | None:
     """The bounce around the lowest frame k (see the module docstring): up to ``n_fit`` frames on each side (the
     lowest frame itself left out), at least ``min_post`` after it; None without enough frames or when a fit of
     z does not reach the contact height r [m] near frame k."""
@@ -215,8 +242,12 @@ def model_bounce(rb: RecordedBounce, config: WorldConfig) -> BounceMeasure | Non
 
 def with_table(config: WorldConfig, restitution: float, friction: float, tangential: float) -> WorldConfig:
     """``config`` with the table rebound's restitution, friction and tangential restitution replaced."""
-    return replace(config, table_rebound=replace(config.table_rebound, restitution=restitution, friction=friction,
-                                                 tangential_restitution=tangential))
+    return replace(
+        config,
+        table_rebound=replace(
+            config.table_rebound, restitution=restitution, friction=friction, tangential_restitution=tangential
+        ),
+    )
 
 
 def calibrate_table(train: Sequence[RecordedBounce], config: WorldConfig | None = None) -> tuple[ReboundParams, dict]:
@@ -241,8 +272,9 @@ def calibrate_table(train: Sequence[RecordedBounce], config: WorldConfig | None 
 
     start = LEGACY_TABLE_REBOUND  # a fixed start: the fit does not depend on the current defaults
     q0 = np.array([start.restitution, start.friction, start.tangential_restitution])
-    sol = least_squares(resid, q0, bounds=([0.5, 0.0, 0.0], [1.0, 2.0, 1.0]), diff_step=1e-3, xtol=1e-8,
-                        loss="soft_l1", f_scale=0.02)
+    sol = least_squares(
+        resid, q0, bounds=([0.5, 0.0, 0.0], [1.0, 2.0, 1.0]), diff_step=1e-3, xtol=1e-8, loss="soft_l1", f_scale=0.02
+    )
     fitted = replace(tb, restitution=float(sol.x[0]), friction=float(sol.x[1]), tangential_restitution=float(sol.x[2]))
     rms = float(math.sqrt(np.mean(sol.fun**2)))
     return fitted, {"n_bounces": len(train), "rms_residual": rms}
@@ -261,6 +293,11 @@ def compare(bounces: Sequence[RecordedBounce], config: WorldConfig) -> dict:
     out = {}
     for lab, v in rows.items():
         a = np.array(v)
-        out[lab] = {"n": len(a), "real_cor": float(np.median(a[:, 0])), "model_cor": float(np.median(a[:, 1])),
-                    "real_vx_ratio": float(np.median(a[:, 2])), "model_vx_ratio": float(np.median(a[:, 3]))}
+        out[lab] = {
+            "n": len(a),
+            "real_cor": float(np.median(a[:, 0])),
+            "model_cor": float(np.median(a[:, 1])),
+            "real_vx_ratio": float(np.median(a[:, 2])),
+            "model_vx_ratio": float(np.median(a[:, 3])),
+        }
     return out

@@ -25,8 +25,16 @@ def interval(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False)
     return f"{'(' if lo_open or lo == -math.inf else '['}{lo:g}, {hi:g}{')' if hi_open or hi == math.inf else ']'}"
 
 
-def check_real(value: Any, name: str, lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
-               hi_open: bool = False, unit: str = "") -> float:
+def check_real(
+    value: Any,
+    name: str,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+) -> float:
     """``value`` as a float if it is a finite real number in the interval (lo, hi with open or closed ends), else
     ValueError "``name`` must be in [lo, hi] ``unit`` (a finite number), got ...". Infinite bounds mean unbounded
     (the value must still be finite)."""
@@ -38,8 +46,9 @@ def check_real(value: Any, name: str, lo: float = -math.inf, hi: float = math.in
         unit_txt = f" {unit}" if unit else ""
         if lo == -math.inf and hi == math.inf:
             raise ValueError(f"{name} must be a finite number{unit_txt}, got {value!r}")
-        raise ValueError(f"{name} must be in {interval(lo, hi, lo_open, hi_open)}{unit_txt} (a finite number), "
-                         f"got {value!r}")
+        raise ValueError(
+            f"{name} must be in {interval(lo, hi, lo_open, hi_open)}{unit_txt} (a finite number), got {value!r}"
+        )
     return float(value)
 
 

@@ -15,8 +15,9 @@ import ctypes
 import ctypes.util
 import os
 import sys
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, Iterator
+from typing import Any
 
 
 class DisplayUnavailableError(RuntimeError):
@@ -82,7 +83,8 @@ def require_display(what: str = "a PyBullet GUI") -> None:
     if problem is not None:
         raise DisplayUnavailableError(
             f"{what} needs a display, but {problem}. Headless alternatives: render_mode='rgb_array' "
-            "(frames as arrays) or the `pingpong render --out episodes.mp4` command (GIF or MP4 files).")
+            "(frames as arrays) or the `pingpong render --out episodes.mp4` command (GIF or MP4 files)."
+        )
 
 
 class PyBulletClient:
@@ -126,7 +128,7 @@ class PyBulletClient:
                 pass
             self._bc = None
 
-    def __enter__(self) -> "PyBulletClient":
+    def __enter__(self) -> PyBulletClient:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -7,16 +7,17 @@ The file format, :class:`Dataset`, :func:`save_dataset` and :func:`load_dataset`
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from predictor.data import (  # noqa: F401  (re-exported)
+    _SCALAR_KEYS,
+    _VEC_KEYS,
     DATASET_FORMAT,
     DATASET_VERSION,
     EVENT_KINDS,
-    _SCALAR_KEYS,
-    _VEC_KEYS,
     Dataset,
     TrajectoryRecord,
     load_dataset,
@@ -46,19 +47,26 @@ def crossing_after(traj, x_plane: float, t_from: float) -> tuple[float, np.ndarr
     return b, pos[0], vel[0]
 
 
-def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = None, virtual_plane_x: float | None = None,
-            hit_plane_x: float | None = None, true_rate: float = 240.0,
-            progress: Callable[[int], None] | None = None, spin_scale: float = 1.0) -> Dataset:
+def collect(
+    n: int,
+    preset: str = "mixed",
+    seed: int = 0,
+    camera_config: Any = None,
+    virtual_plane_x: float | None = None,
+    hit_plane_x: float | None = None,
+    true_rate: float = 240.0,
+    progress: Callable[[int], None] | None = None,
+    spin_scale: float = 1.0,
+) -> Dataset:
     """Simulate ``n`` legal serves of ``preset`` in the world and record them (seeded by ``seed``).
 
     ``spin_scale`` multiplies each sampled spin (0: spinless serves, for diagnostics); a scaled serve that is
     no longer legal is redrawn.
     """
-    from predictor import DEFAULT_HIT_PLANE_X, VIRTUAL_PLANE_X
-
     from pingpong_env.world.camera import Camera, CameraConfig
-    from pingpong_env.world.serves import PRESETS, ServeSampler
     from pingpong_env.world.flight import BallWorld
+    from pingpong_env.world.serves import PRESETS, ServeSampler
+    from predictor import DEFAULT_HIT_PLANE_X, VIRTUAL_PLANE_X
 
     if not (math.isfinite(spin_scale) and 0.0 <= spin_scale <= 10.0):
         raise ValueError(f"spin_scale must be in [0, 10], got {spin_scale}")
@@ -74,10 +82,31 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
     sampler = ServeSampler(preset, r_serve)
     camera = Camera(cam_cfg, r_cam)
     world = BallWorld()
-    cols: dict[str, list] = {k: [] for k in ("serve_pos", "serve_vel", "serve_spin", "serve_preset", "true_t", "true_pos",
-                                              "true_vel", "true_spin", "frame_t", "frame_pos", "frame_true", "event_kind",
-                                              "event_t", "event_pos", "event_vel_in", "event_vel_out", "event_spin_in",
-                                              "event_spin_out", *_VEC_KEYS[3:], *_SCALAR_KEYS)}
+    cols: dict[str, list] = {
+        k: []
+        for k in (
+            "serve_pos",
+            "serve_vel",
+            "serve_spin",
+            "serve_preset",
+            "true_t",
+            "true_pos",
+            "true_vel",
+            "true_spin",
+            "frame_t",
+            "frame_pos",
+            "frame_true",
+            "event_kind",
+            "event_t",
+            "event_pos",
+            "event_vel_in",
+            "event_vel_out",
+            "event_spin_in",
+            "event_spin_out",
+            *_VEC_KEYS[3:],
+            *_SCALAR_KEYS,
+        )
+    }
     try:
         for i in range(n):
             serve = sampler.sample()
@@ -105,8 +134,13 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
             ev = traj.events
             cols["event_kind"].append(np.array([EVENT_KINDS.index(e.kind) for e in ev], dtype=np.int64))
             cols["event_t"].append(np.array([e.t for e in ev], dtype=float))
-            for k, attr in (("event_pos", "pos"), ("event_vel_in", "vel_in"), ("event_vel_out", "vel_out"),
-                            ("event_spin_in", "spin_in"), ("event_spin_out", "spin_out")):
+            for k, attr in (
+                ("event_pos", "pos"),
+                ("event_vel_in", "vel_in"),
+                ("event_vel_out", "vel_out"),
+                ("event_spin_in", "spin_in"),
+                ("event_spin_out", "spin_out"),
+            ):
                 cols[k].append(np.array([getattr(e, attr) for e in ev], dtype=float).reshape(-1, 3))
             nan3 = np.full(3, np.nan)
             bounce = next((e for e in ev if e.kind == "table"), None)
@@ -134,15 +168,27 @@ def collect(n: int, preset: str = "mixed", seed: int = 0, camera_config: Any = N
     for k in _SCALAR_KEYS:
         arrays[k] = np.array(cols[k], dtype=float)
     arrays["serve_preset"] = np.array(cols["serve_preset"])
-    for name, keys in (("true", ("true_t", "true_pos", "true_vel", "true_spin")), ("frame", ("frame_t", "frame_pos", "frame_true")),
-                       ("event", ("event_kind", "event_t", "event_pos", "event_vel_in", "event_vel_out", "event_spin_in", "event_spin_out"))):
+    for name, keys in (
+        ("true", ("true_t", "true_pos", "true_vel", "true_spin")),
+        ("frame", ("frame_t", "frame_pos", "frame_true")),
+        (
+            "event",
+            ("event_kind", "event_t", "event_pos", "event_vel_in", "event_vel_out", "event_spin_in", "event_spin_out"),
+        ),
+    ):
         arrays[f"{name}_off"] = np.concatenate([[0], np.cumsum([len(x) for x in cols[keys[0]]])]).astype(np.int64)
         for k in keys:
             arrays[k] = np.concatenate(cols[k]) if cols[k] else np.zeros(0)
-    meta = {"seed": seed, "preset": preset, "n": n, "virtual_plane_x": vpx, "hit_plane_x": hpx, "true_rate": true_rate,
-            "camera": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cam_cfg).items()},
-            "world_dt": world.config.dt if hasattr(world, "config") else None,
-            "acceptance_rate": sampler.acceptance_rate, "spin_scale": spin_scale}
+    meta = {
+        "seed": seed,
+        "preset": preset,
+        "n": n,
+        "virtual_plane_x": vpx,
+        "hit_plane_x": hpx,
+        "true_rate": true_rate,
+        "camera": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(cam_cfg).items()},
+        "world_dt": world.config.dt if hasattr(world, "config") else None,
+        "acceptance_rate": sampler.acceptance_rate,
+        "spin_scale": spin_scale,
+    }
     return Dataset(arrays, meta)
-
-

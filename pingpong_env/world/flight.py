@@ -13,14 +13,15 @@ round-trip per step to apply aerodynamic forces costs ~7x the bare stepping rate
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
 from pingpong_env.world.aero import AeroParams
-from pingpong_env.world.checks import check_real, is_real
 from pingpong_env.world.bounce import FLOOR_REBOUND, NET_REBOUND, TABLE_REBOUND, ReboundParams, rebound_scalar
+from pingpong_env.world.checks import check_real, is_real
 from pingpong_env.world.scene import (
     BALL_RADIUS,
     FLOOR_Z,
@@ -105,14 +106,14 @@ class BallState:
         return tuple(np.concatenate([self.pos, self.vel, self.spin]).astype(float).tolist())
 
     @classmethod
-    def from_tuple(cls, s: Sequence[float]) -> "BallState":
+    def from_tuple(cls, s: Sequence[float]) -> BallState:
         """From (x, y, z, vx, vy, vz, wx, wy, wz) (no validation: the hot path of the lock-step loop)."""
         obj = cls.__new__(cls)
         a = np.array(s[0:9], dtype=float)
         obj.pos, obj.vel, obj.spin = a[0:3], a[3:6], a[6:9]
         return obj
 
-    def copy(self) -> "BallState":
+    def copy(self) -> BallState:
         return BallState(self.pos.copy(), self.vel.copy(), self.spin.copy())
 
 
@@ -236,7 +237,7 @@ class Trajectory:
         spin = (1 - s) * WR[i] + s * WL[i + 1]
         return pos, vel, spin
 
-    def resample(self, rate: float) -> "Trajectory":
+    def resample(self, rate: float) -> Trajectory:
         """The same flight sampled at ``rate`` [Hz] from t[0] (the final sample kept); events unchanged."""
         if not (math.isfinite(rate) and 0 < rate <= 1e6):
             raise ValueError(f"rate must be in (0, 1e6] Hz, got {rate}")
@@ -336,8 +337,11 @@ def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[..
             x = x + h6 * (vx + 2.0 * (v2x + v3x) + v4x)
             y = y + h6 * (vy + 2.0 * (v2y + v3y) + v4y)
             z = z + h6 * (vz + 2.0 * (v2z + v3z) + v4z)
-            vx, vy, vz = (vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x), vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y),
-                          vz + h6 * (a1z + 2.0 * (a2z + a3z) + a4z))
+            vx, vy, vz = (
+                vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x),
+                vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y),
+                vz + h6 * (a1z + 2.0 * (a2z + a3z) + a4z),
+            )
             wx, wy, wz = ex, ey, ez
             if path is not None:
                 path.append((x, y, z))
@@ -364,8 +368,10 @@ def check_clear_steps(clear_steps: int, dt: float, dt_name: str = "dt") -> None:
     """ValueError unless ``clear_steps`` is an integer >= 1 whose merged step clear_steps * dt [s] is at most
     :data:`MAX_CLEAR_DT` (``dt_name`` names dt in the message)."""
     if not (isinstance(clear_steps, int) and clear_steps >= 1 and clear_steps * dt <= MAX_CLEAR_DT + 1e-12):
-        raise ValueError(f"clear_steps must be an integer >= 1 with clear_steps * {dt_name} <= {MAX_CLEAR_DT} s, "
-                         f"got {clear_steps!r} ({dt_name} {dt} s)")
+        raise ValueError(
+            f"clear_steps must be an integer >= 1 with clear_steps * {dt_name} <= {MAX_CLEAR_DT} s, "
+            f"got {clear_steps!r} ({dt_name} {dt} s)"
+        )
 
 
 class FlightIntegrator:
@@ -498,17 +504,25 @@ class FlightIntegrator:
             if -vn < self.config.rest_speed:  # at rest on the surface: drop the normal velocity
                 return (*sc[0:3], sc[3] - vn * nx, sc[4] - vn * ny, sc[5] - vn * nz, *sc[6:9]), events, True
             rp = self.params[kind]
-            out = rebound_scalar(*sc[3:9], nx, ny, nz, rp.restitution, rp.friction, rp.inertia, self.r,
-                                 rp.tangential_restitution)
+            out = rebound_scalar(
+                *sc[3:9], nx, ny, nz, rp.restitution, rp.friction, rp.inertia, self.r, rp.tangential_restitution
+            )
             sa = (sc[0], sc[1], sc[2], *out)
             tc = t + tau_done + tau
             pos = np.array(sc[0:3])
             normal = np.array([nx, ny, nz])
             events.append(
                 ContactEvent(
-                    kind=kind, t=tc, pos=pos, vel_in=np.array(sc[3:6]), vel_out=np.array(out[0:3]),
-                    spin_in=np.array(sc[6:9]), spin_out=np.array(out[3:6]), point=pos - self.r * normal,
-                    normal=normal, side=table_side(sc[0]) if kind == "table" else None,
+                    kind=kind,
+                    t=tc,
+                    pos=pos,
+                    vel_in=np.array(sc[3:6]),
+                    vel_out=np.array(out[0:3]),
+                    spin_in=np.array(sc[6:9]),
+                    spin_out=np.array(out[3:6]),
+                    point=pos - self.r * normal,
+                    normal=normal,
+                    side=table_side(sc[0]) if kind == "table" else None,
                 )
             )
             tau_done += tau
@@ -521,7 +535,12 @@ class FlightIntegrator:
         return new, events, False
 
     def run(
-        self, state: _State, t0: float, t_end: float, stop_on: Sequence[str] = ("floor",), dt: float | None = None,
+        self,
+        state: _State,
+        t0: float,
+        t_end: float,
+        stop_on: Sequence[str] = ("floor",),
+        dt: float | None = None,
         clear_steps: int = 1,
     ) -> tuple[list[float], list[_State], list[ContactEvent], str]:
         """Integrate from t0 to t_end [s] on the grid t0 + k dt, stopping at the first contact whose kind is in
@@ -595,8 +614,13 @@ class FlightIntegrator:
                             bounces += 1
                         if e.kind in stop_kinds or (second and bounces >= 2 and e.kind in ("table", "floor")):
                             ts.append(e.t)
-                            ss.append((*(float(v) for v in e.pos), *(float(v) for v in e.vel_out),
-                                       *(float(v) for v in e.spin_out)))
+                            ss.append(
+                                (
+                                    *(float(v) for v in e.pos),
+                                    *(float(v) for v in e.vel_out),
+                                    *(float(v) for v in e.spin_out),
+                                )
+                            )
                             return ts, ss, events, e.kind if e.kind in stop_kinds else "second_bounce"
             k += 1
             s = nxt
@@ -609,8 +633,9 @@ class FlightIntegrator:
 
 def _to_trajectory(ts: list[float], ss: list[_State], events: list[ContactEvent], reason: str) -> Trajectory:
     arr = np.array(ss, dtype=float).reshape(-1, 9)
-    return Trajectory(np.array(ts, dtype=float), arr[:, 0:3].copy(), arr[:, 3:6].copy(), arr[:, 6:9].copy(),
-                      events, reason)
+    return Trajectory(
+        np.array(ts, dtype=float), arr[:, 0:3].copy(), arr[:, 3:6].copy(), arr[:, 6:9].copy(), events, reason
+    )
 
 
 OnStep = Callable[[float, BallState, BallState, float], Any]
@@ -695,7 +720,8 @@ class BallWorld:
         bad = set(stop_on) - set(CONTACT_KINDS) - {"second_bounce", OFF_TABLE}
         if bad:
             raise ValueError(
-                f"fly: unknown stop_on {sorted(bad)}; accepted: {list(CONTACT_KINDS) + ['second_bounce', OFF_TABLE]}")
+                f"fly: unknown stop_on {sorted(bad)}; accepted: {list(CONTACT_KINDS) + ['second_bounce', OFF_TABLE]}"
+            )
         if on_step is not None and OFF_TABLE in stop_on:
             raise ValueError(f"fly: stop_on {OFF_TABLE!r} is for the fast path only (no on_step)")
         if on_step is None:
@@ -753,8 +779,11 @@ class BallWorld:
                 if stop_here:
                     if e.kind != "paddle" and e.t < tn:  # end at the contact, as the fast path does
                         ts[-1] = e.t
-                        ss[-1] = (*(float(v) for v in e.pos), *(float(v) for v in e.vel_out),
-                                  *(float(v) for v in e.spin_out))
+                        ss[-1] = (
+                            *(float(v) for v in e.pos),
+                            *(float(v) for v in e.vel_out),
+                            *(float(v) for v in e.spin_out),
+                        )
                     return ts, ss, events, e.kind if e.kind in stop_kinds else "second_bounce"
 
     def simulate(
@@ -791,7 +820,7 @@ class BallWorld:
         """Disconnect the PyBullet client (idempotent)."""
         self.client.close()
 
-    def __enter__(self) -> "BallWorld":
+    def __enter__(self) -> BallWorld:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -18,8 +18,12 @@ import numpy as np
 
 LAB_TO_WORLD = np.array([-1.37, 0.0, -0.74])
 SETS = ("mn5008_backspin", "mn5008_no_spin", "mn5008_topspin", "no_spin_robot_simple")
-SPIN_LABEL = {"mn5008_backspin": "backspin", "mn5008_no_spin": "none", "mn5008_topspin": "topspin",
-              "no_spin_robot_simple": "none"}
+SPIN_LABEL = {
+    "mn5008_backspin": "backspin",
+    "mn5008_no_spin": "none",
+    "mn5008_topspin": "topspin",
+    "no_spin_robot_simple": "none",
+}
 
 
 @dataclass
@@ -67,8 +71,9 @@ def load_ball(path: Path) -> RealBall:
     t = arr[:, 0] - arr[0, 0]
     stem = path.stem
     set_name = stem.rsplit("_", 1)[0]
-    return RealBall(stem, set_name, SPIN_LABEL.get(set_name, "unknown"), t, arr[:, 1:4] + LAB_TO_WORLD,
-                    arr[:, 4:7].copy(), launch)
+    return RealBall(
+        stem, set_name, SPIN_LABEL.get(set_name, "unknown"), t, arr[:, 1:4] + LAB_TO_WORLD, arr[:, 4:7].copy(), launch
+    )
 
 
 def load_mpi(sets: tuple[str, ...] | str | None = None) -> list[RealBall]:

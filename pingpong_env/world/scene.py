@@ -72,16 +72,15 @@ def build_scene(client) -> dict[str, int]:
     pcol = client.createCollisionShape(client.GEOM_BOX, halfExtents=phalf)
     pvis = client.createVisualShape(client.GEOM_BOX, halfExtents=phalf, rgbaColor=[0.1, 0.1, 0.1, 1])
     for name, sign in (("post_left", 1.0), ("post_right", -1.0)):
-        ids[name] = client.createMultiBody(
-            0, pcol, pvis, [0, sign * (NET_HALF_SPAN + POST_SIZE / 2), NET_HEIGHT / 2]
-        )
+        ids[name] = client.createMultiBody(0, pcol, pvis, [0, sign * (NET_HALF_SPAN + POST_SIZE / 2), NET_HEIGHT / 2])
     for bid in ids.values():
         client.changeDynamics(bid, -1, restitution=0.9, lateralFriction=0.25)
     return ids
 
 
-def create_ball(client, pos: np.ndarray | tuple = (0.0, 0.0, 0.3), radius: float = BALL_RADIUS,
-                mass: float = BALL_MASS) -> int:
+def create_ball(
+    client, pos: np.ndarray | tuple = (0.0, 0.0, 0.3), radius: float = BALL_RADIUS, mass: float = BALL_MASS
+) -> int:
     """Create the ball body: damping off, angular-velocity clamp lifted (spin up to 1000+ rad/s survives)."""
     col = client.createCollisionShape(client.GEOM_SPHERE, radius=radius)
     vis = client.createVisualShape(client.GEOM_SPHERE, radius=radius, rgbaColor=[1.0, 0.55, 0.0, 1])
@@ -89,7 +88,13 @@ def create_ball(client, pos: np.ndarray | tuple = (0.0, 0.0, 0.3), radius: float
     # Thin shell: I = 2/3 m r^2.
     inertia = 2.0 / 3.0 * mass * radius**2
     client.changeDynamics(
-        bid, -1, linearDamping=0.0, angularDamping=0.0, maxJointVelocity=1e4,
-        localInertiaDiagonal=[inertia] * 3, restitution=0.9, lateralFriction=0.25,
+        bid,
+        -1,
+        linearDamping=0.0,
+        angularDamping=0.0,
+        maxJointVelocity=1e4,
+        localInertiaDiagonal=[inertia] * 3,
+        restitution=0.9,
+        lateralFriction=0.25,
     )
     return bid

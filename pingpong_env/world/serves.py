@@ -30,7 +30,8 @@ above the table, |y| <= 0.35.
   strokes carry 50-500 rad/s (SpinDOE, Gossard et al. 2023: median 204 rad/s, 95th percentile about 510); a human
   rally set of another lab (about 180 Hz, 138 balls; ../shared/reference/physics.md) needs spin parameters
   SP = r|w|/|v| of 0.17 median and up to 0.47, topspin and backspin; this preset's serves launch with SP 0.07 (5th
-  percentile) to 0.33 (90th), median 0.19, at most 0.45 (seed 0, 200 serves). Its speeds are those of legal serves from behind the
+  percentile) to 0.33 (90th), median 0.19, at most 0.45 (seed 0, 200 serves). Its speeds are those of legal serves from
+  behind the
   opponent's end line, not of drives (up to 30 m/s), so its spins are the lower part of the strokes' range.
 
 Acceptance rates (seed 0, 100 legal serves each): paper 0.40, paper_spin 0.39, topspin 0.53, backspin 0.39,
@@ -45,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pingpong_env.world.bounce import rebound_scalar
+
 # Serve and its bounds live with the flight (the world simulates a Serve); re-exported here, where serves are drawn.
 from pingpong_env.world.flight import MAX_SPEED, MAX_SPIN, POS_RANGE, FlightIntegrator, Serve, WorldConfig  # noqa: F401
 from pingpong_env.world.scene import (
@@ -184,8 +186,9 @@ def surely_illegal(serve: Serve, flight) -> bool:
         return True
     if 2 * r < x < ROBOT_END_X - 2 * r and abs(y) < HALF_WIDTH - 2 * r:  # a top-face bounce: normal +z
         rp = flight.params["table"]
-        out = rebound_scalar(*d[3:9], 0.0, 0.0, 1.0, rp.restitution, rp.friction, rp.inertia, r,
-                             rp.tangential_restitution)
+        out = rebound_scalar(
+            *d[3:9], 0.0, 0.0, 1.0, rp.restitution, rp.friction, rp.inertia, r, rp.tangential_restitution
+        )
         if out[2] > 0.2:
             _, d2 = coarse_flight(flight, (x, y, r, *out), 150)
             if d2 is not None and m < d2[0] < ROBOT_END_X - m and abs(d2[1]) < HALF_WIDTH - m:
