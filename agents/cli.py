@@ -24,6 +24,7 @@ import numpy as np
 COMMAND_MODULES: tuple[str, ...] = (
     "predictor.commands",
     "pingpong_env.cli.commands",
+    "policies.commands",
     "agents.commands",
 )
 

@@ -12,6 +12,7 @@ BENCH_MODULES: tuple[str, ...] = (
     "pingpong_env.cli.bench",
     "predictor.bench",
     "pingpong_env.cli.bench_env",
+    "policies.bench",
 )
 # Modules with ``register(add)`` for the training harness's subcommands (train, evaluate, ablate).
 _MODULES = ("agents.cli_train",)

@@ -255,7 +255,7 @@ DEFAULT_ENV_ID = "PingPong-v0"
 def scripted_policy(env: Any) -> Policy:
     """The hand-written controller of :mod:`pingpong_env.scripted` as a :class:`Policy` for ``env``."""
     try:
-        from pingpong_env import scripted
+        from policies import scripted
     except ModuleNotFoundError as exc:
         raise ValueError(f"the scripted controller needs pingpong_env.scripted, which is missing ({exc})") from None
     return scripted.ScriptedController(env).act

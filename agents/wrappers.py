@@ -108,7 +108,7 @@ class ResidualScripted(gym.Wrapper):
             raise ValueError(
                 f"ResidualScripted scale must be in (0, 2], one number or {n} (one per action channel), got {scale!r}"
             )
-        from pingpong_env.scripted import ScriptedController
+        from policies.scripted import ScriptedController
 
         self.scale = arr
         self.controller = ScriptedController(env)

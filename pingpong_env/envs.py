@@ -1,58 +1,8 @@
-"""Gymnasium hitting environments: robot (:mod:`pingpong_env.robot.arm`), task (:mod:`pingpong_env.task`) and
-observation (:mod:`pingpong_env.observations`) kept apart; the concrete environments only pick a mode.
+"""Gymnasium hitting environments: ``PingPong-v0`` (:class:`PingPongEnv`, one decision per episode) and
+``PingPongGoal-v0`` (:class:`PingPongGoalEnv`, the same task with a goal-conditioned observation for HER).
 
-## Description
-A serve is drawn from a preset; the simulated stereo camera observes the ball; at the decision time (the first
-frame at or beyond the decision plane x = -0.3 m, before the net) the agent sees one observation and answers with one
-paddle
-command. The KR 6-class arm on its rail then swings, the ball is hit (or not) and flies to the end of the
-rally. One step per episode.
-
-## Observation space
-``Box(-10, 10, (18,))`` in the predictor modes (``adaptive``, ``fixed``, ``poly``, ``learned``) and ``oracle``:
-the predicted (or true) bounce point and time, the hit-plane state, the spin there with its sd, and the landing
-target; ``Box(-10, 10, (5 K + 2,))`` in ``raw`` mode: the last K camera frames and the target. Layouts and physical
-scaling: :mod:`pingpong_env.observations`. ``PingPongGoal-v0`` (:class:`PingPongGoalEnv`) splits the target off
-into a GoalEnv dict observation for HER.
-
-## Action space
-``Box(-1, 1, (6,))``: contact time, contact y, contact z (relative to the predicted hit in predictor modes, to a
-fixed nominal point in raw mode), face pitch, face yaw, paddle speed. Out-of-bounds values are clipped
-(``info["action_clipped"]``); NaN/inf or a wrong shape raise ValueError. Commands the arm cannot execute are
-clipped by the stroke planner (``info["stroke_clipped"]``, ``info["stroke_clip_reasons"]``).
-
-## Rewards
-See :mod:`pingpong_env.task`: return 1.0 + hit 0.2 + landing shaping up to 0.5 (by the distance to the episode's
-target) - miss-distance shaping up to 0.3. Each term is in ``info["reward_terms"]``.
-
-## Episode start
-``reset(seed=..., options=None)`` draws a legal serve of the preset (one that reaches the hit plane, unless
-``TaskConfig.reach_hit_plane`` is False) and a landing target from ``TaskConfig.target_region`` (default: the
-opponent's half less 15 cm margins; ``TaskConfig.target`` fixes one). ``options={"serve": Serve(pos, vel, spin)}``
-(:class:`pingpong_env.world.flight.Serve`) plays that exact serve instead, ``options={"target": (x, y)}`` aims at
-that target [m]; ValueError, before anything is simulated, if the serve is not legal, if ``serve`` is not a Serve
-(or None), if the target is not 2 finite numbers on the opponent's half (-1.37 < x < 0, |y| <= 0.7625), or for
-any other option key. ``info["target"]`` holds the episode's target.
-
-## Episode end
-Always after the one step (``terminated=True``) with ``info["outcome"]`` in
-return / net / out / miss / double_bounce, ``info["hit"]`` and ``info["landing_error_m"]`` (NaN without a
-landing after a hit); ``info["prediction_error_m"]`` and ``info["prediction_bounce_error_m"]``: the distance [m]
-of the observation's hit-plane point and bounce point from the true ones at the decision (NaN where it has none:
-raw frames, or no bounce ahead). Stepping again before ``reset`` raises RuntimeError; so do ``reset`` and ``step`` after
-``close``.
-
-## Arguments
-``obs_mode`` ('adaptive'), ``serve`` (preset, 'paper'), ``render_mode`` (None, 'rgb_array', 'human'),
-``raw_frames`` (K = 8, an integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged;
-for ``learned`` a file from ``pingpong train-learned``),
-``config`` (a :class:`~pingpong_env.task.TaskConfig`, or a mapping of settings applied to the default one by
-:func:`~pingpong_env.task.task_config_with`, as a YAML file's ``env_kwargs`` gives it: ``{camera.noise_std:
-0.005}`` or ``{camera: {noise_std: 0.005}}``; ``serve`` overrides its preset; the predictor's Kalman filters take
-the camera's noise, :func:`predictor_settings`), ``action_scale``,
-``render_size`` ((640, 480) px) and ``render_markers`` (True: the ball's trail, the predicted bounce and hit
-points and the landing target drawn over each frame; :mod:`pingpong_env.render`). ``render_mode="human"``
-without a display raises :class:`~pingpong_env.world.client.DisplayUnavailableError` at once.
+Robot (:mod:`pingpong_env.robot.arm`), task (:mod:`pingpong_env.task`) and observation
+(:mod:`pingpong_env.observations`) are kept apart; ``obs_mode=`` picks the observation.
 """
 
 from __future__ import annotations
@@ -100,7 +50,59 @@ from pingpong_env.world.scene import BALL_RADIUS, HALF_WIDTH, ROBOT_END_X
 
 
 class PingPongEnv(gym.Env):
-    """One-step table-tennis stroke environment (see the module docstring)."""
+    """One-step table-tennis stroke environment, ``gym.make("PingPong-v0", obs_mode=...)``.
+
+    ## Description
+    A serve is drawn from a preset; the simulated stereo camera observes the ball; at the decision time (the first frame
+    at or beyond the decision plane x = -0.3 m, before the net) the agent sees one observation and answers with one
+    paddle command. The KR 6-class arm on its rail then swings, the ball is hit (or not) and flies to the end of the
+    rally. One step per episode.
+
+    ## Observation space
+    ``Box(-10, 10, (18,))`` in the predictor modes (:data:`~pingpong_env.observations.PREDICTOR_MODES`) and ``oracle``:
+    the predicted (or true) bounce point and time, the hit-plane state, the spin there with its sd, and the landing
+    target; ``Box(-10, 10, (5 K + 2,))`` in ``raw`` mode: the last K camera frames and the target. Layouts and physical
+    scaling: :mod:`pingpong_env.observations`. ``PingPongGoal-v0`` (:class:`PingPongGoalEnv`) splits the target off into
+    a GoalEnv dict observation for HER.
+
+    ## Action space
+    ``Box(-1, 1, (6,))``: contact time, contact y, contact z (relative to the predicted hit in predictor modes, to a
+    fixed nominal point in raw mode), face pitch, face yaw, paddle speed. Out-of-bounds values are clipped
+    (``info["action_clipped"]``); NaN/inf or a wrong shape raise ValueError. Commands the arm cannot execute are clipped
+    by the stroke planner (``info["stroke_clipped"]``, ``info["stroke_clip_reasons"]``).
+
+    ## Rewards
+    See :mod:`pingpong_env.task`: return 1.0 + hit 0.2 + landing shaping up to 0.5 (by the distance to the episode's
+    target) - miss-distance shaping up to 0.3. Each term is in ``info["reward_terms"]``.
+
+    ## Episode start
+    ``reset(seed=..., options=None)`` draws a legal serve of the preset (one that reaches the hit plane, unless
+    ``TaskConfig.reach_hit_plane`` is False) and a landing target from ``TaskConfig.target_region`` (default: the
+    opponent's half less 15 cm margins; ``TaskConfig.target`` fixes one). ``options={"serve": Serve(pos, vel, spin)}``
+    (:class:`pingpong_env.world.flight.Serve`) plays that exact serve instead, ``options={"target": (x, y)}`` aims at
+    that target [m]; ValueError, before anything is simulated, if the serve is not legal, if ``serve`` is not a Serve
+    (or None), if the target is not 2 finite numbers on the opponent's half (-1.37 < x < 0, |y| <= 0.7625), or for any
+    other option key. ``info["target"]`` holds the episode's target.
+
+    ## Episode end
+    Always after the one step (``terminated=True``) with ``info["outcome"]`` in return / net / out / miss /
+    double_bounce, ``info["hit"]`` and ``info["landing_error_m"]`` (NaN without a landing after a hit);
+    ``info["prediction_error_m"]`` and ``info["prediction_bounce_error_m"]``: the distance [m] of the observation's
+    hit-plane point and bounce point from the true ones at the decision (NaN where it has none: raw frames, or no bounce
+    ahead). Stepping again before ``reset`` raises RuntimeError; so do ``reset`` and ``step`` after ``close``.
+
+    ## Arguments
+    ``obs_mode`` (one of :data:`~pingpong_env.observations.OBS_MODES`, default 'adaptive'; ValueError listing them for
+    another), ``serve`` (preset, 'paper'), ``render_mode`` (None, 'rgb_array', 'human'), ``raw_frames`` (K = 8, an
+    integer in [1, 64]), ``predictor_model`` (a model file for the predictor, default packaged; for ``learned`` a file
+    from ``pingpong train-learned``), ``config`` (a :class:`~pingpong_env.task.TaskConfig`, or a mapping of settings
+    applied to the default one by :func:`~pingpong_env.task.task_config_with`, as a YAML file's ``env_kwargs`` gives it:
+    ``{camera.noise_std: 0.005}`` or ``{camera: {noise_std: 0.005}}``; ``serve`` overrides its preset; the predictor's
+    Kalman filters take the camera's noise, :func:`predictor_settings`), ``action_scale``, ``render_size`` ((640, 480)
+    px) and ``render_markers`` (True: the ball's trail, the predicted bounce and hit points and the landing target drawn
+    over each frame; :mod:`pingpong_env.render`). ``render_mode="human"`` without a display raises
+    :class:`~pingpong_env.world.client.DisplayUnavailableError` at once.
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
 
@@ -258,6 +260,14 @@ class PingPongEnv(gym.Env):
         return prediction_estimate(p.predict())
 
     @property
+    def episode(self) -> Episode | None:
+        """The current episode (None before the first reset): its serve, the true flight and the ball at the hit
+        plane (``truth``), the camera frames seen by the current decision (``seen_t`` [s], ``seen_pos`` [m]), the
+        first decision's time ``t_d`` [s] and the landing ``target`` (x, y) [m]; :class:`pingpong_env.task.Episode`.
+        For reading: a policy or a diagnostic that changes it changes the episode."""
+        return self._episode
+
+    @property
     def decision_time(self) -> float | None:
         """The decision's time [s] (None before the first reset)."""
         return None if self._episode is None else self._episode.t_d
@@ -269,6 +279,7 @@ class PingPongEnv(gym.Env):
 
     @property
     def last_result(self) -> StrokeResult | None:
+        """The last stroke's result (None before the episode's end): :class:`pingpong_env.task.StrokeResult`."""
         return self._last
 
     def _arm_q(self, t: float) -> np.ndarray:
@@ -403,17 +414,15 @@ def prediction_estimate(pr: Any) -> HitEstimate:
 
 
 #: the least measurement noise [m] the Kalman filters assume: their tuned default, kept where the camera is at least
-#: as good (noise-free camera, 40 paper serves: the hit point at the decision 3.7 mm off on average with 0.5 mm,
-#: 3.8 with 3 mm)
+#: as good
 MIN_MEAS_SIGMA = 0.003
 
 
 def predictor_settings(obs_mode: str, camera: CameraConfig) -> dict[str, Any]:
     """The predictor settings that match the env's camera, as a robot's calibration would set them: the Kalman
     filters of ``adaptive`` and ``fixed`` take the camera's position noise (its largest axis, at least
-    :data:`MIN_MEAS_SIGMA`) as their measurement noise; the others have none to set. (With the default 3 mm at
-    a 10 mm camera the filters gate most frames as outliers: the hit point at the decision was 227 mm off for
-    adaptive, against 11.5 mm matched.)"""
+    :data:`MIN_MEAS_SIGMA`) as their measurement noise (a filter assuming less noise than the camera has gates
+    good frames as outliers); the others have none to set."""
     if obs_mode not in ("adaptive", "fixed"):
         return {}
     return {"filter": {"meas_sigma": max(max(float(v) for v in camera.noise_std), MIN_MEAS_SIGMA)}}
@@ -431,54 +440,6 @@ def prediction_errors(est: HitEstimate | None, truth: HitEstimate) -> tuple[floa
     if est is None:
         return NaN(), NaN()
     return _f(est.hit_error(truth)), _f(est.bounce_error(truth))
-
-
-class PingPongAdaptiveEnv(PingPongEnv):
-    """``PingPong-v0``: observation from the paper's adaptive predictor."""
-
-    def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "adaptive")
-        super().__init__(**kw)
-
-
-class PingPongFixedEnv(PingPongEnv):
-    """``PingPongFixed-v0``: observation from the predictor with fixed parameters."""
-
-    def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "fixed")
-        super().__init__(**kw)
-
-
-class PingPongPolyEnv(PingPongEnv):
-    """``PingPongPoly-v0``: observation from the polynomial baseline predictor [14]."""
-
-    def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "poly")
-        super().__init__(**kw)
-
-
-class PingPongLearnedEnv(PingPongEnv):
-    """``PingPongLearned-v0``: observation from the learned predictor (a neural network, :mod:`predictor.learned`)."""
-
-    def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "learned")
-        super().__init__(**kw)
-
-
-class PingPongOracleEnv(PingPongEnv):
-    """``PingPongOracle-v0``: the true future ball state (upper bound on prediction)."""
-
-    def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "oracle")
-        super().__init__(**kw)
-
-
-class PingPongRawEnv(PingPongEnv):
-    """``PingPongRaw-v0``: the last K raw camera frames, no predictor."""
-
-    def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "raw")
-        super().__init__(**kw)
 
 
 GOAL_BOUND = 5.0  # [m] the goal boxes; an achieved goal beyond it (a ball flown far off) is clipped
@@ -508,7 +469,6 @@ class PingPongGoalEnv(PingPongEnv):
     """
 
     def __init__(self, **kw: Any) -> None:
-        kw.setdefault("obs_mode", "adaptive")
         super().__init__(**kw)
         n = self.observation_space.shape[0] - 2
         goal = spaces.Box(-GOAL_BOUND, GOAL_BOUND, shape=(2,), dtype=np.float32)

@@ -1,62 +1,4 @@
-"""Re-planning hitting environments: the stroke is corrected as new camera frames arrive.
-
-## Description
-The same task as :class:`pingpong_env.envs.PingPongEnv` (serve, camera, predictor, arm, stroke window, contact,
-outcome; :mod:`pingpong_env.task`), but the agent decides many times: at the decision time t_d (the first frame
-at or beyond the decision plane) and then at every ``every``-th camera frame's arrival, each time from what the
-frames that arrived by then tell. The first command is planned from rest at the ready pose; each later one is
-re-planned from the arm's state on its current plan at that moment (position, velocity and acceleration
-continuous, the joint limits checked by the same planner, :func:`pingpong_env.robot.stroke.plan_stroke`); a
-command equal to the current plan's keeps it, and so does one the arm could only meet late from where it is,
-or only with more acceleration than its motors give. The
-stroke is committed ``commit`` seconds before the planned contact (or the ball's crossing of the hit plane, if
-sooner): from there the last plan is executed by :meth:`pingpong_env.task.HittingTask.execute`, the one-step
-environment's physics (its stroke window starts after the last re-plan). The predictor is fed each frame once,
-as on a robot.
-
-## Observation space
-The one-step environment's layout for the observation mode (18 values, or 5 K + 2 in raw mode; times relative to
-the current decision), then the current plan (5 values: time to the planned contact, contact y and z, paddle
-speed, valid): ``Box(-10, 10, (23,))``, ``Box(-10, 10, (5 K + 7,))`` in raw mode
-(:mod:`pingpong_env.observations`).
-
-## Action space
-``Box(-1, 1, (6,))``, the one-step environment's channels, relative to the current prediction (raw mode: to the
-nominal point after the current decision time).
-
-## Rewards
-0 at every decision but the last; at the last (the commit), the one-step environment's reward for the outcome
-(:meth:`pingpong_env.task.HittingTask.reward`, terms in ``info["reward_terms"]``). The return is the one-step
-reward, undiscounted.
-
-## Episode start
-``reset`` as the one-step environment (``options`` ``serve`` and ``target``).
-
-## Episode end
-``terminated=True`` at the commit, with the one-step ``info`` (outcome, hit, landing error, the last plan's
-clip reasons; its ``prediction_error_m`` and ``prediction_bounce_error_m`` are the last decision's, and
-``prediction_first_error_m`` / ``prediction_first_bounce_error_m`` the first decision's, as the one-step env's)
-plus ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the plan: a command
-equal to the one the current plan was made for, to 1e-6, keeps that plan as it is) and ``replan_reasons`` (every
-plan's clip reasons) and ``replans_refused``: while the current plan is on time, a re-plan that could only arrive
-late (the planner's ``late``) or that asks a joint for more acceleration than its motor gives
-(:data:`pingpong_env.robot.stroke.ACCEL_LIMIT`, ``ReplanConfig.accel_limit``) is refused, and the arm keeps its
-current plan (``replans_refused_accel``: how many of them for the acceleration). Stepping after the end raises
-RuntimeError.
-
-## Arguments
-Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`, or a mapping of its
-fields, as a YAML file's ``env_kwargs`` gives it: ``{replan: {every: 2}}``). The first decision comes earlier
-than the one-step environment's: at :data:`REPLAN_DECISION_X` (x = -1.0 m, just past the opponent's end) unless
-``config`` sets ``decision_x`` (a mapping with that key, or a :class:`~pingpong_env.task.TaskConfig`, which is
-taken as it is). An environment that re-plans can start the swing early on a rough prediction and correct it:
-100 seeded episodes of the scripted controller per decision plane x = -0.3 / -0.6 / -0.8 / -1.0 m: `topspin`
-77 / 85 / 91 / 95 % returned, `mixed` 91 / - / 95 / 94 (the arm has ~0.33 s from x = -0.3 to a topspin ball's
-hit plane crossing, and its swing from the ready pose takes up to ~0.43 s). A ``mixed`` serve kicked sideways at its
-bounce can cross the hit plane beyond the packaged rail's +-0.80 m (12 % of them more than 0.8 m to the side, 3 %
-more than 1.2 m): ``config={"arm.rail_limit": 1.2}`` widens the rail (500 seeded ``mixed`` episodes, the scripted
-controller at every frame: 95.2 % returned against 93.6, the true state 96.6 against 94.0; docs/benchmarks.md).
-"""
+"""Re-planning hitting environment ``PingPongReplan-v0``: the stroke is corrected as new camera frames arrive."""
 
 from __future__ import annotations
 
@@ -107,7 +49,59 @@ class ReplanConfig:
 
 
 class PingPongReplanEnv(PingPongEnv):
-    """Multi-decision hitting environment (see the module docstring)."""
+    """Multi-decision hitting environment, ``gym.make("PingPongReplan-v0", obs_mode=...)``.
+
+    ## Description
+    The same task as :class:`pingpong_env.envs.PingPongEnv` (serve, camera, predictor, arm, stroke window, contact,
+    outcome; :mod:`pingpong_env.task`), but the agent decides many times: at the decision time t_d (the first frame at
+    or beyond the decision plane) and then at every ``every``-th camera frame's arrival, each time from what the frames
+    that arrived by then tell. The first command is planned from rest at the ready pose; each later one is re-planned
+    from the arm's state on its current plan at that moment (position, velocity and acceleration continuous, the joint
+    limits checked by the same planner, :func:`pingpong_env.robot.stroke.plan_stroke`); a command equal to the current
+    plan's keeps it, and so does one the arm could only meet late from where it is, or only with more acceleration than
+    its motors give. The stroke is committed ``commit`` seconds before the planned contact (or the ball's crossing of
+    the hit plane, if sooner): from there the last plan is executed by :meth:`pingpong_env.task.HittingTask.execute`,
+    the one-step environment's physics (its stroke window starts after the last re-plan). The predictor is fed each
+    frame once, as on a robot.
+
+    ## Observation space
+    The one-step environment's layout for the observation mode (18 values, or 5 K + 2 in raw mode; times relative to the
+    current decision), then the current plan (5 values: time to the planned contact, contact y and z, paddle speed,
+    valid): ``Box(-10, 10, (23,))``, ``Box(-10, 10, (5 K + 7,))`` in raw mode (:mod:`pingpong_env.observations`).
+
+    ## Action space
+    ``Box(-1, 1, (6,))``, the one-step environment's channels, relative to the current prediction (raw mode: to the
+    nominal point after the current decision time).
+
+    ## Rewards
+    0 at every decision but the last; at the last (the commit), the one-step environment's reward for the outcome
+    (:meth:`pingpong_env.task.HittingTask.reward`, terms in ``info["reward_terms"]``). The return is the one-step
+    reward, undiscounted.
+
+    ## Episode start
+    ``reset`` as the one-step environment (``options`` ``serve`` and ``target``).
+
+    ## Episode end
+    ``terminated=True`` at the commit, with the one-step ``info`` (outcome, hit, landing error, the last plan's clip
+    reasons; its ``prediction_error_m`` and ``prediction_bounce_error_m`` are the last decision's, and
+    ``prediction_first_error_m`` / ``prediction_first_bounce_error_m`` the first decision's, as the one-step env's) plus
+    ``decisions`` (how many commands the episode took), ``plans`` (how many of them changed the plan: a command equal to
+    the one the current plan was made for, to 1e-6, keeps that plan as it is) and ``replan_reasons`` (every plan's clip
+    reasons) and ``replans_refused``: while the current plan is on time, a re-plan that could only arrive late (the
+    planner's ``late``) or that asks a joint for more acceleration than its motor gives
+    (:data:`pingpong_env.robot.stroke.ACCEL_LIMIT`, ``ReplanConfig.accel_limit``) is refused, and the arm keeps its
+    current plan (``replans_refused_accel``: how many of them for the acceleration). Stepping after the end raises
+    RuntimeError.
+
+    ## Arguments
+    Those of :class:`~pingpong_env.envs.PingPongEnv`, plus ``replan`` (a :class:`ReplanConfig`, or a mapping of its
+    fields, as a YAML file's ``env_kwargs`` gives it: ``{replan: {every: 2}}``). The first decision comes earlier than
+    the one-step environment's: at :data:`REPLAN_DECISION_X` (x = -1.0 m, just past the opponent's end) unless
+    ``config`` sets ``decision_x`` (a mapping with that key, or a :class:`~pingpong_env.task.TaskConfig`, which is taken
+    as it is). A re-planning environment can start the swing early on a rough prediction and correct it as the frames
+    come. A ``mixed`` serve kicked sideways at its bounce can cross the hit plane beyond the packaged rail's +-0.80 m:
+    ``config={"arm.rail_limit": 1.2}`` widens the rail.
+    """
 
     def __init__(self, replan: ReplanConfig | dict[str, Any] | None = None, **kw: Any) -> None:
         cfg = kw.get("config")

@@ -414,7 +414,7 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
     (the scripted controller on it, seed by seed), the setting is in the summary, and a bad key or value is a
     clear error before anything runs. Oracle topspin seed 20: the planner's fastest posture meets the ball on
     time; without it the swing is late (different contact, different landing)."""
-    from pingpong_env.scripted import ScriptedController
+    from policies.scripted import ScriptedController
 
     def run(extra):
         out_csv = tmp_path / f"e{len(extra)}.csv"

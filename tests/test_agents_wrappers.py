@@ -46,7 +46,7 @@ def _residual_replays_scripted(action, seeds=(0, 1, 2)) -> None:
 
     import pingpong_env  # noqa: F401
     from agents.wrappers import ResidualScripted
-    from pingpong_env.scripted import ScriptedController
+    from policies.scripted import ScriptedController
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -81,7 +81,7 @@ def test_residual_with_zero_action_replays_the_replanning_scripted_controller():
     import pingpong_env  # noqa: F401
     from agents.wrappers import ResidualScripted
     from pingpong_env.replan import ReplanConfig
-    from pingpong_env.scripted import ScriptedController
+    from policies.scripted import ScriptedController
 
     kw = dict(serve="mixed", replan=ReplanConfig(every=4))
     wrapped = ResidualScripted(gym.make("PingPongReplanOracle-v0", **kw))
@@ -203,7 +203,7 @@ def test_residual_scale_per_channel_reaches_the_env_channel_by_channel():
     """A per-channel ``scale``: the env receives the scripted action plus scale_k times the agent's action on
     channel k (recorded below the wrapper, in the real env), clipped to [-1, 1]; a wrong count is refused."""
     from agents.wrappers import ResidualScripted
-    from pingpong_env.scripted import ScriptedController
+    from policies.scripted import ScriptedController
 
     class Record(gym.Wrapper):
         def step(self, action):

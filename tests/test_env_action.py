@@ -133,9 +133,9 @@ def test_env_sends_the_mapped_command_to_the_stroke(envs, env_id):
 def test_no_hit_prediction_falls_back_to_the_nominal_point(envs):
     """PingPong-v0 with only one frame seen (decision plane x = -1.2, serve started at x = -1.1): no hit predicted
     (valid = 0), so the command uses the raw mode's nominal point."""
-    ref = envs("PingPongOracle-v0")
+    ref = envs("PingPong-v0", obs_mode="oracle")
     ref.reset(seed=0)
-    tr = ref.unwrapped._episode.traj_in
+    tr = ref.unwrapped.episode.traj_in
     i = int(np.nonzero(tr.pos[:, 0] >= -1.1)[0][0])
     serve = Serve(tr.pos[i].copy(), tr.vel[i].copy(), tr.spin[i].copy())
     env = envs("PingPong-v0", config=TaskConfig(decision_x=-1.2))
@@ -151,11 +151,11 @@ def test_contact_x_is_the_configured_hit_plane(envs):
     x = 1.7 (decoded from its observation)."""
     cfg = TaskConfig(hit_plane_x=1.7)
     a = np.array([0.2, 0.1, -0.3, 0.0, 0.4, -0.5], np.float32)
-    raw = envs("PingPongRaw-v0", config=cfg)
+    raw = envs("PingPong-v0", obs_mode="raw", config=cfg)
     _, info = raw.reset(seed=5)
     raw.step(a)
     _assert_command(_planned(raw), _expected(a, None, info["decision_time"], 1.7))
-    orc = envs("PingPongOracle-v0", config=cfg)
+    orc = envs("PingPong-v0", obs_mode="oracle", config=cfg)
     obs, info = orc.reset(seed=5)
     dec = obs[:10].astype(float) * SCALE + OFFSET
     orc.step(a)

@@ -8,18 +8,18 @@ import pybullet as pb
 import pytest
 
 import pingpong_env  # noqa: F401
-from pingpong_env.registration import ENV_IDS
+from pingpong_env.observations import OBS_MODES
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
-@pytest.mark.parametrize("env_id", list(ENV_IDS))
-def test_checkers_pass_for_every_id(env_id):
+@pytest.mark.parametrize("obs_mode", OBS_MODES)
+def test_checkers_pass_for_every_obs_mode(obs_mode):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make(env_id)
-    assert env.unwrapped.obs_mode == ENV_IDS[env_id]
+    env = gym.make("PingPong-v0", obs_mode=obs_mode)
+    assert env.unwrapped.obs_mode == obs_mode
     check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped, warn=True)
     env.close()
@@ -38,7 +38,7 @@ def test_obs_mode_and_serve_kwargs():
 
 @pytest.fixture(scope="module")
 def env():
-    e = gym.make("PingPongOracle-v0")
+    e = gym.make("PingPong-v0", obs_mode="oracle")
     yield e
     e.close()
 
@@ -106,7 +106,7 @@ def test_step_after_end_raises(env):
 
 
 def test_close_disconnects_the_client():
-    e = gym.make("PingPongOracle-v0")
+    e = gym.make("PingPong-v0", obs_mode="oracle")
     cid = e.unwrapped.task.world.client.id
     assert pb.isConnected(physicsClientId=cid)
     e.close()
@@ -115,7 +115,7 @@ def test_close_disconnects_the_client():
 
 
 def test_rgb_array_render_gives_frames():
-    e = gym.make("PingPongOracle-v0", render_mode="rgb_array", render_size=(64, 48))
+    e = gym.make("PingPong-v0", obs_mode="oracle", render_mode="rgb_array", render_size=(64, 48))
     e.reset(seed=0)
     e.step(np.zeros(6))
     img = e.render()

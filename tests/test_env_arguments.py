@@ -15,7 +15,7 @@ warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 @pytest.fixture(scope="module")
 def env():
-    e = gym.make("PingPongOracle-v0")
+    e = gym.make("PingPong-v0", obs_mode="oracle")
     # gymnasium's PassiveEnvChecker (1.4) checks the first reset and step; if that first reset raises, its first
     # step fails on the missing reset data. A good episode first keeps the wrapper out of these tests.
     e.reset(seed=0)
@@ -33,12 +33,12 @@ def test_unknown_render_mode():
 @pytest.mark.parametrize("k", [0, 65, -1, 2.5, 8.0, "8", True, None])
 def test_bad_raw_frames(k):
     with pytest.raises(ValueError, match=r"raw_frames must be an integer in \[1, 64\], got "):
-        gym.make("PingPongRaw-v0", raw_frames=k)
+        gym.make("PingPong-v0", obs_mode="raw", raw_frames=k)
 
 
 @pytest.mark.parametrize("k", [1, 64, np.int64(8)])
 def test_raw_frames_bounds_accepted(k):
-    e = gym.make("PingPongRaw-v0", raw_frames=k)
+    e = gym.make("PingPong-v0", obs_mode="raw", raw_frames=k)
     try:
         assert e.observation_space.shape == (5 * int(k) + 2,)
         obs, _ = e.reset(seed=0)
@@ -48,7 +48,7 @@ def test_raw_frames_bounds_accepted(k):
 
 
 def test_reset_and_step_after_close():
-    e = gym.make("PingPongOracle-v0")
+    e = gym.make("PingPong-v0", obs_mode="oracle")
     e.reset(seed=0)
     e.close()
     with pytest.raises(RuntimeError, match=r"step\(\) on a closed environment.*make a new environment"):
@@ -98,10 +98,10 @@ NOT_A_SERVE = r"reset option 'serve' must be a pingpong_env\.world\.flight\.Serv
 )
 def test_bad_reset_options(env, options, match):
     env.reset(seed=1)
-    before = env.unwrapped._episode
+    before = env.unwrapped.episode
     with pytest.raises(ValueError, match=match):
         env.reset(seed=0, options=options)
-    assert env.unwrapped._episode is before  # refused before anything changed
+    assert env.unwrapped.episode is before  # refused before anything changed
     env.step(np.zeros(6, np.float32))  # the episode started before is still playable
 
 
@@ -110,10 +110,10 @@ def test_accepted_reset_options_and_an_exact_serve(env):
     o2, _ = env.reset(seed=7, options={})
     o3, _ = env.reset(seed=7, options={"serve": None})
     assert np.array_equal(o1, o2) and np.array_equal(o1, o3)
-    drawn = env.unwrapped._episode
+    drawn = env.unwrapped.episode
     replay = Serve(drawn.serve.pos.copy(), drawn.serve.vel.copy(), drawn.serve.spin.copy())
     _, info = env.reset(seed=3, options={"serve": replay})
     assert info["serve"] == replay.to_dict() and info["serve_draws"] == 1
-    ep = env.unwrapped._episode
+    ep = env.unwrapped.episode
     np.testing.assert_array_equal(ep.traj_in.pos[0], replay.pos)
     np.testing.assert_array_equal(ep.traj_in.pos, drawn.traj_in.pos)  # the same flight as when it was drawn

@@ -352,7 +352,7 @@ def test_env_takes_config_as_a_mapping_and_reports_both_prediction_errors():
         assert info["prediction_error_m"] > 0 and info["prediction_bounce_error_m"] > 0
     finally:
         env.close()
-    oracle = gym.make("PingPongOracle-v0")
+    oracle = gym.make("PingPong-v0", obs_mode="oracle")
     try:
         oracle.reset(seed=3)
         _, _, _, _, info = oracle.step(np.zeros(oracle.action_space.shape, np.float32))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import pingpong_env  # noqa: F401
-from pingpong_env.scripted import ScriptedController
+from policies.scripted import ScriptedController
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 

@@ -23,7 +23,7 @@ def _rss_mb() -> float:
 
 @pytest.mark.slow
 def test_thousand_episodes_no_memory_or_client_growth():
-    env = gym.make("PingPongOracle-v0")
+    env = gym.make("PingPong-v0", obs_mode="oracle")
     cid = env.unwrapped.task.world.client.id
     rng = np.random.default_rng(0)
     rss = []
@@ -43,7 +43,7 @@ def test_thousand_episodes_no_memory_or_client_growth():
 def test_environments_release_their_clients():
     ids = []
     for _ in range(5):
-        e = gym.make("PingPongRaw-v0")
+        e = gym.make("PingPong-v0", obs_mode="raw")
         e.reset(seed=0)
         e.step(np.zeros(6, np.float32))
         ids.append(e.unwrapped.task.world.client.id)

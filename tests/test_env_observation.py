@@ -34,12 +34,7 @@ SD_UNKNOWN = 600.0  # rad/s, the sd entry of an unrevealed or unmodelled spin co
 RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
 RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
 SEEDS = range(6)
-MODE_IDS = {
-    "adaptive": "PingPong-v0",
-    "fixed": "PingPongFixed-v0",
-    "poly": "PingPongPoly-v0",
-    "learned": "PingPongLearned-v0",
-}
+PREDICTOR_MODES = ("adaptive", "fixed", "poly", "learned")
 
 
 def _f32_tol(obs, scale):
@@ -78,9 +73,9 @@ def envs():
 def _late_start_serve(envs, x_start=-1.1):
     """A legal serve (seed 0's paper serve) started from where its flight passes x = x_start: with decision_x =
     -1.2 its first frame is the decision frame, so only one frame is seen."""
-    env = envs.get("PingPongOracle-v0")
+    env = envs.get("PingPong-v0", obs_mode="oracle")
     env.reset(seed=0)
-    tr = env.unwrapped._episode.traj_in
+    tr = env.unwrapped.episode.traj_in
     i = int(np.nonzero(tr.pos[:, 0] >= x_start)[0][0])
     return Serve(tr.pos[i].copy(), tr.vel[i].copy(), tr.spin[i].copy())
 
@@ -122,7 +117,7 @@ def _check_against_prediction(obs, pred, t_d):
     return b is not None, h is not None
 
 
-@pytest.mark.parametrize("mode", list(MODE_IDS))
+@pytest.mark.parametrize("mode", PREDICTOR_MODES)
 def test_predictor_observation_is_the_predictors_answer(envs, mode):
     """Decoded observation = a fresh predictor's answer for the seen frames, with the bounce ahead (default
     decision plane) and without it (decision at x = 1.2 m, after the bounce), and all zeros when it is not
@@ -131,10 +126,10 @@ def test_predictor_observation_is_the_predictors_answer(envs, mode):
     late = _late_start_serve(envs)
     runs = [(dx, seed, None) for dx in (-0.3, 1.2) for seed in SEEDS] + [(-1.2, 0, late)]
     for dx, seed, serve in runs:
-        env = envs.get(MODE_IDS[mode], config=TaskConfig(decision_x=dx))
+        env = envs.get("PingPong-v0", obs_mode=mode, config=TaskConfig(decision_x=dx))
         assert env.unwrapped.obs_mode == mode
         obs, info = env.reset(seed=seed, options=None if serve is None else {"serve": serve})
-        ep = env.unwrapped._episode
+        ep = env.unwrapped.episode
         _check_target(obs, info["target"])
         p = make_predictor(mode, hit_plane_x=env.unwrapped.config.hit_plane_x)
         for t, xyz in zip(ep.seen_t, ep.seen_pos):
@@ -193,10 +188,10 @@ def _check_oracle(obs, ep, x_plane):
 @pytest.mark.parametrize("dx, x_plane", [(-0.3, 1.5), (1.2, 1.5), (-0.3, 1.7)])
 @pytest.mark.parametrize("serve", ["paper", "mixed"])
 def test_oracle_observation_is_the_true_flight(envs, dx, x_plane, serve):
-    env = envs.get("PingPongOracle-v0", config=TaskConfig(decision_x=dx, hit_plane_x=x_plane, serve=serve))
+    env = envs.get("PingPong-v0", obs_mode="oracle", config=TaskConfig(decision_x=dx, hit_plane_x=x_plane, serve=serve))
     for seed in SEEDS:
         obs, _ = env.reset(seed=seed)
-        ep = env.unwrapped._episode
+        ep = env.unwrapped.episode
         assert np.all(np.abs(obs) < 10.0)
         has_b, has_h = _check_oracle(obs, ep, x_plane)
         assert has_h and has_b == (dx < 0)  # legal serves cross the hit plane; at x = 1.2 they have bounced
@@ -207,14 +202,14 @@ def test_oracle_without_a_hit_plane_crossing_and_clipping(envs):
     entries set, hit entries and valid zero. A serve thrown up high bounces 1.9 s after the decision: the
     bounce-time entry (1.9 - 0.15) / 0.15 > 10 is clipped to the Box bound 10. (Both need reach_hit_plane=False:
     by default a serve that does not reach the hit plane is refused.)"""
-    env = envs.get("PingPongOracle-v0", config=TaskConfig(reach_hit_plane=False))
+    env = envs.get("PingPong-v0", obs_mode="oracle", config=TaskConfig(reach_hit_plane=False))
     obs, _ = env.reset(seed=0, options={"serve": Serve(np.array([0.9, 0.3, 0.25]), np.array([0.3, 1.2, 0.0]))})
-    ep = env.unwrapped._episode
+    ep = env.unwrapped.episode
     assert _check_oracle(obs, ep, 1.5) == (True, False)
     assert obs[9] == 0.0 and np.all(obs[3:13] == 0.0) and obs[0] != 0.0
 
     obs, _ = env.reset(seed=0, options={"serve": Serve(np.array([0.7, 0.74, 0.3]), np.array([0.15, 0.0, 12.0]))})
-    ep = env.unwrapped._episode
+    ep = env.unwrapped.episode
     bounce = next(e for e in ep.traj_in.events if e.kind == "table")
     assert (bounce.t - ep.t_d - 0.15) / 0.15 > 10.0
     assert obs[2] == 10.0
@@ -227,13 +222,13 @@ def test_a_serve_that_does_not_reach_the_hit_plane_is_refused(envs):
     """With the default reach_hit_plane=True the serve dropped near the side line (it falls to the floor before
     x = 1.5) is refused naming the rule, and drawn serves all cross the hit plane at vx >= 1 m/s (sidespin's curve
     included)."""
-    env = envs.get("PingPongOracle-v0")
+    env = envs.get("PingPong-v0", obs_mode="oracle")
     with pytest.raises(ValueError, match="reach the hit plane x = 1.5 m moving through it at vx >= 1.0 m/s"):
         env.reset(seed=0, options={"serve": Serve(np.array([0.9, 0.3, 0.25]), np.array([0.3, 1.2, 0.0]))})
-    side = envs.get("PingPongOracle-v0", serve="sidespin")
+    side = envs.get("PingPong-v0", obs_mode="oracle", serve="sidespin")
     for seed in SEEDS:
         obs, _ = side.reset(seed=seed)
-        cross = _bisect_crossing(side.unwrapped._episode.traj_in, 1.5)
+        cross = _bisect_crossing(side.unwrapped.episode.traj_in, 1.5)
         assert cross is not None and cross[2][0] >= 1.0 and obs[9] == 1.0
 
 
@@ -251,11 +246,11 @@ def _expected_raw(ep, k):
 
 @pytest.mark.parametrize("k", [3, 64])
 def test_raw_observation_is_the_last_k_frames(envs, k):
-    env = envs.get("PingPongRaw-v0", raw_frames=k)
+    env = envs.get("PingPong-v0", obs_mode="raw", raw_frames=k)
     assert env.observation_space.shape == (5 * k + 2,)
     for seed in SEEDS:
         obs, info = env.reset(seed=seed)
-        ep = env.unwrapped._episode
+        ep = env.unwrapped.episode
         _check_target(obs, info["target"])
         o = obs[:-2].reshape(k, 5)
         want, n = _expected_raw(ep, k)
@@ -271,10 +266,10 @@ def test_raw_observation_is_the_last_k_frames(envs, k):
 
 
 def test_raw_observation_with_one_frame_seen(envs):
-    env = envs.get("PingPongRaw-v0", raw_frames=8, config=TaskConfig(decision_x=-1.2))
+    env = envs.get("PingPong-v0", obs_mode="raw", raw_frames=8, config=TaskConfig(decision_x=-1.2))
     obs, _ = env.reset(seed=0, options={"serve": _late_start_serve(envs)})
     o = obs[:-2].reshape(8, 5)
-    want, n = _expected_raw(env.unwrapped._episode, 8)
+    want, n = _expected_raw(env.unwrapped.episode, 8)
     assert n == 1 and np.all(o[:7] == 0.0) and o[7, 4] == 1.0
     assert np.all(np.abs(o - want) <= 1e-7 * np.maximum(1.0, np.abs(o)))
 
@@ -283,10 +278,10 @@ def test_decision_time_and_seen_frames_with_latency(envs):
     """t_d = arrival of the first frame measured at or beyond decision_x; seen = frames arrived by t_d. With 20 ms
     latency the newest seen frame was captured 20 ms before t_d (raw time entry -0.02 / 0.25)."""
     lat = 0.02
-    env = envs.get("PingPongRaw-v0", raw_frames=4, config=TaskConfig(camera=CameraConfig(latency=lat)))
+    env = envs.get("PingPong-v0", obs_mode="raw", raw_frames=4, config=TaskConfig(camera=CameraConfig(latency=lat)))
     for seed in SEEDS:
         obs, info = env.reset(seed=seed)
-        ep = env.unwrapped._episode
+        ep = env.unwrapped.episode
         fr = ep.frames
         first = int(np.nonzero(fr.pos[:, 0] >= -0.3)[0][0])
         assert ep.t_d == pytest.approx(fr.t[first] + lat, abs=1e-12)
@@ -308,7 +303,9 @@ def test_the_predictors_filters_take_the_cameras_noise():
     assert env.unwrapped.predictor.filter.config.meas_sigma == 0.01
     assert env.unwrapped.predictor.ball.config.meas_sigma == 0.01
     assert (
-        gym.make("PingPongFixed-v0", config={"camera.noise_std": 0.01}).unwrapped.predictor.filter.config.meas_sigma
+        gym.make(
+            "PingPong-v0", obs_mode="fixed", config={"camera.noise_std": 0.01}
+        ).unwrapped.predictor.filter.config.meas_sigma
         == 0.01
     )
     assert (
@@ -318,7 +315,7 @@ def test_the_predictors_filters_take_the_cameras_noise():
     matched, default = [], []
     for seed in range(8):
         _, info = env.reset(seed=10000 + seed)
-        ep = env.unwrapped._episode
+        ep = env.unwrapped.episode
         _, _, _, _, info = env.step(np.zeros(6, np.float32))
         matched.append(info["prediction_error_m"])
         p = make_predictor("adaptive", hit_plane_x=env.unwrapped.config.hit_plane_x)

@@ -14,7 +14,9 @@ def test_render_writes_gif(tmp_path, capsys):
         [
             "render",
             "--env",
-            "PingPongOracle-v0",
+            "PingPong-v0",
+            "--obs-mode",
+            "oracle",
             "--episodes",
             "1",
             "--width",
@@ -40,7 +42,7 @@ def test_render_a_replanning_episode_draws_the_arm_along_its_replans(tmp_path, c
     import gymnasium as gym
     import numpy as np
 
-    from pingpong_env.scripted import ScriptedController
+    from policies.scripted import ScriptedController
 
     out = tmp_path / "replan.gif"
     assert (
@@ -94,7 +96,9 @@ def test_render_takes_task_settings_as_evaluate_does(tmp_path, capsys):
                 [
                     "render",
                     "--env",
-                    "PingPongOracle-v0",
+                    "PingPong-v0",
+                    "--obs-mode",
+                    "oracle",
                     "--serve",
                     "mixed",
                     "--seed",
@@ -180,7 +184,9 @@ def test_render_writes_mp4(tmp_path, capsys):
             [
                 "render",
                 "--env",
-                "PingPongOracle-v0",
+                "PingPong-v0",
+                "--obs-mode",
+                "oracle",
                 "--episodes",
                 "1",
                 "--width",
@@ -209,7 +215,7 @@ def test_markers_are_drawn_where_the_points_are():
     from pingpong_env.render import HIT_COLOUR
 
     envs = [
-        gym.make("PingPongOracle-v0", render_mode="rgb_array", render_size=(320, 240), render_markers=m)
+        gym.make("PingPong-v0", obs_mode="oracle", render_mode="rgb_array", render_size=(320, 240), render_markers=m)
         for m in (False, True)
     ]
     try:

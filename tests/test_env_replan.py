@@ -11,8 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 import pingpong_env  # noqa: F401
 from pingpong_env.replan import ACCEL_LIMIT, REPLAN_DECISION_X, ReplanConfig
-from pingpong_env.scripted import ScriptedController
 from pingpong_env.task import DEFAULT_DECISION_X, TaskConfig
+from policies.scripted import ScriptedController
 from predictor import make_predictor
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
@@ -34,7 +34,7 @@ def test_api_and_spaces():
     env = gym.make("PingPongReplan-v0")
     check_env(env.unwrapped, skip_render_check=True)
     assert env.observation_space.shape == (23,)
-    raw = gym.make("PingPongReplanRaw-v0", raw_frames=4)
+    raw = gym.make("PingPongReplan-v0", obs_mode="raw", raw_frames=4)
     assert raw.observation_space.shape == (4 * 5 + 2 + 5,)
     env.close()
     raw.close()
@@ -46,8 +46,8 @@ def test_a_constant_command_gives_the_one_step_outcome():
     it is the same curve, and outcome and landing equal the one-step environment's on the same seeds. (Where the
     one-step planner had to clip the stroke, a re-plan from the moving arm may find another feasible one: those
     seeds are left out.)"""
-    one = gym.make("PingPongOracle-v0", serve="mixed")
-    rep = gym.make("PingPongReplanOracle-v0", serve="mixed", config={"decision_x": DEFAULT_DECISION_X})
+    one = gym.make("PingPong-v0", obs_mode="oracle", serve="mixed")
+    rep = gym.make("PingPongReplan-v0", obs_mode="oracle", serve="mixed", config={"decision_x": DEFAULT_DECISION_X})
     ctl = ScriptedController(one)
     compared = 0
     for seed in range(12):
@@ -101,7 +101,7 @@ def test_the_first_decision_comes_early_and_more_topspin_balls_are_returned():
             fails[key] += _play(env, ctl.act, seed)[1]["outcome"] != "return"
         # the first decision's frames end at the first one at or beyond the decision plane
         env.reset(seed=0)
-        x_d = env.unwrapped._episode.seen_pos[:, 0]
+        x_d = env.unwrapped.episode.seen_pos[:, 0]
         assert x_d[-1] >= env.unwrapped.config.decision_x > x_d[:-1].max()
     assert fails["late"] >= 4 and fails["early"] <= fails["late"] - 2, fails
     early.close()
@@ -160,7 +160,7 @@ def test_the_paddle_meets_the_ball_where_it_was_planned():
     the motors follow the plan to contact (before the re-plan's inverse kinematics started from the contact
     pose, the rail moved 7 cm and the wrist rolled 0.28 rad 50 ms before contact on seed 11, 123 m/s^2, and the
     paddle met the ball 22 mm off its plan, into the net; seed 13: 26 mm)."""
-    env = gym.make("PingPongReplanOracle-v0", serve="backspin")
+    env = gym.make("PingPongReplan-v0", obs_mode="oracle", serve="backspin")
     c = ScriptedController(env)
     for seed in (11, 13):
         _, info, _ = _play(env, c.act, seed)
@@ -210,12 +210,16 @@ def test_a_wider_rail_meets_balls_that_cross_the_hit_plane_far_to_the_side():
     returned, the rail driven past 0.80 m."""
     for rail in (None, 1.2):
         env = gym.make(
-            "PingPongReplanOracle-v0", serve="mixed", replan={"every": 3}, config={"arm": {"rail_limit": rail}}
+            "PingPongReplan-v0",
+            obs_mode="oracle",
+            serve="mixed",
+            replan={"every": 3},
+            config={"arm": {"rail_limit": rail}},
         )
         c = ScriptedController(env)
         for seed in (28, 66):
             _, info, _ = _play(env, c.act, seed)
-            hit_y = env.unwrapped._episode.truth.hit_pos[1]
+            hit_y = env.unwrapped.episode.truth.hit_pos[1]
             assert abs(hit_y) > 1.3, hit_y
             if rail is None:
                 assert info["outcome"] == "miss" and "ik" in info["stroke_clip_reasons"], (seed, info)
@@ -239,17 +243,17 @@ def test_a_replan_that_would_arrive_late_is_refused():
     env.close()
 
 
-@pytest.mark.parametrize("env_id, method", [("PingPongReplan-v0", "adaptive"), ("PingPongReplanLearned-v0", "learned")])
-def test_the_predictor_is_fed_each_frame_once(env_id, method):
+@pytest.mark.parametrize("method", ["adaptive", "learned"])
+def test_the_predictor_is_fed_each_frame_once(method):
     """At each decision the observation equals a fresh predictor's answer for the frames arrived by then (the
     environment feeds frames incrementally)."""
-    env = gym.make(env_id, serve="topspin", replan=ReplanConfig(every=5))
+    env = gym.make("PingPongReplan-v0", obs_mode=method, serve="topspin", replan=ReplanConfig(every=5))
     assert env.unwrapped.obs_mode == method and env.observation_space.shape == (23,)
     obs, _ = env.reset(seed=2)
     u = env.unwrapped
     checked = 0
     for _ in range(4):
-        ep = u._episode
+        ep = u.episode
         p = make_predictor(method, hit_plane_x=1.5)
         for t, xyz in zip(ep.seen_t, ep.seen_pos):
             p.update(float(t), xyz)

@@ -11,14 +11,14 @@ import pytest
 
 import pingpong_env  # noqa: F401
 from agents.cli import main
-from pingpong_env.returnable import ReturnableConfig, returnable
+from policies.returnable import ReturnableConfig, returnable
 
 
 @pytest.fixture(scope="module")
 def replan_oracle():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        env = gym.make("PingPongReplanOracle-v0", serve="mixed")
+        env = gym.make("PingPongReplan-v0", obs_mode="oracle", serve="mixed")
     yield env.unwrapped
     env.close()
 
@@ -71,7 +71,7 @@ def test_balls_out_of_reach_are_unreturnable_and_a_wider_rail_brings_one_in(repl
     assert not r28.returnable and r28.reason == "landing" and r28.reachable_faces > 0 and r28.landing_strokes == 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        wide = gym.make("PingPongReplanOracle-v0", serve="mixed", config={"arm.rail_limit": 1.2}).unwrapped
+        wide = gym.make("PingPongReplan-v0", obs_mode="oracle", serve="mixed", config={"arm.rail_limit": 1.2}).unwrapped
     try:
         w28 = returnable(wide, 28)
         assert w28.returnable and w28.hit_pos == r28.hit_pos
@@ -92,11 +92,11 @@ def test_a_ball_the_controller_returns_is_returnable(serve, seed, in_time):
     with a still paddle at a face between the grid's points (pitch -17.7 deg), found by the stroke solver. Backspin
     seed 9, met 12 cm below the table's height, is lobbed back just over the table's end edge (the controller's own
     3 cm margin is no part of the ceiling)."""
-    from pingpong_env.scripted import ScriptedController
+    from policies.scripted import ScriptedController
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        env = gym.make("PingPongReplanOracle-v0", serve=serve).unwrapped
+        env = gym.make("PingPongReplan-v0", obs_mode="oracle", serve=serve).unwrapped
     try:
         ctl = ScriptedController(env)
         obs, _ = env.reset(seed=seed)

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 import pingpong_env  # noqa: F401
-from pingpong_env.scripted import ScriptedController
 from pingpong_env.task import RewardConfig, TaskConfig
 from pingpong_env.world.flight import BallState, BallWorld, Serve, WorldConfig
+from policies.scripted import ScriptedController
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
@@ -88,9 +88,11 @@ def _episode(env, seed, action, serve=None):
 @pytest.fixture(scope="module")
 def episodes():
     """One episode per outcome (searched over seeds and actions), plus a far miss and a double bounce."""
-    oracle = gym.make("PingPongOracle-v0", config=TaskConfig(target=(-0.8, 0.0)))  # the fixed-target option
-    raw = gym.make("PingPongRaw-v0")
-    high = gym.make("PingPongRaw-v0", config=TaskConfig(decision_x=HIGH_DECISION_X, reach_hit_plane=False))
+    oracle = gym.make(
+        "PingPong-v0", obs_mode="oracle", config=TaskConfig(target=(-0.8, 0.0))
+    )  # the fixed-target option
+    raw = gym.make("PingPong-v0", obs_mode="raw")
+    high = gym.make("PingPong-v0", obs_mode="raw", config=TaskConfig(decision_x=HIGH_DECISION_X, reach_hit_plane=False))
     ctl = ScriptedController(oracle)
     found = {}
     for seed in range(8):
@@ -192,7 +194,7 @@ def test_reward_lies_in_the_documented_range(episodes):
 def test_custom_weights_are_used():
     """Other RewardConfig weights and scales change the reward by the same formula."""
     rc = RewardConfig(w_return=2.0, w_hit=0.5, w_landing=1.0, landing_scale=0.25, w_miss=1.0, miss_scale=0.1)
-    env = gym.make("PingPongOracle-v0", config=TaskConfig(reward=rc))
+    env = gym.make("PingPong-v0", obs_mode="oracle", config=TaskConfig(reward=rc))
     ctl = ScriptedController(env)
     try:
         seen = set()

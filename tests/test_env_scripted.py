@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 
 import pingpong_env  # noqa: F401
-from pingpong_env.scripted import ScriptedController
 from pingpong_env.task import TaskConfig
+from policies.scripted import ScriptedController
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
-@pytest.mark.parametrize("env_id", ["PingPongOracle-v0", "PingPong-v0"])  # true state; adaptive predictor
-def test_scripted_controller_returns_most_paper_serves(env_id):
-    env = gym.make(env_id, serve="paper")
+@pytest.mark.parametrize("obs_mode", ["oracle", "adaptive"])  # true state; adaptive predictor
+def test_scripted_controller_returns_most_paper_serves(obs_mode):
+    env = gym.make("PingPong-v0", obs_mode=obs_mode, serve="paper")
     ctl = ScriptedController(env)
     outcomes = []
     for seed in range(100):
@@ -31,7 +31,7 @@ def test_scripted_controller_returns_most_paper_serves(env_id):
 
 
 def test_zero_speed_paddle_off_the_ball_path_misses():
-    env = gym.make("PingPongOracle-v0")
+    env = gym.make("PingPong-v0", obs_mode="oracle")
     obs, _ = env.reset(seed=4)
     a = np.zeros(6, np.float32)
     a[2] = -1.0  # 15 cm below the ball: the blade (7.5 cm radius) cannot touch it
@@ -42,8 +42,8 @@ def test_zero_speed_paddle_off_the_ball_path_misses():
 
 
 def test_stroke_window_matches_full_motor_simulation():
-    short = gym.make("PingPongOracle-v0")
-    full = gym.make("PingPongOracle-v0", config=dataclasses.replace(TaskConfig(), full_physics=True))
+    short = gym.make("PingPong-v0", obs_mode="oracle")
+    full = gym.make("PingPong-v0", obs_mode="oracle", config=dataclasses.replace(TaskConfig(), full_physics=True))
     ctl = ScriptedController(short)
     for seed in range(6):
         o1, _ = short.reset(seed=seed)
@@ -96,7 +96,7 @@ def test_free_flights_at_2ms_give_the_episodes_of_1khz_flights():
 
 
 def test_scripted_config_rejects_unknown_drag_mode_and_empty_flight_time_range():
-    from pingpong_env.scripted import ScriptedConfig
+    from policies.scripted import ScriptedConfig
 
     with pytest.raises(ValueError, match="drag must be 'lob', 'always' or 'never', got 'lobs'"):
         ScriptedConfig(drag="lobs")
@@ -140,7 +140,7 @@ def _stroke_landing(u, tr, pitch: float, yaw: float, speed: float) -> np.ndarray
 def test_spin_aware_stroke_lands_on_the_target_through_an_independent_flight(serve):
     """The stroke the controller solves (face and paddle speed through the rubber model) sends the true incoming
     ball, with its true spin, to the target: the rebound's outgoing state flown by scipy lands within 2 cm."""
-    env = gym.make("PingPongOracle-v0", serve=serve)
+    env = gym.make("PingPong-v0", obs_mode="oracle", serve=serve)
     ctl = ScriptedController(env)
     u = env.unwrapped
     for seed in range(4):
@@ -169,7 +169,7 @@ def test_the_controllers_rubber_is_the_worlds_paddle_rebound():
         n = face_normal(x[0], x[1])
         u = x[2] * n
         v_ref, w_ref = rebound(v_in, w_in, n, paddle.rebound_params(float((v_in - u) @ n)), 0.02, surface_vel=u)
-        v, w = ctl._rebound(v_in, w_in, x)
+        v, w = ctl.rebound(v_in, w_in, x)
         assert np.allclose(v, v_ref, rtol=0, atol=1e-12) and np.allclose(w, w_ref, rtol=1e-12, atol=1e-9)
     env.close()
 
@@ -179,7 +179,7 @@ def test_a_fast_ball_to_a_near_target_is_met_with_the_paddle_still_and_lands_on_
     the paddle moving back, which a command cannot ask (speed >= 0; before, the negative speed was executed as 0 and
     the ball landed up to 70 cm long). The controller's stroke keeps a speed >= 0, the paddle still where it must,
     and the rebound flown by scipy lands within 2 cm of the target."""
-    env = gym.make("PingPongOracle-v0", serve="topspin")
+    env = gym.make("PingPong-v0", obs_mode="oracle", serve="topspin")
     ctl = ScriptedController(env)
     u = env.unwrapped
     still = 0
@@ -198,10 +198,10 @@ def test_a_fast_ball_to_a_near_target_is_met_with_the_paddle_still_and_lands_on_
 def test_spin_aware_controller_returns_spin_serves_the_spin_free_one_cannot():
     """With the true hit state and spin (oracle), 30 serves of each spin preset: the spin-aware controller returns
     most of them; the spin-free mirror law (the controller before spin entered the task) returns far fewer."""
-    from pingpong_env.scripted import ScriptedConfig
+    from policies.scripted import ScriptedConfig
 
     for serve in ("topspin", "backspin", "sidespin"):
-        env = gym.make("PingPongOracle-v0", serve=serve)
+        env = gym.make("PingPong-v0", obs_mode="oracle", serve=serve)
         aware, free = ScriptedController(env), ScriptedController(env, ScriptedConfig(spin_aware=False))
         rates = {}
         for name, ctl in (("aware", aware), ("free", free)):
@@ -218,9 +218,9 @@ def test_strokes_within_the_arms_limits_land_nearer_their_targets():
     """within_limits picks the shortest flight whose swing the planner does not slow down: on 30 backspin serves
     (they need a fast lifting stroke) with the true state, fewer strokes are speed-clipped and the returned balls
     land nearer their targets than with the shortest clearing flight alone."""
-    from pingpong_env.scripted import ScriptedConfig
+    from policies.scripted import ScriptedConfig
 
-    env = gym.make("PingPongOracle-v0", serve="backspin")
+    env = gym.make("PingPong-v0", obs_mode="oracle", serve="backspin")
     stats = {}
     for within in (True, False):
         ctl = ScriptedController(env, ScriptedConfig(within_limits=within))
@@ -244,10 +244,10 @@ def test_a_stroke_the_arm_cannot_swing_as_fast_is_aimed_at_the_speed_it_gives(se
     shortest clearing stroke asked at full speed and slowed by the planner (``within_limits=False``) falls shorter,
     nearer the net."""
     from pingpong_env.observations import face_normal
-    from pingpong_env.scripted import ScriptedConfig
     from pingpong_env.world.bounce import rebound
+    from policies.scripted import ScriptedConfig
 
-    env = gym.make("PingPongOracle-v0", serve=serve)
+    env = gym.make("PingPong-v0", obs_mode="oracle", serve=serve)
     u = env.unwrapped
     landings = {}
     for within in (True, False):
@@ -309,15 +309,16 @@ def test_an_evaluation_counts_its_failures_by_the_executed_strokes_clip_reasons(
         warnings.simplefilter("ignore", RuntimeWarning)
         summary, res = evaluate(
             policy="scripted",
-            env_id="PingPongOracle-v0",
+            env_id="PingPong-v0",
+            obs_mode="oracle",
             serve="mixed",
             episodes=3,
             seed=65,
             csv_path=tmp_path / "episodes.csv",
         )
-        env = gym.make("PingPongOracle-v0", serve="mixed").unwrapped
+        env = gym.make("PingPong-v0", obs_mode="oracle", serve="mixed").unwrapped
         env.reset(seed=66)
-        y_cross = float(env._episode.truth.hit_pos[1])
+        y_cross = float(env.episode.truth.hit_pos[1])
         env.close()
     assert abs(y_cross) > 1.5
     assert [(r["seed"], r["outcome"], r["stroke_clip_reasons"]) for r in res.records] == [
@@ -331,3 +332,52 @@ def test_an_evaluation_counts_its_failures_by_the_executed_strokes_clip_reasons(
 
     rows = list(csv.DictReader(open(summary["csv"])))
     assert [r["stroke_clip_reasons"] for r in rows] == ["", "ik+joint_limit", ""]
+
+
+class PublicOnly:
+    """The environment as a policy may see it: any attribute whose name starts with an underscore raises
+    AttributeError (also on ``unwrapped``, which is this view again)."""
+
+    def __init__(self, env):
+        self._env = env.unwrapped
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(f"a policy read the private attribute {name!r} of the environment")
+        return getattr(self._env, name)
+
+    @property
+    def unwrapped(self):
+        return self
+
+
+def test_the_view_refuses_private_attributes():
+    env = gym.make("PingPong-v0", obs_mode="oracle")
+    view = PublicOnly(env)
+    env.reset(seed=0)
+    assert view.episode is env.unwrapped.episode and view.unwrapped is view
+    with pytest.raises(AttributeError, match="_episode"):
+        view._episode  # noqa: B018
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "env_id, obs_mode", [("PingPong-v0", "oracle"), ("PingPong-v0", "raw"), ("PingPongReplan-v0", "adaptive")]
+)
+def test_the_scripted_controller_uses_the_public_api_only(env_id, obs_mode):
+    """The controller built on a view of the environment without its private attributes acts as the one built on
+    the environment itself, decision by decision (raw mode: its own predictor fed from ``env.episode``; a
+    re-planning env: its plan and arm state)."""
+    env = gym.make(env_id, obs_mode=obs_mode, serve="mixed", **({"replan": {"every": 4}} if "Replan" in env_id else {}))
+    public, direct = ScriptedController(PublicOnly(env)), ScriptedController(env)
+    decisions = 0
+    for seed in range(2):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            a = public.act(obs)
+            np.testing.assert_array_equal(a, direct.act(obs))
+            obs, _, done, _, _ = env.step(a)
+            decisions += 1
+    env.close()
+    assert decisions >= (4 if "Replan" in env_id else 2)

@@ -72,7 +72,7 @@ def test_dummy_and_subproc_vec_envs_agree():
         import pingpong_env  # noqa: F401,F811  (registers the ids in the worker)
 
         w.simplefilter("ignore")
-        return gym.make("PingPongOracle-v0")
+        return gym.make("PingPong-v0", obs_mode="oracle")
 
     results = []
     for cls in (DummyVecEnv, SubprocVecEnv):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import pingpong_env  # noqa: F401
-from pingpong_env.scripted import ScriptedController
 from pingpong_env.task import TaskConfig
+from policies.scripted import ScriptedController
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
@@ -23,7 +23,7 @@ def _decoded_target(obs):
 
 @pytest.fixture(scope="module")
 def oracle():
-    env = gym.make("PingPongOracle-v0")
+    env = gym.make("PingPong-v0", obs_mode="oracle")
     yield env
     env.close()
 
@@ -47,7 +47,7 @@ def test_targets_are_drawn_over_the_default_region_and_shown(oracle):
 
 def test_targets_do_not_change_the_serves(oracle):
     """A seed plays the same serve and sees the same frames whether its target is drawn, fixed or given."""
-    fixed = gym.make("PingPongOracle-v0", config=TaskConfig(target=(-0.8, 0.0)))
+    fixed = gym.make("PingPong-v0", obs_mode="oracle", config=TaskConfig(target=(-0.8, 0.0)))
     try:
         for seed in range(5):
             o1, i1 = oracle.reset(seed=seed)
@@ -62,7 +62,7 @@ def test_targets_do_not_change_the_serves(oracle):
 
 
 def test_a_region_narrowed_to_a_strip_draws_inside_it():
-    env = gym.make("PingPongOracle-v0", config=TaskConfig(target_region=(-1.0, -0.9, 0.2, 0.3)))
+    env = gym.make("PingPong-v0", obs_mode="oracle", config=TaskConfig(target_region=(-1.0, -0.9, 0.2, 0.3)))
     try:
         for seed in range(10):
             _, info = env.reset(seed=seed)
@@ -93,10 +93,10 @@ def test_landing_error_and_reward_measure_the_episodes_own_target(oracle):
 
 def test_a_bad_target_is_refused_before_anything_is_simulated(oracle):
     oracle.reset(seed=1)
-    before = oracle.unwrapped._episode
+    before = oracle.unwrapped.episode
     for bad in [(0.3, 0.0), (-0.5, 0.8), (np.nan, 0.0), (-0.5,), [[-0.5, 0.0]]]:
         with pytest.raises(ValueError, match=r"on the opponent's half \(-1\.37 < x < 0, \|y\| <= 0\.7625\)"):
             oracle.reset(seed=0, options={"target": bad})
         with pytest.raises(ValueError, match=r"TaskConfig\.target must be 2 finite numbers"):
             TaskConfig(target=bad)
-    assert oracle.unwrapped._episode is before
+    assert oracle.unwrapped.episode is before

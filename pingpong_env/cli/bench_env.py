@@ -1,21 +1,15 @@
-"""Environment throughput and the scripted controller's return rates, for ``pingpong bench``.
+"""Environment throughput for ``pingpong bench``, and the pieces of its vector-env measurement.
 
-``bench(quick) -> dict``:
+``bench(quick) -> dict``: ``replan_episodes_per_s`` (``_cpu_s``): ``PingPongReplan-v0`` episodes per second on one
+core with random actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
+``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs').
 
-- ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
-  ``PingPong-v0`` on ``paper`` serves with the scripted controller's strokes, the environment's time alone
-  (``stroke_episodes_per_cpu_s``: the same per CPU second of this process, less sensitive to other load on the
-  machine); ``scripted_act_ms``: the spin-aware scripted controller's own CPU time per decision [ms];
-- ``replan_episodes_per_s`` (``_cpu_s``): ``PingPongReplan-v0`` episodes per second on one core with random
-  actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
-  ``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs');
-- ``scripted_replan_act_ms``: the scripted controller's CPU ms per decision in ``PingPongReplan-v0`` on ``mixed``
-  serves at every 3rd frame (the spin task's residual base; :func:`scripted_return_rate`);
+:func:`vec_speedup` (run by :func:`policies.bench.bench`, whose control env costs what a scripted episode costs):
+
 - ``vec_episodes_per_s_1``, ``vec_episodes_per_s_2``, ``vec_speedup_2`` (``_min``, ``_max``), ``vec_pairs``:
-  SubprocVecEnv with 1 and 2 pinned workers, 30 paired chunks of 40 steps (:func:`vec_speedup`): the medians
-  and the median of the per-pair ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one
-  env in the same pairs (no pipes: on a virtual machine each wake-up of a process on another core costs, so 2
-  subprocess workers gain less over this than over 1 subprocess worker);
+  SubprocVecEnv with 1 and 2 pinned workers in paired chunks of steps: the medians and the median of the per-pair
+  ratios (and their range); ``dummy_vec_episodes_per_s_1``: a DummyVecEnv of one env in the same pairs (no pipes,
+  no other core);
 - ``vec_worker_episode_ms_1``, ``vec_worker_episode_ms_2``, ``dummy_episode_ms_1``: what one episode (its step and
   the auto-reset after it) costs the env itself [ms], timed inside the 1-worker's process, inside each of the 2
   workers, and in this process for the DummyVecEnv (:class:`ComputeClock`); ``vec_worker_pair_max_ms_2``: the
@@ -23,18 +17,12 @@
   ``vec_pair_max_loss_2`` its excess over the workers' mean; ``constant_env_worker_episode_ms_{1,2}`` and
   ``vec_pair_max_loss_2_constant_env``: the same for the control env. The 2-worker speed-up is about
   2 (t1 + o1) / (t2 (1 + loss) + o2), with t the workers' episode cost, loss the pair-max loss and o the rest of a
-  step (pipes, SB3, this loop). On a shared virtual machine all three move with the machine's load: a worker
-  that waited on its pipe can run its next episode slower than the same env in a process that never waits
-  (here even a 0.05 ms sleep between the episodes of one process made every part of the next one a third or
-  more slower), and the pair-max loss holds the machine's noise as well as the spread of the episodes' work
-  (the control, whose work has none, shows it too);
+  step (pipes, SB3, this loop); on a shared machine all three move with its load;
 - ``cpu_parallel_speedup_2``: the machine's own ceiling for ``vec_speedup_2``: two independent pure-Python busy
-  processes against one, median over the pairs (on shared virtual machines this is often well below 2);
+  processes against one, median over the pairs;
 - ``vec_speedup_2_constant_env``: the same pairs with :class:`ConstantCostEnv`, an env whose every episode costs
-  the same pure-Python work as one ``PingPong-v0`` episode on average (``constant_env_episode_ms``): what this
-  machine and SubprocVecEnv allow an env without any spread in its episodes' work;
-- ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``:
-  the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
+  a fixed amount of pure-Python work (``constant_env_episode_ms``): what this machine and SubprocVecEnv allow an
+  env without any spread in its episodes' work.
 """
 
 from __future__ import annotations
@@ -63,7 +51,10 @@ def _pinned(build: Callable[[], gym.Env], rank: int | None = None, clock: bool =
     return thunk
 
 
-def _make(env_id: str, serve: str, rank: int | None = None, clock: bool = False, **env_kwargs: Any):
+def env_factory(env_id: str, serve: str, rank: int | None = None, clock: bool = False, **env_kwargs: Any):
+    """A constructor of ``gym.make(env_id, serve=serve, **env_kwargs)`` for this process or a vector env's worker
+    (pinned to core ``rank`` unless None; in a :class:`ComputeClock` with ``clock``)."""
+
     def build():
         import pingpong_env  # noqa: F401  (registers the env ids in a worker)
 
@@ -124,39 +115,6 @@ def _make_constant(work: int, rank: int):
     return _pinned(lambda: ConstantCostEnv(work), rank, clock=True)
 
 
-def scripted_return_rate(
-    env_id: str, serve: str, episodes: int, seed: int = 0, **env_kwargs: Any
-) -> tuple[float, float, float, float]:
-    """(return rate, episodes per wall second, episodes per CPU second, the controller's CPU ms per decision) of
-    the scripted controller on ``env_id`` made with ``env_kwargs`` (a re-planning env decides many times an
-    episode: each decision aims the stroke anew from the arm's state on its current plan); the episode rates count
-    the environment alone (reset + steps), not the controller."""
-    from pingpong_env.scripted import ScriptedController
-
-    env = _make(env_id, serve, **env_kwargs)()
-    ctl = ScriptedController(env)
-    returns = decisions = 0
-    dt = dc = act = 0.0
-    for i in range(episodes):
-        c0, t0 = time.process_time(), time.perf_counter()
-        obs, _ = env.reset(seed=seed + i)
-        dt += time.perf_counter() - t0
-        dc += time.process_time() - c0
-        done = False
-        while not done:
-            c1 = time.process_time()
-            a = ctl.act(obs)
-            c2, t2 = time.process_time(), time.perf_counter()
-            obs, _, done, _, info = env.step(a)
-            dt += time.perf_counter() - t2
-            dc += time.process_time() - c2
-            act += c2 - c1
-            decisions += 1
-        returns += info["outcome"] == "return"
-    env.close()
-    return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / decisions
-
-
 def replan_episodes(episodes: int, seed: int = 0, every: int = 1) -> tuple[float, float, float]:
     """(episodes per wall second, per CPU second, mean decisions per episode) of ``PingPongReplan-v0`` on
     ``paper`` serves with seeded random actions (a fresh command at every ``every``-th camera frame)."""
@@ -196,13 +154,13 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
     # name -> (vector env, its number of envs)
     vecs = {
         f"sub{n}": (
-            SubprocVecEnv([_make(env_id, "paper", rank, clock=True) for rank in range(n)], start_method="fork"),
+            SubprocVecEnv([env_factory(env_id, "paper", rank, clock=True) for rank in range(n)], start_method="fork"),
             n,
         )
         for n in (1, 2)
     }
     # the env in this process: no pipes, no other core
-    vecs["dummy1"] = (DummyVecEnv([_make(env_id, "paper", clock=True)]), 1)
+    vecs["dummy1"] = (DummyVecEnv([env_factory(env_id, "paper", clock=True)]), 1)
     if control_s > 0:
         work = _work_for(control_s)
         for n in (1, 2):
@@ -298,14 +256,12 @@ def cpu_parallel_speedup(n: int = 5_000_000) -> float:
 
 
 def bench(quick: bool = False) -> dict[str, float]:
+    """The re-planning environment's throughput with random actions (see the module docstring); the figures with
+    the scripted controller, and the vector envs' speed-up whose control env costs what its episodes cost, are
+    :func:`policies.bench.bench`'s."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        n_rate = 40 if quick else 200
         out: dict[str, float] = {}
-        _, eps, eps_cpu, act_ms = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
-        out["stroke_episodes_per_s"] = eps
-        out["stroke_episodes_per_cpu_s"] = eps_cpu
-        out["scripted_act_ms"] = act_ms
         r_eps, r_eps_cpu, r_dec = replan_episodes(5 if quick else 30)
         out["replan_episodes_per_s"], out["replan_episodes_per_cpu_s"] = r_eps, r_eps_cpu
         out["replan_decisions_per_episode"] = r_dec
@@ -313,13 +269,4 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = replan_episodes(
             5 if quick else 30, every=3
         )
-        # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)
-        out["scripted_replan_act_ms"] = scripted_return_rate(
-            "PingPongReplan-v0", "mixed", 3 if quick else 20, seed=10_000, replan={"every": 3}
-        )[3]
-        # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
-        out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
-        for serve in ("paper", "mixed"):
-            out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
-            out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate("PingPongOracle-v0", serve, n_rate)[0]
     return out

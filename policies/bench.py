@@ -1,0 +1,80 @@
+"""The scripted controller's figures for ``pingpong bench``, and the vector-env speed-up measured against them.
+
+``bench(quick) -> dict``:
+
+- ``stroke_episodes_per_s``: full episodes (serve -> decision -> stroke -> landing) per second on one core,
+  ``PingPong-v0`` on ``paper`` serves with the scripted controller's strokes, the environment's time alone
+  (``stroke_episodes_per_cpu_s``: the same per CPU second of this process, less sensitive to other load on the
+  machine); ``scripted_act_ms``: the spin-aware scripted controller's own CPU time per decision [ms];
+- ``scripted_replan_act_ms``: the scripted controller's CPU ms per decision in ``PingPongReplan-v0`` on ``mixed``
+  serves at every 3rd frame (the spin task's residual base);
+- the vector-env figures of :func:`pingpong_env.cli.bench_env.vec_speedup` (30 paired chunks of 40 steps; 4 of 15
+  with ``quick``), its control env costing what one ``PingPong-v0`` episode above cost;
+- ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``
+  (the true state): the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+from pingpong_env.cli.bench_env import env_factory, vec_speedup
+
+
+def scripted_return_rate(
+    env_id: str, serve: str, episodes: int, seed: int = 0, **env_kwargs: Any
+) -> tuple[float, float, float, float]:
+    """(return rate, episodes per wall second, episodes per CPU second, the controller's CPU ms per decision) of
+    the scripted controller on ``env_id`` made with ``env_kwargs`` (a re-planning env decides many times an
+    episode: each decision aims the stroke anew from the arm's state on its current plan); the episode rates count
+    the environment alone (reset + steps), not the controller."""
+    from policies.scripted import ScriptedController
+
+    env = env_factory(env_id, serve, **env_kwargs)()
+    ctl = ScriptedController(env)
+    returns = decisions = 0
+    dt = dc = act = 0.0
+    for i in range(episodes):
+        c0, t0 = time.process_time(), time.perf_counter()
+        obs, _ = env.reset(seed=seed + i)
+        dt += time.perf_counter() - t0
+        dc += time.process_time() - c0
+        done = False
+        while not done:
+            c1 = time.process_time()
+            a = ctl.act(obs)
+            c2, t2 = time.process_time(), time.perf_counter()
+            obs, _, done, _, info = env.step(a)
+            dt += time.perf_counter() - t2
+            dc += time.process_time() - c2
+            act += c2 - c1
+            decisions += 1
+        returns += info["outcome"] == "return"
+    env.close()
+    return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / decisions
+
+
+def bench(quick: bool = False) -> dict[str, float]:
+    """Measure; the keys are the module docstring's."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        n_rate = 40 if quick else 200
+        out: dict[str, float] = {}
+        _, eps, eps_cpu, act_ms = scripted_return_rate("PingPong-v0", "paper", 30 if quick else 150, seed=10_000)
+        out["stroke_episodes_per_s"] = eps
+        out["stroke_episodes_per_cpu_s"] = eps_cpu
+        out["scripted_act_ms"] = act_ms
+        # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)
+        out["scripted_replan_act_ms"] = scripted_return_rate(
+            "PingPongReplan-v0", "mixed", 3 if quick else 20, seed=10_000, replan={"every": 3}
+        )[3]
+        # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
+        out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
+        for serve in ("paper", "mixed"):
+            out[f"scripted_return_rate_{serve}"] = scripted_return_rate("PingPong-v0", serve, n_rate)[0]
+            out[f"scripted_return_rate_{serve}_oracle"] = scripted_return_rate(
+                "PingPong-v0", serve, n_rate, obs_mode="oracle"
+            )[0]
+    return out
