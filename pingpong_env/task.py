@@ -151,13 +151,13 @@ class TaskConfig:
     hit plane (a launcher aimed at the robot: a sidespin ball that curves off the table's side before the hit
     plane cannot be met there, and is drawn again) moving through it at vx >= min_hit_plane_vx [m/s] (default
     1.0, in [0, 5]: a ball that curves away and only grazes the plane while flying along it is not met there
-    either; 11 % of sidespin serves, 3 % of mixed, none of paper, topspin or backspin, seed 0..99). window_pre,
+    either: a share of the sidespin and mixed serves). window_pre,
     window_post: stroke-window margins [s], each in
     [0.005, 0.2]. full_physics (a bool): simulate the arm's motors for the whole swing (slow reference).
     return_duration: cap [s] of the flight after the stroke window, in [0.5, 5]. return_dt, incoming_dt: RK4
     steps [s] of the ball's free flights (no arm) after the stroke window and from the serve to beyond the hit
-    plane, each in (0, world.MAX_FREE_DT]: 2 ms moves a landing or a contact by ~1e-9 m against 1 ms and halves
-    the flight's cost and spread (profiled: the two flights were the most variable parts of an episode).
+    plane, each in (0, world.MAX_FREE_DT]: 2 ms moves a landing or a contact by ~1e-9 m against 1 ms at half the
+    flight's cost.
     clear_steps: both flights take RK4 steps of clear_steps times their step while the ball is clear of the net
     and the playing surface (world.CLEAR_MARGIN; at most world.MAX_CLEAR_DT): 2 (4 ms) keeps contacts within
     1e-7 m of 1 kHz flights (tested) and cuts an episode's RK4 steps by a third (732 -> 498 with random

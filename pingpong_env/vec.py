@@ -9,9 +9,8 @@ def pin_worker(rank: int) -> int | None:
     """Pin the calling process to one CPU of those it may use (the rank-th, cyclically); returns the CPU or None
     where the platform has no affinity control or refuses.
 
-    Two workers on two cores then stay on their own core instead of being moved around with the parent;
-    measured here (``pingpong bench``'s vec rounds, 12 interleaved 1- vs 2-worker rounds each): median 2-worker
-    speed-up 1.75 unpinned, 1.83 pinned. Results do not depend on it (the episodes are seeded)."""
+    Two workers on two cores then stay on their own core instead of being moved around with the parent. Results
+    do not depend on it (the episodes are seeded)."""
     if not hasattr(os, "sched_setaffinity"):
         return None
     try:

@@ -50,3 +50,20 @@ def test_environments_release_their_clients():
         e.close()
     assert not any(pb.isConnected(physicsClientId=i) for i in ids)
     assert len(set(ids)) == 1  # the id is freed and reused: clients do not pile up
+
+
+def test_soak_runs_each_id_and_mode_and_refuses_unknown_names():
+    from pingpong_env.cli.soak import soak
+
+    with pytest.warns(FutureWarning, match="PingPongReplan-v0 with obs_mode='raw'"):
+        r = soak(["PingPongReplanRaw-v0", "PingPongGoal-v0"], episodes=2, every=1, jobs=1)
+    assert [(e["env_id"], e["obs_mode"]) for e in r["per_id"]] == [
+        ("PingPongReplan-v0", "raw"),
+        ("PingPongGoal-v0", "adaptive"),
+    ]
+    assert r["exceptions"] == 0 and r["clients_after_close"] == 0
+    assert all(sum(e["outcomes"].values()) == 2 for e in r["per_id"])  # every episode played to its end
+    with pytest.raises(ValueError, match="unknown env id 'PingPongBogus-v0'; accepted: PingPong-v0, PingPongReplan"):
+        soak(["PingPongBogus-v0"], episodes=1, every=1)
+    with pytest.raises(ValueError, match="unknown obs_mode.*'bogus'.*accepted: adaptive"):
+        soak(["PingPong-v0"], episodes=1, every=1, obs_modes=["bogus"])

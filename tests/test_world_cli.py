@@ -25,7 +25,7 @@ def test_simulate_json_contract(tmp_path):
             "--seed",
             "2",
             "--json",
-            "--plot",
+            "--out",
             str(png),
         ],
         cwd=ROOT,
@@ -44,6 +44,17 @@ def test_simulate_json_contract(tmp_path):
     assert set(d["events"][0]) >= {"kind", "t", "pos", "vel_in", "vel_out", "spin_in", "spin_out"}
     assert len(d["frames"]["t"]) == len(d["frames"]["pos"]) > 10
     assert png.exists() and png.stat().st_size > 10_000
+
+
+def test_simulate_plot_flag_is_the_out_flag_with_a_warning(tmp_path, capsys):
+    old, new = tmp_path / "old.png", tmp_path / "new.png"
+    argv = ["simulate", "--pos", "-1.5", "0", "0.3", "--vel", "5", "0", "1", "--json"]
+    with pytest.warns(FutureWarning, match="'--plot' is deprecated.*use '--out'"):
+        assert main([*argv, "--plot", str(old)]) == 0
+    assert json.loads(capsys.readouterr().out)["plot"] == str(old)
+    assert main([*argv, "--out", str(new)]) == 0
+    assert json.loads(capsys.readouterr().out)["plot"] == str(new)
+    assert old.read_bytes() == new.read_bytes()
 
 
 def test_simulate_exact_serve_and_rate(capsys):

@@ -141,7 +141,7 @@ def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: 
     Both vector envs (one process per worker, pinned to its own core by :func:`pingpong_env.vec.pin_worker`;
     one-step episodes auto-reset; fixed seeded random actions) stay open, and ``pairs`` times a chunk of
     ``steps`` steps runs on each, in alternating order, right after one another: each ratio is taken while the
-    shared machine is in one state (a single worker's speed alone drifts by +-20 % over seconds here). Idle
+    shared machine is in one state (a single worker's speed alone drifts with the machine's load). Idle
     workers block on their pipe and take no CPU. Returns the median episodes per second of each (and of a
     DummyVecEnv of one env in this process, ``dummy_vec_episodes_per_s_1``), the median of the per-pair ratios
     and their range, and two controls measured in the same pairs: the machine's ceiling

@@ -1,11 +1,12 @@
-"""A soak test of the environments (a benchmark, not a test): many seeded episodes of every id with random actions.
+"""A soak test of the environments (a benchmark, not a test): many seeded episodes with random actions.
 
-:func:`soak_env` runs ``episodes`` episodes of one id in one env (reset with seed i, one random action from a
-Generator seeded with ``seed``), and records at every ``every`` episodes the process's resident memory [MB] and
-the number of PyBullet physics clients connected in the process; every exception an episode raises is recorded
-with its episode and type (the soak goes on). At the end the env is closed and the clients are counted again.
-:func:`soak` runs the ids in parallel worker processes (one env per process, ``jobs`` at a time), so that one
-id's memory is not mixed with another's. ``scripts/soak.py`` is the command line.
+:func:`soak_env` runs ``episodes`` episodes of one id and observation mode in one env (reset with seed i, one random
+action per decision from a Generator seeded with ``seed``), and records at every ``every`` episodes the process's
+resident memory [MB] and the number of PyBullet physics clients connected in the process; every exception an episode
+raises is recorded with its episode and type (the soak goes on). At the end the env is closed and the clients are
+counted again. :func:`soak` runs every (id, observation mode) pair in parallel worker processes (one env per
+process, ``jobs`` at a time), so that one env's memory is not mixed with another's. ``scripts/soak.py`` is the
+command line.
 """
 
 from __future__ import annotations
@@ -42,8 +43,11 @@ def clients_connected() -> int:
     return sum(bool(pybullet.isConnected(physicsClientId=i)) for i in range(MAX_CLIENT_ID))
 
 
-def soak_env(env_id: str, episodes: int, every: int = 1000, seed: int = 0) -> dict[str, Any]:
-    """Soak one id in this process; see the module docstring. Returns the samples, the exceptions and totals."""
+def soak_env(
+    env_id: str, episodes: int, every: int = 1000, seed: int = 0, obs_mode: str | None = None
+) -> dict[str, Any]:
+    """Soak one id (with ``obs_mode``, None: its default) in this process; see the module docstring. Returns the
+    samples, the exceptions and totals."""
     import gymnasium as gym
 
     import pingpong_env  # noqa: F401  (registers the ids)
@@ -51,14 +55,17 @@ def soak_env(env_id: str, episodes: int, every: int = 1000, seed: int = 0) -> di
     warnings.simplefilter("ignore", RuntimeWarning)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    env = gym.make(env_id)
+    env = gym.make(env_id, **({} if obs_mode is None else {"obs_mode": obs_mode}))
     samples = [{"episode": 0, "rss_mb": rss_mb(), "clients": clients_connected()}]
     errors: list[dict[str, Any]] = []
     outcomes: dict[str, int] = {}
     for i in range(episodes):
         try:
             env.reset(seed=i)
-            _, _, _, _, info = env.step(rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32))
+            done = False
+            while not done:  # one step, or one per decision of a re-planning env
+                a = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
+                _, _, done, _, info = env.step(a)
             outcomes[info["outcome"]] = outcomes.get(info["outcome"], 0) + 1
         except Exception as exc:  # recorded; the soak goes on
             errors.append(
@@ -75,6 +82,7 @@ def soak_env(env_id: str, episodes: int, every: int = 1000, seed: int = 0) -> di
     rss = [s["rss_mb"] for s in samples[1:]]
     return {
         "env_id": env_id,
+        "obs_mode": env.unwrapped.obs_mode,
         "episodes": episodes,
         "samples": samples,
         "errors": errors,
@@ -88,26 +96,42 @@ def soak_env(env_id: str, episodes: int, every: int = 1000, seed: int = 0) -> di
     }
 
 
-def _job(args: tuple[str, int, int, int]) -> dict[str, Any]:
+def _job(args: tuple[str, int, int, int, str | None]) -> dict[str, Any]:
     return soak_env(*args)
 
 
-def soak(env_ids: list[str], episodes: int, every: int = 1000, seed: int = 0, jobs: int = 2) -> dict[str, Any]:
-    """Soak every id (one worker process each, ``jobs`` at a time); the per-id results and a summary."""
+def soak(
+    env_ids: list[str],
+    episodes: int,
+    every: int = 1000,
+    seed: int = 0,
+    jobs: int = 2,
+    obs_modes: list[str] | None = None,
+) -> dict[str, Any]:
+    """Soak every id with every observation mode of ``obs_modes`` (None: each id's default), one worker process per
+    pair, ``jobs`` at a time; the per-pair results (``per_id``) and a summary. A deprecated id is its new one with
+    its mode (FutureWarning); ValueError listing the accepted ids or modes for an unknown one."""
     if not (1 <= episodes <= 10_000_000):
         raise ValueError(f"episodes must be in [1, 10000000], got {episodes}")
     if not (1 <= every <= episodes):
         raise ValueError(f"every must be in [1, episodes], got {every}")
     if not (1 <= jobs <= 64):
         raise ValueError(f"jobs must be in [1, 64], got {jobs}")
-    from pingpong_env.registration import ENV_IDS
+    from pingpong_env.observations import OBS_MODES
+    from pingpong_env.registration import resolve_id
 
-    bad = [e for e in env_ids if e not in ENV_IDS]
+    bad = [m for m in obs_modes or [] if m not in OBS_MODES]
     if bad:
-        raise ValueError(f"unknown env id(s) {bad}; accepted: {', '.join(ENV_IDS)}")
+        raise ValueError(f"unknown obs_mode(s) {bad}; accepted: {', '.join(OBS_MODES)}")
+    pairs = []
+    for env_id in env_ids:
+        new, mode = resolve_id(env_id)
+        for m in obs_modes or [mode]:
+            if (new, m) not in pairs:
+                pairs.append((new, m))
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        per_id = list(pool.map(_job, [(e, episodes, every, seed) for e in env_ids]))
+        per_id = list(pool.map(_job, [(e, episodes, every, seed, m) for e, m in pairs]))
     return {
         "episodes_per_id": episodes,
         "every": every,

@@ -70,10 +70,10 @@ def _simulate(args: argparse.Namespace):
     lines.append(
         f"{len(traj)} samples over {traj.duration:.3f} s, stop: {traj.stop_reason}; {len(frames)} camera frames"
     )
-    if args.plot:
-        plot_trajectory(traj, frames, args.plot)
-        data["plot"] = args.plot
-        lines.append(f"plot written to {args.plot}")
+    if args.out:
+        plot_trajectory(traj, frames, args.out)
+        data["plot"] = args.out
+        lines.append(f"plot written to {args.out}")
     return data, "\n".join(lines)
 
 
@@ -123,22 +123,19 @@ def plot_trajectory(traj, frames, path: str) -> None:
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     """Add ``simulate``."""
+    from pingpong_env.world.serves import PRESETS
+    from predictor.compat import renamed_flag
+
     p = add("simulate", _simulate, "simulate one serve in the ball world (trajectory, contacts, camera frames)")
     p.add_argument(
-        "--serve",
-        metavar="PRESET",
-        default=None,
-        help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed, rally (default paper)",
+        "--serve", metavar="PRESET", default=None, help=f"serve preset: {', '.join(PRESETS)} (default paper)"
     )
     p.add_argument("--pos", nargs=3, type=float, metavar=("X", "Y", "Z"), help="exact serve position [m]")
     p.add_argument("--vel", nargs=3, type=float, metavar=("VX", "VY", "VZ"), help="exact serve velocity [m/s]")
     p.add_argument("--spin", nargs=3, type=float, metavar=("WX", "WY", "WZ"), help="exact serve spin [rad/s]")
-    p.add_argument("--seed", type=int, default=0, help="seed of the serve draw and the camera noise")
-    p.add_argument("--duration", type=float, default=None, help="flight time cap [s] (default 3)")
-    p.add_argument(
-        "--until-duration",
-        action="store_true",
-        help="run the whole --duration instead of stopping at the second bounce",
-    )
-    p.add_argument("--rate", type=float, default=None, help="trajectory sample rate [Hz] (default physics rate)")
-    p.add_argument("--plot", metavar="FILE.png", default=None, help="write side and top views to this PNG")
+    p.add_argument("--seed", type=int, default=0, help="seed of the serve draw and the camera noise (default 0)")
+    p.add_argument("--duration", type=float, default=None, help="flight time cap [s], in (0, 60] (default 3)")
+    p.add_argument("--until-duration", action="store_true", help="fly the whole --duration, past the second bounce")
+    p.add_argument("--rate", type=float, default=None, help="trajectory sample rate [Hz] (default the physics rate)")
+    p.add_argument("--out", metavar="FILE.png", default=None, help="write the side and top views to this PNG")
+    renamed_flag(p, "--plot", "--out")

@@ -53,14 +53,14 @@ class ArmConfig:
     rail_limit: the rail's travel [m] either side of its centre, in (0, 3]; None (default): the URDF's own (+-0.80 m
     for the packaged arm). Another value loads the URDF with that joint limit and a rail body that long
     (:func:`rail_urdf`): a wider rail meets balls that cross the hit plane far to the side, as a ``mixed`` serve
-    kicked sideways at its bounce can (12 % of them beyond 0.8 m off the centre line, 3 % beyond 1.2 m).
+    kicked sideways at its bounce can.
     """
 
     base_pos: tuple[float, float, float] = (2.40, 0.0, -0.30)
     base_yaw: float = float(np.pi)
     # the ready pose sits near the middle of where the serves of all presets cross the hit plane (z 0.14-0.45 m
     # median from backspin to topspin), face opened 10 deg: from there the arm reaches a fast topspin ball rising
-    # at z 0.5-0.6 m in time (75 % of topspin serves with the true hit state, against 58 % from z 0.15 m, 20 deg)
+    # at z 0.5-0.6 m in time
     ready_pos: tuple[float, float, float] = (1.65, 0.0, 0.30)
     ready_pitch: float = float(np.radians(10.0))
     position_gain: float = 0.6

@@ -48,8 +48,7 @@ FLAT_TOP_PEAK, QUINTIC_PEAK = 1.4324, 1.875
 #: over the diagonal of PyBullet's joint-space mass matrix (``calculateMassMatrix``), measured at the ready pose and
 #: at two contact postures (rail 46, A1 66-107, A2 66-103, A3 241, A4 4377-4960, A5 3568, A6 31250), rounded down to
 #: the least; gravity and the other joints' coupling take part of it, so a swing at these limits is tracked, one far
-#: beyond is not: a re-plan 50 ms before contact that moved the rail 7 cm and rolled the wrist 0.28 rad about the
-#: face normal asked 123 m/s^2 of the rail and 177 rad/s^2 of A1, and the paddle met the ball 22 mm off its plan.
+#: beyond is not (the paddle then meets the ball off its plan).
 ACCEL_LIMIT = (45.0, 65.0, 65.0, 240.0, 4300.0, 3500.0, 31000.0)
 
 
@@ -393,9 +392,8 @@ def plan_stroke(
     ):
         # the move alone is too fast from here to this posture: the contact posture the arm reaches soonest (the
         # same paddle point and normal, the arm's two redundant joints chosen for the swing's time), if better.
-        # Not tried for a posture over twice too far (the redundancy bought at most ~30 % on oracle topspin
-        # serves; at 1.5 a few late swings that it makes less late, and so returned, were left out: 1 point on
-        # 200 of them); the search stops once the swing would be feasible with some room for the paddle's speed
+        # Not tried for a posture over twice too far (the redundancy buys only a part of the swing's time there);
+        # the search stops once the swing would be feasible with some room for the paddle's speed
         fast = kin.fastest_pose(target, n, q_c, q0, goal=0.85 * goal)
         if fast.iterations > 0:
             alt = contact(fast.q)

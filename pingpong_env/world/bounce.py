@@ -57,8 +57,7 @@ class ReboundParams:
 
 # The table, calibrated on the 57 spin-free recorded bounces of the MPI-IS launcher set (scripts/sim_vs_real.py,
 # pingpong_env.world.calibration: robust least squares of the measured normal COR and vx ratio, the model's
-# bounces measured like the recordings; normal impact speeds 2.8-3.2 m/s, tangential 3.2-4.0 m/s). Each half of
-# the balls fitted alone reproduces the other half's medians within 0.004 (COR) and 0.011 (vx ratio). The ITTF's
+# bounces measured like the recordings; normal impact speeds 2.8-3.2 m/s, tangential 3.2-4.0 m/s). The ITTF's
 # 0.89-0.92 is the COR on a steel block; on the table the recordings give 0.945.
 TABLE_REBOUND = ReboundParams(restitution=0.946, friction=0.26, tangential_restitution=0.25)
 # The table before that calibration (e 0.9, Nakashima's mu 0.25, rolling exit): results made with it are

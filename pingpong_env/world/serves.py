@@ -29,13 +29,11 @@ above the table, |y| <= 0.35.
   axis tilted towards the vertical (sidespin) by up to 30 degrees, elevation solved in -10..35. The ranges: human
   strokes carry 50-500 rad/s (SpinDOE, Gossard et al. 2023: median 204 rad/s, 95th percentile about 510); a human
   rally set of another lab (about 180 Hz, 138 balls; ../shared/reference/physics.md) needs spin parameters
-  SP = r|w|/|v| of 0.17 median and up to 0.47, topspin and backspin; this preset's serves launch with SP 0.07 (5th
-  percentile) to 0.33 (90th), median 0.19, at most 0.45 (seed 0, 200 serves). Its speeds are those of legal serves from
-  behind the
-  opponent's end line, not of drives (up to 30 m/s), so its spins are the lower part of the strokes' range.
+  SP = r|w|/|v| of 0.17 median and up to 0.47, topspin and backspin; this preset's serves launch within that range
+  of SP. Its speeds are those of legal serves from behind the opponent's end line, not of drives (up to 30 m/s), so
+  its spins are the lower part of the strokes' range.
 
-Acceptance rates (seed 0, 100 legal serves each): paper 0.40, paper_spin 0.39, topspin 0.53, backspin 0.39,
-sidespin 0.47, mixed 0.41, rally 0.71 (``pingpong bench`` reports them).
+``pingpong bench`` reports each preset's acceptance rate (the share of draws that are legal serves).
 """
 
 from __future__ import annotations
@@ -133,9 +131,8 @@ def _hermite_root(p0: float, v0: float, p1: float, v1: float, h: float, target: 
 def coarse_flight(flight, s: tuple, steps: int) -> tuple[tuple[float, float] | None, tuple | None]:
     """Coarse flight of state tuple s (x, y, z, v, w) with ``flight``'s RK4 (a
     :class:`~pingpong_env.world.flight.FlightIntegrator`), no contacts: 10 ms steps, crossings located on each step's
-    cubic Hermite interpolant (within 1.1e-7 m of scipy's RK45 on 180 draws of three presets; linear
-    interpolation of the crossings was off by up to 1.5 mm for steep descents). Returns the (z, y) [m] of the
-    net-plane crossing x = 0 (or None) and the state where the centre first comes down to table height z = r
+    cubic Hermite interpolant (accurate to about 1e-7 m against an adaptive RK45 integration). Returns the (z, y)
+    [m] of the net-plane crossing x = 0 (or None) and the state where the centre first comes down to table height z = r
     (or None within ``steps`` steps)."""
     rk4 = flight.rk4
     r, h = BALL_RADIUS, 0.01
