@@ -2,7 +2,7 @@
 thousand, physics clients open, and every exception (a benchmark, not a test; see pingpong_env.cli.soak).
 
     .venv/bin/python scripts/soak.py [--episodes 10000] [--every 1000] [--jobs 2] [--env PingPong-v0 ...] \
-        [--obs-mode adaptive raw ...] [--out results/soak/soak.json] [--json]
+        [--obs-mode adaptive raw ...] [--set KEY=VALUE ...] [--out results/soak/soak.json] [--json]
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pingpong_env.cli.soak import soak  # noqa: E402
 from pingpong_env.observations import OBS_MODES  # noqa: E402
 from pingpong_env.registration import ENTRY_POINTS  # noqa: E402
+from pingpong_env.task import parse_task_settings  # noqa: E402
 from predictor.compat import renamed_flag  # noqa: E402
 
 
@@ -34,6 +35,13 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help=f"observation modes: {', '.join(OBS_MODES)} (default each id's own; all without --env)",
     )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="task setting, repeatable, e.g. arm.rail_limit=1.2 (keys: pingpong_env.task.task_config_keys())",
+    )
     p.add_argument("--out", default=None, help="also write the full result to this JSON file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args(argv)
@@ -41,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         a.env = ["PingPong-v0"]
         a.obs_mode = a.obs_mode or list(OBS_MODES)
     try:
-        r = soak(a.env, a.episodes, a.every, a.seed, a.jobs, a.obs_mode)
+        r = soak(a.env, a.episodes, a.every, a.seed, a.jobs, a.obs_mode, parse_task_settings(a.set))
     except ValueError as exc:
         print(f"soak: error: {exc}", file=sys.stderr)
         return 2

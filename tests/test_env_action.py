@@ -108,12 +108,12 @@ def envs():
         e.close()
 
 
-@pytest.mark.parametrize("env_id", ["PingPongOracle-v0", "PingPong-v0", "PingPongPoly-v0", "PingPongRaw-v0"])
-def test_env_sends_the_mapped_command_to_the_stroke(envs, env_id):
+@pytest.mark.parametrize("obs_mode", ["oracle", "adaptive", "poly", "raw"])
+def test_env_sends_the_mapped_command_to_the_stroke(envs, obs_mode):
     """The command in the stroke plan = the table applied to the action, relative to the predicted hit decoded
     from the observation (float32: 1e-6 tolerance), or to the nominal point in raw mode; out-of-range actions are
     clipped first."""
-    env = envs(env_id)
+    env = envs("PingPong-v0", obs_mode=obs_mode)
     rng = np.random.default_rng(2)
     for seed in range(4):
         a = rng.uniform(-1, 1, 6) if seed < 3 else np.array([1.5, -2.0, 3.0, -1.2, 1.7, 9.0])

@@ -56,12 +56,14 @@ def test_soak_runs_each_id_and_mode_and_refuses_unknown_names():
     from pingpong_env.cli.soak import soak
 
     with pytest.warns(FutureWarning, match="PingPongReplan-v0 with obs_mode='raw'"):
-        r = soak(["PingPongReplanRaw-v0", "PingPongGoal-v0"], episodes=2, every=1, jobs=1)
+        r = soak(
+            ["PingPongReplanRaw-v0", "PingPongGoal-v0"], episodes=2, every=1, jobs=1, settings={"arm.rail_limit": 1.2}
+        )
     assert [(e["env_id"], e["obs_mode"]) for e in r["per_id"]] == [
         ("PingPongReplan-v0", "raw"),
         ("PingPongGoal-v0", "adaptive"),
     ]
-    assert r["exceptions"] == 0 and r["clients_after_close"] == 0
+    assert r["exceptions"] == 0 and r["clients_after_close"] == 0 and r["settings"] == {"arm.rail_limit": 1.2}
     assert all(sum(e["outcomes"].values()) == 2 for e in r["per_id"])  # every episode played to its end
     with pytest.raises(ValueError, match="unknown env id 'PingPongBogus-v0'; accepted: PingPong-v0, PingPongReplan"):
         soak(["PingPongBogus-v0"], episodes=1, every=1)

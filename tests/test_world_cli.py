@@ -136,7 +136,7 @@ def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys)
     for serve, env_id in (
         ("paper", "PingPong-v0"),
         ("mixed", "PingPong-v0"),
-        ("paper", "PingPongOracle-v0"),
+        ("paper", "PingPongOracle-v0"),  # the deprecated id: evaluate's own obs_mode flag is the agents layer's
         ("mixed", "PingPongOracle-v0"),
     ):
         assert (

@@ -44,10 +44,15 @@ def clients_connected() -> int:
 
 
 def soak_env(
-    env_id: str, episodes: int, every: int = 1000, seed: int = 0, obs_mode: str | None = None
+    env_id: str,
+    episodes: int,
+    every: int = 1000,
+    seed: int = 0,
+    obs_mode: str | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Soak one id (with ``obs_mode``, None: its default) in this process; see the module docstring. Returns the
-    samples, the exceptions and totals."""
+    """Soak one id (with ``obs_mode``, None: its default, and the task ``settings``, ``config=`` of the env) in this
+    process; see the module docstring. Returns the samples, the exceptions and totals."""
     import gymnasium as gym
 
     import pingpong_env  # noqa: F401  (registers the ids)
@@ -55,7 +60,8 @@ def soak_env(
     warnings.simplefilter("ignore", RuntimeWarning)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    env = gym.make(env_id, **({} if obs_mode is None else {"obs_mode": obs_mode}))
+    kw: dict[str, Any] = {} if obs_mode is None else {"obs_mode": obs_mode}
+    env = gym.make(env_id, **kw, **({"config": settings} if settings else {}))
     samples = [{"episode": 0, "rss_mb": rss_mb(), "clients": clients_connected()}]
     errors: list[dict[str, Any]] = []
     outcomes: dict[str, int] = {}
@@ -96,7 +102,7 @@ def soak_env(
     }
 
 
-def _job(args: tuple[str, int, int, int, str | None]) -> dict[str, Any]:
+def _job(args: tuple) -> dict[str, Any]:
     return soak_env(*args)
 
 
@@ -107,8 +113,10 @@ def soak(
     seed: int = 0,
     jobs: int = 2,
     obs_modes: list[str] | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Soak every id with every observation mode of ``obs_modes`` (None: each id's default), one worker process per
+    """Soak every id with every observation mode of ``obs_modes`` (None: each id's default) and the task
+    ``settings`` (``--set`` items parsed, :func:`pingpong_env.task.parse_task_settings`), one worker process per
     pair, ``jobs`` at a time; the per-pair results (``per_id``) and a summary. A deprecated id is its new one with
     its mode (FutureWarning); ValueError listing the accepted ids or modes for an unknown one."""
     if not (1 <= episodes <= 10_000_000):
@@ -131,11 +139,12 @@ def soak(
                 pairs.append((new, m))
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        per_id = list(pool.map(_job, [(e, episodes, every, seed, m) for e, m in pairs]))
+        per_id = list(pool.map(_job, [(e, episodes, every, seed, m, settings) for e, m in pairs]))
     return {
         "episodes_per_id": episodes,
         "every": every,
         "seed": seed,
+        "settings": settings or {},
         "per_id": per_id,
         "exceptions": sum(len(r["errors"]) for r in per_id),
         "clients_max": max(r["clients_max"] for r in per_id),
