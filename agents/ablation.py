@@ -28,7 +28,7 @@ sweep goes on. One folder (named after what produced it) holds::
     learning_curves.png    periodic-evaluation return rate against training episodes, mean and min-max band
 
 A sweep file (``pingpong ablate --sweep FILE``, :func:`load_sweep`) is a YAML mapping of the same fields, e.g.
-``{modes: [adaptive, oracle], seeds: [0, 1], grid: {camera.noise_std: [0, 0.005]}, episodes: 500}``.
+``{obs_mode: [adaptive, oracle], seeds: [0, 1], grid: {camera.noise_std: [0, 0.005]}, episodes: 500}``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ import logging
 import math
 import os
 import socket
+import sys
 import time
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -50,24 +51,10 @@ import numpy as np
 
 from pingpong_env.task import ACCURACY_KEYS, task_config_with
 
-#: Observation modes and the env id registered for each (one YAML key per id).
-MODE_ENV_IDS: dict[str, str] = {
-    "adaptive": "PingPong-v0",
-    "fixed": "PingPongFixed-v0",
-    "poly": "PingPongPoly-v0",
-    "learned": "PingPongLearned-v0",
-    "oracle": "PingPongOracle-v0",
-    "raw": "PingPongRaw-v0",
-}
-#: The re-planning envs (pingpong_env.replan), one per mode: ``pingpong ablate --replan``.
-REPLAN_MODE_ENV_IDS: dict[str, str] = {
-    "adaptive": "PingPongReplan-v0",
-    "fixed": "PingPongReplanFixed-v0",
-    "poly": "PingPongReplanPoly-v0",
-    "learned": "PingPongReplanLearned-v0",
-    "oracle": "PingPongReplanOracle-v0",
-    "raw": "PingPongReplanRaw-v0",
-}
+#: The observation modes a sweep compares (``obs_mode=`` of the env), all of them by default.
+ABLATION_MODES: tuple[str, ...] = ("adaptive", "fixed", "poly", "learned", "oracle", "raw")
+#: The env a sweep trains in: the one-step env, or with ``replan`` the re-planning one (pingpong_env.replan).
+ENV_ID, REPLAN_ENV_ID = "PingPong-v0", "PingPongReplan-v0"
 #: Per-episode info keys that hold the predictor's hit-point error [m], first found is used.
 #: (a re-planning env's first decision's before its last one's: the accuracy at the one-step env's decision)
 HIT_ERROR_KEYS: tuple[str, ...] = (
@@ -83,10 +70,10 @@ HIT_ERROR_KEYS: tuple[str, ...] = (
 LAST_HIT_ERROR_KEY = "prediction_error_m_mean"
 #: ... and its bounce-point error [m] (the env's ``info["prediction_bounce_error_m"]``).
 BOUNCE_ERROR_KEYS: tuple[str, ...] = ("prediction_first_bounce_error_m", "prediction_bounce_error_m")
-#: The keys a sweep file may hold (:func:`load_sweep`): AblationConfig fields, ``hp`` for ``overrides`` and
-#: ``config`` for ``hyperparams_file`` (as the command line names them).
+#: The keys a sweep file may hold (:func:`load_sweep`): AblationConfig fields, ``obs_mode`` for ``modes``, ``hp``
+#: for ``overrides`` and ``config`` for ``hyperparams_file`` (as the command line names them).
 SWEEP_FILE_KEYS: tuple[str, ...] = (
-    "modes",
+    "obs_mode",
     "seeds",
     "grid",
     "algo",
@@ -103,6 +90,8 @@ SWEEP_FILE_KEYS: tuple[str, ...] = (
     "replan",
     "address",
 )
+#: Sweep-file keys renamed in 0.2.0 (still read, with a FutureWarning naming the new key).
+RENAMED_SWEEP_KEYS: dict[str, str] = {"modes": "obs_mode"}
 #: Where Tune keeps its experiment inside the results folder: ``<folder>/tune/sweep``.
 TUNE_DIR, TUNE_NAME = "tune", "sweep"
 #: Settings the sweep cannot vary through the env's config (another option owns them).
@@ -113,11 +102,12 @@ _NOT_SWEPT = {"serve": "--serve (serve=) sets the preset of every trial"}
 class AblationConfig:
     """What a sweep trains and measures. ``episodes`` is the training budget per trial; ``grid`` maps dotted
     :class:`pingpong_env.task.TaskConfig` paths to the values swept (every combination, for every mode and
-    seed); ``replan``: in the re-planning envs (:data:`REPLAN_MODE_ENV_IDS`) instead of the one-step ones
-    (``env_ids`` follows it). ``jobs``: CPUs of the local Ray (one trial each); ``address``: run on that existing
-    Ray cluster instead (``host:port``, ``ray://host:port`` or ``auto``)."""
+    seed); ``modes``: the observation modes (:data:`ABLATION_MODES`); ``replan``: in the re-planning env
+    (:data:`REPLAN_ENV_ID`) instead of the one-step one (``env_id`` follows it). ``jobs``: CPUs of the local Ray
+    (one trial each); ``address``: run on that existing Ray cluster instead (``host:port``, ``ray://host:port`` or
+    ``auto``)."""
 
-    modes: tuple[str, ...] = tuple(MODE_ENV_IDS)
+    modes: tuple[str, ...] = ABLATION_MODES
     seeds: tuple[int, ...] = (0, 1, 2)
     algo: str = "sac"
     episodes: int = 2000
@@ -130,14 +120,14 @@ class AblationConfig:
     out: str | None = None
     hyperparams_file: str | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
-    env_ids: dict[str, str] = field(default_factory=lambda: dict(MODE_ENV_IDS))
+    env_id: str | None = None
     replan: bool = False
     grid: dict[str, list[Any]] = field(default_factory=dict)
     address: str | None = None
 
     def __post_init__(self) -> None:
-        if self.replan and self.env_ids == MODE_ENV_IDS:
-            self.env_ids = dict(REPLAN_MODE_ENV_IDS)
+        if self.env_id is None:
+            self.env_id = REPLAN_ENV_ID if self.replan else ENV_ID
         self.modes, self.seeds = tuple(self.modes), tuple(self.seeds)
         if isinstance(self.grid, dict):  # lists, as YAML and JSON give them (tuples: one value per axis)
             self.grid = {
@@ -154,8 +144,8 @@ class AblationConfig:
         if not self.modes:
             raise ValueError("modes: need at least one observation mode")
         for m in self.modes:
-            if m not in self.env_ids:
-                raise ValueError(f"unknown observation mode {m!r}: accepted {', '.join(self.env_ids)}")
+            if m not in ABLATION_MODES:
+                raise ValueError(f"unknown observation mode {m!r}: accepted {', '.join(ABLATION_MODES)}")
         if len(set(self.modes)) != len(self.modes):
             raise ValueError(f"modes must be distinct, got {list(self.modes)}")
         if (
@@ -257,12 +247,21 @@ def _is_float(s: str) -> bool:
 
 def load_sweep(path: str | Path) -> dict[str, Any]:
     """The AblationConfig keyword arguments in the sweep file ``path`` (a YAML mapping of :data:`SWEEP_FILE_KEYS`;
-    ``modes`` a list or comma-separated string, ``seeds`` a list or a count); ValueError naming the file and the
+    ``obs_mode`` a list or comma-separated string, ``seeds`` a list or a count; the old ``modes`` with a
+    FutureWarning); ValueError naming the file and the
     key otherwise."""
     from agents.config import read_yaml_mapping
 
     path = Path(path)
     doc = read_yaml_mapping(path, "sweep file")
+    from predictor.compat import warn_renamed
+
+    for old, new in RENAMED_SWEEP_KEYS.items():
+        if old in doc:
+            if new in doc:
+                raise ValueError(f"sweep file {path}: both {old!r} and {new!r}; keep {new!r}")
+            warn_renamed(f"sweep file {path} key", old, new)
+            doc[new] = doc.pop(old)
     unknown = sorted(set(map(str, doc)) - set(SWEEP_FILE_KEYS))
     if unknown:
         raise ValueError(
@@ -271,7 +270,7 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in doc.items():
         where = f"sweep file {path}: key {key!r}"
-        if key == "modes":
+        if key == "obs_mode":
             if isinstance(value, str):
                 value = [m.strip() for m in value.split(",") if m.strip()]
             if not isinstance(value, list) or not all(isinstance(m, str) for m in value):
@@ -339,7 +338,9 @@ def _trial_summary(
     if eval_path.is_file():  # finished before Tune recorded it (or by a runner before Tune): keep it
         return json.loads(eval_path.read_text())
     t0 = time.perf_counter()
-    env_id = job["env_ids"][mode]
+    from agents.config import split_env_id
+
+    env_id = job["env_id"] if "env_id" in job else split_env_id(job["env_ids"][mode])[0]  # or a sweep of 0.1
     try:
         state = read_state(run_dir)  # ValueError naming the file if it is corrupt
     except ValueError as exc:  # the hint for `pingpong train` (--overwrite) is not ablate's way to redo a trial
@@ -354,11 +355,12 @@ def _trial_summary(
             if res.interrupted:
                 raise KeyboardInterrupt
     else:
-        hp = load_hyperparams(job["algo"], env_id, job["hyperparams_file"])
+        hp = load_hyperparams(job["algo"], env_id, job["hyperparams_file"], obs_mode=mode)
         hp.update(job["overrides"])
-        hp = validate_hyperparams(job["algo"], hp, where=f"{job['algo']}[{env_id}] with overrides")
+        hp = validate_hyperparams(job["algo"], hp, where=f"{job['algo']}[{env_id} obs_mode={mode}] with overrides")
         cfg = TrainConfig(
             env_id=env_id,
+            obs_mode=mode,
             algo=job["algo"],
             serve=job["serve"],
             seed=seed,
@@ -498,7 +500,7 @@ def _param_space(cfg: AblationConfig, root: Path) -> dict[str, Any]:
 
     job = dict(
         root=str(root.resolve()),
-        env_ids=dict(cfg.env_ids),
+        env_id=cfg.env_id,
         algo=cfg.algo,
         episodes=cfg.episodes,
         serve=cfg.serve,
@@ -544,7 +546,8 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
     if manifest_path.is_file():
         old = json.loads(manifest_path.read_text()).get("config", {})
         mine = json.loads(json.dumps(asdict(cfg)))
-        keys = ["algo", "episodes", "serve", "eval_episodes", "eval_seed", "overrides", "env_ids"]
+        keys = ["algo", "episodes", "serve", "eval_episodes", "eval_seed", "overrides"]
+        keys += ["env_id"] if "env_id" in old else []  # a sweep of 0.1 named one id per mode
         if (root / TUNE_DIR / TUNE_NAME).is_dir():  # Tune restores its own grid: it cannot change
             keys += ["modes", "seeds", "grid"]
         diff = [k for k in keys if old.get(k, {} if k == "grid" else None) != mine.get(k)]
@@ -581,7 +584,7 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
         t0 = time.perf_counter()
         if tune.Tuner.can_restore(str(exp)):
             if progress:
-                print(f"resuming the sweep in {root} ({done} of {len(trials)} trials done)", flush=True)
+                print(f"resuming the sweep in {root} ({done} of {len(trials)} trials done)", file=sys.stderr)
             tuner = tune.Tuner.restore(
                 str(exp),
                 trainable=trainable,
@@ -778,7 +781,7 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
         lines.append(
             f"| {g['mode']} | "
             + "".join(f"{_value_text(g['settings'][k])} | " for k in swept)
-            + f"{cfg.env_ids[g['mode']]} | {g['seeds']} | {pct(g['return_rate'])} | {pct(g['hit_rate'])} | "
+            + f"{cfg.env_id} | {g['seeds']} | {pct(g['return_rate'])} | {pct(g['hit_rate'])} | "
             f"{cm(g['landing_error_mean_m'])} | {cm(g['hit_point_error_mean_m'], 1000.0)} | "
             f"{g['train_wall_s'][0]:.0f} | {cm(g['bounce_error_mean_m'], 1000.0)} |"
             + "".join(f" {cm(g[k], 1000.0)} |" for k in shown)
@@ -797,12 +800,14 @@ def write_report(root: Path, cfg: AblationConfig, results: list[dict[str, Any]])
     # the exact hyperparameters each mode was trained with (from the runs' config.yaml)
     import yaml
 
+    from agents.config import hyperparam_key
+
     used: dict[str, Any] = {}
     for m in per_mode:
         r0 = next(r for r in ok if r["mode"] == m)
         cfg_path = root / "runs" / r0["run"] / "config.yaml"
         if cfg_path.is_file():
-            used[cfg.env_ids[m]] = (yaml.safe_load(cfg_path.read_text()) or {}).get("hyperparams")
+            used[hyperparam_key(cfg.env_id, m)] = (yaml.safe_load(cfg_path.read_text()) or {}).get("hyperparams")
     (root / "hyperparams.yaml").write_text(yaml.safe_dump(used, sort_keys=False))
     lines += ["", f"Hyperparameters: hyperparams.yaml ({cfg.algo}); command and versions: manifest.json."]
     (root / "results.md").write_text("\n".join(lines) + "\n")

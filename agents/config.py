@@ -1,15 +1,16 @@
 """Hyperparameter files and the resolved training configuration.
 
 Hyperparameters live in ``agents/configs/<algo>.yaml`` in the rl-baselines3-zoo layout: one top-level key per
-environment id, whose mapping holds the zoo's harness keys (``n_timesteps``, ``policy``, ``n_envs``,
-``noise_type``, ``noise_std``, ``env_wrapper``, ``env_kwargs``: keyword arguments of the environment, such as
-``{serve: mixed}``; ``--serve`` / ``--obs`` on the command line override them), ``zero_init_actor`` (true: the
-actor's output layer starts at zero, so the untrained policy's deterministic action is 0, a residual policy's
-base stroke exactly), ``actor_burn_in_steps`` (SAC, TD3: the actor is held fixed, only the critic learns, until
-the run has collected that many env steps) and the algorithm's constructor arguments (``learning_rate``,
-``batch_size``, ...).
+environment id (``PingPong-v0``), or per id and observation mode where a mode needs its own
+(``PingPongReplan-v0 obs_mode=raw``, :func:`load_hyperparams`). Each mapping holds the zoo's harness keys
+(``n_timesteps``, ``policy``, ``n_envs``, ``noise_type``, ``noise_std``, ``env_wrapper``, ``env_kwargs``: keyword
+arguments of the environment, such as ``{serve: mixed}``, which ``--serve``, ``--obs-mode`` and ``--set`` on the
+command line override), ``zero_init_actor`` (true: the actor's output layer starts at zero, so the untrained
+policy's deterministic action is 0, a residual policy's base stroke exactly), ``actor_burn_in_steps`` (SAC, TD3:
+the actor is held fixed, only the critic learns, until the run has collected that many env steps) and the
+algorithm's constructor arguments (``learning_rate``, ``batch_size``, ...).
 Every key is checked against the algorithm's constructor: an unknown key, a missing key or a value of the wrong
-type raises :class:`ValueError` naming the file, the environment id and the key.
+type raises :class:`ValueError` naming the file, the environment id and the key (and the accepted keys).
 """
 
 from __future__ import annotations
@@ -182,16 +183,66 @@ def read_yaml_mapping(path: Path, what: str, expected: str = "a mapping") -> dic
     return doc
 
 
-def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The validated hyperparameters for ``env_id`` from ``path`` (default ``agents/configs/<algo>.yaml``)."""
+#: The hitting envs that take the observation mode as a keyword (``obs_mode=``).
+MODE_ENV_BASES: tuple[str, ...] = ("PingPong-v0", "PingPongReplan-v0")
+#: The observation modes that had an id of their own (``PingPongOracle-v0``) until 0.2.0.
+LEGACY_ID_MODES: tuple[str, ...] = ("fixed", "poly", "learned", "oracle", "raw")
+
+
+def legacy_env_id(env_id: str, obs_mode: str | None) -> str | None:
+    """The old per-mode id of ``env_id`` with ``obs_mode`` (``PingPong-v0``, ``oracle`` -> ``PingPongOracle-v0``),
+    None where there was none."""
+    if env_id in MODE_ENV_BASES and obs_mode in LEGACY_ID_MODES:
+        return env_id.replace("-v0", f"{obs_mode.capitalize()}-v0")
+    return None
+
+
+def split_env_id(env_id: str) -> tuple[str, str | None]:
+    """(id, obs_mode) of an old per-mode id (``PingPongOracle-v0`` -> ``("PingPong-v0", "oracle")``); any other id
+    as it is, with None."""
+    for base in MODE_ENV_BASES:
+        for mode in LEGACY_ID_MODES:
+            if legacy_env_id(base, mode) == env_id:
+                return base, mode
+    return env_id, None
+
+
+def hyperparam_key(env_id: str, obs_mode: str | None = None) -> str:
+    """The top-level key of a hyperparameter file for ``env_id`` with ``obs_mode``: ``PingPong-v0 obs_mode=raw``
+    (the id alone without a mode)."""
+    return env_id if obs_mode is None else f"{env_id} obs_mode={obs_mode}"
+
+
+def load_hyperparams(
+    algo: str, env_id: str, path: str | Path | None = None, obs_mode: str | None = None
+) -> dict[str, Any]:
+    """The validated hyperparameters for ``env_id`` with ``obs_mode`` from ``path`` (default
+    ``agents/configs/<algo>.yaml``).
+
+    The file's keys tried, first found wins: ``"<env_id> obs_mode=<mode>"``, the old per-mode id
+    (``PingPongOracle-v0``, with a FutureWarning naming the new key), ``<env_id>``. A key whose value is null says
+    that the file has no hyperparameters for that env and mode (ValueError)."""
+    from predictor.compat import warn_renamed
+
     algo_class(algo)  # unknown algorithm -> ValueError first
     path = Path(path) if path is not None else CONFIG_DIR / f"{algo.lower()}.yaml"
     doc = read_yaml_mapping(path, "hyperparameter file", "one mapping per environment id at the top level")
-    if env_id not in doc:
+    base, id_mode = split_env_id(env_id)
+    mode = obs_mode if obs_mode is not None else id_mode
+    new_key = hyperparam_key(base, mode)
+    old_key = legacy_env_id(base, mode)
+    key = next((k for k in (new_key, old_key, base) if k is not None and k in doc), None)
+    if key is None:
         raise ValueError(
-            f"hyperparameter file {path}: missing key {env_id!r} (the env id); present: {', '.join(map(str, doc))}"
+            f"hyperparameter file {path}: missing key {base!r} (the env id"
+            + (f"; or {new_key!r} for that observation mode" if mode is not None else "")
+            + f"); present: {', '.join(map(str, doc))}"
         )
-    return validate_hyperparams(algo, doc[env_id], where=f"{path.name}[{env_id}]")
+    if key == old_key:
+        warn_renamed("hyperparameter file key", old_key, new_key)
+    if doc[key] is None:
+        raise ValueError(f"hyperparameter file {path}: {key!r} is null: the file has no hyperparameters for it")
+    return validate_hyperparams(algo, doc[key], where=f"{path.name}[{key}]")
 
 
 def parse_overrides(items: list[str] | None) -> dict[str, Any]:
@@ -269,7 +320,9 @@ class TrainConfig:
         names = {f for f in cls.__dataclass_fields__}
         unknown = set(d) - names
         if unknown:
-            raise ValueError(f"run config: unknown key(s) {', '.join(sorted(unknown))}")
+            raise ValueError(
+                f"run config: unknown key(s) {', '.join(sorted(unknown))}; accepted: {', '.join(sorted(names))}"
+            )
         if "env_id" not in d:
             raise ValueError("run config: missing key 'env_id'")
         return cls(**d)

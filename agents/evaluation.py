@@ -187,13 +187,15 @@ def run_episodes(
     video_episodes: int = 5,
     policy_name: str = "",
     on_reset: Callable[[Any], None] | None = None,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
 ) -> EvalResult:
     """Run ``episodes`` seeded episodes (episode i reset with ``seed + i``) and collect one record each.
 
     ``env`` may be passed to reuse an environment (it must have been made from ``env_id``/``env_kwargs``);
     otherwise one is made and closed here. ``video`` writes the first ``video_episodes`` episodes with
     ``render_mode="rgb_array"`` (``.gif`` or, with imageio-ffmpeg, ``.mp4``). ``on_reset(env)`` is called after
-    every reset (a scripted controller that reads the environment uses it).
+    every reset (a scripted controller that reads the environment uses it); ``on_episode(record)`` after every
+    episode (progress).
     """
     import gymnasium as gym
 
@@ -236,6 +238,8 @@ def run_episodes(
             rec = {"episode": i, "seed": seed + i, "reward": total, "length": length}
             rec.update(_record_from_info(last_info))
             result.records.append(rec)
+            if on_episode is not None:
+                on_episode(rec)
     finally:
         if own:
             env.close()
@@ -275,6 +279,7 @@ def evaluate(
     env_kwargs: dict[str, Any] | None = None,
     task_settings: dict[str, Any] | None = None,
     jobs: int = 1,
+    progress: bool = False,
 ) -> tuple[dict[str, Any], EvalResult]:
     """Evaluate a run folder / model zip (``policy="model"``) or the scripted controller on seeded episodes.
 
@@ -282,7 +287,8 @@ def evaluate(
     ``task_settings``: flat task settings (``{"stroke.fastest_posture": False}``) over the env's (and the run's)
     ``config``. ``jobs`` > 1: that many worker processes, each running a contiguous block of the seeds; every
     episode is reset with its own seed and the policy is deterministic, so the records are a single process's.
-    Returns the JSON summary (with ``csv`` = the per-episode file when written) and the full result.
+    ``progress``: show the episodes done on stderr (:mod:`pingpong_env.progress`). Returns the JSON summary (with
+    ``csv`` = the per-episode file when written) and the full result.
     """
     if not (isinstance(jobs, int) and not isinstance(jobs, bool) and 1 <= jobs <= MAX_JOBS):
         raise ValueError(f"jobs must be an integer in 1..{MAX_JOBS}, got {jobs!r}")
@@ -292,6 +298,7 @@ def evaluate(
         return _evaluate_in_parallel(
             jobs,
             csv_path,
+            progress,
             dict(
                 run_or_model=run_or_model,
                 policy=policy,
@@ -372,7 +379,18 @@ def evaluate(
             pol: Policy = ModelPolicy(model)
         else:
             pol = scripted_policy(env)
-        result = run_episodes(pol, env_id, episodes, seed=seed, env_kwargs=kw, env=env, video=video, policy_name=name)
+        with _episode_progress(progress, episodes) as bar:
+            result = run_episodes(
+                pol,
+                env_id,
+                episodes,
+                seed=seed,
+                env_kwargs=kw,
+                env=env,
+                video=video,
+                policy_name=name,
+                on_episode=lambda rec: bar.update(1) if _COUNTER is None else _count_episode(),
+            )
     finally:
         env.close()
     summary = result.summary()
@@ -387,6 +405,26 @@ def evaluate(
 MAX_JOBS = 64
 
 
+#: A worker process's shared count of finished episodes (set by :func:`_init_worker`; None in the parent).
+_COUNTER: Any = None
+
+
+def _init_worker(counter: Any) -> None:
+    global _COUNTER
+    _COUNTER = counter
+
+
+def _count_episode() -> None:
+    with _COUNTER.get_lock():
+        _COUNTER.value += 1
+
+
+def _episode_progress(on: bool, episodes: int):
+    from pingpong_env.progress import Progress
+
+    return Progress(total=episodes, desc="evaluate", unit="episodes", disable=not on or _COUNTER is not None)
+
+
 def _evaluate_block(kwargs: dict[str, Any]) -> EvalResult:
     """One worker's block of seeds (a single-threaded torch: the workers share the machine's cores)."""
     try:
@@ -399,20 +437,33 @@ def _evaluate_block(kwargs: dict[str, Any]) -> EvalResult:
 
 
 def _evaluate_in_parallel(
-    jobs: int, csv_path: str | Path | None, kwargs: dict[str, Any]
+    jobs: int, csv_path: str | Path | None, show_progress: bool, kwargs: dict[str, Any]
 ) -> tuple[dict[str, Any], EvalResult]:
     """:func:`evaluate` over ``jobs`` processes (spawned: PyBullet and torch are not fork-safe), episode blocks
-    of sizes differing by at most one, merged in seed order."""
+    of sizes differing by at most one, merged in seed order; the workers count their finished episodes in a
+    shared counter that the progress shows."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 
     episodes, seed = check_episodes(kwargs["episodes"]), int(kwargs["seed"])
     jobs = min(jobs, episodes)
     sizes = [episodes // jobs + (k < episodes % jobs) for k in range(jobs)]
     starts = [sum(sizes[:k]) for k in range(jobs)]
     blocks = [dict(kwargs, episodes=n, seed=seed + a) for n, a in zip(sizes, starts)]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        parts = list(pool.map(_evaluate_block, blocks))
+    ctx = multiprocessing.get_context("spawn")
+    counter = ctx.Value("i", 0)
+    with (
+        ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=(counter,)) as pool,
+        _episode_progress(show_progress, episodes) as bar,
+    ):
+        futures = [pool.submit(_evaluate_block, b) for b in blocks]
+        pending = set(futures)
+        while pending:
+            _, pending = wait(pending, timeout=0.5, return_when=FIRST_EXCEPTION)
+            bar.update(counter.value - bar.n)
+            if any(f.done() and f.exception() is not None for f in futures):
+                break
+        parts = [f.result() for f in futures]
     records = []
     for a, part in zip(starts, parts):
         for rec in part.records:

@@ -1,7 +1,7 @@
 """Reproducible evaluation for CI: fixed seeded episodes of the scripted controller and the committed small policy.
 
 :func:`golden_records` runs them; ``tests/golden/eval_golden.json`` holds the expected records and
-``tests/test_agents_golden.py`` compares outcome and hit exactly (landing error to 1e-5 m, a rounding margin far
+``tests/test_agents_golden.py`` compares outcome and hit exactly (landing error to :data:`LANDING_TOL_M`, a margin far
 below any change of behaviour). Regenerate on purpose, after a deliberate change of the world, the envs or the
 policy, with::
 
@@ -19,11 +19,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SMALL_POLICY = Path(__file__).resolve().parent / "policies" / "small_sac.zip"
 GOLDEN_FILE = ROOT / "tests" / "golden" / "eval_golden.json"
 
-#: What the golden file covers: (name, policy, env id, serve preset, first seed, episodes).
-CASES: tuple[tuple[str, str, str, str, int, int], ...] = (
-    ("scripted_adaptive_paper", "scripted", "PingPong-v0", "paper", 0, 25),
-    ("scripted_oracle_mixed", "scripted", "PingPongOracle-v0", "mixed", 100, 15),
-    ("small_sac_adaptive_paper", "small_sac", "PingPong-v0", "paper", 0, 25),
+#: What the golden file covers: (name, policy, env id, observation mode, serve preset, first seed, episodes).
+CASES: tuple[tuple[str, str, str, str, str, int, int], ...] = (
+    ("scripted_adaptive_paper", "scripted", "PingPong-v0", "adaptive", "paper", 0, 25),
+    ("scripted_oracle_mixed", "scripted", "PingPong-v0", "oracle", "mixed", 100, 15),
+    ("small_sac_adaptive_paper", "small_sac", "PingPong-v0", "adaptive", "paper", 0, 25),
 )
 #: 1 mm: the torch policy's kernels differ by CPU (an AMD EPYC with AVX-512 moved one SAC landing by 28 um against
 #: the file written on another machine); a change of behaviour moves landings by centimetres or flips outcomes.
@@ -41,22 +41,24 @@ def _compact(rec: dict[str, Any]) -> dict[str, Any]:
 
 
 def golden_records(policy_path: str | Path = SMALL_POLICY) -> dict[str, Any]:
-    """Run every case of :data:`CASES`; returns ``{name: {env_id, serve, seed, episodes, records}}``."""
+    """Run every case of :data:`CASES`; returns ``{name: {env_id, obs_mode, serve, seed, episodes, records}}``."""
     import warnings
 
     from agents.evaluation import evaluate
 
     out: dict[str, Any] = {}
-    for name, policy, env_id, serve, seed, episodes in CASES:
+    for name, policy, env_id, obs_mode, serve, seed, episodes in CASES:
+        kw: dict[str, Any] = dict(env_id=env_id, obs_mode=obs_mode, serve=serve, episodes=episodes, seed=seed)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             if policy == "scripted":
-                summary, res = evaluate(policy="scripted", env_id=env_id, serve=serve, episodes=episodes, seed=seed)
+                summary, res = evaluate(policy="scripted", **kw)
             else:
-                summary, res = evaluate(policy_path, env_id=env_id, serve=serve, episodes=episodes, seed=seed)
+                summary, res = evaluate(policy_path, **kw)
         out[name] = {
             "policy": policy,
             "env_id": env_id,
+            "obs_mode": obs_mode,
             "serve": serve,
             "seed": seed,
             "episodes": episodes,

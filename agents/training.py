@@ -269,20 +269,15 @@ def _callbacks_module():
         def _on_training_start(self) -> None:
             run = self.run
             if run.cfg.progress:
-                from tqdm.auto import tqdm
+                from pingpong_env.progress import Progress
 
-                total = run.cfg.episodes if run.cfg.episodes else run.target_steps
-                done = run.episodes if run.cfg.episodes else self.model.num_timesteps
-                self._bar = tqdm(
-                    total=total,
-                    initial=done,
-                    unit="ep" if run.cfg.episodes else "step",
+                by_episodes = bool(run.cfg.episodes)
+                self._bar = Progress(
+                    total=run.cfg.episodes if by_episodes else run.target_steps,
+                    initial=run.episodes if by_episodes else self.model.num_timesteps,
+                    unit="episodes" if by_episodes else "steps",
                     desc=f"train {run.cfg.algo} {run.cfg.env_id}",
-                    dynamic_ncols=True,
-                    file=sys.stderr,
-                    leave=False,
-                    disable=None,
-                )  # no bar when not a terminal
+                )
 
         def _on_rollout_start(self) -> None:
             # The policy has just been updated (or not yet at all): the place for evaluation and checkpoints.
@@ -315,7 +310,7 @@ def _callbacks_module():
             if self._bar is not None:
                 self._bar.update(new_eps if run.cfg.episodes else self.training_env.num_envs)
                 if new_eps and run.recent_returns:
-                    self._bar.set_postfix(ret=f"{np.mean(run.recent_returns):.2f}", refresh=False)
+                    self._bar.set_postfix(f"return rate {100 * np.mean(run.recent_returns):.0f} % (last 100)")
             if run.cfg.episodes is not None and run.episodes >= run.cfg.episodes:
                 return False
             return True

@@ -233,6 +233,8 @@ def returnable_block(
         warnings.simplefilter("ignore", RuntimeWarning)
         env = gym.make(env_id, **env_kwargs)
         try:
-            return [returnable(env, s, config).as_dict() for s in seeds]
+            from pingpong_env.progress import progress
+
+            return [returnable(env, s, config).as_dict() for s in progress(seeds, "returnable", unit="episodes")]
         finally:
             env.close()

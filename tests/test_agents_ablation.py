@@ -173,8 +173,9 @@ def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_pa
                 "ablate",
                 "--address",
                 f"127.0.0.1:{port}",
-                "--modes",
-                "oracle,raw",
+                "--obs-mode",
+                "oracle",
+                "raw",
                 "--seeds",
                 "1",
                 "--out",
@@ -223,7 +224,7 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
         "-m",
         "agents.cli",
         "ablate",
-        "--modes",
+        "--obs-mode",
         "oracle",
         "--seed-list",
         "0,1",
@@ -279,7 +280,7 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
         (["--grid", "decision_x=-2"], r"TaskConfig\.decision_x must be in \[-1.2, 1.2\] m"),
         (["--grid", "camera.noise_std="], r"expected KEY=V1,V2"),
         (["--grid", "serve=paper,mixed"], r"cannot be swept: --serve"),
-        (["--modes", "adaptive,kalman"], r"unknown observation mode 'kalman'; accepted adaptive, fixed"),
+        (["--obs-mode", "adaptive", "kalman"], r"unknown observation mode 'kalman'; accepted adaptive, fixed"),
         (["--address", "nonsense"], r"expected HOST:PORT"),
     ],
 )
@@ -308,7 +309,7 @@ def test_grid_flags_and_sweep_file(tmp_path):
     assert parse_grid(["camera.rate_hz=60,120"]) == {"camera.rate_hz": [60, 120]}
     sweep = tmp_path / "sweep.yaml"
     sweep.write_text(
-        "modes: adaptive,oracle\nseeds: 2\nepisodes: 50\ngrid:\n  camera.latency: [0, 0.01]\n"
+        "obs_mode: adaptive,oracle\nseeds: 2\nepisodes: 50\ngrid:\n  camera.latency: [0, 0.01]\n"
         "  camera.dropout: [0, 0.1]\nhp: {learning_starts: 4}\n"
     )
     kw = load_sweep(sweep)
@@ -339,9 +340,13 @@ def test_grid_flags_and_sweep_file(tmp_path):
     assert cfg.grid == {"camera.latency": [0, 0.01], "camera.dropout": [0.2], "decision_x": [-0.2, 0]}
     assert len(cfg.trials()) == 2 * 2 * 1 * 2 * 2
     assert cfg.folder().name == "ablation_sac_20ep_2seeds_paper_sweep_camera-latency_camera-dropout_decision_x"
-    sweep.write_text("modes: [adaptive]\ngrids: {}\n")
-    with pytest.raises(ValueError, match=r"unknown key\(s\) 'grids'; accepted: modes, seeds, grid"):
+    sweep.write_text("obs_mode: [adaptive]\ngrids: {}\n")
+    with pytest.raises(ValueError, match=r"unknown key\(s\) 'grids'; accepted: obs_mode, seeds, grid"):
         load_sweep(sweep)
+    # the old key still works for one version, with a warning naming the new one
+    sweep.write_text("modes: [adaptive, raw]\n")
+    with pytest.warns(FutureWarning, match=r"key 'modes' is deprecated .* use 'obs_mode'"):
+        assert load_sweep(sweep) == {"modes": ("adaptive", "raw")}
 
 
 def test_bad_ablation_config_names_the_field():
@@ -359,12 +364,31 @@ def test_bad_ablation_config_names_the_field():
 
 def test_replan_ablation_trains_the_replanning_ids():
     cfg = AblationConfig(modes=("adaptive", "raw"), replan=True, serve="mixed")
-    assert cfg.env_ids["adaptive"] == "PingPongReplan-v0" and cfg.env_ids["raw"] == "PingPongReplanRaw-v0"
+    assert cfg.env_id == "PingPongReplan-v0" and AblationConfig().env_id == "PingPong-v0"
     assert cfg.folder().name == "ablation_sac_2000ep_3seeds_mixed_replan"
-    args = build_parser().parse_args(["ablate", "--replan", "--modes", "oracle"])
+    args = build_parser().parse_args(["ablate", "--replan", "--obs-mode", "oracle", "raw"])
     from agents.cli_train import ablation_config
 
-    assert ablation_config(args).env_ids["oracle"] == "PingPongReplanOracle-v0"
+    cfg = ablation_config(args)
+    assert cfg.env_id == "PingPongReplan-v0" and cfg.modes == ("oracle", "raw")
+
+
+def test_old_modes_flag_still_works_and_warns_naming_obs_mode():
+    from agents.cli_train import ablation_config
+
+    with pytest.warns(FutureWarning, match=r"flag '--modes' is deprecated .* use '--obs-mode'"):
+        args = build_parser().parse_args(["ablate", "--modes", "oracle,raw"])
+    assert ablation_config(args).modes == ("oracle", "raw")
+
+
+def test_set_is_a_grid_axis_of_one_value():
+    from agents.cli_train import ablation_config
+
+    args = build_parser().parse_args(["ablate", "--set", "camera.noise_std=0.002", "--grid", "decision_x=-0.3,0"])
+    assert ablation_config(args).grid == {"decision_x": [-0.3, 0], "camera.noise_std": [0.002]}
+    args = build_parser().parse_args(["ablate", "--set", "camera.nois=0.002"])
+    with pytest.raises(ValueError, match=r"unknown task setting\(s\) camera.nois; accepted: .*camera.noise_std"):
+        ablation_config(args)
 
 
 def _record(mode: str, first: float | None, last: float | None) -> dict:

@@ -5,31 +5,47 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from agents.config import ALGOS, CONFIG_DIR, TrainConfig, load_hyperparams, parse_overrides, validate_hyperparams
-
-PINGPONG_IDS = (
-    "PingPong-v0",
-    "PingPongFixed-v0",
-    "PingPongPoly-v0",
-    "PingPongLearned-v0",
-    "PingPongOracle-v0",
-    "PingPongRaw-v0",
-    "PingPongReplan-v0",
-    "PingPongReplanFixed-v0",
-    "PingPongReplanPoly-v0",
-    "PingPongReplanLearned-v0",
-    "PingPongReplanOracle-v0",
-    "PingPongReplanRaw-v0",
+from agents.config import (
+    ALGOS,
+    CONFIG_DIR,
+    TrainConfig,
+    hyperparam_key,
+    load_hyperparams,
+    parse_overrides,
+    split_env_id,
+    validate_hyperparams,
 )
+
+MODES = ("adaptive", "fixed", "poly", "learned", "oracle", "raw")
+PINGPONG_IDS = ("PingPong-v0", "PingPongReplan-v0")
 
 
 @pytest.mark.parametrize("algo", ALGOS)
-def test_shipped_files_have_every_pingpong_id_and_validate(algo):
+def test_shipped_files_have_every_pingpong_id_and_mode_and_validate(algo):
     doc = yaml.safe_load((CONFIG_DIR / f"{algo}.yaml").read_text())
     for env_id in PINGPONG_IDS:
-        hp = load_hyperparams(algo, env_id)
-        assert hp["n_timesteps"] >= 1 and hp["policy"] == "MlpPolicy"
-        assert set(hp) == set(doc[env_id])
+        for mode in MODES:
+            hp = load_hyperparams(algo, env_id, obs_mode=mode)
+            assert hp["n_timesteps"] >= 1 and hp["policy"] == "MlpPolicy"
+            assert set(hp) == set(doc.get(hyperparam_key(env_id, mode)) or doc[env_id])
+    assert all(" obs_mode=" in k or k in PINGPONG_IDS or not k.startswith("PingPong") for k in doc)
+
+
+def test_an_old_per_mode_key_still_works_and_warns_naming_the_new_one(tmp_path):
+    f = tmp_path / "sac.yaml"
+    f.write_text(
+        "PingPong-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n"
+        "PingPongOracle-v0:\n  n_timesteps: 20\n  policy: MlpPolicy\n"
+    )
+    with pytest.warns(FutureWarning, match=r"'PingPongOracle-v0' is deprecated.*use 'PingPong-v0 obs_mode=oracle'"):
+        assert load_hyperparams("sac", "PingPong-v0", f, obs_mode="oracle")["n_timesteps"] == 20
+    with pytest.warns(FutureWarning, match=r"'PingPongOracle-v0' is deprecated"):  # the old id on the command line
+        assert load_hyperparams("sac", "PingPongOracle-v0", f)["n_timesteps"] == 20
+    f.write_text(f.read_text() + "PingPong-v0 obs_mode=oracle:\n  n_timesteps: 30\n  policy: MlpPolicy\n")
+    assert load_hyperparams("sac", "PingPongOracle-v0", f)["n_timesteps"] == 30  # the new key wins, no warning
+    assert load_hyperparams("sac", "PingPong-v0", f, obs_mode="fixed")["n_timesteps"] == 10  # the id's own
+    assert split_env_id("PingPongReplanRaw-v0") == ("PingPongReplan-v0", "raw")
+    assert split_env_id("Pendulum-v1") == ("Pendulum-v1", None)
 
 
 def test_unknown_algo_is_named():
@@ -107,23 +123,25 @@ def test_train_config_ranges():
         TrainConfig(env_id="X-v0", eval_every_episodes=0, hyperparams=hp).validate()
     with pytest.raises(ValueError, match=r"unknown key\(s\) bogus"):
         TrainConfig.from_dict({"env_id": "X-v0", "bogus": 1})
+    with pytest.raises(ValueError, match=r"unknown key\(s\) bogus; accepted: .*env_id.*obs_mode"):
+        TrainConfig.from_dict({"env_id": "X-v0", "bogus": 1})
     with pytest.raises(ValueError, match=r"counts episodes.*--n-envs 1"):
         TrainConfig(env_id="X-v0", algo="sac", n_envs=2, hyperparams=dict(hp, train_freq=[1, "episode"])).validate()
 
 
 def test_residual_file_validates_for_the_predictor_ids_and_wraps_the_scripted_controller():
-    """sac_residual.yaml (the main job's): every predictor-observation id, SAC settings of sac.yaml plus the
+    """sac_residual.yaml (the main job's): every predictor observation mode, SAC settings of sac.yaml plus the
     ResidualScripted wrapper; raw mode is left out on purpose (its scripted controller runs its own predictor)."""
     path = CONFIG_DIR / "sac_residual.yaml"
     base = load_hyperparams("sac", "PingPong-v0")
-    for env_id in PINGPONG_IDS[:4]:
-        hp = load_hyperparams("sac", env_id, path)
+    for mode in MODES[:5]:
+        hp = load_hyperparams("sac", "PingPong-v0", path, obs_mode=mode)
         assert hp["env_wrapper"][0] == {"agents.wrappers.ResidualScripted": {"scale": 0.3}}
         assert {k: v for k, v in hp.items() if k != "env_wrapper"} == {
             k: v for k, v in base.items() if k != "env_wrapper"
         }
-    with pytest.raises(ValueError, match="PingPongRaw-v0"):
-        load_hyperparams("sac", "PingPongRaw-v0", path)
+    with pytest.raises(ValueError, match="'PingPong-v0 obs_mode=raw' is null"):
+        load_hyperparams("sac", "PingPong-v0", path, obs_mode="raw")
 
 
 @pytest.mark.parametrize(
@@ -169,14 +187,14 @@ def test_the_residual_spin_file_has_every_replan_mode_and_raw_frames_train_sac_a
     """sac_residual_spin.yaml serves `pingpong ablate --replan` for all six modes: the five with a prediction train
     the residual on the scripted controller; raw frames (no prediction for the controller) train SAC alone with
     sac_spin.yaml's re-planning settings."""
-    from agents.ablation import REPLAN_MODE_ENV_IDS
+    from agents.ablation import ABLATION_MODES, REPLAN_ENV_ID
 
     path = CONFIG_DIR / "sac_residual_spin.yaml"
-    for mode, env_id in REPLAN_MODE_ENV_IDS.items():
-        wrappers = [next(iter(w)) for w in load_hyperparams("sac", env_id, path)["env_wrapper"]]
+    for mode in ABLATION_MODES:
+        wrappers = [next(iter(w)) for w in load_hyperparams("sac", REPLAN_ENV_ID, path, obs_mode=mode)["env_wrapper"]]
         assert ("agents.wrappers.ResidualScripted" in wrappers) == (mode != "raw"), (mode, wrappers)
-    assert load_hyperparams("sac", "PingPongReplanRaw-v0", path) == load_hyperparams(
-        "sac", "PingPongReplanRaw-v0", CONFIG_DIR / "sac_spin.yaml"
+    assert load_hyperparams("sac", REPLAN_ENV_ID, path, obs_mode="raw") == load_hyperparams(
+        "sac", REPLAN_ENV_ID, CONFIG_DIR / "sac_spin.yaml", obs_mode="raw"
     )
 
 

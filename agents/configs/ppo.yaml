@@ -1,6 +1,6 @@
 # PPO hyperparameters, rl-baselines3-zoo layout: one key per environment id.
 # One-step episodes: gamma and gae_lambda do not matter; short rollouts keep updates frequent.
-PingPong-v0: &pingpong
+PingPong-v0:
   n_timesteps: 20000
   policy: MlpPolicy
   n_steps: 256
@@ -14,14 +14,9 @@ PingPong-v0: &pingpong
   policy_kwargs:
     net_arch: [128, 128]
     log_std_init: -1.0
-PingPongFixed-v0: *pingpong
-PingPongPoly-v0: *pingpong
-PingPongLearned-v0: *pingpong
-PingPongOracle-v0: *pingpong
-PingPongRaw-v0: *pingpong
 
 # The re-planning envs: ~16 decisions an episode (every 3rd frame), the reward at the commit: a horizon now.
-PingPongReplan-v0: &replan
+PingPongReplan-v0:
   n_timesteps: 100000
   env_kwargs:
     replan: {every: 3}
@@ -37,11 +32,6 @@ PingPongReplan-v0: &replan
   policy_kwargs:
     net_arch: [128, 128]
     log_std_init: -1.0
-PingPongReplanFixed-v0: *replan
-PingPongReplanPoly-v0: *replan
-PingPongReplanLearned-v0: *replan
-PingPongReplanOracle-v0: *replan
-PingPongReplanRaw-v0: *replan
 
 Pendulum-v1:
   n_timesteps: 20000

@@ -1,7 +1,7 @@
 # SAC hyperparameters, rl-baselines3-zoo layout: one key per environment id.
 # The pingpong envs are one-step episodes (a contextual bandit): gamma = 0 makes the critic learn E[reward | s, a]
 # directly, and several gradient steps per sample buy sample efficiency (the env, not the learner, is the cost).
-PingPong-v0: &pingpong
+PingPong-v0:
   n_timesteps: 3000
   policy: MlpPolicy
   learning_rate: 2.0e-3
@@ -20,17 +20,12 @@ PingPong-v0: &pingpong
   # nearer the target (evaluation always scores the env's own info, never this reward)
   env_wrapper:
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
-PingPongFixed-v0: *pingpong
-PingPongPoly-v0: *pingpong
-PingPongLearned-v0: *pingpong
-PingPongOracle-v0: *pingpong
-PingPongRaw-v0: *pingpong
 
 # The re-planning envs (pingpong_env.replan): many decisions per episode, the reward at the last (the commit), so
 # the critic needs a horizon: gamma 0.99 over the ~16 decisions of a 40 Hz episode (every 3rd camera frame; every
 # frame gives ~48 and triples the cost of an episode) weighs the first decision's outcome at ~0.85. One gradient
 # step per decision (there are ~16 per episode) and a buffer of ~20k episodes.
-PingPongReplan-v0: &replan
+PingPongReplan-v0:
   n_timesteps: 50000
   env_kwargs:
     replan: {every: 3}
@@ -48,11 +43,6 @@ PingPongReplan-v0: &replan
     net_arch: [256, 256]
   env_wrapper:
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
-PingPongReplanFixed-v0: *replan
-PingPongReplanPoly-v0: *replan
-PingPongReplanLearned-v0: *replan
-PingPongReplanOracle-v0: *replan
-PingPongReplanRaw-v0: *replan
 
 # Generic control benchmark: used by the harness's own tests (rl-zoo's tuned values, shorter budget).
 Pendulum-v1:

@@ -5,8 +5,8 @@
 # Measured (paper serves, 500 evaluation episodes, seeds 0..499, seed 0, 2 envs): after 2,000 training episodes
 # 98.6 % returns and 4.9 cm mean landing error, after 5,000 98.6 % and 3.9 cm; the scripted controller alone
 # 98.2 % and 14.3 cm.
-# Not for the observation-mode ablation: in raw mode the controller runs its own predictor on the frames.
-PingPong-v0: &pingpong
+# Not for raw camera frames (obs_mode raw): the controller would run its own predictor on the frames.
+PingPong-v0:
   n_timesteps: 3000
   policy: MlpPolicy
   learning_rate: 0.002
@@ -28,7 +28,4 @@ PingPong-v0: &pingpong
   - agents.wrappers.LandingShaping:
       weight: 1.0
       scale_m: 0.15
-PingPongFixed-v0: *pingpong
-PingPongPoly-v0: *pingpong
-PingPongLearned-v0: *pingpong
-PingPongOracle-v0: *pingpong
+PingPong-v0 obs_mode=raw: null

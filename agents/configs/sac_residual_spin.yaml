@@ -3,10 +3,10 @@
 # half (the env's default). The observation carries the predictor's spin estimate, its sd and the target
 # (pingpong_env.observations). Used by `bash scripts/main.sh` (CONFIG=agents/configs/sac_residual_spin.yaml, the
 # README's hard-task command); same SAC settings as sac_residual.yaml otherwise.
-# In raw mode the controller would run its own predictor on the frames, so the raw ids have no residual: the
-# re-planning one (PingPongReplanRaw-v0, the raw row of `pingpong ablate --replan` with this file) is SAC alone with
-# sac_spin.yaml's re-planning settings.
-PingPong-v0: &pingpong
+# In raw mode (obs_mode raw) the controller would run its own predictor on the frames, so raw frames have no
+# residual: the one-step env has no entry for them, the re-planning one (the raw row of `pingpong ablate --replan`
+# with this file) is SAC alone with sac_spin.yaml's re-planning settings.
+PingPong-v0:
   n_timesteps: 10000
   env_kwargs:
     serve: mixed
@@ -30,10 +30,6 @@ PingPong-v0: &pingpong
   - agents.wrappers.LandingShaping:
       weight: 1.0
       scale_m: 0.15
-PingPongFixed-v0: *pingpong
-PingPongPoly-v0: *pingpong
-PingPongLearned-v0: *pingpong
-PingPongOracle-v0: *pingpong
 
 # The re-planning envs (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
 # scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~22 decisions of an episode (~16
@@ -49,7 +45,7 @@ PingPongOracle-v0: *pingpong
 # (actor_burn_in_steps, ~450 episodes). With 0.1 on every channel the policy fell from 93 % to 85 % of its
 # periodic evaluation and its landing error tripled within 150 episodes of the actor's release; with these
 # settings it held 91-94 % and 6.2-7.0 cm over 1,500 episodes (docs/benchmarks.md).
-PingPongReplan-v0: &replan
+PingPongReplan-v0:
   n_timesteps: 100000
   n_envs: 1
   env_kwargs:
@@ -76,13 +72,10 @@ PingPongReplan-v0: &replan
   - agents.wrappers.LandingShaping:
       weight: 1.0
       scale_m: 0.15
-PingPongReplanFixed-v0: *replan
-PingPongReplanPoly-v0: *replan
-PingPongReplanLearned-v0: *replan
-PingPongReplanOracle-v0: *replan
 
 # raw camera frames: no prediction for a scripted base, SAC alone (agents/configs/sac_spin.yaml's re-planning entry)
-PingPongReplanRaw-v0:
+PingPong-v0 obs_mode=raw: null
+PingPongReplan-v0 obs_mode=raw:
   n_timesteps: 50000
   env_kwargs:
     serve: mixed

@@ -1,7 +1,7 @@
 # SAC from scratch on the real task: `mixed` serves (spin 0-600 rad/s about any axis), a landing target drawn per
 # episode over the opponent's half. For the observation-mode ablation on spin serves
 # (`pingpong ablate --config agents/configs/sac_spin.yaml --serve mixed`); same SAC settings as sac.yaml otherwise.
-PingPong-v0: &pingpong
+PingPong-v0:
   n_timesteps: 10000
   env_kwargs:
     serve: mixed
@@ -19,15 +19,10 @@ PingPong-v0: &pingpong
     net_arch: [128, 128]
   env_wrapper:
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
-PingPongFixed-v0: *pingpong
-PingPongPoly-v0: *pingpong
-PingPongLearned-v0: *pingpong
-PingPongOracle-v0: *pingpong
-PingPongRaw-v0: *pingpong
 
 # The same in the re-planning envs (`pingpong ablate --replan --serve mixed` trains these; gamma, buffer and the
 # 40 Hz decisions as in sac.yaml's re-planning entries).
-PingPongReplan-v0: &replan
+PingPongReplan-v0:
   n_timesteps: 50000
   env_kwargs:
     serve: mixed
@@ -46,8 +41,3 @@ PingPongReplan-v0: &replan
     net_arch: [256, 256]
   env_wrapper:
     - agents.wrappers.LandingShaping: {weight: 1.0, scale_m: 0.15}
-PingPongReplanFixed-v0: *replan
-PingPongReplanPoly-v0: *replan
-PingPongReplanLearned-v0: *replan
-PingPongReplanOracle-v0: *replan
-PingPongReplanRaw-v0: *replan

@@ -1,5 +1,5 @@
 # TD3 hyperparameters, rl-baselines3-zoo layout: one key per environment id.
-PingPong-v0: &pingpong
+PingPong-v0:
   n_timesteps: 3000
   policy: MlpPolicy
   learning_rate: 1.0e-3
@@ -14,14 +14,9 @@ PingPong-v0: &pingpong
   noise_std: 0.2
   policy_kwargs:
     net_arch: [256, 256]
-PingPongFixed-v0: *pingpong
-PingPongPoly-v0: *pingpong
-PingPongLearned-v0: *pingpong
-PingPongOracle-v0: *pingpong
-PingPongRaw-v0: *pingpong
 
 # The re-planning envs: ~16 decisions an episode (every 3rd frame), the reward at the commit (see sac.yaml).
-PingPongReplan-v0: &replan
+PingPongReplan-v0:
   n_timesteps: 50000
   env_kwargs:
     replan: {every: 3}
@@ -38,11 +33,6 @@ PingPongReplan-v0: &replan
   noise_std: 0.2
   policy_kwargs:
     net_arch: [256, 256]
-PingPongReplanFixed-v0: *replan
-PingPongReplanPoly-v0: *replan
-PingPongReplanLearned-v0: *replan
-PingPongReplanOracle-v0: *replan
-PingPongReplanRaw-v0: *replan
 
 Pendulum-v1:
   n_timesteps: 20000

@@ -27,14 +27,10 @@ def _collect(args: argparse.Namespace):
         raise ValueError(f"--serve must be one of {list(PRESETS)}, got {args.serve!r}")
     if not 1 <= args.n <= 100_000:
         raise ValueError(f"--n must be in [1, 100000], got {args.n}")
-    bar = None
-    if not args.json:
-        from tqdm import tqdm
+    from pingpong_env.progress import progress  # on stderr: --json keeps stdout one JSON object
 
-        bar = tqdm(total=args.n, desc="collect", unit="serve")
-    ds = collect(args.n, args.serve, args.seed, progress=(lambda i: bar.update(1)) if bar else None)
-    if bar:
-        bar.close()
+    with progress(total=args.n, desc="collect", unit="serves") as bar:
+        ds = collect(args.n, args.serve, args.seed, progress=lambda i: bar.update(1))
     save_dataset(ds, args.out)
     a = ds.arrays
     data = {
