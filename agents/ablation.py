@@ -326,9 +326,7 @@ def run_name(mode: str, seed: int, settings: dict[str, Any] | None = None) -> st
     return f"{mode}_s{seed}" + "".join(f"_{k}={_value_text(v)}" for k, v in (settings or {}).items())
 
 
-def _trial_summary(
-    job: dict[str, Any], mode: str, seed: int, settings: dict[str, Any], run_dir: Path
-) -> dict[str, Any]:
+def trial_summary(job: dict[str, Any], mode: str, seed: int, settings: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     """Train (or continue) one trial's run and evaluate it; the summary written as eval.json."""
     from agents.config import TrainConfig, load_hyperparams, validate_hyperparams
     from agents.evaluation import evaluate
@@ -420,7 +418,7 @@ def ablation_trial(config: dict[str, Any]) -> None:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # means of empty slices in short evaluations
-            summary = _trial_summary(job, mode, seed, settings, run_dir)
+            summary = trial_summary(job, mode, seed, settings, run_dir)
     except Exception as exc:
         err_path.write_text(
             json.dumps(
@@ -596,7 +594,7 @@ def run_ablation(cfg: AblationConfig, progress: bool = True, retry_failed: bool 
             tuner = tune.Tuner(
                 trainable,
                 param_space=_param_space(cfg, root),
-                # reuse_actors: a worker trains trial after trial, importing torch & co. once (~5 s a trial less)
+                # reuse_actors: a worker trains trial after trial, importing torch & co. once
                 tune_config=tune.TuneConfig(max_concurrent_trials=None if cfg.address else cfg.jobs, reuse_actors=True),
                 run_config=tune.RunConfig(
                     storage_path=str(exp.parent),

@@ -333,8 +333,8 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
         "--grid",
         action="append",
         metavar="KEY=V1,V2,...",
-        help="sweep a task setting (repeatable; every combination is a trial), e.g. camera.noise_std=0,0.002 [m], "
-        "camera.rate_hz=60,120 [Hz], camera.latency=0,0.01 [s], decision_x=-0.5,0 [m]; values parsed as YAML",
+        help="sweep a task setting, repeatable, every combination a trial (e.g. camera.noise_std=0,0.002 [m]; "
+        "values parsed as YAML)",
     )
     _add_set(p)
     p.add_argument("--sweep", default=None, metavar="FILE", help="YAML sweep file (see below)")

@@ -25,8 +25,8 @@ CASES: tuple[tuple[str, str, str, str, str, int, int], ...] = (
     ("scripted_oracle_mixed", "scripted", "PingPong-v0", "oracle", "mixed", 100, 15),
     ("small_sac_adaptive_paper", "small_sac", "PingPong-v0", "adaptive", "paper", 0, 25),
 )
-#: 1 mm: the torch policy's kernels differ by CPU (an AMD EPYC with AVX-512 moved one SAC landing by 28 um against
-#: the file written on another machine); a change of behaviour moves landings by centimetres or flips outcomes.
+#: Landing-error tolerance [m]: the torch policy's kernels differ by CPU (by tens of micrometres in a landing); a
+#: change of behaviour moves landings by centimetres or flips outcomes.
 LANDING_TOL_M = 1e-3
 
 

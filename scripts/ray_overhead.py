@@ -32,15 +32,13 @@ TINY = dict(
 def _direct(root: Path, n: int) -> float:
     import torch
 
-    from agents.ablation import MODE_ENV_IDS, _trial_summary, run_name
+    from agents.ablation import ENV_ID, run_name, trial_summary
 
     torch.set_num_threads(1)
-    job = dict(
-        root=str(root), env_ids=MODE_ENV_IDS, algo="sac", serve="paper", eval_seed=0, hyperparams_file=None, **TINY
-    )
+    job = dict(root=str(root), env_id=ENV_ID, algo="sac", serve="paper", eval_seed=0, hyperparams_file=None, **TINY)
     t0 = time.perf_counter()
     for s in range(n):
-        _trial_summary(job, "oracle", s, {}, root / "runs" / run_name("oracle", s))
+        trial_summary(job, "oracle", s, {}, root / "runs" / run_name("oracle", s))
     return time.perf_counter() - t0
 
 

@@ -18,20 +18,18 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from agents.evaluation import evaluate
+from predictor.compat import renamed_flag
 
-MODES = {
-    "adaptive": ("PingPong-v0", "PingPongReplan-v0"),
-    "fixed": ("PingPongFixed-v0", "PingPongReplanFixed-v0"),
-    "poly": ("PingPongPoly-v0", "PingPongReplanPoly-v0"),
-    "learned": ("PingPongLearned-v0", "PingPongReplanLearned-v0"),
-    "oracle": ("PingPongOracle-v0", "PingPongReplanOracle-v0"),
-}
+#: The observation modes compared (the scripted controller runs its own adaptive predictor on raw frames).
+MODES = ("adaptive", "fixed", "poly", "learned", "oracle")
+#: The one-step env and the re-planning env.
+ENV_IDS = ("PingPong-v0", "PingPongReplan-v0")
 
 
-def _evaluate(env_id: str, serve: str, episodes: int, seed: int) -> dict:
+def _evaluate(env_id: str, obs_mode: str, serve: str, episodes: int, seed: int) -> dict:
     """One scripted evaluation's summary (its own process with ``--jobs`` > 1)."""
     warnings.simplefilter("ignore", RuntimeWarning)
-    s, _ = evaluate(policy="scripted", env_id=env_id, serve=serve, episodes=episodes, seed=seed)
+    s, _ = evaluate(policy="scripted", env_id=env_id, obs_mode=obs_mode, serve=serve, episodes=episodes, seed=seed)
     s.pop("policy", None)
     return s
 
@@ -41,13 +39,14 @@ def main() -> None:
     ap.add_argument("--serve", default="mixed")
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--modes", default=",".join(MODES), help="comma-separated, of " + ", ".join(MODES))
+    ap.add_argument("--obs-mode", nargs="+", default=list(MODES), help="observation modes, of " + ", ".join(MODES))
     ap.add_argument("--jobs", type=int, default=1, help="evaluations run at once, one process each (default 1)")
     ap.add_argument("--out", default=None)
+    renamed_flag(ap, "--modes", "--obs-mode")
     args = ap.parse_args()
     if args.jobs < 1:
         ap.error(f"--jobs must be an integer >= 1, got {args.jobs}")
-    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    modes = [m.strip() for item in args.obs_mode for m in item.split(",") if m.strip()]
     bad = [m for m in modes if m not in MODES]
     if bad:
         ap.error(f"unknown mode(s) {', '.join(bad)}: accepted {', '.join(MODES)}")
@@ -55,14 +54,14 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     warnings.simplefilter("ignore", RuntimeWarning)
     rows, record = [], {}
-    env_ids = [e for m in modes for e in MODES[m]]
+    cases = {f"{e} obs_mode={m}": (e, m) for m in modes for e in ENV_IDS}
     with ProcessPoolExecutor(args.jobs) as pool:  # the same seeded episodes whichever process runs them
-        futures = {e: pool.submit(_evaluate, e, args.serve, args.episodes, args.seed) for e in env_ids}
-        for e in env_ids:
-            record[e] = futures[e].result()
-            print(f"{e}: return rate {100 * record[e]['return_rate']:.1f} %", flush=True)
+        futures = {k: pool.submit(_evaluate, *c, args.serve, args.episodes, args.seed) for k, c in cases.items()}
+        for k in cases:
+            record[k] = futures[k].result()
+            print(f"{k}: return rate {100 * record[k]['return_rate']:.1f} %", flush=True)
     for m in modes:
-        one, rep = (record[e] for e in MODES[m])
+        one, rep = (record[f"{e} obs_mode={m}"] for e in ENV_IDS)
         err = one.get("prediction_error_m_mean")
 
         def cell(s):
@@ -76,7 +75,7 @@ def main() -> None:
             f"| {m} | {'n/a' if err is None else f'{1000 * err:.0f}'} | {cell(one)} | {cell(rep)} | "
             f"{100 * (rep['return_rate'] - one['return_rate']):+.1f} |"
         )
-    modes_arg = "" if modes == list(MODES) else f" --modes {','.join(modes)}"
+    modes_arg = "" if modes == list(MODES) else f" --obs-mode {' '.join(modes)}"
     lines = [
         f"# The scripted controller, one decision vs re-planning ({args.serve} serves, random targets)",
         "",

@@ -111,7 +111,7 @@ def test_train_resume_with_another_env_exits_2(raw_run, tmp_path, capsys):
     run = _copy(raw_run, tmp_path)
     for opt, value, own in (
         ("--env", "PingPong-v0", "PingPongRaw-v0"),
-        ("--obs", "adaptive", None),
+        ("--obs-mode", "adaptive", None),
         ("--serve", "topspin", None),
     ):
         for as_json in (True, False):

@@ -424,14 +424,16 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
                 "--policy",
                 "scripted",
                 "--env",
-                "PingPongOracle-v0",
+                "PingPong-v0",
+                "--obs-mode",
+                "oracle",
                 "--serve",
                 "topspin",
                 "--episodes",
                 "2",
                 "--seed",
                 "19",
-                "--csv",
+                "--out",
                 str(out_csv),
                 "--json",
                 *extra,
@@ -444,7 +446,7 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
     off, rows_off = run(["--set", "stroke.fastest_posture=false"])
     on, rows_on = run([])
     assert off["env_kwargs"]["config"] == {"stroke.fastest_posture": False} and "config" not in on["env_kwargs"]
-    env = gym.make("PingPongOracle-v0", serve="topspin", config={"stroke": {"fastest_posture": False}})
+    env = gym.make("PingPong-v0", obs_mode="oracle", serve="topspin", config={"stroke": {"fastest_posture": False}})
     ctl = ScriptedController(env)
     for row in rows_off:
         obs, _ = env.reset(seed=int(row["seed"]))
@@ -501,7 +503,7 @@ def test_evaluate_over_worker_processes_gives_the_records_of_one_process(tmp_pat
             "11",
             "--jobs",
             "2",
-            "--csv",
+            "--out",
             str(tmp_path / "s.csv"),
             "--json",
         ]

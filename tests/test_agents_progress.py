@@ -156,3 +156,29 @@ def test_train_to_a_pipe_writes_progress_lines_and_takes_task_settings(tmp_path)
     cfg = load_run_config(run)
     assert cfg.serve == "rally"
     assert cfg.make_env_kwargs()["config"] == {"camera": {"rate_hz": 60}, "camera.noise_std": 0.001}
+
+
+def test_sweep_progress_goes_to_stderr_with_a_status_line_between_trials(monkeypatch, capsys):
+    """ablate (Ray Tune's callback): a line per finished trial and, between them, a status line after the interval;
+    all on stderr, so --json keeps stdout to itself."""
+    from types import SimpleNamespace
+
+    from agents import tune_progress
+
+    monkeypatch.setenv("PINGPONG_PROGRESS_INTERVAL", "0")
+    tune_progress.start(True, 4, 1, lambda c: f"{c['mode']}_s{c['seed']}")
+    cb = tune_progress.TrialProgress()
+    running = [SimpleNamespace(status="RUNNING"), SimpleNamespace(status="RUNNING"), SimpleNamespace(status="PENDING")]
+    cb.on_step_end(0, running)
+    done = SimpleNamespace(config={"mode": "oracle", "seed": 0}, last_result={"return_rate": 0.5})
+    cb.on_trial_complete(1, running, done)
+    cb.on_step_end(2, running[1:])
+    out, err = capsys.readouterr()
+    assert out == ""
+    lines = err.splitlines()
+    assert re.match(r"ablate: 1/4 trials \(25 %\), 0:00 elapsed, 2 running$", lines[0])
+    assert re.match(r"\[2/4\] oracle_s0: return rate 50.0 % \(\d+ s\)$", lines[1])
+    assert re.match(r"ablate: 2/4 trials \(50 %\), 0:00 elapsed, ~0:00 left, 1 running$", lines[2])
+    monkeypatch.setenv("PINGPONG_PROGRESS_INTERVAL", "3600")
+    cb.on_step_end(3, running)
+    assert capsys.readouterr().err == ""  # within the interval: no status line

@@ -2,9 +2,6 @@
 # action is a correction of at most 0.3 action units to the scripted stroke, so learning starts at the scripted
 # controller's return rate. Used by the main job (scripts/main.sh). Same SAC settings as sac.yaml otherwise
 # (tests/test_agents_config.py keeps the two in step).
-# Measured (paper serves, 500 evaluation episodes, seeds 0..499, seed 0, 2 envs): after 2,000 training episodes
-# 98.6 % returns and 4.9 cm mean landing error, after 5,000 98.6 % and 3.9 cm; the scripted controller alone
-# 98.2 % and 14.3 cm.
 # Not for raw camera frames (obs_mode raw): the controller would run its own predictor on the frames.
 PingPong-v0:
   n_timesteps: 3000

@@ -31,20 +31,14 @@ PingPong-v0:
       weight: 1.0
       scale_m: 0.15
 
-# The re-planning envs (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
-# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~22 decisions of an episode (~16
-# before the first decision moved from x = -0.3 to -1.0 m, pingpong_env.replan.REPLAN_DECISION_X). The
+# The re-planning env (`ENV=PingPongReplan-v0 bash scripts/spin_task.sh`): the residual on the re-planning
+# scripted controller at every decision (every 3rd frame), gamma 0.99 over the ~22 decisions of an episode. The
 # exploration must not shake the plan from one decision to the next: gSDE (use_sde) with its noise drawn once per
-# episode (train_freq [1, episode], one env: n_envs 1) and a residual of 0.1 action units. With independent noise
-# at every decision and scale 0.3 the policy fell from the controller's 81 % to 25 % and was at 55 % after 3,000
-# episodes; with these settings 84.5 % after 2,000 (docs/benchmarks.md). The actor's output layer starts at zero
-# (zero_init_actor), so the untrained policy is the controller exactly, not the controller plus the initial
-# actor's small residual (which cost its returns 1-5 cm of landing error). The residual's scale is per channel:
-# 0.1 on the contact point, 0.01 on the face's pitch and yaw and 0.02 on the paddle speed, the channels that move a
-# return's landing ~7 / 7 / 3.5 cm per 0.02 action units; the critic learns alone for the first 10,000 decisions
-# (actor_burn_in_steps, ~450 episodes). With 0.1 on every channel the policy fell from 93 % to 85 % of its
-# periodic evaluation and its landing error tripled within 150 episodes of the actor's release; with these
-# settings it held 91-94 % and 6.2-7.0 cm over 1,500 episodes (docs/benchmarks.md).
+# episode (train_freq [1, episode], one env: n_envs 1). The actor's output layer starts at zero (zero_init_actor),
+# so the untrained policy is the controller exactly. The residual's scale is per channel: 0.1 action units on the
+# contact point, 0.01 on the face's pitch and yaw and 0.02 on the paddle speed (the channels that move a return's
+# landing ~7 / 7 / 3.5 cm per 0.02 action units); the critic learns alone for the first 10,000 decisions
+# (actor_burn_in_steps, ~450 episodes).
 PingPongReplan-v0:
   n_timesteps: 100000
   n_envs: 1
