@@ -374,7 +374,7 @@ def evaluate(
                 env_id,
                 kw,
                 env,
-                hint="evaluate it on an env with the same spaces (without --env/--obs it runs on its own)",
+                hint="evaluate it on an env with the same spaces (without --env/--obs-mode it runs on its own)",
             )
             pol: Policy = ModelPolicy(model)
         else:

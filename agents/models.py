@@ -69,9 +69,11 @@ def saved_spaces(path: str | Path) -> tuple[Any, Any]:
 
 
 def describe_env(env_id: str | None, env_kwargs: dict[str, Any] | None = None) -> str:
-    """``PingPongRaw-v0 with raw_frames=4`` (render settings left out); for messages."""
+    """``PingPong-v0 obs_mode=raw with raw_frames=4`` (render settings left out); for messages."""
     name = env_id if env_id else "an unknown env (no run config beside the model)"
     kw = {k: v for k, v in (env_kwargs or {}).items() if not k.startswith("render")}
+    if "obs_mode" in kw:
+        name += f" obs_mode={kw.pop('obs_mode')}"
     return name + (" with " + ", ".join(f"{k}={v!r}" for k, v in sorted(kw.items())) if kw else "")
 
 

@@ -15,6 +15,12 @@ from pathlib import Path
 from typing import Any
 
 
+def _obs_mode(summary: dict[str, Any]) -> str:
+    """`` obs_mode=MODE`` of an evaluation summary's env kwargs ("" when the env's default)."""
+    mode = (summary.get("env_kwargs") or {}).get("obs_mode")
+    return f" obs_mode={mode}" if mode else ""
+
+
 def _fmt_row(name: str, s: dict[str, Any]) -> str:
     lo, hi = s["return_rate_ci95"]
     le = s.get("landing_error_mean_m")
@@ -50,7 +56,8 @@ def report(
         f"# {run.name}: trained policy vs scripted controller",
         "",
         f"Evaluation: {policy_eval['episodes']} seeded episodes from seed {policy_eval['seed']} "
-        f"on {policy_eval['env_id']} per serve preset; each episode's landing target is its own.",
+        f"on {policy_eval['env_id']}{_obs_mode(policy_eval)} per serve preset; each episode's landing target is its "
+        "own.",
         "",
         "| controller | serves | episodes | return rate [%] (95 % CI) | hit rate [%] | landing error mean, all hits "
         "[cm] | landing error mean, returned [cm] | returned within 20 cm [%] | "

@@ -1,4 +1,4 @@
-"""Training runs: vectorised envs, TensorBoard, progress bar, periodic seeded evaluation, checkpoints, resume.
+"""Training runs: vectorised envs, TensorBoard, progress on stderr, periodic seeded evaluation, checkpoints, resume.
 
 A run folder holds::
 

@@ -235,6 +235,7 @@ def returnable_block(
         try:
             from pingpong_env.progress import progress
 
-            return [returnable(env, s, config).as_dict() for s in progress(seeds, "returnable", unit="episodes")]
+            desc = f"returnable, seeds {seeds[0]}-{seeds[-1]}" if seeds else "returnable"
+            return [returnable(env, s, config).as_dict() for s in progress(seeds, desc, unit="episodes")]
         finally:
             env.close()

@@ -17,19 +17,20 @@ from agents.config import TrainConfig, load_hyperparams
 from agents.evaluation import evaluate
 from agents.training import train
 
-RAW_SPACE = "Box(-10.0, 10.0, (42,), float32)"  # PingPongRaw-v0: 8 frames x 5 numbers + the target
+RAW_SPACE = "Box(-10.0, 10.0, (42,), float32)"  # obs_mode raw: 8 frames x 5 numbers + the target
 PRED_SPACE = "Box(-10.0, 10.0, (18,), float32)"  # PingPong-v0 and the other predictor modes
 
 
 @pytest.fixture(scope="module")
 def raw_run(tmp_path_factory) -> Path:
-    """A SAC run on PingPongRaw-v0, 40 steps (just enough to have a model and a checkpoint)."""
-    hp = load_hyperparams("sac", "PingPongRaw-v0")
+    """A SAC run on PingPong-v0 with raw frames, 40 steps (just enough to have a model and a checkpoint)."""
+    hp = load_hyperparams("sac", "PingPong-v0", obs_mode="raw")
     hp.update(learning_starts=10, batch_size=16, policy_kwargs={"net_arch": [16, 16]})
     out = tmp_path_factory.mktemp("raw") / "run"
     res = train(
         TrainConfig(
-            env_id="PingPongRaw-v0",
+            env_id="PingPong-v0",
+            obs_mode="raw",
             algo="sac",
             timesteps=40,
             out=str(out),
@@ -74,23 +75,23 @@ def _cli(capsys, argv: list[str], as_json: bool) -> tuple[int, str]:
 
 @pytest.mark.parametrize("as_json", [True, False], ids=["json", "plain"])
 def test_evaluate_on_an_env_with_another_observation_space_exits_2(raw_run, capsys, as_json):
-    rc, err = _cli(capsys, ["evaluate", str(raw_run), "--env", "PingPong-v0", "--episodes", "2"], as_json)
+    rc, err = _cli(capsys, ["evaluate", str(raw_run), "--obs-mode", "adaptive", "--episodes", "2"], as_json)
     assert rc == 2, err
-    assert f"trained on PingPongRaw-v0 with observation space {RAW_SPACE}" in err
-    assert f"PingPong-v0 has observation space {PRED_SPACE}" in err
+    assert f"trained on PingPong-v0 obs_mode=raw with observation space {RAW_SPACE}" in err
+    assert f"PingPong-v0 obs_mode=adaptive has observation space {PRED_SPACE}" in err
     assert str(raw_run / "model.zip") in err
     # the run's own env works (so the refusal above is about the space, not about the run)
     rc, out = _cli(capsys, ["evaluate", str(raw_run), "--episodes", "2"], True)
     assert rc == 0, out
-    assert json.loads(out)["episodes"] == 2 and json.loads(out)["env_id"] == "PingPongRaw-v0"
+    assert json.loads(out)["episodes"] == 2 and json.loads(out)["env_kwargs"]["obs_mode"] == "raw"
 
 
 def test_evaluate_with_other_raw_frames_names_both_spaces(raw_run):
     with pytest.raises(ValueError) as exc:
         evaluate(raw_run, episodes=2, env_kwargs={"raw_frames": 4})
     msg = str(exc.value)
-    assert f"trained on PingPongRaw-v0 with observation space {RAW_SPACE}" in msg
-    assert "PingPongRaw-v0 with raw_frames=4 has observation space Box(-10.0, 10.0, (22,), float32)" in msg
+    assert f"trained on PingPong-v0 obs_mode=raw with observation space {RAW_SPACE}" in msg
+    assert "PingPong-v0 obs_mode=raw with raw_frames=4 has observation space Box(-10.0, 10.0, (22,), float32)" in msg
 
 
 def test_resume_refuses_a_config_that_no_longer_gives_the_checkpoints_env(raw_run, tmp_path):
@@ -102,7 +103,7 @@ def test_resume_refuses_a_config_that_no_longer_gives_the_checkpoints_env(raw_ru
         train(resume=run, extra_timesteps=10)
     msg = str(exc.value)
     assert f"checkpoints/ckpt_40.zip was trained on the env of this run with observation space {RAW_SPACE}" in msg
-    assert "PingPongRaw-v0 with raw_frames=4 has observation space Box(-10.0, 10.0, (22,), float32)" in msg
+    assert "PingPong-v0 obs_mode=raw with raw_frames=4 has observation space Box(-10.0, 10.0, (22,), float32)" in msg
     assert f"cannot resume: {run / 'config.yaml'}" in msg and "corrupt" not in msg
     assert json.loads((run / "state.json").read_text())["num_timesteps"] == 40  # nothing was trained
 
@@ -110,8 +111,8 @@ def test_resume_refuses_a_config_that_no_longer_gives_the_checkpoints_env(raw_ru
 def test_train_resume_with_another_env_exits_2(raw_run, tmp_path, capsys):
     run = _copy(raw_run, tmp_path)
     for opt, value, own in (
-        ("--env", "PingPong-v0", "PingPongRaw-v0"),
-        ("--obs-mode", "adaptive", None),
+        ("--env", "PingPongReplan-v0", "PingPong-v0"),
+        ("--obs-mode", "adaptive", "raw"),
         ("--serve", "topspin", None),
     ):
         for as_json in (True, False):
@@ -120,7 +121,20 @@ def test_train_resume_with_another_env_exits_2(raw_run, tmp_path, capsys):
             assert f"{opt} {value}: train --resume {run} continues the run's own environment ({opt} {own}" in err
     # naming the run's own env is fine: it resumes
     rc, out = _cli(
-        capsys, ["train", "--resume", str(run), "--env", "PingPongRaw-v0", "--timesteps", "4", "--no-progress"], True
+        capsys,
+        [
+            "train",
+            "--resume",
+            str(run),
+            "--env",
+            "PingPong-v0",
+            "--obs-mode",
+            "raw",
+            "--timesteps",
+            "4",
+            "--no-progress",
+        ],
+        True,
     )
     assert rc == 0, out
     assert json.loads((run / "state.json").read_text())["num_timesteps"] == 44
