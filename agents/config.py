@@ -245,6 +245,53 @@ def load_hyperparams(
     return validate_hyperparams(algo, doc[key], where=f"{path.name}[{key}]")
 
 
+def env_keywords(env_id: str) -> list[str] | None:
+    """The keyword arguments the registered env ``env_id`` takes (its entry point's ``__init__`` and, where that
+    passes ``**kwargs`` on, its base classes'), sorted; None when they cannot be known (a function entry point, or
+    ``**kwargs`` to the end, or an id not registered)."""
+    import gymnasium as gym
+
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error:
+        return None
+    entry = spec.entry_point
+    if isinstance(entry, str):
+        mod_name, _, attr = entry.partition(":")
+        try:
+            import importlib
+
+            entry = getattr(importlib.import_module(mod_name), attr)
+        except (ImportError, AttributeError):
+            return None
+    if not isinstance(entry, type):
+        return None
+    names: set[str] = set()
+    for cls in entry.__mro__:
+        if "__init__" not in cls.__dict__:
+            continue
+        params = inspect.signature(cls.__init__).parameters.values()
+        names |= {p.name for p in params if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
+        if not any(p.kind == p.VAR_KEYWORD for p in params):
+            make = inspect.signature(gym.make).parameters.values()  # gymnasium.make's own: max_episode_steps, ...
+            names |= {p.name for p in make if p.name != "id" and p.kind != p.VAR_KEYWORD}
+            return sorted(names | {"render_mode"})
+    return None
+
+
+def check_env_kwargs(env_id: str, kwargs: dict[str, Any], where: str = "env_kwargs") -> None:
+    """ValueError naming the unknown keys and the accepted ones when ``kwargs`` has a key the env ``env_id`` does
+    not take (:func:`env_keywords`; nothing is checked where those cannot be known)."""
+    accepted = env_keywords(env_id)
+    if accepted is None:
+        return
+    unknown = sorted(set(kwargs) - set(accepted))
+    if unknown:
+        raise ValueError(
+            f"{where}: unknown keyword(s) {', '.join(map(repr, unknown))} for {env_id}; accepted: {', '.join(accepted)}"
+        )
+
+
 def parse_overrides(items: list[str] | None) -> dict[str, Any]:
     """``["key=value", ...]`` from the command line, each value parsed as YAML (``1e-3``, ``[64, 64]``, ``true``)."""
     from pingpong_env.task import parse_setting_value  # lazily: the task module costs ~0.5 s to import

@@ -351,6 +351,9 @@ def evaluate(
             f"unknown environment id {env_id!r}; registered pingpong ids: "
             f"{', '.join(sorted(k for k in gym.registry if k.startswith('PingPong'))) or 'none'}"
         )
+    from agents.config import check_env_kwargs
+
+    check_env_kwargs(env_id, kw, where=f"the env kwargs of {env_id}")
     make_kw = dict(kw)
     if video is not None:
         make_kw["render_mode"] = "rgb_array"

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.config import TrainConfig, algo_class, read_yaml_mapping
+from agents.config import TrainConfig, algo_class, check_env_kwargs, read_yaml_mapping
 from agents.evaluation import run_episodes
 from agents.models import ModelPolicy, check_model_spaces, load_model, saved_spaces
 from agents.packages import import_gym_packages
@@ -809,6 +809,8 @@ def train(
         (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     else:
         cfg.validate()
+        import_gym_packages(cfg.gym_packages)
+        check_env_kwargs(cfg.env_id, cfg.make_env_kwargs(), where=f"the env kwargs of {cfg.env_id} (env_kwargs, --set)")
         run_dir = prepare_run_dir(cfg, overwrite=overwrite)
     cfg.validate()
     torch.set_num_threads(max(1, cfg.torch_threads))

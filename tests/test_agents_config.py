@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import yaml
 
@@ -203,3 +205,21 @@ def test_env_kwargs_must_be_a_mapping_of_keyword_names():
         validate_hyperparams("sac", {"n_timesteps": 10, "policy": "MlpPolicy", "env_kwargs": ["serve", "mixed"]})
     with pytest.raises(ValueError, match=r"key 'env_kwargs' must map keyword names to values, got keys \[3\]"):
         validate_hyperparams("sac", {"n_timesteps": 10, "policy": "MlpPolicy", "env_kwargs": {3: "mixed"}})
+
+
+def test_an_unknown_env_kwarg_is_an_error_listing_the_accepted_ones(tmp_path, capsys):
+    """A YAML's env_kwargs (here through --hp) with a key the env does not take: exit 2 before the run folder is
+    made, naming the key and the env's keywords; evaluate refuses it the same way."""
+    from agents.cli import main
+    from agents.config import check_env_kwargs, env_keywords
+    from agents.evaluation import evaluate
+
+    run = tmp_path / "run"
+    assert main(["train", "--hp", "env_kwargs={serv: mixed}", "--episodes", "2", "--out", str(run), "--json"]) == 2
+    err = json.loads(capsys.readouterr().out)["error"]
+    assert "unknown keyword(s) 'serv' for PingPong-v0; accepted: " in err and "obs_mode" in err and "serve" in err
+    assert not run.exists()
+    with pytest.raises(ValueError, match=r"unknown keyword\(s\) 'frames' for PingPongReplan-v0; accepted: .*replan"):
+        evaluate(policy="scripted", env_id="PingPongReplan-v0", episodes=1, env_kwargs={"frames": 3})
+    check_env_kwargs("PingPong-v0", {"serve": "mixed", "config": {}, "obs_mode": "raw", "max_episode_steps": 1})
+    assert "g" in env_keywords("Pendulum-v1")
