@@ -52,6 +52,7 @@ def to_json(data: dict[str, Any]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``pingpong`` parser with every layer's subcommands (:data:`COMMAND_MODULES`)."""
     parser = argparse.ArgumentParser(
         prog="pingpong",
         description="Table-tennis robot toolkit: ball world, adaptive trajectory predictor, hitting policies.",
@@ -70,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one ``pingpong`` command line; returns the exit status (0, 2 for bad input, 130 when interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

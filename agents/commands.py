@@ -39,6 +39,7 @@ def _bench(args: argparse.Namespace):
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """Add ``bench`` and the training harness's subcommands."""
     p = add("bench", _bench, "measure throughput: physics steps/s, serves/s, predictor and environment speed")
     p.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
     for name in _MODULES:

@@ -360,10 +360,13 @@ class TrainConfig:
         return int(self.hyperparams["n_timesteps"])
 
     def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain mapping (what ``config.yaml`` holds)."""
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """The config of a ``config.yaml`` mapping; ValueError for an unknown key (listing the accepted ones) or a
+        missing ``env_id``."""
         names = {f for f in cls.__dataclass_fields__}
         unknown = set(d) - names
         if unknown:

@@ -108,5 +108,6 @@ def write_golden(path: str | Path = GOLDEN_FILE, policy_path: str | Path = SMALL
 
 
 def load_golden(path: str | Path = GOLDEN_FILE) -> dict[str, Any]:
+    """The cases of a golden file (its ``_comment`` and ``_versions`` left out)."""
     doc = json.loads(Path(path).read_text())
     return {k: v for k, v in doc.items() if not k.startswith("_")}

@@ -134,6 +134,7 @@ def report(
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m agents.report RUN POLICY_EVAL.json SCRIPTED_EVAL.json ...`` (see the module docstring)."""
     ap = argparse.ArgumentParser(description="compare a trained policy with the scripted controller")
     ap.add_argument("run")
     ap.add_argument(

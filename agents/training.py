@@ -411,6 +411,7 @@ class _Run:
 
     # -- per-episode training log
     def record_episode(self, step: int, info: dict[str, Any]) -> None:
+        """Count a finished training episode (at env step ``step``) and write its row of train_episodes.csv."""
         self.episodes += 1
         ep = info.get("episode", {})
         outcome = info.get("outcome")
@@ -458,6 +459,8 @@ class _Run:
             self._ep_fh.flush()
 
     def evaluate(self, model) -> dict[str, Any]:
+        """The periodic evaluation: ``eval_episodes`` seeded episodes, a row of evaluations.csv, best_model.zip
+        kept when the score beats the best so far; returns the row."""
         t0 = time.perf_counter()
         self.flush()
         res = run_episodes(
@@ -514,6 +517,7 @@ class _Run:
         return self._eval_env
 
     def checkpoint(self, model) -> Path:
+        """Save ckpt_<steps>.zip (and the replay buffer), keep the newest three, write state.json."""
         t0 = time.perf_counter()
         ck = self.dir / "checkpoints"
         ck.mkdir(exist_ok=True)
@@ -535,9 +539,11 @@ class _Run:
         return path
 
     def wall_s(self) -> float:
+        """Wall time of the run [s], summed over its invocations (a resumed run's included)."""
         return self.wall_before + time.perf_counter() - self.t_start
 
     def write_state(self, model, finished: bool, interrupted: bool) -> None:
+        """Write state.json atomically (what ``--resume`` continues from)."""
         state = {
             "num_timesteps": int(model.num_timesteps),
             "episodes": self.episodes,
@@ -558,6 +564,7 @@ class _Run:
         tmp.replace(self.dir / "state.json")
 
     def close(self) -> None:
+        """Close the training log and the evaluation env."""
         if self._ep_fh is not None:
             self._ep_fh.close()
             self._ep_fh, self._ep_writer = None, None
