@@ -1,4 +1,4 @@
-"""Training runs: vectorised envs, TensorBoard, progress bar, periodic seeded evaluation, checkpoints, resume.
+"""Training runs: vectorised envs, TensorBoard, progress on stderr, periodic seeded evaluation, checkpoints, resume.
 
 A run folder holds::
 
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.config import TrainConfig, algo_class, read_yaml_mapping
+from agents.config import TrainConfig, algo_class, check_env_kwargs, read_yaml_mapping
 from agents.evaluation import run_episodes
 from agents.models import ModelPolicy, check_model_spaces, load_model, saved_spaces
 from agents.packages import import_gym_packages
@@ -269,20 +269,15 @@ def _callbacks_module():
         def _on_training_start(self) -> None:
             run = self.run
             if run.cfg.progress:
-                from tqdm.auto import tqdm
+                from pingpong_env.progress import Progress
 
-                total = run.cfg.episodes if run.cfg.episodes else run.target_steps
-                done = run.episodes if run.cfg.episodes else self.model.num_timesteps
-                self._bar = tqdm(
-                    total=total,
-                    initial=done,
-                    unit="ep" if run.cfg.episodes else "step",
+                by_episodes = bool(run.cfg.episodes)
+                self._bar = Progress(
+                    total=run.cfg.episodes if by_episodes else run.target_steps,
+                    initial=run.episodes if by_episodes else self.model.num_timesteps,
+                    unit="episodes" if by_episodes else "steps",
                     desc=f"train {run.cfg.algo} {run.cfg.env_id}",
-                    dynamic_ncols=True,
-                    file=sys.stderr,
-                    leave=False,
-                    disable=None,
-                )  # no bar when not a terminal
+                )
 
         def _on_rollout_start(self) -> None:
             # The policy has just been updated (or not yet at all): the place for evaluation and checkpoints.
@@ -315,7 +310,7 @@ def _callbacks_module():
             if self._bar is not None:
                 self._bar.update(new_eps if run.cfg.episodes else self.training_env.num_envs)
                 if new_eps and run.recent_returns:
-                    self._bar.set_postfix(ret=f"{np.mean(run.recent_returns):.2f}", refresh=False)
+                    self._bar.set_postfix(f"return rate {100 * np.mean(run.recent_returns):.0f} % (last 100)")
             if run.cfg.episodes is not None and run.episodes >= run.cfg.episodes:
                 return False
             return True
@@ -416,6 +411,7 @@ class _Run:
 
     # -- per-episode training log
     def record_episode(self, step: int, info: dict[str, Any]) -> None:
+        """Count a finished training episode (at env step ``step``) and write its row of train_episodes.csv."""
         self.episodes += 1
         ep = info.get("episode", {})
         outcome = info.get("outcome")
@@ -463,6 +459,8 @@ class _Run:
             self._ep_fh.flush()
 
     def evaluate(self, model) -> dict[str, Any]:
+        """The periodic evaluation: ``eval_episodes`` seeded episodes, a row of evaluations.csv, best_model.zip
+        kept when the score beats the best so far; returns the row."""
         t0 = time.perf_counter()
         self.flush()
         res = run_episodes(
@@ -519,6 +517,7 @@ class _Run:
         return self._eval_env
 
     def checkpoint(self, model) -> Path:
+        """Save ckpt_<steps>.zip (and the replay buffer), keep the newest three, write state.json."""
         t0 = time.perf_counter()
         ck = self.dir / "checkpoints"
         ck.mkdir(exist_ok=True)
@@ -540,9 +539,11 @@ class _Run:
         return path
 
     def wall_s(self) -> float:
+        """Wall time of the run [s], summed over its invocations (a resumed run's included)."""
         return self.wall_before + time.perf_counter() - self.t_start
 
     def write_state(self, model, finished: bool, interrupted: bool) -> None:
+        """Write state.json atomically (what ``--resume`` continues from)."""
         state = {
             "num_timesteps": int(model.num_timesteps),
             "episodes": self.episodes,
@@ -563,6 +564,7 @@ class _Run:
         tmp.replace(self.dir / "state.json")
 
     def close(self) -> None:
+        """Close the training log and the evaluation env."""
         if self._ep_fh is not None:
             self._ep_fh.close()
             self._ep_fh, self._ep_writer = None, None
@@ -814,6 +816,8 @@ def train(
         (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     else:
         cfg.validate()
+        import_gym_packages(cfg.gym_packages)
+        check_env_kwargs(cfg.env_id, cfg.make_env_kwargs(), where=f"the env kwargs of {cfg.env_id} (env_kwargs, --set)")
         run_dir = prepare_run_dir(cfg, overwrite=overwrite)
     cfg.validate()
     torch.set_num_threads(max(1, cfg.torch_threads))

@@ -233,6 +233,9 @@ def returnable_block(
         warnings.simplefilter("ignore", RuntimeWarning)
         env = gym.make(env_id, **env_kwargs)
         try:
-            return [returnable(env, s, config).as_dict() for s in seeds]
+            from pingpong_env.progress import progress
+
+            desc = f"returnable, seeds {seeds[0]}-{seeds[-1]}" if seeds else "returnable"
+            return [returnable(env, s, config).as_dict() for s in progress(seeds, desc, unit="episodes")]
         finally:
             env.close()
