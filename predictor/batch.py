@@ -1,7 +1,7 @@
 """Batched prediction: many ball states at once (numpy, no Python loop over states).
 
 ``predict_batch(pos, vel, params)`` gives, for N states (N, 3) [m, m/s] at time 0, the bounce time (24),
-point and velocities (20), and the hit-plane crossing, exactly as :func:`predictor.predictors.predict_from_state`
+point and velocities (20), and the hit-plane crossing, exactly as :func:`predictor.methods.paper.predict_from_state`
 does for one state. ``adapt_batch`` runs the online adaptation (section 5.2) for N states through the maps.
 Times are relative to the states' time.
 """

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -137,12 +138,42 @@ def prediction_to_dict(pr, method: str) -> dict[str, Any]:
     }
 
 
+def parse_settings(items: list[str] | None) -> dict[str, Any]:
+    """``--set KEY=VALUE`` items as a dict: a VALUE that parses as JSON (a number, true/false, a list or an
+    object) is that value, anything else the string itself. ValueError for an item without ``=``."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set takes KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+class _DeprecatedFilter(argparse.Action):
+    """``--filter PRESET`` (hidden): ``--obs-mode paper --set filter=PRESET``, with a FutureWarning."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any, option=None):
+        from .compat import warn_renamed
+
+        warn_renamed("flag", str(option), "--obs-mode paper --set filter=PRESET", stacklevel=2)
+        setattr(namespace, self.dest, values)
+
+
 def _predict(args: argparse.Namespace):
 
     from . import METHODS, make_predictor
 
-    if args.method not in METHODS:
-        raise ValueError(f"--method must be one of {', '.join(METHODS)}, got {args.method!r}")
+    if args.obs_mode not in METHODS:
+        raise ValueError(f"--obs-mode must be one of {', '.join(METHODS)}, got {args.obs_mode!r}")
+    settings = parse_settings(args.set)
+    if args.filter is not None and args.filter != "default":  # the deprecated --filter: the paper's filter
+        settings.setdefault("filter", args.filter)
+        if args.obs_mode == "adaptive":
+            args.obs_mode = "paper"
     if args.until is not None and not math.isfinite(args.until):
         raise ValueError(f"--until must be a finite time [s] (frames with t <= UNTIL are used), got {args.until}")
     t, pos, line_no = read_frames_csv_lines(args.csv)
@@ -152,7 +183,7 @@ def _predict(args: argparse.Namespace):
             f"--until {args.until} is before the first frame of {args.csv} (t={t0!r} s, line "
             f"{line_no[0]}): no frames to predict from; give a time in [{t0!r}, {t1!r}] s"
         )
-    pred = make_predictor(args.method, hit_plane_x=args.hit_plane_x, model=args.model, filter=args.filter)
+    pred = make_predictor(args.obs_mode, hit_plane_x=args.hit_plane_x, model=args.model, **settings)
     use = t <= args.until if args.until is not None else np.ones(len(t), dtype=bool)
     n = int(use.sum())
     n_finite = int(np.all(np.isfinite(pos[use]), axis=1).sum())
@@ -161,17 +192,17 @@ def _predict(args: argparse.Namespace):
         until = f" with t <= {args.until}" if args.until is not None else ""
         raise ValueError(
             f"too few frames in {args.csv}: {n_finite} with a finite position{until} "
-            f"({n - n_finite} frames with a NaN/inf position dropped); the {args.method} predictor "
+            f"({n - n_finite} frames with a NaN/inf position dropped); the {args.obs_mode} predictor "
             f"needs at least {need}"
         )
     for tt, pp in zip(t[use], pos[use]):
         pred.update(float(tt), pp)
     pr = pred.predict()
-    data = prediction_to_dict(pr, args.method)
+    data = prediction_to_dict(pr, args.obs_mode)
     data["frames_used"] = n
     data["n_dropped"] = int(getattr(pred, "n_dropped", 0))
     data["n_outliers"] = int(getattr(pred, "n_outliers", 0))
-    lines = [f"method {args.method}, {n} frames (dropped {data['n_dropped']}, outliers {data['n_outliers']})"]
+    lines = [f"method {args.obs_mode}, {n} frames (dropped {data['n_dropped']}, outliers {data['n_outliers']})"]
     if not pr.ready:
         lines.append(pr.reason)
     else:
@@ -287,14 +318,13 @@ def _fit(args: argparse.Namespace):
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     """Add this layer's subcommands."""
     from . import DEFAULT_HIT_PLANE_X, METHODS
+    from .compat import renamed_flag
 
     p = add("predict", _predict, "predict the bounce and hit-plane state of a ball from a t,x,y,z csv (world frame)")
     p.add_argument(
         "--csv",
         required=True,
-        help="rows t,x,y,z [s, m] in the world frame, t strictly increasing; "
-        "an optional header names the columns t, x, y, z (any order, extra columns ignored); "
-        "nan x, y, z: a missed frame (dropped)",
+        help="input: rows t,x,y,z [s, m], t increasing, optional header, nan x,y,z = a missed frame",
     )
     p.add_argument(
         "--until",
@@ -305,29 +335,35 @@ def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--model",
         default=None,
-        help="model file (default: the packaged model; for --method learned a file from `pingpong train-learned`)",
+        help="model file (default: the packaged model; for --obs-mode learned one from `pingpong train-learned`)",
     )
-    p.add_argument("--method", default="adaptive", help=f"one of {', '.join(METHODS)} (default adaptive)")
-    p.add_argument("--hit-plane-x", type=float, default=DEFAULT_HIT_PLANE_X, help="hit plane x [m], in (0, 4]")
+    p.add_argument("--obs-mode", default="adaptive", help=f"predictor method: {', '.join(METHODS)} (default adaptive)")
+    renamed_flag(p, "--method", "--obs-mode")
     p.add_argument(
-        "--filter",
-        default="default",
-        choices=["default", "spin"],
-        help="for experts: default (each method's own filter; adaptive: spin and drag adapted from the frames, "
-        "for spinning and spin-free balls alike) or spin (the paper's per-axis filter with a q_z offset "
-        "state, the filter of an earlier release)",
+        "--hit-plane-x",
+        type=float,
+        default=DEFAULT_HIT_PLANE_X,
+        help=f"hit plane x [m], in (0, 4] (default {DEFAULT_HIT_PLANE_X})",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="a predictor setting of the method (repeatable), e.g. filter=spin for --obs-mode paper",
+    )
+    p.add_argument(
+        "--filter", default=None, choices=["default", "spin"], action=_DeprecatedFilter, help=argparse.SUPPRESS
     )
     f = add("fit-predictor", _fit, "identify a recorded dataset (section 4) and train the predictor's neural maps")
     f.add_argument(
         "--data", required=True, nargs="+", help="dataset file(s) from `pingpong collect` (several are merged)"
     )
     f.add_argument("--out", required=True, help="model file to write (.npz)")
-    f.add_argument("--epochs", type=int, default=1500, help="max training epochs per map (early stopping)")
-    f.add_argument("--seed", type=int, default=0, help="seed of the split and the initial weights")
+    f.add_argument("--epochs", type=int, default=1500, help="max training epochs per map, >= 1 (default 1500)")
+    f.add_argument("--seed", type=int, default=0, help="seed of the split and the initial weights (default 0)")
     f.add_argument(
         "--targets",
         default="smoother",
-        help="smoother: identify from the camera frames with the Kalman smoother (the paper; default); "
-        "true: from a simulated dataset's true states (no smoother error; the shipped model: bounce x at "
-        "the virtual plane 3.5 mm against 4.8 mm with smoother targets, 200 paper serves)",
+        help="smoother (the paper's Kalman smoother on the frames; default) or true (a simulated dataset's states)",
     )

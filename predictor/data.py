@@ -35,7 +35,8 @@ import numpy as np
 DATASET_FORMAT = "pingpong-trajectory-dataset"
 DATASET_VERSION = 1
 EVENT_KINDS = ("table", "net", "floor", "paddle")
-_VEC_KEYS = (
+#: the per-serve 3-vector arrays of a dataset (launch state, then the events: virtual plane, rebound, hit plane)
+VEC_KEYS = (
     "serve_pos",
     "serve_vel",
     "serve_spin",
@@ -47,7 +48,8 @@ _VEC_KEYS = (
     "h_pos",
     "h_vel",
 )
-_SCALAR_KEYS = ("v_t", "r_t", "h_t")
+SCALAR_KEYS = ("v_t", "r_t", "h_t")  # the per-serve event times [s], NaN where none
+_VEC_KEYS, _SCALAR_KEYS = VEC_KEYS, SCALAR_KEYS  # the old names, kept for pingpong_env.world.dataset
 
 
 @dataclass
@@ -81,7 +83,7 @@ class Dataset:
             raise IndexError(f"trajectory {i} out of range [0, {len(self)})")
         f0, f1 = a["frame_off"][i], a["frame_off"][i + 1]
         t0, t1 = a["true_off"][i], a["true_off"][i + 1]
-        ev = {k: a[k][i] for k in _VEC_KEYS + _SCALAR_KEYS}
+        ev = {k: a[k][i] for k in VEC_KEYS + SCALAR_KEYS}
         spin = a["true_spin"][t0:t1] if "true_spin" in a else None
         return TrajectoryRecord(
             i,
@@ -99,7 +101,7 @@ class Dataset:
         """A new dataset with trajectories ``idx`` (in that order)."""
         recs = [self[int(i)] for i in idx]
         a = self.arrays
-        out = {k: a[k][idx] for k in _VEC_KEYS + _SCALAR_KEYS + ("serve_preset",)}
+        out = {k: a[k][idx] for k in VEC_KEYS + SCALAR_KEYS + ("serve_preset",)}
         for name, keys, getter in (
             ("frame", ("frame_t", "frame_pos", "frame_true"), lambda r: (r.frame_t, r.frame_pos, r.frame_true)),
             ("true", ("true_t", "true_pos", "true_vel"), lambda r: (r.true_t, r.true_pos, r.true_vel)),
@@ -194,8 +196,8 @@ _SHAPES: dict[str, tuple[str, ...]] = {
     "event_vel_out": ("E", 3),
     "event_spin_in": ("E", 3),
     "event_spin_out": ("E", 3),
-    **{k: ("n", 3) for k in _VEC_KEYS[3:]},
-    **{k: ("n",) for k in _SCALAR_KEYS},
+    **{k: ("n", 3) for k in VEC_KEYS[3:]},
+    **{k: ("n",) for k in SCALAR_KEYS},
 }
 
 

@@ -19,10 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import lambertw
 
-BALL_RADIUS = 0.020  # [m]; the ball centre is at z = r at table contact (eq 24)
-TABLE_HALF_LENGTH = 1.37  # [m] end lines at x = +-1.37
-TABLE_HALF_WIDTH = 0.7625  # [m] side lines at y = +-0.7625
-FLOOR_Z = -0.76  # [m]
+from .constants import BALL_RADIUS, FLOOR_Z, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH  # noqa: F401  (re-exported)
+
 # A predicted contact counts as a bounce when the ball centre comes down to table height over the playing surface
 # or up to one ball radius beyond an edge (where the ball still touches the table's edge). A robot must not give
 # up a ball that may bounce (near an edge the prediction's error decides), and one that then misses is a fault.
@@ -69,16 +67,16 @@ class ModelParams:
 PAPER_TABLE1 = ModelParams(FlightParams(-0.657, -0.218, -10.540), FlightParams(-0.789, -0.311, -10.535), 0.736, -0.912)
 
 
-def _phi(p, t):
-    """(e^{pt} - 1)/p, with the p -> 0 limit t."""
+def phi(p, t):
+    """(e^{pt} - 1)/p [s], with the p -> 0 limit t (p [1/s], t [s]; broadcasts)."""
     p = np.asarray(p, dtype=float)
     small = np.abs(p) < _P_EPS
     ps = np.where(small, 1.0, p)
     return np.where(small, t, np.expm1(ps * t) / ps)
 
 
-def _psi(p, t):
-    """(e^{pt} - 1 - pt)/p^2, with the p -> 0 limit t^2/2."""
+def psi(p, t):
+    """(e^{pt} - 1 - pt)/p^2 [s^2], with the p -> 0 limit t^2/2 (p [1/s], t [s]; broadcasts)."""
     p = np.asarray(p, dtype=float)
     small = np.abs(p) < _P_EPS
     ps = np.where(small, 1.0, p)
@@ -93,17 +91,17 @@ def velocity_x(v0, p, t):
 
 def velocity_z(v0, p, q, t):
     """Eq (10) with the exponent corrected to p_z: v_z(t) = v_z0 e^{p_z t} + (q_z/p_z)(e^{p_z t} - 1)."""
-    return v0 * np.exp(np.multiply(p, t)) + q * _phi(p, t)
+    return v0 * np.exp(np.multiply(p, t)) + q * phi(p, t)
 
 
 def position_x(s0, v0, p, t):
     """Eq (11): s_x(t) = s_x0 + (v_x0/p_x)(e^{p_x t} - 1)  [m]."""
-    return s0 + v0 * _phi(p, t)
+    return s0 + v0 * phi(p, t)
 
 
 def position_z(s0, v0, p, q, t):
     """Eq (12): s_z(t) = s_z0 + ((v_z0 + q_z/p_z)/p_z)(e^{p_z t} - 1) - (q_z/p_z) t  [m] (p -> 0 safe form)."""
-    return s0 + v0 * _phi(p, t) + q * _psi(p, t)
+    return s0 + v0 * phi(p, t) + q * psi(p, t)
 
 
 def propagate(pos, vel, fp: FlightParams | tuple[float, float, float], t):
@@ -115,7 +113,7 @@ def propagate(pos, vel, fp: FlightParams | tuple[float, float, float], t):
     pos = np.asarray(pos, dtype=float)
     vel = np.asarray(vel, dtype=float)
     t = np.asarray(t, dtype=float)
-    phx = _phi(p_x, t)
+    phx = phi(p_x, t)
     ex = np.exp(np.multiply(p_x, t))
     out_p = np.empty(np.broadcast_shapes(pos.shape, t.shape + (3,)) if t.ndim else pos.shape)
     out_v = np.empty_like(out_p)
@@ -126,6 +124,27 @@ def propagate(pos, vel, fp: FlightParams | tuple[float, float, float], t):
     out_v[..., 1] = vel[..., 1] * ex
     out_v[..., 2] = velocity_z(vel[..., 2], p_z, q_z, t)
     return out_p, out_v
+
+
+def propagate_scalar(pos, vel, fp: tuple[float, float, float], t: float) -> tuple[list[float], list[float]]:
+    """Scalar fast path of :func:`propagate`: the closed-form flight (9)-(12) of pos, vel (3-sequences [m], [m/s])
+    over t [s] with fp = (p_x, p_z, q_z); plain floats, returns (position, velocity) as lists."""
+    px, pz, qz = fp
+    if abs(px) < 1e-9:
+        ex, phx = 1.0, t
+    else:
+        ex = math.exp(px * t)
+        phx = (ex - 1.0) / px
+    if abs(pz) < 1e-9:
+        ez, phz, psz = 1.0, t, 0.5 * t * t
+    else:
+        ez = math.exp(pz * t)
+        phz = (ez - 1.0) / pz
+        psz = (phz - t) / pz
+    return (
+        [pos[0] + vel[0] * phx, pos[1] + vel[1] * phx, pos[2] + vel[2] * phz + qz * psz],
+        [vel[0] * ex, vel[1] * ex, vel[2] * ez + qz * phz],
+    )
 
 
 def rebound(vel_in, eta_x, eta_z):
@@ -142,24 +161,24 @@ def discrete_params(p, q, dt):
     The discrete velocity is the displacement over the next frame (eq 13), so q/p [m/s] becomes (q/p) dt [m].
     """
     pp = np.exp(np.multiply(p, dt))
-    return pp, q * dt * _phi(p, dt)  # (q/p)(p' - 1) dt = q dt phi(p, dt)
+    return pp, q * dt * phi(p, dt)  # (q/p)(p' - 1) dt = q dt phi(p, dt)
 
 
 def discrete_from_params(pp, u, dt):
     """Inverse of :func:`discrete_params`: (p', u) -> continuous (p, q) for frame period dt."""
     p = np.log(pp) / dt
-    q = u / (dt * _phi(p, dt))
+    q = u / (dt * phi(p, dt))
     return p, q
 
 
 def to_discrete_velocity(v, p, q, dt):
     """Continuous velocity [m/s] -> discrete velocity (displacement over the next frame, eq 13) [m]."""
-    return v * _phi(p, dt) + q * _psi(p, dt)
+    return v * phi(p, dt) + q * psi(p, dt)
 
 
 def from_discrete_velocity(vd, p, q, dt):
     """Discrete velocity [m per frame] -> continuous velocity [m/s] (inverse of :func:`to_discrete_velocity`)."""
-    return (vd - q * _psi(p, dt)) / _phi(p, dt)
+    return (vd - q * psi(p, dt)) / phi(p, dt)
 
 
 def discrete_step(s, vd, p, q, dt):
@@ -169,7 +188,7 @@ def discrete_step(s, vd, p, q, dt):
     the discrete and continuous forms equivalent with shared parameters.
     """
     pp = np.exp(np.multiply(p, dt))
-    return s + vd, pp * vd + q * dt * _phi(p, dt)
+    return s + vd, pp * vd + q * dt * phi(p, dt)
 
 
 # ---- event times: collision (24) and hit-plane crossing ---------------------------------------------------------
@@ -188,6 +207,20 @@ def crossing_time_x(s0, v0, p, x_plane):
         t = np.where(small, t_lin, np.log1p(arg) / np.where(small, 1.0, p))
     ok = np.isfinite(t) & (np.where(small, True, arg > -1.0)) & (v0 != 0)
     return np.where(ok, t, np.nan)
+
+
+def crossing_time_x_scalar(s0: float, v0: float, p: float, x_plane: float) -> float:
+    """Scalar fast path of :func:`crossing_time_x`, the exact inverse of (11): the time [s] to reach x = x_plane
+    from s0 [m] at v0 [m/s] with p_x = p [1/s] (may be < 0); NaN if never."""
+    if v0 == 0.0:
+        return math.nan
+    d = x_plane - s0
+    if abs(p) < 1e-9:
+        return d / v0
+    arg = p * d / v0
+    if arg <= -1.0:
+        return math.nan
+    return math.log1p(arg) / p
 
 
 def collision_time(s_z0, v_z0, p, q, r: float = BALL_RADIUS, iters: int = 30, tol: float = 1e-12):

@@ -25,28 +25,26 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.optimize import least_squares
 
+from .constants import BALL_RADIUS, G_EFF
 from .flight import (
-    BALL_RADIUS,
     PAPER_TABLE1,
     FlightParams,
     ModelParams,
-    _phi,
-    _psi,
     collision_time,
     crossing_time_x,
+    phi,
     position_z,
     propagate,
+    psi,
 )
 
 NAN3 = np.full(3, np.nan)
 # Prior of the identification: the smoother's model, and the centre of the weak prior of the after-bounce fit
-# (and of the before-bounce fit when SmootherConfig.physical_prior is off): the paper's Table 1. (As the
-# smoother's model a physics-based prior gave the same bounce errors and worse hit errors, measured on the former
-# spinning paper serves.)
+# (and of the before-bounce fit when SmootherConfig.physical_prior is off): the paper's Table 1.
 IDENT_PRIOR = PAPER_TABLE1
 PRIOR_SIGMA = (0.5, 0.5, 0.5)  # spread of the weak prior on (p_x, p_z, q_z) [1/s, 1/s, m/s^2]
-# gravity less buoyancy of a 2.7 g, 40 mm ball in air of 1.18 kg/m^3 (eq 3's F_g + F_b over m) [m/s^2]
-Q_Z_BUOYANT = -9.81 * (1.0 - 1.18 * (4.0 / 3.0) * math.pi * BALL_RADIUS**3 / 0.0027)
+#: q_z of gravity less buoyancy (eq 3's F_g + F_b over m), signed [m/s^2]
+Q_Z_BUOYANT = -G_EFF
 
 
 @dataclass
@@ -95,8 +93,8 @@ def smooth_axis(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Filter + RTS-smooth one axis of one segment with filterpy; returns (positions, velocities) at t."""
     t0 = t[0]
-    forced_s = q * _psi(p, t - t0)  # response to q from rest at t0 (exact)
-    forced_v = q * _phi(p, t - t0)
+    forced_s = q * psi(p, t - t0)  # response to q from rest at t0 (exact)
+    forced_v = q * phi(p, t - t0)
     zs = z - forced_s
     n = len(t)
     kf = KalmanFilter(dim_x=2, dim_z=1)
@@ -108,7 +106,7 @@ def smooth_axis(
     for k in range(1, n):
         dt = t[k] - t[k - 1]
         e = math.exp(p * dt)
-        ph = float(_phi(p, dt))
+        ph = float(phi(p, dt))
         Fs.append(np.array([[1.0, ph], [0.0, e]]))  # (21)
         Qs.append(accel_psd * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]))
     mu, cov, _, _ = kf.batch_filter(zs.reshape(-1, 1), Fs=Fs, Qs=Qs)
@@ -160,7 +158,7 @@ def fit_flight(
         return fp, res
     dt = t - t0
     g = np.array(guess.as_tuple())
-    sx = lambda p: s0[:2][None, :] + v0[:2][None, :] * _phi(p, dt)[:, None]  # noqa: E731  (11), x and y
+    sx = lambda p: s0[:2][None, :] + v0[:2][None, :] * phi(p, dt)[:, None]  # noqa: E731  (11), x and y
     rx = least_squares(
         lambda a: np.append((sx(a[0]) - pos[:, :2]).ravel() / sigma, (a[0] - g[0]) / PRIOR_SIGMA[0]),
         [guess.p_x],

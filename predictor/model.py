@@ -65,6 +65,12 @@ class MLPMap:
             self._fb = [b0] + b[1:-1] + [bl]
 
     @property
+    def folded(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The layers with the normalisation folded in, raw x in and raw y out: (weights (n_in_k, n_out_k), biases
+        (n_out_k,)) per layer, h_k+1 = tanh(h_k W_k + b_k) (no tanh on the last)."""
+        return self._fw, self._fb
+
+    @property
     def n_in(self) -> int:
         return self.weights[0].shape[1]
 
@@ -106,18 +112,18 @@ def stack_maps(maps: dict[str, MLPMap]) -> tuple[np.ndarray, ...] | None:
         return None
     order = (("flight", 0, (0, 1, 2)), ("bounce", 8, (6, 7)), ("after", 11, (3, 4, 5)))
     ins = {"flight": (0, 5), "bounce": (5, 8), "after": (8, 11)}
-    H = sum(m._fw[0].shape[1] for m in maps.values())
+    H = sum(m.folded[0][0].shape[1] for m in maps.values())
     W0, b0 = np.zeros((11, H)), np.zeros(H)
     W1, b1 = np.zeros((H, 8)), np.zeros(8)
     h = 0
     for name, _, outs in order:
-        m = maps[name]
+        fw, fb = maps[name].folded
         a, b = ins[name]
-        k = m._fw[0].shape[1]
-        W0[a:b, h : h + k] = m._fw[0]
-        b0[h : h + k] = m._fb[0]
-        W1[h : h + k, list(outs)] = m._fw[1]
-        b1[list(outs)] = m._fb[1]
+        k = fw[0].shape[1]
+        W0[a:b, h : h + k] = fw[0]
+        b0[h : h + k] = fb[0]
+        W1[h : h + k, list(outs)] = fw[1]
+        b1[list(outs)] = fb[1]
         h += k
     return W0, b0, W1, b1
 

@@ -35,12 +35,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .flight import BALL_RADIUS, FlightParams, propagate
+from .constants import BALL_RADIUS, K_MAGNUS, SHELL_INERTIA  # noqa: F401  (K_MAGNUS: kept importable here)
+from .flight import FlightParams, propagate
 
-# k_m = rho C_L A r / (2 m) [-]: the MPI-IS identification (C_L = 1.47 with F_M = 1/2 rho C_L A r (w x v),
-# rho = 1.18 kg/m^3, 40 mm, 2.7 g; physics.md). The Magnus rate of a spin w [rad/s] is m = K_MAGNUS w [1/s].
-K_MAGNUS = 0.5 * 1.18 * 1.47 * math.pi * BALL_RADIUS**2 * BALL_RADIUS / 0.0027
-SHELL_INERTIA = 2.0 / 3.0  # I / (m r^2) of a thin spherical shell
 _W_EPS = 1e-9  # |m| [1/s] below this: no spin
 
 

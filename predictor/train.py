@@ -84,8 +84,9 @@ def identify_dataset_true(
     return out
 
 
-def _inliers(P: np.ndarray, k: float = 6.0, columns: list[int] | None = None) -> np.ndarray:
-    """Rows whose every column (of ``columns``; default all) lies within k scaled MADs of the median."""
+def inliers(P: np.ndarray, k: float = 6.0, columns: list[int] | None = None) -> np.ndarray:
+    """A mask of the rows of P (n, m) whose every column (of ``columns``; default all) lies within k scaled MADs
+    (1.4826 MAD, the sd of a normal) of the median."""
     Q = P if columns is None else P[:, columns]
     med = np.median(Q, axis=0)
     mad = 1.4826 * np.median(np.abs(Q - med), axis=0) + 1e-9
@@ -235,7 +236,7 @@ def fit_identified(
             f"only {len(ok)} of {len(ids_all)} trajectories could be identified (need >= 20); reasons: {reasons}"
         )
     P = np.array([r.params for r in ok])
-    keep = _inliers(P, columns=inlier_columns)
+    keep = inliers(P, columns=inlier_columns)
     ids = [r for r, k in zip(ok, keep) if k]
     P = P[keep]
     base = ids
@@ -244,7 +245,7 @@ def fit_identified(
         if len(okb) < 20:
             raise ValueError(f"only {len(okb)} baseline trajectories could be identified (need >= 20)")
         Pb = np.array([r.params for r in okb])
-        base = [r for r, k in zip(okb, _inliers(Pb)) if k]
+        base = [r for r, k in zip(okb, inliers(Pb)) if k]
     fixed = ModelParams.from_array(np.median([r.params for r in base], axis=0))
     poly = fit_poly_constants(base)
     maps, stats = {}, {}

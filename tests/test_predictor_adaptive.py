@@ -10,8 +10,8 @@ from predictor import make_predictor
 from predictor.batch import adapt_batch, predict_batch
 from predictor.commands import trajectories_from_dataset
 from predictor.evaluate import errors_at
+from predictor.methods.paper import predict_from_state
 from predictor.model import load_model
-from predictor.predictors import predict_from_state
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +37,12 @@ def test_adaptive_keeps_up_with_fixed_on_held_out_spin_free_serves(held_out):
 def test_default_filter_beats_the_papers_filter_at_the_virtual_plane(held_out):
     """The per-axis filter's two extensions (speed-scaled drag, q_z offset state) lower the bounce-x error of the
     prediction at the virtual plane on held-out world serves, for both model predictors run on that filter."""
-    from predictor.kalman import FilterConfig
+    from predictor.filters.kalman import FilterConfig
 
     a = held_out.arrays
     fr = trajectories_from_dataset(held_out)
     paper = {"speed_drag": False, "z_accel_sigma": 0.0}
-    for m in ("fixed", "adaptive"):
+    for m in ("fixed", "paper"):
         ex = {}
         for name, fc in (("paper", paper), ("default", {})):
             e = errors_at(lambda: make_predictor(m, filter=FilterConfig(**fc)), fr, a["v_t"], a["r_pos"])
@@ -88,5 +88,5 @@ def test_predict_cli_json_contract(tmp_path, held_out, capsys):
     assert abs(d["bounce"]["t"] - (held_out.arrays["r_t"][0] + 100.0)) < 0.02  # on the input's clock
     assert np.linalg.norm(np.array(d["bounce"]["pos"][:2]) - held_out.arrays["r_pos"][0][:2]) < 0.08
     assert "p_x" in d["params"]
-    assert main(["predict", "--csv", str(f), "--method", "nope", "--json"]) == 2
+    assert main(["predict", "--csv", str(f), "--obs-mode", "nope", "--json"]) == 2
     assert "adaptive" in json.loads(capsys.readouterr().out)["error"]

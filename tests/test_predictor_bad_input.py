@@ -109,7 +109,7 @@ def test_a_ball_coming_down_within_one_radius_beyond_the_end_line_is_predicted_t
 def test_batch_prediction_has_the_single_state_paths_edge_margin():
     from predictor.batch import predict_batch
     from predictor.flight import BALL_RADIUS, TABLE_HALF_LENGTH, ModelParams
-    from predictor.predictors import predict_from_state
+    from predictor.methods.paper import predict_from_state
 
     P = PAPER_TABLE1.as_array()
     params = ModelParams.from_array(P)
@@ -130,7 +130,7 @@ def test_batch_prediction_has_the_single_state_paths_edge_margin():
 
 
 def test_bad_factory_arguments():
-    with pytest.raises(ValueError, match="adaptive, fixed, poly"):
+    with pytest.raises(ValueError, match="adaptive, paper, fixed, poly, physics, learned"):
         make_predictor("kalman")
     with pytest.raises(ValueError, match=r"hit_plane_x must be in \(0, 4\]"):
         make_predictor("fixed", hit_plane_x=-1.0)
@@ -140,10 +140,12 @@ def test_bad_factory_arguments():
 
 def test_filter_presets_by_name_and_unknown_name_is_rejected():
     from predictor import make_predictor
-    from predictor.kalman import FILTER_PRESETS
+    from predictor.filters.kalman import FILTER_PRESETS
 
-    p = make_predictor("adaptive", filter="spin")
+    p = make_predictor("paper", filter="spin")
     assert p.filter.config == FILTER_PRESETS["spin"] and p.filter.config.z_accel_sigma > 0
     assert make_predictor("fixed").filter.config == FILTER_PRESETS["default"]
+    with pytest.raises(ValueError, match="unknown filter preset 'wild'; accepted: default, spin"):
+        make_predictor("paper", filter="wild")
     with pytest.raises(ValueError, match="unknown filter preset 'wild'; accepted: default, spin"):
         make_predictor("adaptive", filter="wild")

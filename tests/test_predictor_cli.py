@@ -12,7 +12,7 @@ from predictor.model import load_model
 @pytest.mark.slow
 def test_collect_fit_eval_round_trip(tmp_path, capsys):
     data = tmp_path / "d.npz"
-    assert main(["collect", "--n", "40", "--serve", "paper", "--seed", "5", "--out", str(data), "--json"]) == 0
+    assert main(["collect", "--episodes", "40", "--serve", "paper", "--seed", "5", "--out", str(data), "--json"]) == 0
     c = json.loads(capsys.readouterr().out)
     assert c["n"] == 40 and c["with_bounce"] == 40
     model = tmp_path / "m.npz"
@@ -52,11 +52,11 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
                 str(data),
                 "--model",
                 str(model),
-                "--plots",
+                "--out",
                 str(tmp_path / "p"),
                 "--spin-presets",
                 "topspin",
-                "--spin-n",
+                "--spin-episodes",
                 "12",
                 "--world-fit",
                 "--json",
@@ -106,9 +106,12 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
 
 
 def test_bad_arguments_name_the_range(tmp_path, capsys):
-    assert main(["collect", "--n", "0", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
-    assert "[1, 100000]" in json.loads(capsys.readouterr().out)["error"]
-    assert main(["collect", "--n", "3", "--serve", "lob", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
+    assert main(["collect", "--episodes", "0", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
+    assert "--episodes must be in [1, 100000]" in json.loads(capsys.readouterr().out)["error"]
+    with pytest.warns(FutureWarning, match="'--n' is deprecated .* use '--episodes'"):
+        assert main(["collect", "--n", "0", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
+    assert "--episodes must be in [1, 100000]" in json.loads(capsys.readouterr().out)["error"]
+    assert main(["collect", "--episodes", "3", "--serve", "lob", "--out", str(tmp_path / "x.npz"), "--json"]) == 2
     assert "mixed" in json.loads(capsys.readouterr().out)["error"]
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"junk")
@@ -126,8 +129,8 @@ def test_a_fit_on_spinning_and_spin_free_serves_keeps_the_baselines_those_of_the
     of a fit on the spin-free file alone (their effective flight after the bounce, where the topspin a spin-free
     ball picks up at the bounce bends it down: q_z2 well below -9.8)."""
     p, t = tmp_path / "p.npz", tmp_path / "t.npz"
-    assert main(["collect", "--n", "30", "--serve", "paper", "--seed", "3", "--out", str(p), "--json"]) == 0
-    assert main(["collect", "--n", "30", "--serve", "topspin", "--seed", "3", "--out", str(t), "--json"]) == 0
+    assert main(["collect", "--episodes", "30", "--serve", "paper", "--seed", "3", "--out", str(p), "--json"]) == 0
+    assert main(["collect", "--episodes", "30", "--serve", "topspin", "--seed", "3", "--out", str(t), "--json"]) == 0
     capsys.readouterr()
     both, alone = tmp_path / "both.npz", tmp_path / "alone.npz"
     for data, out in (([str(p), str(t)], both), ([str(p)], alone)):

@@ -113,7 +113,7 @@ def test_nan_frames_are_dropped_like_missing_frames(tmp_path, capsys, method):
     pos[nan_rows] = np.nan
     pos[15, 1] = np.inf  # one bad coordinate is enough to drop the frame
     f = _write(tmp_path / "ball.csv", pos=pos)
-    rc, out = _run(capsys, ["--csv", str(f), "--method", method], True)
+    rc, out = _run(capsys, ["--csv", str(f), "--obs-mode", method], True)
     assert rc == 0, out
     d = json.loads(out)
     assert d["n_dropped"] == 5 and d["frames_used"] == len(T)
@@ -151,7 +151,7 @@ def test_until_uses_exactly_the_frames_up_to_that_time(tmp_path, capsys, method)
     ]  # after the last frame: all of them
     bounces = set()
     for until, n in cases:
-        rc, out = _run(capsys, ["--csv", str(f), "--until", repr(until), "--method", method], True)
+        rc, out = _run(capsys, ["--csv", str(f), "--until", repr(until), "--obs-mode", method], True)
         assert rc == 0, out
         d = json.loads(out)
         assert d["frames_used"] == n

@@ -2,8 +2,8 @@
 
 import numpy as np
 
+from predictor.filters.kalman import BallFilter, FilterConfig
 from predictor.flight import FlightParams, ModelParams, collision_time, propagate, rebound
-from predictor.kalman import BallFilter, FilterConfig
 
 TRUE = ModelParams(FlightParams(-0.7, -0.4, -9.7), FlightParams(-0.6, -0.3, -9.9), 0.74, -0.9)
 S0, V0 = np.array([-1.5, 0.1, 0.3]), np.array([6.0, -0.3, 1.2])

@@ -10,7 +10,7 @@ import pytest
 from predictor import make_predictor
 from predictor.evaluate import errors_at
 from predictor.flight import PAPER_TABLE1, propagate
-from predictor.learned import (
+from predictor.methods.learned import (
     DEFAULT_LEARNED_PATH,
     N_FEATURES,
     N_OUT,
@@ -77,7 +77,7 @@ def test_learned_hit_point_holds_from_a_noise_free_to_a_10_mm_camera(paper_serve
 def test_noise_augmentation_draws_its_sd_from_the_range():
     """A noise range of (0, 0) makes each augmented copy the true frames themselves; a bad range is refused."""
     from pingpong_env.world.dataset import collect
-    from predictor.learned import dataset_samples, flight_samples
+    from predictor.methods.learned import dataset_samples, flight_samples
 
     ds = collect(3, "paper", 3)
     cfg = LearnedConfig(noise_range=(0.0, 0.0), dropout=0.0)
@@ -216,9 +216,13 @@ def test_training_is_seeded_and_the_command_writes_a_model(tmp_path, capsys):
     assert main(["train-learned", "--data", str(data), "--epochs", "2", "--out", str(out), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["out"] == str(out) and r["best_epoch"] in (0, 1) and load_learned(out).meta["data"] == ["d.npz"]
-    assert main(["train-learned", "--flights", "3", "--out", str(out), "--json"]) == 2
+    assert main(["train-learned", "--episodes", "3", "--out", str(out), "--json"]) == 2
+    assert ">= 6" in json.loads(capsys.readouterr().out)["error"]
+    with pytest.warns(FutureWarning, match="'--flights' is deprecated .* use '--episodes'"):
+        assert main(["train-learned", "--flights", "3", "--out", str(out), "--json"]) == 2
     assert ">= 6" in json.loads(capsys.readouterr().out)["error"]
     assert main(["train-learned", "--data", str(data), "--epochs", "0", "--out", str(out), "--json"]) == 2
     with pytest.raises(SystemExit):
         main(["train-learned", "--help"])
-    assert "--flights" in capsys.readouterr().out
+    help_text = capsys.readouterr().out
+    assert "--episodes" in help_text and "--flights" not in help_text

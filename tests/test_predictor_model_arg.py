@@ -116,7 +116,7 @@ def test_predict_cli_takes_the_model_file(tmp_path, capsys):
     f = tmp_path / "ball.csv"
     f.write_text("t,x,y,z\n" + "\n".join(",".join(repr(float(v)) for v in (t, *x)) for t, x in zip(T, FRAMES)))
     path = PredictorModel(fixed=OWN).save(tmp_path / "own.npz")
-    assert main(["predict", "--csv", str(f), "--method", "fixed", "--model", str(path), "--json"]) == 0
+    assert main(["predict", "--csv", str(f), "--obs-mode", "fixed", "--model", str(path), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     want = _predict("fixed", model=path)
     assert d["bounce"]["pos"] == want.bounce.pos.tolist() and d["params"]["q_z"] == OWN.before.q_z

@@ -105,7 +105,7 @@ def test_eval_predictor_real_csv_runs_the_protocol_on_a_folder(tmp_path, capsys)
             rows.insert(1, f"{tf[0] + 1e-4:.6f},nan,nan,nan")
         (folder / f"ball{i:02d}.csv").write_text("t,x,y,z\n" + "\n".join(rows) + "\n")
     data = tmp_path / "d.npz"
-    assert main(["collect", "--n", "20", "--serve", "paper", "--seed", "2", "--out", str(data), "--json"]) == 0
+    assert main(["collect", "--episodes", "20", "--serve", "paper", "--seed", "2", "--out", str(data), "--json"]) == 0
     capsys.readouterr()
     assert (
         main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(folder), "--json"])
@@ -136,7 +136,7 @@ def test_a_bad_csv_in_the_folder_is_named(tmp_path, capsys, bad):
     folder.mkdir()
     (folder / "bad.csv").write_text(bad)
     data = tmp_path / "d.npz"
-    assert main(["collect", "--n", "3", "--serve", "paper", "--seed", "2", "--out", str(data), "--json"]) == 0
+    assert main(["collect", "--episodes", "3", "--serve", "paper", "--seed", "2", "--out", str(data), "--json"]) == 0
     capsys.readouterr()
     assert (
         main(["eval-predictor", "--data", str(data), "--spin-presets", "none", "--real-csv", str(folder), "--json"])

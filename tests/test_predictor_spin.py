@@ -214,8 +214,8 @@ def test_k_magnus_is_the_physics_constant():
 
 
 def test_a_model_without_the_spin_model_runs_the_papers_filter_with_a_warning(tmp_path):
+    from predictor.methods.paper import ModelPredictor
     from predictor.model import load_model
-    from predictor.predictors import ModelPredictor
 
     m = load_model()
     old = type(m)(
@@ -250,7 +250,7 @@ def test_predict_json_carries_the_spin_estimate(tmp_path, capsys):
     assert len(d["spin"]) == 3 and len(d["spin_sd"]) == 3
     assert d["spin"][1] == pytest.approx(150.0, rel=0.2)
     assert d["spin_sd"][0] is None  # the spin about the flight direction (x here) is not revealed
-    assert main(["predict", "--csv", str(f), "--method", "fixed", "--json"]) == 0
+    assert main(["predict", "--csv", str(f), "--obs-mode", "fixed", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["spin"] is None and d["spin_sd"] is None
 
@@ -441,9 +441,8 @@ def test_the_corkscrew_spin_is_weighed_by_the_frames_after_the_bounce():
             continue
         preds = {}
         for name in errs:
-            preds[name] = pred = make_predictor("adaptive")
-            if name == "single":
-                pred.BRANCH = False  # the filter's decision at the bounce alone
+            # single: the filter's decision at the bounce alone
+            preds[name] = pred = make_predictor("adaptive", branch=name == "branches")
             pr = feed_and_predict(pred, t, p, a["r_t"][i] + 0.03)
             assert pr.hit is not None, (i, pr.reason)
             errs[name].append(abs(pr.hit.pos[1] - a["h_pos"][i][1]))

@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from predictor.compat import renamed_flag
 from predictor.interface import DEFAULT_HIT_PLANE_X
 
-METHODS = ("poly", "fixed", "adaptive", "learned")  # learned: the neural network (predictor.learned)
+METHODS = ("poly", "fixed", "adaptive", "learned")  # the methods of Tables 2 and 4 (learned: a neural network)
 EVAL_N = 200  # serves per simulated set when no --data is given
 EVAL_SEED = 12345
 
@@ -25,14 +26,14 @@ def _collect(args: argparse.Namespace):
 
     if args.serve not in PRESETS:
         raise ValueError(f"--serve must be one of {list(PRESETS)}, got {args.serve!r}")
-    if not 1 <= args.n <= 100_000:
-        raise ValueError(f"--n must be in [1, 100000], got {args.n}")
+    if not 1 <= args.episodes <= 100_000:
+        raise ValueError(f"--episodes must be in [1, 100000], got {args.episodes}")
     bar = None
     if not args.json:
         from tqdm import tqdm
 
-        bar = tqdm(total=args.n, desc="collect", unit="serve")
-    ds = collect(args.n, args.serve, args.seed, progress=(lambda i: bar.update(1)) if bar else None)
+        bar = tqdm(total=args.episodes, desc="collect", unit="serve")
+    ds = collect(args.episodes, args.serve, args.seed, progress=(lambda i: bar.update(1)) if bar else None)
     if bar:
         bar.close()
     save_dataset(ds, args.out)
@@ -62,14 +63,14 @@ def _similar_subset(ds, frac: float = 0.3) -> np.ndarray:
     return np.argsort(d)[: max(10, int(frac * len(d)))]
 
 
-def _method_factory(method: str, model, hit_plane_x: float, filter_preset: str = "default", learned: Any = None):
+def _method_factory(method: str, model, hit_plane_x: float, learned: Any = None):
     """A predictor factory; ``model`` is the model of the methods on the paper's model, ``learned`` the learned
     predictor's (a file or a LearnedModel; None: the packaged one)."""
     from predictor import make_predictor
 
     if method == "learned":
         return lambda: make_predictor("learned", hit_plane_x=hit_plane_x, model=learned)
-    return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model, filter=filter_preset)
+    return lambda: make_predictor(method, hit_plane_x=hit_plane_x, model=model)
 
 
 def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learned: Any = None) -> dict[str, Any]:
@@ -80,7 +81,7 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learne
     from predictor.evaluate import errors_at, stats
     from predictor.flight import ModelParams
     from predictor.model import PredictorModel
-    from predictor.train import _inliers, fit_poly_constants, identify_all
+    from predictor.train import fit_poly_constants, identify_all, inliers
 
     hpx = float(table4_ds.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
     out: dict[str, Any] = {"table2": {}, "table4": {}}
@@ -90,7 +91,7 @@ def evaluate_sets(model, table2_ds, table4_ds, plots: Path | None = None, learne
     sub = table2_ds.subset(idx)
     ids = [r for r in identify_all(trajectories_from_dataset(sub), model.virtual_plane_x, hpx) if r.ok]
     P = np.array([r.params for r in ids])
-    ids = [r for r, k in zip(ids, _inliers(P)) if k]
+    ids = [r for r, k in zip(ids, inliers(P)) if k]
     tuned = PredictorModel(
         ModelParams.from_array(np.median([r.params for r in ids], 0)),
         model.maps,
@@ -365,11 +366,13 @@ def _spin_presets(text: str) -> tuple[str, ...]:
 def _eval(args: argparse.Namespace):
 
     from pingpong_env.world.dataset import collect, load_dataset
-    from predictor.learned import load_learned
+    from predictor.methods.learned import load_learned
     from predictor.model import load_model
 
-    if not 1 <= args.n <= 100_000 or not 1 <= args.spin_n <= 100_000:
-        raise ValueError(f"--n and --spin-n must be in [1, 100000], got {args.n}, {args.spin_n}")
+    if not 1 <= args.episodes <= 100_000 or not 1 <= args.spin_episodes <= 100_000:
+        raise ValueError(
+            f"--episodes and --spin-episodes must be in [1, 100000], got {args.episodes}, {args.spin_episodes}"
+        )
     presets = _spin_presets(args.spin_presets)
     model = load_model(args.model)
     learned = load_learned(args.learned_model)
@@ -377,12 +380,12 @@ def _eval(args: argparse.Namespace):
         t4 = load_dataset(args.data)
         t2 = t4
     else:
-        t4 = collect(args.n, "paper", EVAL_SEED)
+        t4 = collect(args.episodes, "paper", EVAL_SEED)
         t2 = t4
     hpx = float(t4.meta.get("hit_plane_x", DEFAULT_HIT_PLANE_X))
-    out = evaluate_sets(model, t2, t4, Path(args.plots) if args.plots else None, learned)
+    out = evaluate_sets(model, t2, t4, Path(args.out) if args.out else None, learned)
     out["spin_presets"] = evaluate_spin_presets(
-        model, presets, args.spin_n, args.spin_seed, hpx, learned, world_fit=args.world_fit
+        model, presets, args.spin_episodes, args.spin_seed, hpx, learned, world_fit=args.world_fit
     )
     out["real"], out["real_info"] = evaluate_real(
         model, hpx, Path(args.real_csv) if args.real_csv else None, learned, world_fit=args.world_fit
@@ -448,50 +451,44 @@ def _eval(args: argparse.Namespace):
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add("collect", _collect, "record simulated serves (true states, camera frames, events) into a dataset file")
-    p.add_argument("--n", type=int, default=1107, help="number of serves (default 1107, as in the paper)")
+    p.add_argument("--episodes", type=int, default=1107, help="serves to record, in [1, 100000] (default 1107)")
+    renamed_flag(p, "--n", "--episodes")
     p.add_argument(
         "--serve", default="mixed", help="serve preset: paper, paper_spin, topspin, backspin, sidespin, mixed, rally"
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of serves and camera noise")
+    p.add_argument("--seed", type=int, default=0, help="seed of serves and camera noise (default 0)")
     p.add_argument("--out", required=True, help="dataset file to write (.npz)")
-    e = add(
-        "eval-predictor",
-        _eval,
-        "the paper's Tables 2 and 4 (simulated paper serves), the spin presets with the "
-        "spin estimate, and the real-ball protocol per method and spin set",
-    )
+    e = add("eval-predictor", _eval, "errors of every predictor method on simulated and real balls (Tables 2, 4)")
     e.add_argument("--data", default=None, help="dataset file (default: collect paper serves with a fixed seed)")
-    e.add_argument("--n", type=int, default=EVAL_N, help="serves to collect when no --data is given")
+    e.add_argument(
+        "--episodes", type=int, default=EVAL_N, help=f"paper serves to collect without --data (default {EVAL_N})"
+    )
+    renamed_flag(e, "--n", "--episodes")
     e.add_argument("--model", default=None, help="predictor model (default: the packaged model)")
     e.add_argument(
         "--learned-model",
         default=None,
         help="the learned predictor's model (default: the packaged predictor/models/learned.npz)",
     )
-    e.add_argument("--plots", default=None, help="folder for the figures (Figs 5, 6, 7 analogs)")
+    e.add_argument("--out", default=None, help="folder for the figures (Figs 5, 6, 7 analogs; default: none)")
+    renamed_flag(e, "--plots", "--out")
     e.add_argument(
         "--spin-presets",
         default=",".join(SPIN_PRESETS),
-        help=f"serve presets evaluated at the virtual plane with the spin estimate (comma-separated, or "
-        f"none; default {','.join(SPIN_PRESETS)})",
+        help=f"spin serve presets to evaluate, comma-separated or none (default {','.join(SPIN_PRESETS)})",
     )
-    e.add_argument("--spin-n", type=int, default=EVAL_N, help=f"serves per spin preset (default {EVAL_N})")
+    e.add_argument("--spin-episodes", type=int, default=EVAL_N, help=f"serves per spin preset (default {EVAL_N})")
+    renamed_flag(e, "--spin-n", "--spin-episodes")
     e.add_argument(
         "--spin-seed", type=int, default=SPIN_SEED, help=f"seed of the spin presets' serves (default {SPIN_SEED})"
     )
     e.add_argument(
         "--world-fit",
         action="store_true",
-        help="also fit the world's own flight model (its drag, Magnus and contacts) to each ball's seen "
-        "frames by least squares (state and spin across the flight) and predict from it (row "
-        "world_fit, about 1 s per ball): on the spin presets, where it is the exact model, the "
-        "reference of what the frames up to the virtual plane allow (on the presets whose spin lies "
-        "across the flight also with all three spin components free, row world_fit_axis_free); on "
-        "the real balls, with the ball's drag fitted too, a batch physics baseline",
+        help="also fit the world's flight model to each ball's frames (rows world_fit*, about 1 s per ball)",
     )
     e.add_argument(
         "--real-csv",
         default=None,
-        help="folder of your own recorded balls, one t,x,y,z world-frame csv per ball (as for pingpong "
-        "predict): the real-ball protocol runs on them instead of the shared MPI balls",
+        help="folder of t,x,y,z world-frame csv files, one per ball, instead of the shared MPI balls",
     )

@@ -1,5 +1,5 @@
 """``pingpong train-learned``: collect simulated flights (or read recorded datasets) and train the ``learned``
-predictor (:mod:`predictor.learned`).
+predictor (:mod:`predictor.methods.learned`).
 
 The shipped ``predictor/models/learned.npz`` is ``pingpong train-learned --seed 1 --out predictor/models/learned.npz``:
 the default mixture of 2607 flights (the serve presets and counts the packaged adaptive model was fitted on) through
@@ -28,7 +28,7 @@ DEFAULT_FLIGHTS = sum(n for _, n in MIXTURE)
 def mixture_counts(flights: int) -> list[tuple[str, int]]:
     """The default mixture scaled to ``flights`` in total (each preset at least one flight)."""
     if flights < len(MIXTURE):
-        raise ValueError(f"--flights must be >= {len(MIXTURE)} (one per serve preset of the mixture), got {flights}")
+        raise ValueError(f"--episodes must be >= {len(MIXTURE)} (one per serve preset of the mixture), got {flights}")
     counts = [max(1, round(flights * n / DEFAULT_FLIGHTS)) for _, n in MIXTURE]
     counts[0] += flights - sum(counts)
     return [(p, c) for (p, _), c in zip(MIXTURE, counts)]
@@ -37,12 +37,12 @@ def mixture_counts(flights: int) -> list[tuple[str, int]]:
 def _train_learned(args: argparse.Namespace):
     from predictor.data import load_dataset, merge_datasets
     from predictor.interface import DEFAULT_HIT_PLANE_X
-    from predictor.learned import LearnedConfig, train_learned
+    from predictor.methods.learned import LearnedConfig, train_learned
 
     if args.epochs < 1:
         raise ValueError(f"--epochs must be >= 1, got {args.epochs}")
-    if not 1 <= args.flights <= 100_000:
-        raise ValueError(f"--flights must be in [1, 100000], got {args.flights}")
+    if not 1 <= args.episodes <= 100_000:
+        raise ValueError(f"--episodes must be in [1, 100000], got {args.episodes}")
     hpx = DEFAULT_HIT_PLANE_X if args.hit_plane_x is None else float(args.hit_plane_x)
     if args.data:
         ds = merge_datasets([load_dataset(p) for p in args.data])
@@ -56,12 +56,12 @@ def _train_learned(args: argparse.Namespace):
     else:
         from pingpong_env.world.dataset import collect
 
-        parts = mixture_counts(args.flights)
+        parts = mixture_counts(args.episodes)
         bar = None
         if not args.json:
             from tqdm import tqdm
 
-            bar = tqdm(total=args.flights, desc="collect", unit="flight")
+            bar = tqdm(total=args.episodes, desc="collect", unit="flight")
         dss = [
             collect(n, preset, args.seed, hit_plane_x=hpx, progress=(lambda i: bar.update(1)) if bar else None)
             for preset, n in parts
@@ -82,7 +82,7 @@ def _train_learned(args: argparse.Namespace):
             bar.update(1)
             bar.set_postfix(train=f"{tr:.4f}", val=f"{val:.4f}")
 
-    command = f"pingpong train-learned --flights {args.flights} --seed {args.seed} --epochs {args.epochs}"
+    command = f"pingpong train-learned --episodes {args.episodes} --seed {args.seed} --epochs {args.epochs}"
     model, report = train_learned(ds, cfg, hpx, progress, meta={"command": command, **source})
     if bar:
         bar.close()
@@ -102,21 +102,18 @@ def _train_learned(args: argparse.Namespace):
 
 
 def register(add: Callable[..., argparse.ArgumentParser]) -> None:
-    from predictor.learned import LearnedConfig
+    from predictor.compat import renamed_flag
+    from predictor.methods.learned import LearnedConfig
 
-    p = add(
-        "train-learned",
-        _train_learned,
-        "collect simulated flights and train the learned predictor (a neural "
-        "network from the last camera frames to the bounce and hit-plane state)",
-    )
+    p = add("train-learned", _train_learned, "train the learned predictor (a neural network) on simulated flights")
     p.add_argument(
-        "--flights",
+        "--episodes",
         type=int,
         default=DEFAULT_FLIGHTS,
-        help=f"flights to collect, split over the serve presets as "
-        f"{', '.join(f'{s} {n}' for s, n in MIXTURE)} (default {DEFAULT_FLIGHTS})",
+        help=f"flights to collect, in [1, 100000], split as {', '.join(f'{s} {n}' for s, n in MIXTURE)} "
+        f"(default {DEFAULT_FLIGHTS})",
     )
+    renamed_flag(p, "--flights", "--episodes")
     p.add_argument(
         "--data",
         nargs="+",

@@ -33,8 +33,7 @@ import numpy as np
 
 from pingpong_env.robot.arm import Kinematics
 from pingpong_env.world.checks import check_bool, check_int, check_real, is_real
-
-BALL_RADIUS = 0.02
+from predictor.constants import BALL_RADIUS
 
 #: The flat-top swing's shape factor alpha (:func:`quintic_coeffs`' ``flat``): its velocity profile
 #: tau^2 (1 - tau)^2 (30 + alpha ((tau - 1/2)^2 - 1/28)) per unit of the move over its duration, tau = s / T, peaks at

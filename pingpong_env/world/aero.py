@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from predictor.constants import AIR_DENSITY, BALL_MASS, BALL_RADIUS, C_D, C_L, GRAVITY, SPIN_DECAY
+
 
 @dataclass(frozen=True)
 class AeroParams:
@@ -23,13 +25,13 @@ class AeroParams:
     rho [kg/m^3], c_d, c_l [-], spin_decay c [1/s] (dw/dt = -c w), g [m/s^2], mass [kg], radius [m].
     """
 
-    rho: float = 1.18
-    c_d: float = 0.47
-    c_l: float = 1.47
-    spin_decay: float = 0.005
-    g: float = 9.81
-    mass: float = 0.0027
-    radius: float = 0.02
+    rho: float = AIR_DENSITY
+    c_d: float = C_D
+    c_l: float = C_L
+    spin_decay: float = SPIN_DECAY
+    g: float = GRAVITY
+    mass: float = BALL_MASS
+    radius: float = BALL_RADIUS
     drag: bool = True
     magnus: bool = True
     buoyancy: bool = True

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SHELL_INERTIA = 2.0 / 3.0  # I / (m r^2) for a thin spherical shell
+from predictor.constants import SHELL_INERTIA, TABLE_FRICTION, TABLE_RESTITUTION, TABLE_TANGENTIAL_RESTITUTION
+
 SOLID_INERTIA = 0.4  # I / (m r^2) for a solid sphere
 
 
@@ -60,7 +61,9 @@ class ReboundParams:
 # bounces measured like the recordings; normal impact speeds 2.8-3.2 m/s, tangential 3.2-4.0 m/s). Each half of
 # the balls fitted alone reproduces the other half's medians within 0.004 (COR) and 0.011 (vx ratio). The ITTF's
 # 0.89-0.92 is the COR on a steel block; on the table the recordings give 0.945.
-TABLE_REBOUND = ReboundParams(restitution=0.946, friction=0.26, tangential_restitution=0.25)
+TABLE_REBOUND = ReboundParams(
+    restitution=TABLE_RESTITUTION, friction=TABLE_FRICTION, tangential_restitution=TABLE_TANGENTIAL_RESTITUTION
+)
 # The table before that calibration (e 0.9, Nakashima's mu 0.25, rolling exit): results made with it are
 # reproduced with WorldConfig(table_rebound=LEGACY_TABLE_REBOUND).
 LEGACY_TABLE_REBOUND = ReboundParams(restitution=0.9, friction=0.25)

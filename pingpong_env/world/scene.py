@@ -12,11 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TABLE_LENGTH = 2.74
-TABLE_WIDTH = 1.525
-TABLE_HEIGHT = 0.76  # playing surface above the floor
-NET_HEIGHT = 0.1525
-NET_OVERHANG = 0.1525  # posts stand this far outside the side lines
+from predictor.constants import (
+    BALL_MASS,
+    BALL_RADIUS,
+    NET_HEIGHT,
+    NET_OVERHANG,
+    TABLE_HEIGHT,
+    TABLE_LENGTH,
+    TABLE_WIDTH,
+)
+
 NET_THICKNESS = 0.004
 NET_HALF_SPAN = TABLE_WIDTH / 2 + NET_OVERHANG  # net plate reaches y = +-0.915
 POST_SIZE = 0.02  # square post cross-section [m]
@@ -25,8 +30,6 @@ FLOOR_Z = -TABLE_HEIGHT
 ROBOT_END_X = TABLE_LENGTH / 2
 OPPONENT_END_X = -TABLE_LENGTH / 2
 HALF_WIDTH = TABLE_WIDTH / 2
-BALL_RADIUS = 0.02
-BALL_MASS = 0.0027
 
 
 @dataclass(frozen=True)

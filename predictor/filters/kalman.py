@@ -10,19 +10,18 @@ which is eqs (21)-(22) written with v in m/s instead of displacement per frame (
 state up to the scaling v_d = v (p'-1)/p + ..., see :func:`predictor.flight.to_discrete_velocity`). The
 observation is s_meas = s + R (23). x and y use (p_x, q = 0), z uses (p_z, q_z).
 
-The filter is written as plain float math (no numpy, no filterpy objects on the hot path: profiling showed
-filterpy's KalmanFilter objects cost ~20x more per frame); :mod:`predictor.identify` uses filterpy's
-KalmanFilter and RTS smoother for the offline identification with the same transition.
+The filter is written as plain float math (no numpy, no filterpy objects on the hot path); :mod:`predictor.identify`
+uses filterpy's KalmanFilter and RTS smoother for the offline identification with the same transition.
 
 Bounce handling: when the prior estimate reaches the table (eq 24) before the new frame and the contact
 point lies over the table, the filter weighs the "bounced" hypothesis (flight to t_col, rebound (20), flight
 with the after-bounce parameters) against the "not bounced" one by the frame's innovation and keeps the
 better; after a bounce it uses (p_x2, p_z2, q_z2).
 
-Two extensions beyond the paper's filter, both measured at the virtual plane (see :class:`FilterConfig`):
-before the bounce p_x, p_z scale with the estimated speed (``speed_drag``, on by default), and z can carry a
-q_z offset state for the unmodelled Magnus acceleration (``z_accel_sigma`` > 0: off by default, on in the
-``spin`` preset of :data:`FILTER_PRESETS`). ``FilterConfig(speed_drag=False)`` is the paper's (21)-(23).
+Two extensions beyond the paper's filter (see :class:`FilterConfig`): before the bounce p_x, p_z scale with the
+estimated speed (``speed_drag``, on by default), and z can carry a q_z offset state for the unmodelled Magnus
+acceleration (``z_accel_sigma`` > 0: off by default, on in the ``spin`` preset of :data:`FILTER_PRESETS`).
+``FilterConfig(speed_drag=False)`` is the paper's (21)-(23).
 """
 
 from __future__ import annotations
@@ -30,7 +29,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, ModelParams, collision_time_scalar, contact_now
+from ..constants import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH
+from ..flight import ModelParams, collision_time_scalar, contact_now
 
 
 @dataclass
@@ -42,6 +42,14 @@ class FilterConfig:
     gate_chi2: innovation gate on the 3-D normalised innovation squared (3 dof; 25 ~ 5 sigma).
     max_outliers: consecutive gated frames after which the track restarts from the measurement.
     bounce_accel_psd: extra process noise density for the frame containing a bounce [m^2/s^3].
+    z_accel_sigma [m/s^2]: > 0 turns on an extension beyond the paper, a third z state, a constant offset b of
+    q_z (unmodelled vertical acceleration, mostly Magnus from unknown spin), with prior spread z_accel_sigma and
+    random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. 0 (the default): the offset stays
+    exactly 0 and the filter is the paper's (21)-(23).
+    speed_drag: before the bounce scale p_x and p_z by |v| / v_ref, where v_ref [m/s] is the speed at which the
+    parameters hold (the virtual-plane speed the maps were queried at, or the training median for fixed
+    parameters; :meth:`BallFilter.set_drag_ref`): physically p ~ -k_d |v| (eqs 3-4, 8), and the frames before the
+    virtual plane are faster than the segment the parameters were identified on. False: the paper's constant p.
     """
 
     meas_sigma: float = 0.003
@@ -53,24 +61,6 @@ class FilterConfig:
     z_accel_sigma: float = 0.0
     z_accel_psd: float = 0.01
     speed_drag: bool = True
-
-    # speed_drag: before the bounce the filter scales p_x and p_z by |v|/v_ref, where v_ref [m/s] is the speed
-    # at which the parameters hold (the virtual-plane speed the maps were queried at, or the training median
-    # for fixed parameters; :meth:`BallFilter.set_drag_ref`). Physically p ~ -k_d |v| (eqs 3-4, 8): the frames
-    # before the virtual plane are faster than the v -> r segment the parameters were identified on, and a
-    # constant p there biases the velocity estimate at the plane (a 7.5 m/s drag-only flight, noise-free frames:
-    # 11 -> 1 mm/s). Measured bounce x at the virtual plane, 200 paper serves: fixed 23.4 -> 20.9 mm, adaptive
-    # 20.1 -> 20.0 mm; spin-free serves: fixed 13.2 -> 9.2 mm. False: the paper's constant-p filter.
-
-    # z_accel_sigma [m/s^2] > 0 turns on an extension beyond the paper: the z axis carries a third state, a
-    # constant offset b of q_z (unmodelled vertical acceleration, mostly Magnus from unknown spin), with prior
-    # spread z_accel_sigma and random-walk density z_accel_psd [m^2/s^5]; it restarts at the bounce. With 0 (the
-    # default) the offset stays exactly 0 and the filter is the paper's (21)-(23). Measured at the virtual plane
-    # (200 serves, seed 12345, older model): on paper_spin serves (0-20 rad/s, random axis) 0.2 lowers the
-    # adaptive bounce-x error 19.95 -> 18.77 mm; on spin-free serves it costs 8.9 -> 10.0 mm.
-    # accel_psd: 0.001 (was 0.02): with the maps trained on true states (the shipped model) the model error is
-    # small and a stiffer filter averages more frames: adaptive bounce x at the virtual plane (paper serves,
-    # seed 777) 0.0005: 3.54, 0.001: 3.65, 0.002: 3.92, 0.005: 4.64 mm.
 
     def __post_init__(self) -> None:
         for name in ("z_accel_sigma", "z_accel_psd"):
@@ -133,10 +123,9 @@ def _z_predict(s, v, b, P, p, q, dt, qa, qb):
     )
 
 
-# Named filter settings. "default": tuned for the shipped model's conditions (spin-free launcher serves, the
-# paper's ranges). "spin": for balls with unknown spin (real launcher balls, the spin presets): the q_z offset
-# state on and a softer model (measured on the 67 real MPI balls, 200 ms before the bounce, adaptive bounce x:
-# default 47.3 mm, spin 23.4 mm).
+#: Named filter settings. "default": for the shipped model's conditions (spin-free launcher serves, the paper's
+#: ranges). "spin": for balls with unknown spin (real launcher balls, the spin presets): the q_z offset state on
+#: and a softer model.
 FILTER_PRESETS: dict[str, FilterConfig] = {
     "default": FilterConfig(),
     "spin": FilterConfig(accel_psd=0.02, z_accel_sigma=0.2),
@@ -233,9 +222,9 @@ class BallFilter:
         if self.x[2] - BALL_RADIUS > max(-self.x[5], 0.0) * dt + 0.5 * (abs(qz) + 5.0) * dt * dt + 0.01:
             return x, P, False, None, None
         tc = collision_time_scalar(self.x[2], self.x[5], pz, qz, BALL_RADIUS)
-        if not tc == tc and contact_now(self.x[2], self.x[5]):
+        if math.isnan(tc) and contact_now(self.x[2], self.x[5]):
             tc = 0.0
-        if not (tc == tc) or self.t + tc > t:
+        if math.isnan(tc) or self.t + tc > t:
             return x, P, False, None, None
         # contact before this frame: propagate to the contact, rebound (20), fly on with the after-bounce model
         xc, Pc = self._propagate(self.x, self.P, self.t, self.t + tc, False, cfg.accel_psd)
@@ -267,7 +256,7 @@ class BallFilter:
     def update(self, t: float, z: tuple[float, float, float]) -> bool:
         """Fold in one measurement at time t [s]. Returns False if the frame was gated as an outlier.
 
-        The caller guarantees t > self.t and finite z (see :class:`predictor.predictors.ModelPredictor`).
+        The caller guarantees t > self.t and finite z (see :class:`predictor.methods.paper.ModelPredictor`).
         """
         if self.t is None:
             self._init(t, z)
@@ -297,7 +286,7 @@ class BallFilter:
             # otherwise the frame is ignored like a dropped one (the next frame's prior spans the gap)
             return False
         self._consecutive_outliers = 0
-        if self.n_frames >= 3:  # log-likelihood of the innovation (model comparison, predictor.spinpredictor)
+        if self.n_frames >= 3:  # log-likelihood of the innovation (model comparison, predictor.methods.adaptive)
             self.loglik += -0.5 * (
                 nis + math.log((P[0][0] + r2) * (P[1][0] + r2) * (P[2][0] + r2)) + 3.0 * math.log(2.0 * math.pi)
             )

@@ -13,7 +13,7 @@ Per frame of interval dt the mean moves by the third-order Taylor expansion of t
 1e-6 m for dt <= 10 ms and |m| <= 5 1/s), the covariance by its Jacobian F = I + J dt + J^2 dt^2 / 2. When the
 prior reaches the table before the frame, the bounce hypothesis (flight to the contact, the spin-aware rebound
 :func:`predictor.spin.table_rebound`, flight on with the after-bounce parameters) is weighed against the
-unbounced one by the frame's innovation, as in :class:`predictor.kalman.BallFilter`.
+unbounced one by the frame's innovation, as in :class:`predictor.filters.kalman.BallFilter`.
 """
 
 from __future__ import annotations
@@ -25,38 +25,42 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .flight import BALL_RADIUS, TABLE_HALF_LENGTH, TABLE_HALF_WIDTH, collision_time_scalar, contact_now
-from .spin import K_MAGNUS, collision_time_spin, table_rebound
+from ..constants import (
+    BALL_RADIUS,
+    K_MAGNUS,
+    TABLE_FRICTION,
+    TABLE_HALF_LENGTH,
+    TABLE_HALF_WIDTH,
+    TABLE_RESTITUTION,
+    TABLE_TANGENTIAL_RESTITUTION,
+)
+from ..flight import collision_time_scalar, contact_now
+from ..spin import collision_time_spin, table_rebound
 
 N_STATE = 10
 
 
 @dataclass
 class SpinFilterConfig:
-    """Noise and gating of :class:`SpinFilter`.
+    """Noise, gating and priors of :class:`SpinFilter`.
 
     meas_sigma: camera position noise (1 sigma) per axis [m]; accel_psd: white-acceleration process noise density
-    [m^2/s^3]; init_vel_sigma [m/s]; spin_sigma: prior spread of each spin component [rad/s];
-    spin_along_sigma: the prior spread of the corkscrew spin, the component about the horizontal direction of flight
-    (the third frame's velocity projected on the table), in the nested models that narrow it
-    (:meth:`SpinFilter.along_null`; a filter used alone, ``SHAPE_PRIOR``, narrows its own prior): along a
-    near-horizontal flight it bends nothing before the bounce and would only soak up model error, yet ``mixed``
-    serves carry it. (Narrowed about the 3-D velocity instead, as before, a ball launched upward at 30-40 deg
-    had most of a sidespin's vertical axis held to this spread: 41.8 mm mean bounce y error on 100 simulated
-    sidespin serves.) along_log_prior: the log prior odds of those narrow models against the wide ones (tried
-    0, 2, 4, 8 on 100 serves each of seed 777, not the evaluation's 4242: the sum of the mean bounce x and y errors
-    over mixed, sidespin and topspin 94.1, 86.2, 90.2, 98.3 mm; 2 taken); spin_psd: the spin's
+    [m^2/s^3]; init_vel_sigma: prior velocity spread [m/s]; spin_sigma: prior spread of each spin component
+    [rad/s]; spin_along_sigma: the prior spread [rad/s] of the corkscrew spin, the component about the horizontal
+    direction of flight (the third frame's velocity projected on the table), in the nested models that narrow it
+    (:meth:`SpinFilter.along_null`; a filter with ``shape_prior`` narrows its own prior): along a near-horizontal
+    flight it bends nothing before the bounce and would only soak up model error, yet ``mixed`` serves carry it;
+    along_log_prior: the log prior odds of those narrow models against the wide ones; spin_psd: the spin's
     random-walk density [(rad/s)^2/s]; drag_sigma, drag_psd: the same for the drag-rate offset [1/s], [1/s^3];
     gate_chi2: innovation gate (3 dof); max_outliers: consecutive gated frames before the track restarts;
     bounce_accel_psd: extra process noise over a frame with a bounce [m^2/s^3] (the rebound's own error: 0.5 gives
-    about 0.05 m/s; on simulated serves the hit re-predicted 30 ms after the bounce is best near 0.1-0.5, and 50
-    doubled its error); k_magnus: k_m [-] (the Magnus rate of
-    a spin, m = k_m w); friction, tangential_restitution: the table's mu and e_t for the rebound;
-    paper_log_prior: the log prior odds of the paper's spin- and offset-free model against each of the others in
-    :meth:`predictor.spinpredictor.SpinPredictor.model_weights` (tried 0, 2, 5, 8, 12, 20: on 200 simulated paper
-    serves the bounce-x error falls from 4.17 mm at 0 to 3.47 at 5 and 3.42 from 8 on, the topspin and backspin
-    presets unchanged; on the MPI balls' protocol the median stays 7.5 mm up to 5 and rises to 8.2 at 8, so 5 was
-    picked looking at both).
+    about 0.05 m/s); k_magnus: k_m [-] (the Magnus rate of a spin, m = k_m w); friction, tangential_restitution:
+    the table's mu and e_t for the rebound [-]; paper_log_prior: the log prior odds of the paper's spin- and
+    offset-free model against each of the others in
+    :meth:`predictor.methods.adaptive.SpinPredictor.model_weights`; shape_prior: at the third frame narrow the
+    filter's own spin prior about the flight axis to ``spin_along_sigma`` (for a filter used alone, without
+    nested models weighing the corkscrew spin); None: the filter's kind decides (:class:`SpinFilter` False,
+    :class:`predictor.filters.physics.PhysicsFilter` True).
     """
 
     meas_sigma: float = 0.003
@@ -73,8 +77,9 @@ class SpinFilterConfig:
     paper_log_prior: float = 5.0
     along_log_prior: float = 2.0
     k_magnus: float = K_MAGNUS
-    friction: float = 0.26
-    tangential_restitution: float = 0.25
+    friction: float = TABLE_FRICTION
+    tangential_restitution: float = TABLE_TANGENTIAL_RESTITUTION
+    shape_prior: bool | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -103,6 +108,8 @@ class SpinFilterConfig:
             raise ValueError(
                 f"SpinFilterConfig.tangential_restitution must be in [0, 1], got {self.tangential_restitution!r}"
             )
+        if self.shape_prior not in (None, True, False):
+            raise ValueError(f"SpinFilterConfig.shape_prior must be True, False or None, got {self.shape_prior!r}")
         if not (isinstance(self.max_outliers, int) and self.max_outliers >= 1):
             raise ValueError(f"SpinFilterConfig.max_outliers must be an integer >= 1, got {self.max_outliers!r}")
 
@@ -146,7 +153,8 @@ def _innovation(
     return [n0, n1, n2], Si, det, nis
 
 
-def _skew(a: np.ndarray) -> np.ndarray:
+def skew(a: np.ndarray) -> np.ndarray:
+    """The cross-product matrix [a]x of a 3-vector a: skew(a) @ b = a x b."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
@@ -155,15 +163,21 @@ class SpinFilter:
     after the bounce and the normal rebound eta_z; ``update(t, z)`` folds in a frame; ``state()`` gives the
     estimate and its covariance."""
 
+    #: the default of :attr:`shape_prior` where the config leaves it None: this filter's nested models weigh the
+    #: corkscrew spin, so its own prior stays wide
+    default_shape_prior = False
+
     def __init__(self, config: SpinFilterConfig | None = None) -> None:
         self.config = config or SpinFilterConfig()
         c = self.config
+        #: narrow the own spin prior about the flight axis at the third frame (SpinFilterConfig.shape_prior)
+        self.shape_prior = self.default_shape_prior if c.shape_prior is None else bool(c.shape_prior)
         self._R = c.meas_sigma**2
         self._km = c.k_magnus
         self._m0 = (c.spin_sigma * c.k_magnus) ** 2
         self.before = (-0.7, -0.7, -9.7)
         self.after = (-0.7, -0.7, -9.7)
-        self.eta_z = -0.946
+        self.eta_z = -TABLE_RESTITUTION
         self._inv_vref = 0.0
         self._I = np.eye(N_STATE)
         self._J = np.zeros((N_STATE, N_STATE))
@@ -204,13 +218,13 @@ class SpinFilter:
     def set_drag_ref(self, speed: float) -> None:
         """Speed [m/s] at which the before-bounce p_x, p_z hold (the virtual-plane speed the maps were queried at);
         the filter scales them by |v| / speed (drag ~ -k_d |v|: the frames before the plane are faster, as in
-        :class:`predictor.kalman.FilterConfig`'s ``speed_drag``); <= 0 keeps them constant."""
+        :class:`predictor.filters.kalman.FilterConfig`'s ``speed_drag``); <= 0 keeps them constant."""
         self._inv_vref = 1.0 / speed if speed > 0.0 else 0.0
 
     def _accel(self, x: np.ndarray, after: bool) -> tuple[list[float], list[list[float]], list[float]]:
         """The flight model at state x: acceleration a [m/s^2], its Jacobian in v (3 x 3) and in the drag offset
-        (3,), as plain floats. Here the maps' linear model (module docstring); :class:`predictor.physics.PhysicsFilter`
-        overrides it."""
+        (3,), as plain floats. Here the maps' linear model (module docstring);
+        :class:`predictor.filters.physics.PhysicsFilter` overrides it."""
         px, pz, qz = self.after if after else self.before
         vx, vy, vz, mx, my, mz, d = x[3:10].tolist()
         jac_sc = 0.0
@@ -325,9 +339,9 @@ class SpinFilter:
                 tc = collision_time_spin(
                     self.x[0:3], self.x[3:6], lin, self.x[6:9], BALL_RADIUS, t_max=dt + 0.02, guess=tc
                 )
-            if not tc == tc and contact_now(self.x[2], self.x[5]):
+            if math.isnan(tc) and contact_now(self.x[2], self.x[5]):
                 tc = 0.0
-            if tc == tc and tc <= dt:
+            if not math.isnan(tc) and tc <= dt:
                 xs, Ps = self._corkscrew_decided()
                 xc, Pc = self._propagate(xs, Ps, tc, False, c.accel_psd)
                 if abs(xc[0]) <= TABLE_HALF_LENGTH and abs(xc[1]) <= TABLE_HALF_WIDTH:
@@ -370,20 +384,16 @@ class SpinFilter:
             self.bounced, self.bounce_t = True, alt[2]
         return True
 
-    #: a filter used alone (no nested models weighing the corkscrew spin) narrows its own prior about the flight
-    #: axis to ``spin_along_sigma`` at the third frame (:class:`predictor.physics.PhysicsFilter`)
-    SHAPE_PRIOR = False
-
     def _shape_spin_prior(self) -> None:
         """Once the direction of flight is known (third frame): the axis of the corkscrew spin, the horizontal
         direction of flight (:meth:`flight_axis`), for the nested models of :meth:`along_null`. This filter's own
-        prior stays ``spin_sigma`` about every axis, unless ``SHAPE_PRIOR``: then its spread about that axis becomes
+        prior stays ``spin_sigma`` about every axis, unless :attr:`shape_prior`: then its spread about that axis becomes
         ``spin_along_sigma`` (the spin has not been seen yet: its cross-covariances are still 0)."""
         u = self.flight_axis()
         self.along_axis = u
         self._bf_cache = {}
         self._prior_ld = {}
-        if not self.SHAPE_PRIOR or u is None:
+        if not self.shape_prior or u is None:
             return
         c = self.config
         km = self._km
@@ -394,6 +404,20 @@ class SpinFilter:
         self.P[:, 6:9] = 0.0
         self.P[6:9, 6:9] = cov
         self.prior_m = cov.copy()
+
+    def observe_spin(self, axis: np.ndarray, spin: float, sd: float) -> None:
+        """Fold in a known spin component, the spin along ``axis`` (a nonzero 3-vector, world frame) being ``spin``
+        +- ``sd`` [rad/s], as a Kalman measurement of the Magnus rate (the correlated components move too)."""
+        u = np.asarray(axis, float).reshape(3)
+        n = float(np.linalg.norm(u))
+        h = np.zeros(self.x.shape[0])
+        h[6:9] = u / (n * self.config.k_magnus)
+        ph = self.P @ h
+        k = ph / (float(h @ ph) + float(sd) ** 2)
+        self.x = self.x + k * (float(spin) - float(h @ self.x))
+        self.P = self.P - np.outer(k, ph)
+        self.P = 0.5 * (self.P + self.P.T)
+        self._bf_cache = {}
 
     def flight_axis(self) -> np.ndarray | None:
         """The unit horizontal direction of flight (the velocity estimate projected on the table), the axis of the
@@ -528,8 +552,8 @@ class SpinFilter:
     def corkscrew_log_odds(self) -> float:
         """Log posterior odds of the corkscrew spin's narrow prior against the wide one given the frames so far
         (:meth:`along_null`'s Bayes factor plus ``along_log_prior``); -inf before the axis is set, or for a filter
-        used alone (``SHAPE_PRIOR``: its own prior is the narrow one)."""
-        if self.SHAPE_PRIOR or self.along_axis is None:
+        used alone (:attr:`shape_prior`: its own prior is the narrow one)."""
+        if self.shape_prior or self.along_axis is None:
             return -math.inf
         return self.along_null("along")[0] + self.config.along_log_prior
 
@@ -537,9 +561,9 @@ class SpinFilter:
         """The state and covariance a bounce starts from: at the rebound the corkscrew spin mixes into the others,
         so its model is decided there (:attr:`corkscrew`: "narrow", "wide", or None: by
         :meth:`corkscrew_log_odds`, narrow if favoured): narrow, the state and covariance that prior gives; wide,
-        as they are. :class:`predictor.spinpredictor.SpinPredictor` carries the other decision on as a second
+        as they are. :class:`predictor.methods.adaptive.SpinPredictor` carries the other decision on as a second
         branch."""
-        if self.SHAPE_PRIOR or self.along_axis is None:
+        if self.shape_prior or self.along_axis is None:
             return self.x, self.P
         narrow = self.corkscrew_log_odds() > 0.0 if self.corkscrew is None else self.corkscrew == "narrow"
         if not narrow:

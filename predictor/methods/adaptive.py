@@ -1,11 +1,11 @@
 """The adaptive predictor with spin: the paper's method (maps, discrete filter, closed-form bounce and hit), extended
-so that the frames adapt the parameters and reveal the spin (:mod:`predictor.spinfilter`), and the bounce and the
+so that the frames adapt the parameters and reveal the spin (:mod:`predictor.filters.spin`), and the bounce and the
 flight after it follow that spin (:mod:`predictor.spin`).
 
 Per frame: the extended Kalman filter folds the frame in (position, velocity, Magnus rate, drag offset); once
 ``min_frames`` frames are in, the estimate is traced to the virtual plane and the three maps give the flight's
 (p, q) before and after the bounce and eta_z (section 4 steps 1-5, one Jacobi step per frame as in
-:class:`predictor.predictors.ModelPredictor`); the filter's drag offset adds to the maps' p. At the bounce the
+:class:`predictor.methods.paper.ModelPredictor`); the filter's drag offset adds to the maps' p. At the bounce the
 corkscrew spin (about the direction of flight) kicks the ball sideways, and the flight before it hardly shows that
 spin: both of its priors go on through the rebound as two filters, weighed by the frames after it
 (:meth:`SpinPredictor.corkscrew_weights`).
@@ -24,26 +24,32 @@ import math
 
 import numpy as np
 
-from .flight import (
-    BALL_RADIUS,
+from ..constants import BALL_RADIUS, FLOOR_Z
+from ..filters.kalman import BallFilter, FilterConfig
+from ..filters.spin import SpinFilter, SpinFilterConfig
+from ..flight import (
     BOUNCE_EDGE_MARGIN,
-    FLOOR_Z,
     ModelParams,
     collision_time_scalar,
     contact_now,
+    crossing_time_x_scalar,
     over_table,
+    propagate_scalar,
 )
-from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
-from .kalman import BallFilter, FilterConfig
-from .model import PredictorModel
-from .predictors import _cross_x, _ModelInput, _prop, stacked_map_step
-from .spin import MagnusTerms, collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
-from .spinfilter import SpinFilter, SpinFilterConfig
+from ..interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
+from ..model import PredictorModel
+from ..spin import MagnusTerms, collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
+from .base import ModelBasedPredictor, stacked_map_step
 
 
-class SpinPredictor(_ModelInput):
-    """``update(t, xyz)`` / ``predict()`` / ``reset()`` (see the module docstring). ``adaptive``: query the maps
-    (False: the model's fixed parameters, with the filter's spin and drag adaptation still on)."""
+class SpinPredictor(ModelBasedPredictor):
+    """Method ``adaptive``: ``update(t, xyz)`` / ``predict()`` / ``reset()`` (see the module docstring).
+
+    model: the fitted model (maps, fixed parameters, spin settings); adaptive: query the maps (False: the model's
+    fixed parameters, with the filter's spin and drag adaptation still on); hit_plane_x [m]; filter_config: the
+    spin filter's settings (None: the model's own); min_frames: frames before the first prediction; branch: carry
+    the corkscrew decision not taken at the bounce on as a second filter (False: the filter's decision alone).
+    """
 
     def __init__(
         self,
@@ -52,8 +58,10 @@ class SpinPredictor(_ModelInput):
         hit_plane_x: float = DEFAULT_HIT_PLANE_X,
         filter_config: SpinFilterConfig | None = None,
         min_frames: int = 5,
+        branch: bool = True,
     ) -> None:
         self._init_model(model, adaptive, hit_plane_x, min_frames)
+        self.branch = bool(branch)
         cfg = filter_config or SpinFilterConfig(**model.spin_filter_settings())
         self.filter = SpinFilter(cfg)
         # and the paper's per-axis filter, spin- and offset-free: a ball without spin is tracked best by the model
@@ -100,14 +108,7 @@ class SpinPredictor(_ModelInput):
         if self.filter.t is None:
             raise ValueError("observe_spin needs the ball's frames first (no frame fed since reset)")
         for f in (self.filter,) if self._branch is None else (self.filter, self._branch[0]):
-            h = np.zeros(f.x.shape[0])
-            h[6:9] = u / (n * f.config.k_magnus)
-            ph = f.P @ h
-            k = ph / (float(h @ ph) + float(sd) ** 2)
-            f.x = f.x + k * (float(spin) - float(h @ f.x))
-            f.P = f.P - np.outer(k, ph)
-            f.P = 0.5 * (f.P + f.P.T)
-            f._bf_cache = {}
+            f.observe_spin(u, spin, sd)
         self._weights = None
 
     def _apply(self) -> None:
@@ -125,7 +126,7 @@ class SpinPredictor(_ModelInput):
         # a frame that may hold the bounce (the filter looks for one below BALL_RADIUS + 0.05 m): keep the filter as
         # it was, to branch on the corkscrew decision
         snap = None
-        if self.BRANCH and not f.bounced and f.along_axis is not None and not f.SHAPE_PRIOR:
+        if self.branch and not f.bounced and f.along_axis is not None and not f.shape_prior:
             dt = t - f.t
             if f.x[2] + f.x[5] * dt - 10.0 * dt * dt < BALL_RADIUS + 0.1:
                 snap = f.copy()
@@ -138,15 +139,12 @@ class SpinPredictor(_ModelInput):
         if ok and self.adaptive and self.filter.n_frames >= self.min_frames and not self.filter.bounced:
             self._adapt()
 
-    #: carry the corkscrew decision not taken at the bounce on as a branch (False: the filter's decision alone)
-    BRANCH = True
-
     def _split(self, snap: SpinFilter, t: float, z: tuple[float, float, float]) -> None:
-        """The filter bounced in this frame with the corkscrew model its odds decided (:meth:`SpinFilter.
-        _corkscrew_decided`): the other model goes on as a branch from ``snap`` (the filter before the frame). At
-        the rebound the corkscrew spin, which the flight before the bounce hardly shows, kicks the ball sideways;
-        the frames after it weigh the two (a Gaussian sum over the corkscrew's two priors, the exact posterior
-        of the nested models, where a single decision at the bounce is wrong for every ball it misjudges)."""
+        """The filter bounced in this frame with the corkscrew model its odds decided
+        (:meth:`SpinFilter.corkscrew_log_odds`): the other model goes on as a branch from ``snap`` (the filter before
+        the frame). At the rebound the corkscrew spin, which the flight before the bounce hardly shows, kicks the ball
+        sideways; the frames after it weigh the two (a Gaussian sum over the corkscrew's two priors, the exact
+        posterior of the nested models, where a single decision at the bounce is wrong for every ball it misjudges)."""
         lo = snap.corkscrew_log_odds()
         narrow = lo > 0.0
         snap.corkscrew = "wide" if narrow else "narrow"
@@ -180,11 +178,11 @@ class SpinPredictor(_ModelInput):
         """One Jacobi step of section 4's steps 1-5 from the estimate traced to the virtual plane."""
         _, pos, vel, _, _ = self._state()
         cur = self._pl
-        tv = _cross_x(pos[0], vel[0], cur[0], self.virtual_plane_x)
-        if not tv == tv:
+        tv = crossing_time_x_scalar(pos[0], vel[0], cur[0], self.virtual_plane_x)
+        if math.isnan(tv):
             return
         fb = (cur[0], cur[1], cur[2])
-        sv, vv = _prop(pos, vel, fb, tv)
+        sv, vv = propagate_scalar(pos, vel, fb, tv)
         vref = math.sqrt(vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2])  # the maps' p hold at |V_v|
         self.filter.set_drag_ref(vref)
         self.ball.set_drag_ref(vref)
@@ -195,12 +193,12 @@ class SpinPredictor(_ModelInput):
                 return
         else:
             tc = collision_time_scalar(sv[2], vv[2], cur[1], cur[2], BALL_RADIUS)
-            if not tc == tc:
+            if math.isnan(tc):
                 return
             maps = self.model.maps
             new = list(cur)
             new[0:3] = maps["flight"](np.array([sv[1], sv[2], vv[0], vv[1], vv[2]])).tolist()
-            _, vin = _prop(sv, vv, tuple(new[0:3]), tc)
+            _, vin = propagate_scalar(sv, vv, tuple(new[0:3]), tc)
             new[6:8] = maps["bounce"](np.array(vin)).tolist()
             vout = [vin[0] * new[6], vin[1] * new[6], vin[2] * new[7]]
             new[3:6] = maps["after"](np.array(vout)).tolist()
@@ -208,7 +206,7 @@ class SpinPredictor(_ModelInput):
         self._apply()
 
     # -- prediction -----------------------------------------------------------------------------------------
-    #: each nested model of :meth:`model_weights` and its block in :meth:`predictor.spinfilter.SpinFilter.nested`
+    #: each nested model of :meth:`model_weights` and its block in :meth:`predictor.filters.spin.SpinFilter.nested`
     _NESTED = (
         ("spin0", "spin"),
         ("drag0", "drag"),
@@ -221,9 +219,9 @@ class SpinPredictor(_ModelInput):
         """Posterior probabilities of the models the frames are weighed under: "full" (this filter:
         spin and drag offset free), "spin0", "drag0", "both0" (it with the spin, the drag offset or both held at 0:
         the filter's likelihood times its Savage-Dickey Bayes factor,
-        :meth:`predictor.spinfilter.SpinFilter.log_bayes_zero`), "along0", "along_drag0" (the corkscrew spin about
+        :meth:`predictor.filters.spin.SpinFilter.log_bayes_zero`), "along0", "along_drag0" (the corkscrew spin about
         the horizontal direction of flight held at 0, alone or with the drag offset:
-        :meth:`predictor.spinfilter.SpinFilter.along_null`; the flight before the bounce shows it only faintly, so a
+        :meth:`predictor.filters.spin.SpinFilter.along_null`; the flight before the bounce shows it only faintly, so a
         ball without it is predicted best with it held at 0, and a ball that carries it, e.g. a ``mixed`` serve,
         with it free) and "paper" (the paper's per-axis filter without
         either: its own innovation likelihood; prior odds e^``paper_log_prior`` against each other model, equal priors
@@ -327,14 +325,14 @@ class SpinPredictor(_ModelInput):
             before = (pl[0] + d, pl[1] + d, pl[2])
             guess = (
                 self._guess_tc - (t0 - self._guess_from)
-                if self._guess_tc == self._guess_tc
+                if not math.isnan(self._guess_tc)
                 else collision_time_scalar(pos[2], vel[2], before[1], before[2], BALL_RADIUS)
             )
             mt = MagnusTerms(vel, before[0], before[2], m)  # one launch: the bounce search and the flight to it
             tc = collision_time_spin(pos, vel, before, m, BALL_RADIUS, guess=guess, terms=mt)
-            if not tc == tc and contact_now(pos[2], vel[2]):
+            if math.isnan(tc) and contact_now(pos[2], vel[2]):
                 tc = 0.0
-            if not tc == tc:
+            if math.isnan(tc):
                 self._guess_tc = math.nan
                 return Prediction(
                     True, None, None, pd, "no bounce: the ball does not reach the table height", spin=w, spin_sd=sd
@@ -361,8 +359,8 @@ class SpinPredictor(_ModelInput):
         else:
             ts, ps, vs, ms = t0, pos, vel, m
         after = (pl[3] + d, pl[4] + d, pl[5])
-        guess = _cross_x(ps[0], vs[0], after[0], self.hit_plane_x)
-        if guess == guess and guess < 0.0:
+        guess = crossing_time_x_scalar(ps[0], vs[0], after[0], self.hit_plane_x)
+        if not math.isnan(guess) and guess < 0.0:
             return Prediction(
                 True,
                 bounce,
@@ -372,12 +370,12 @@ class SpinPredictor(_ModelInput):
                 spin=w,
                 spin_sd=sd,
             )
-        if self._guess_hit == self._guess_hit and self._guess_hit > ts:
+        if not math.isnan(self._guess_hit) and self._guess_hit > ts:
             guess = self._guess_hit - ts
         mt = MagnusTerms(vs, after[0], after[2], ms)
         th = crossing_time_spin(ps, vs, after, ms, self.hit_plane_x, guess=guess, terms=mt)
         self._guess_hit = ts + th
-        if not th == th:
+        if math.isnan(th):
             return Prediction(
                 True,
                 bounce,

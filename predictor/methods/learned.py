@@ -36,14 +36,14 @@ from typing import Any
 
 import numpy as np
 
-from .data import open_npz
-from .flight import BALL_RADIUS, BOUNCE_EDGE_MARGIN, FLOOR_Z, over_table
-from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
-from .predictors import _FrameInput
+from ..constants import BALL_RADIUS, FLOOR_Z, GRAVITY
+from ..data import open_npz
+from ..flight import BOUNCE_EDGE_MARGIN, over_table
+from ..interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction, TrajectoryPredictor
 
 LEARNED_FORMAT = "pingpong-learned-predictor"
 LEARNED_VERSION = 1
-DEFAULT_LEARNED_PATH = Path(__file__).resolve().parent / "models" / "learned.npz"
+DEFAULT_LEARNED_PATH = Path(__file__).resolve().parent.parent / "models" / "learned.npz"
 OUTPUTS: tuple[str, ...] = (
     "bounce_x",
     "bounce_y",
@@ -65,7 +65,7 @@ N_OUT = len(OUTPUTS)
 #: How far the hit plane may lie from the plane the model was trained for [m]: the predicted hit state is carried
 #: there by a drag-free flight (a 0.1 m shift at 5 m/s: 20 ms, under 1 mm of drag).
 HIT_PLANE_SHIFT_MAX = 0.5
-G = 9.81  # [m/s^2], the drag-free shift to another hit plane
+G = GRAVITY  # [m/s^2], the drag-free shift to another hit plane
 
 
 #: The front end's features (:func:`fit_features`), each standardised before the network.
@@ -129,7 +129,7 @@ def _segment_fit(tt: np.ndarray, pp: np.ndarray, n_frames: int) -> list[float]:
         p0, v0, a0 = c[0], c[1], 2.0 * c[2]
         fit = A @ c
     else:
-        g = np.array([0.0, 0.0, -9.81])
+        g = np.array([0.0, 0.0, -GRAVITY])
         q = pp - 0.5 * g * (tt * tt)[:, None]
         A = np.stack([np.ones(m), tt], axis=1)
         c, *_ = np.linalg.lstsq(A, q, rcond=None)
@@ -357,7 +357,7 @@ def load_learned(path: str | Path | None = None) -> LearnedModel:
             raise ValueError(f"{path}: {exc}") from None
 
 
-class LearnedPredictor(_FrameInput):
+class LearnedPredictor(TrajectoryPredictor):
     """update(t, xyz) / predict() / reset() on a :class:`LearnedModel`: the last ``model.n_frames`` valid frames
     through the network. ``hit_plane_x`` within :data:`HIT_PLANE_SHIFT_MAX` of the model's plane (the predicted
     hit state is carried to it by a drag-free flight). A NaN/inf position is a dropped frame (``n_dropped``);
@@ -453,8 +453,7 @@ class LearnedConfig:
     measured x is at least ``min_x`` [m], up to ``before_hit`` [s] before the true hit-plane crossing), noise
     re-draws per flight (``augment``: extra copies with fresh camera noise around the true frame positions, its
     sd per copy drawn uniformly from ``noise_range`` [m] (None: the dataset's own ``noise_std``), and each frame
-    dropped with probability ``dropout``; trained on the dataset's 3 mm alone, the network was 12.4 mm off the hit
-    point at a noise-free camera against 7.0 at a 2 mm one), the loss ("l1": mean absolute error of the
+    dropped with probability ``dropout``), the loss ("l1": mean absolute error of the
     standardised outputs, or "mse"), seed."""
 
     n_frames: int = 40

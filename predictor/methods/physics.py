@@ -3,8 +3,9 @@ the literature, e.g. the MPI-IS group's), and its prediction by numerical integr
 
 The flight model is the aerodynamic one, dv/dt = -k_d (1 + d) |v| v + k_m (w x v) - g_eff z (quadratic drag with a
 relative offset d adapted from the frames, Magnus, gravity less buoyancy; MPI-IS constants C_D 0.47, C_L 1.47,
-rho 1.18, physics.md). :class:`PhysicsFilter` is :class:`predictor.spinfilter.SpinFilter` with this model (same state
-layout: s, v, m = k_m w, d; the same bounce handling). :class:`PhysicsPredictor` integrates the estimate with RK4
+rho 1.18, :mod:`predictor.constants`). Its filter is :class:`predictor.filters.physics.PhysicsFilter`
+(:class:`predictor.filters.spin.SpinFilter` with this model: same state layout s, v, m = k_m w, d; the same bounce
+handling). :class:`PhysicsPredictor` integrates the estimate with RK4
 (2 ms steps) to the table, applies the spin-aware rebound (:func:`predictor.spin.table_rebound`, the calibrated
 table: eta_z = -0.946, mu 0.26, e_t 0.25) and integrates on to the hit plane. No maps, no closed forms.
 """
@@ -15,45 +16,17 @@ import math
 
 import numpy as np
 
-from .flight import BALL_RADIUS, BOUNCE_EDGE_MARGIN, FLOOR_Z, over_table
-from .interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
-from .predictors import _FrameInput
-from .spin import table_rebound
-from .spinfilter import SpinFilter, SpinFilterConfig, _skew
+from ..constants import BALL_RADIUS, FLOOR_Z, G_EFF, K_DRAG  # noqa: F401  (K_DRAG, G_EFF: kept importable here)
+from ..filters.physics import TABLE_ETA_Z, PhysicsFilter  # noqa: F401  (kept importable here)
+from ..filters.spin import SpinFilterConfig
+from ..flight import BOUNCE_EDGE_MARGIN, over_table
+from ..interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction, TrajectoryPredictor
+from ..spin import table_rebound
 
-K_DRAG = 0.5 * 1.18 * 0.47 * math.pi * BALL_RADIUS**2 / 0.0027  # k_d [1/m] (C_D 0.47)
-G_EFF = 9.81 * (1.0 - 1.18 * 4.0 / 3.0 * math.pi * BALL_RADIUS**3 / 0.0027)  # gravity less buoyancy [m/s^2]
-TABLE_ETA_Z = -0.946  # the calibrated table's normal restitution (pingpong_env.world.bounce.TABLE_REBOUND)
 STEP = 0.002  # RK4 step of the prediction [s]
 
 
-class PhysicsFilter(SpinFilter):
-    """:class:`~predictor.spinfilter.SpinFilter` with quadratic drag (see the module docstring); d is the relative
-    offset of k_d. Used alone, it narrows its spin prior about the horizontal direction of flight itself
-    (``SHAPE_PRIOR``)."""
-
-    SHAPE_PRIOR = True
-
-    def __init__(self, config: SpinFilterConfig | None = None, k_drag: float = K_DRAG, g_eff: float = G_EFF) -> None:
-        self.k_drag, self.g_eff = float(k_drag), float(g_eff)
-        super().__init__(config or SpinFilterConfig(drag_sigma=0.3, drag_psd=0.001))
-        self.eta_z = TABLE_ETA_Z
-
-    def _accel(self, x: np.ndarray, after: bool) -> tuple[list[float], list[list[float]], list[float]]:
-        v = x[3:6]
-        sp = float(np.linalg.norm(v))
-        k = self.k_drag * (1.0 + x[9])
-        a = -k * sp * v + np.cross(x[6:9], v)
-        a[2] -= self.g_eff
-        A = _skew(x[6:9]) - k * (sp * np.eye(3) + (np.outer(v, v) / sp if sp > 0.0 else 0.0))
-        return a.tolist(), A.tolist(), (-self.k_drag * sp * v).tolist()
-
-    def linear_params(self, x: np.ndarray, after: bool) -> tuple[float, float, float]:
-        p = -self.k_drag * (1.0 + x[9]) * float(np.linalg.norm(x[3:6]))
-        return p, p, -self.g_eff
-
-
-def _rk4(x: np.ndarray, h: float, k: float, g: float) -> np.ndarray:
+def rk4_step(x: np.ndarray, h: float, k: float, g: float) -> np.ndarray:
     """One RK4 step of (s, v) (6,) under quadratic drag k [1/m], Magnus rate m (x[6:9]) and gravity g (plain floats:
     the prediction takes hundreds of steps)."""
     mx, my, mz = float(x[6]), float(x[7]), float(x[8])
@@ -84,7 +57,7 @@ def _rk4(x: np.ndarray, h: float, k: float, g: float) -> np.ndarray:
     return out
 
 
-class PhysicsPredictor(_FrameInput):
+class PhysicsPredictor(TrajectoryPredictor):
     """``make_predictor("physics")``: the filter and prediction of the module docstring."""
 
     def __init__(
@@ -104,6 +77,7 @@ class PhysicsPredictor(_FrameInput):
 
     @property
     def n_outliers(self) -> int:
+        """Frames the filter gated as outliers since the last reset."""
         return self.filter.n_outliers
 
     def update(self, t: float, xyz) -> None:
@@ -124,13 +98,13 @@ class PhysicsPredictor(_FrameInput):
         bounce = None
         X = self.hit_plane_x
         for _ in range(int(2.0 / STEP)):
-            xn = _rk4(x, STEP, k, g)
+            xn = rk4_step(x, STEP, k, g)
             if not bounced and xn[2] <= BALL_RADIUS < x[2]:
                 u = (x[2] - BALL_RADIUS) / (x[2] - xn[2])  # then one Newton step on the RK4 sub-step
                 h = u * STEP
-                xc = _rk4(x, h, k, g)
+                xc = rk4_step(x, h, k, g)
                 h -= (xc[2] - BALL_RADIUS) / xc[5]
-                xc = _rk4(x, h, k, g)
+                xc = rk4_step(x, h, k, g)
                 if not over_table(xc[0], xc[1], BOUNCE_EDGE_MARGIN):
                     return Prediction(
                         True, None, None, params, "no bounce: the ball misses the table; no hit", spin=w, spin_sd=sd
@@ -144,9 +118,9 @@ class PhysicsPredictor(_FrameInput):
                 continue
             if bounced and xn[0] >= X > x[0]:
                 h = (X - x[0]) / (xn[0] - x[0]) * STEP
-                xh = _rk4(x, h, k, g)
+                xh = rk4_step(x, h, k, g)
                 h -= (xh[0] - X) / xh[3]
-                xh = _rk4(x, h, k, g)
+                xh = rk4_step(x, h, k, g)
                 return Prediction(
                     True, bounce, HitPrediction(t + h, xh[0:3].copy(), xh[3:6].copy()), params, "", spin=w, spin_sd=sd
                 )
