@@ -7,6 +7,7 @@ for each invocation of the sweep) says whether and what to print.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -38,7 +39,7 @@ class TrialProgress(tune.Callback):
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         rr = (trial.last_result or {}).get("return_rate")
-        self._line(trial, "return rate " + ("n/a" if rr is None or rr != rr else f"{100 * rr:.1f} %"))
+        self._line(trial, "return rate " + ("n/a" if rr is None or math.isnan(rr) else f"{100 * rr:.1f} %"))
 
     def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         self._line(trial, "FAILED (see the table)")

@@ -49,7 +49,6 @@ VEC_KEYS = (
     "h_vel",
 )
 SCALAR_KEYS = ("v_t", "r_t", "h_t")  # the per-serve event times [s], NaN where none
-_VEC_KEYS, _SCALAR_KEYS = VEC_KEYS, SCALAR_KEYS  # the old names, kept for pingpong_env.world.dataset
 
 
 @dataclass

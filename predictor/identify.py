@@ -53,11 +53,8 @@ class SmootherConfig:
     fit_before_v [s]: how far before the virtual-plane crossing the (p_x, p_z, q_z) fit reaches back (the
     closed form (11)-(12) runs backwards in time as well; the paper's assumption is that the parameters are
     constant along one trajectory, section 4): 0 fits the segment v -> r only. The filter uses the parameters on
-    the frames before v too. physical_prior, prior_sigma_z: see :func:`fit_flight`.
-    Measured (bounce x at the virtual plane x = 0, 200 paper serves, seed 777, maps trained on true states):
-    v -> r with the paper's Table 1 prior 10-12 mm (a 0.15 s segment cannot separate p_z from q_z, the prior
-    decides); 0.1 s before v and the physical prior 3.8 mm, 0.15 s 3.65 mm; the whole flight before the
-    bounce 6.6 mm (smoother targets; the speed-scaled drag then has to bridge too wide a speed range)."""
+    the frames before v too (a segment v -> r alone, 0.15 s, cannot separate p_z from q_z). physical_prior,
+    prior_sigma_z: see :func:`fit_flight`."""
 
     meas_sigma: float = 0.003
     accel_psd: float = 0.02

@@ -57,6 +57,10 @@ class AdaptiveSettings:
     branch: bool = True
     min_frames: int = 5
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.branch, bool):
+            raise ValueError(f"the adaptive predictor's setting branch must be True or False, got {self.branch!r}")
+
 
 @dataclass(frozen=True)
 class PolySettings:

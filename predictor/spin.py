@@ -175,7 +175,7 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = N
         return math.nan
     a, b = 0.0, math.nan
     fb = None  # fdf at b, once known
-    if t0 == t0 and 0.0 < t0 <= t_max:
+    if not math.isnan(t0) and 0.0 < t0 <= t_max:
         t, ft = t0, fdf(t0)
         for _ in range(50):
             if ft[0] <= 0.0:
@@ -190,7 +190,7 @@ def _root(fdf, t0: float, t_max: float, step: float = 0.02, f0: float | None = N
             if tn - t > step or tn > t_max:
                 break
             t, ft = tn, fdf(tn)
-    if b != b:
+    if math.isnan(b):
         t = a
         while True:
             if t >= t_max:

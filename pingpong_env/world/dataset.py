@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 
 from predictor.data import (  # noqa: F401  (re-exported)
-    _SCALAR_KEYS,
-    _VEC_KEYS,
     DATASET_FORMAT,
     DATASET_VERSION,
     EVENT_KINDS,
+    SCALAR_KEYS,
+    VEC_KEYS,
     Dataset,
     TrajectoryRecord,
     load_dataset,
@@ -103,8 +103,8 @@ def collect(
             "event_vel_out",
             "event_spin_in",
             "event_spin_out",
-            *_VEC_KEYS[3:],
-            *_SCALAR_KEYS,
+            *VEC_KEYS[3:],
+            *SCALAR_KEYS,
         )
     }
     try:
@@ -163,9 +163,9 @@ def collect(
     finally:
         world.close()
     arrays: dict[str, np.ndarray] = {}
-    for k in ("serve_pos", "serve_vel", "serve_spin", *_VEC_KEYS[3:]):
+    for k in ("serve_pos", "serve_vel", "serve_spin", *VEC_KEYS[3:]):
         arrays[k] = np.array(cols[k], dtype=float).reshape(n, 3)
-    for k in _SCALAR_KEYS:
+    for k in SCALAR_KEYS:
         arrays[k] = np.array(cols[k], dtype=float)
     arrays["serve_preset"] = np.array(cols["serve_preset"])
     for name, keys in (
