@@ -23,6 +23,8 @@ class ModelBasedPredictor(TrajectoryPredictor):
     bounds and stacked maps, and the filter's outlier count."""
 
     def _init_model(self, model: PredictorModel, adaptive: bool, hit_plane_x: float, min_frames: int) -> None:
+        """Check and keep the model and the arguments; ValueError for adaptive on a model without maps, a hit plane
+        outside (0, 4] m or min_frames < 3."""
         if adaptive and not model.adaptive:
             raise ValueError(
                 "adaptive prediction needs a model with trained maps; this model has none "
