@@ -22,10 +22,16 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .compat import REMOVED_IN, warn_renamed
 from .interface import DEFAULT_HIT_PLANE_X, TrajectoryPredictor
+
+if TYPE_CHECKING:
+    from .filters.kalman import FilterConfig
+    from .filters.spin import SpinFilterConfig
+    from .methods.paper import AdaptConfig
+    from .methods.poly import PolyConfig
 
 
 @dataclass(frozen=True)
@@ -38,8 +44,8 @@ class PaperSettings:
     the defaults; min_frames: frames before the first prediction (>= 3).
     """
 
-    filter: Any = None
-    adapt: Any = None
+    filter: FilterConfig | dict[str, Any] | str | None = None
+    adapt: AdaptConfig | dict[str, Any] | None = None
     min_frames: int = 5
 
 
@@ -53,7 +59,7 @@ class AdaptiveSettings:
     the first prediction (>= 3).
     """
 
-    filter: Any = None
+    filter: SpinFilterConfig | dict[str, Any] | str | None = None
     branch: bool = True
     min_frames: int = 5
 
@@ -70,7 +76,7 @@ class PolySettings:
     min_frames: frames before the first prediction (at least 4 are used).
     """
 
-    poly: Any = None
+    poly: PolyConfig | dict[str, Any] | None = None
     min_frames: int = 5
 
 
@@ -82,7 +88,7 @@ class PhysicsSettings:
     None / "default" (``SpinFilterConfig()``); min_frames: frames before the first prediction (>= 3).
     """
 
-    filter: Any = None
+    filter: SpinFilterConfig | dict[str, Any] | str | None = None
     min_frames: int = 5
 
 
