@@ -49,9 +49,10 @@ from typing import Any
 
 import numpy as np
 
+from pingpong_env.observations import OBS_MODES
 from pingpong_env.task import ACCURACY_KEYS, task_config_with
 
-#: The observation modes a sweep compares (``obs_mode=`` of the env), all of them by default.
+#: The observation modes a sweep compares by default (``obs_mode=`` of the env; any of ``OBS_MODES`` may be given).
 ABLATION_MODES: tuple[str, ...] = ("adaptive", "fixed", "poly", "learned", "oracle", "raw")
 #: The env a sweep trains in: the one-step env, or with ``replan`` the re-planning one (pingpong_env.replan).
 ENV_ID, REPLAN_ENV_ID = "PingPong-v0", "PingPongReplan-v0"
@@ -144,8 +145,8 @@ class AblationConfig:
         if not self.modes:
             raise ValueError("modes: need at least one observation mode")
         for m in self.modes:
-            if m not in ABLATION_MODES:
-                raise ValueError(f"unknown observation mode {m!r}: accepted {', '.join(ABLATION_MODES)}")
+            if m not in OBS_MODES:
+                raise ValueError(f"unknown observation mode {m!r}: accepted {', '.join(OBS_MODES)}")
         if len(set(self.modes)) != len(self.modes):
             raise ValueError(f"modes must be distinct, got {list(self.modes)}")
         if (

@@ -172,8 +172,9 @@ def task_settings(items: list[str] | None) -> dict[str, Any]:
 def ablation_config(args: argparse.Namespace):
     """The :class:`agents.ablation.AblationConfig` of ``pingpong ablate``'s arguments: the sweep file's settings
     (``--sweep``), then the flags given (each wins over the file; ``--grid KEY=...`` replaces the file's KEY)."""
-    from agents.ablation import ABLATION_MODES, AblationConfig, load_sweep, parse_grid
+    from agents.ablation import AblationConfig, load_sweep, parse_grid
     from agents.config import parse_overrides
+    from pingpong_env.observations import OBS_MODES
 
     kw = load_sweep(args.sweep) if args.sweep else {}
     if args.obs_mode is not None:  # a list, each item possibly comma-separated (the old --modes a,b)
@@ -212,8 +213,8 @@ def ablation_config(args: argparse.Namespace):
     if args.replan:
         kw["replan"] = True
     for m in kw.get("modes", ()):
-        if m not in ABLATION_MODES:
-            raise ValueError(f"--obs-mode: unknown observation mode {m!r}; accepted {', '.join(ABLATION_MODES)}")
+        if m not in OBS_MODES:
+            raise ValueError(f"--obs-mode: unknown observation mode {m!r}; accepted {', '.join(OBS_MODES)}")
     return AblationConfig(**kw)
 
 

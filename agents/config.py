@@ -183,28 +183,20 @@ def read_yaml_mapping(path: Path, what: str, expected: str = "a mapping") -> dic
     return doc
 
 
-#: The hitting envs that take the observation mode as a keyword (``obs_mode=``).
-MODE_ENV_BASES: tuple[str, ...] = ("PingPong-v0", "PingPongReplan-v0")
-#: The observation modes that had an id of their own (``PingPongOracle-v0``) until 0.2.0.
-LEGACY_ID_MODES: tuple[str, ...] = ("fixed", "poly", "learned", "oracle", "raw")
-
-
 def legacy_env_id(env_id: str, obs_mode: str | None) -> str | None:
-    """The old per-mode id of ``env_id`` with ``obs_mode`` (``PingPong-v0``, ``oracle`` -> ``PingPongOracle-v0``),
-    None where there was none."""
-    if env_id in MODE_ENV_BASES and obs_mode in LEGACY_ID_MODES:
-        return env_id.replace("-v0", f"{obs_mode.capitalize()}-v0")
-    return None
+    """The deprecated per-mode id of ``env_id`` with ``obs_mode`` (``PingPong-v0``, ``oracle`` ->
+    ``PingPongOracle-v0``; :data:`pingpong_env.registration.DEPRECATED_IDS`), None where there is none."""
+    from pingpong_env.registration import DEPRECATED_IDS
+
+    return next((old for old, new in DEPRECATED_IDS.items() if new == (env_id, obs_mode)), None)
 
 
 def split_env_id(env_id: str) -> tuple[str, str | None]:
-    """(id, obs_mode) of an old per-mode id (``PingPongOracle-v0`` -> ``("PingPong-v0", "oracle")``); any other id
-    as it is, with None."""
-    for base in MODE_ENV_BASES:
-        for mode in LEGACY_ID_MODES:
-            if legacy_env_id(base, mode) == env_id:
-                return base, mode
-    return env_id, None
+    """(id, obs_mode) of a deprecated per-mode id (``PingPongOracle-v0`` -> ``("PingPong-v0", "oracle")``); any
+    other id as it is, with None."""
+    from pingpong_env.registration import DEPRECATED_IDS
+
+    return DEPRECATED_IDS.get(env_id, (env_id, None))
 
 
 def hyperparam_key(env_id: str, obs_mode: str | None = None) -> str:

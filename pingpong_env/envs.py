@@ -420,10 +420,10 @@ MIN_MEAS_SIGMA = 0.003
 
 def predictor_settings(obs_mode: str, camera: CameraConfig) -> dict[str, Any]:
     """The predictor settings that match the env's camera, as a robot's calibration would set them: the Kalman
-    filters of ``adaptive`` and ``fixed`` take the camera's position noise (its largest axis, at least
+    filters of ``adaptive``, ``paper`` and ``fixed`` take the camera's position noise (its largest axis, at least
     :data:`MIN_MEAS_SIGMA`) as their measurement noise (a filter assuming less noise than the camera has gates
     good frames as outliers); the others have none to set."""
-    if obs_mode not in ("adaptive", "fixed"):
+    if obs_mode not in ("adaptive", "paper", "fixed"):
         return {}
     return {"filter": {"meas_sigma": max(max(float(v) for v in camera.noise_std), MIN_MEAS_SIGMA)}}
 

@@ -2,8 +2,8 @@
 
 Observation modes (``obs_mode``):
 
-* ``adaptive`` | ``fixed`` | ``poly`` | ``learned`` -- the predictor's answer at the decision time (predictor
-  modes; ``learned``: the neural network of :mod:`predictor.learned`);
+* ``adaptive`` | ``paper`` | ``fixed`` | ``poly`` | ``learned`` -- the answer at the decision time of the
+  predictor method of that name (:func:`predictor.make_predictor`; predictor modes);
 * ``oracle`` -- the true future of the ball (from the simulator), in the same layout;
 * ``raw`` -- the last K camera frames that arrived by the decision time, no predictor.
 
@@ -78,8 +78,8 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-OBS_MODES = ("adaptive", "fixed", "poly", "learned", "oracle", "raw")
-PREDICTOR_MODES = ("adaptive", "fixed", "poly", "learned")
+OBS_MODES = ("adaptive", "paper", "fixed", "poly", "learned", "oracle", "raw")
+PREDICTOR_MODES = ("adaptive", "paper", "fixed", "poly", "learned")
 OBS_BOUND = 10.0
 ACTION_DIM = 6
 

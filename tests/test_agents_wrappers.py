@@ -83,9 +83,9 @@ def test_residual_with_zero_action_replays_the_replanning_scripted_controller():
     from pingpong_env.replan import ReplanConfig
     from policies.scripted import ScriptedController
 
-    kw = dict(serve="mixed", replan=ReplanConfig(every=4))
-    wrapped = ResidualScripted(gym.make("PingPongReplanOracle-v0", **kw))
-    plain = gym.make("PingPongReplanOracle-v0", **kw)
+    kw = dict(serve="mixed", obs_mode="oracle", replan=ReplanConfig(every=4))
+    wrapped = ResidualScripted(gym.make("PingPongReplan-v0", **kw))
+    plain = gym.make("PingPongReplan-v0", **kw)
     ctl = ScriptedController(plain)
     for seed in range(2):
         wrapped.reset(seed=seed)

@@ -133,12 +133,7 @@ def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys)
     r = json.loads(out.stdout)
     for k in BENCH_KEYS + tuple(f"serve_acceptance_{p}" for p in PRESETS):
         assert isinstance(r[k], float) and math.isfinite(r[k]) and r[k] >= 0, k
-    for serve, env_id in (
-        ("paper", "PingPong-v0"),
-        ("mixed", "PingPong-v0"),
-        ("paper", "PingPongOracle-v0"),  # the deprecated id: evaluate's own obs_mode flag is the agents layer's
-        ("mixed", "PingPongOracle-v0"),
-    ):
+    for serve, obs_mode in (("paper", "adaptive"), ("mixed", "adaptive"), ("paper", "oracle"), ("mixed", "oracle")):
         assert (
             main(
                 [
@@ -146,7 +141,9 @@ def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys)
                     "--policy",
                     "scripted",
                     "--env",
-                    env_id,
+                    "PingPong-v0",
+                    "--obs-mode",
+                    obs_mode,
                     "--serve",
                     serve,
                     "--episodes",
@@ -159,7 +156,7 @@ def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys)
             == 0
         )
         ev = json.loads(capsys.readouterr().out)
-        key = f"scripted_return_rate_{serve}" + ("_oracle" if env_id == "PingPongOracle-v0" else "")
+        key = f"scripted_return_rate_{serve}" + ("_oracle" if obs_mode == "oracle" else "")
         assert r[key] == pytest.approx(ev["return_rate"], abs=1e-12), key
     for preset in PRESETS:
         sampler = ServeSampler(preset, np.random.default_rng(0))
