@@ -1,16 +1,6 @@
 """Moved to :mod:`policies.scripted`: a name imported from here is that module's (until 0.3.0, with a FutureWarning)."""
 
-from __future__ import annotations
+from predictor.compat import moved_module
 
-from typing import Any
-
-
-def __getattr__(name: str) -> Any:
-    if name.startswith("__"):
-        raise AttributeError(name)
-    from policies import scripted  # the one import of a higher layer: this alias for old code
-    from predictor.compat import warn_renamed
-
-    value = getattr(scripted, name)  # AttributeError for a name it lacks
-    warn_renamed("import", f"pingpong_env.scripted.{name}", f"policies.scripted.{name}")
-    return value
+# the one import of a higher layer (on first use): this alias for old code
+__getattr__ = moved_module("pingpong_env.scripted", "policies.scripted")

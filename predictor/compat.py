@@ -1,14 +1,17 @@
 """Renamed names that keep working for one version: a :class:`FutureWarning` naming the new one.
 
 Every layer uses these two helpers for what users may have in scripts and configs: command-line flags
-(:func:`renamed_flag`), and ids, config keys and keyword arguments (:func:`warn_renamed`). A name renamed in
+(:func:`renamed_flag`), ids, config keys and keyword arguments (:func:`warn_renamed`), and modules
+(:func:`moved_module`). A name renamed in
 version ``RENAMED_IN`` is removed in ``REMOVED_IN``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 RENAMED_IN = "0.2.0"
@@ -22,6 +25,23 @@ def warn_renamed(kind: str, old: str, new: str, stacklevel: int = 3) -> None:
         FutureWarning,
         stacklevel=stacklevel,
     )
+
+
+def moved_module(old: str, *new: str) -> Callable[[str], Any]:
+    """The module ``__getattr__`` of a module ``old`` whose names moved to the modules ``new`` (first found wins):
+    each name looked up there is the new module's, after a warning naming its new place."""
+
+    def __getattr__(name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        for mod_name in new:
+            mod = importlib.import_module(mod_name)
+            if hasattr(mod, name):
+                warn_renamed("import", f"{old}.{name}", f"{mod_name}.{name}")
+                return getattr(mod, name)
+        raise AttributeError(f"module {old!r} has no attribute {name!r} (it moved to {', '.join(new)})")
+
+    return __getattr__
 
 
 class _RenamedAction(argparse.Action):

@@ -4,24 +4,6 @@
 module.
 """
 
-from __future__ import annotations
+from .compat import moved_module
 
-import importlib
-from typing import Any
-
-from .compat import warn_renamed
-
-_MODULES = ("predictor.methods.learned",)
-
-
-def __getattr__(name: str) -> Any:
-    if name.startswith("__"):
-        raise AttributeError(name)
-    for mod in _MODULES:
-        m = importlib.import_module(mod)
-        if hasattr(m, name):
-            warn_renamed("name", f"predictor.learned.{name}", f"{mod}.{name}")
-            return getattr(m, name)
-    raise AttributeError(
-        f"module 'predictor.learned' has no attribute {name!r} (it moved to predictor.methods.learned)"
-    )
+__getattr__ = moved_module("predictor.learned", "predictor.methods.learned")

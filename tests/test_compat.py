@@ -45,3 +45,15 @@ def test_renamed_flag_keeps_the_new_flags_checks_and_defaults():
 def test_warn_renamed_names_both():
     with pytest.warns(FutureWarning, match="env id 'A-v0' is deprecated since 0.2.0 .* use 'B-v0'"):
         warn_renamed("env id", "A-v0", "B-v0")
+
+
+def test_a_moved_module_forwards_each_name_with_a_warning_and_refuses_unknown_ones():
+    import predictor.kalman as old
+    from predictor.filters.kalman import FilterConfig
+
+    with pytest.warns(
+        FutureWarning, match="'predictor.kalman.FilterConfig' .* use 'predictor.filters.kalman.FilterConfig'"
+    ):
+        assert old.FilterConfig is FilterConfig
+    with pytest.raises(AttributeError, match="no attribute 'nope' .*moved to predictor.filters.kalman"):
+        old.nope  # noqa: B018
