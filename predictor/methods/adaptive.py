@@ -39,7 +39,7 @@ from ..flight import (
 from ..interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
 from ..model import PredictorModel
 from ..spin import MagnusTerms, collision_time_spin, crossing_time_spin, propagate_spin_scalar, table_rebound
-from .base import ModelBasedPredictor, stacked_map_step
+from .base import NO_BOUNCE_REASON, ModelBasedPredictor, off_table_reason, stacked_map_step
 
 
 class SpinPredictor(ModelBasedPredictor):
@@ -334,22 +334,12 @@ class SpinPredictor(ModelBasedPredictor):
                 tc = 0.0
             if math.isnan(tc):
                 self._guess_tc = math.nan
-                return Prediction(
-                    True, None, None, pd, "no bounce: the ball does not reach the table height", spin=w, spin_sd=sd
-                )
+                return Prediction(True, None, None, pd, NO_BOUNCE_REASON, spin=w, spin_sd=sd)
             self._guess_tc, self._guess_from = tc, t0
             pc, vin = propagate_spin_scalar(pos, vel, before, m, tc, terms=mt)
             if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
-                return Prediction(
-                    True,
-                    None,
-                    None,
-                    pd,
-                    f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
-                    f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit",
-                    spin=w,
-                    spin_sd=sd,
-                )
+                reason = off_table_reason(pc[0], pc[1], BOUNCE_EDGE_MARGIN)
+                return Prediction(True, None, None, pd, reason, spin=w, spin_sd=sd)
             km = c.k_magnus
             vout, w_out = table_rebound(
                 vin, [m[0] / km, m[1] / km, m[2] / km], pl[7], c.friction, c.tangential_restitution

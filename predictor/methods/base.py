@@ -15,6 +15,18 @@ from ..flight import collision_time_scalar, propagate_scalar
 from ..interface import TrajectoryPredictor
 from ..model import PredictorModel, stack_maps
 
+#: ``Prediction.reason`` when the ball is not predicted to come down to the table's height
+NO_BOUNCE_REASON = "no bounce: the ball does not reach the table height"
+
+
+def off_table_reason(x: float, y: float, margin: float) -> str:
+    """``Prediction.reason`` when the ball reaches the table's height at (x, y) [m], over ``margin`` [m] beyond an
+    edge of the table."""
+    return (
+        f"no bounce: the ball misses the table (reaches table height at x={x:.3f}, y={y:.3f} m, over {margin} m "
+        "beyond an edge); no hit"
+    )
+
 
 class ModelBasedPredictor(TrajectoryPredictor):
     """What the predictors on a fitted model (:class:`predictor.model.PredictorModel`) share, the paper's

@@ -31,7 +31,7 @@ from ..flight import (
 )
 from ..interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Prediction
 from ..model import PredictorModel
-from .base import ModelBasedPredictor, stacked_map_step
+from .base import NO_BOUNCE_REASON, ModelBasedPredictor, off_table_reason, stacked_map_step
 
 
 def predict_from_state(
@@ -60,17 +60,10 @@ def predict_from_state(
         if math.isnan(tc) and contact_now(pos[2], vel[2]):
             tc = 0.0
         if math.isnan(tc):
-            return Prediction(True, None, None, pd, "no bounce: the ball does not reach the table height")
+            return Prediction(True, None, None, pd, NO_BOUNCE_REASON)
         pc, vin = propagate_scalar(pos, vel, b, tc)
         if not over_table(pc[0], pc[1], BOUNCE_EDGE_MARGIN):
-            return Prediction(
-                True,
-                None,
-                None,
-                pd,
-                f"no bounce: the ball misses the table (reaches table height at x={pc[0]:.3f}, "
-                f"y={pc[1]:.3f} m, over {BOUNCE_EDGE_MARGIN} m beyond an edge); no hit",
-            )
+            return Prediction(True, None, None, pd, off_table_reason(pc[0], pc[1], BOUNCE_EDGE_MARGIN))
         ex, ez = pl[6], pl[7]
         vout = [vin[0] * ex, vin[1] * ex, vin[2] * ez]  # (20)
         bounce = BouncePrediction(t + tc, np.array(pc), np.array(vin), np.array(vout))
