@@ -280,7 +280,7 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
         (["--grid", "decision_x=-2"], r"TaskConfig\.decision_x must be in \[-1.2, 1.2\] m"),
         (["--grid", "camera.noise_std="], r"expected KEY=V1,V2"),
         (["--grid", "serve=paper,mixed"], r"cannot be swept: --serve"),
-        (["--obs-mode", "adaptive", "kalman"], r"unknown observation mode 'kalman'; accepted adaptive, fixed"),
+        (["--obs-mode", "adaptive", "kalman"], r"unknown observation mode 'kalman'; accepted adaptive, paper, fixed"),
         (["--address", "nonsense"], r"expected HOST:PORT"),
     ],
 )

@@ -1,6 +1,6 @@
 """Observation layouts against their sources, per mode (the table in ``pingpong_env.observations``).
 
-* predictor modes (adaptive, fixed, poly, learned): the observation decoded with the documented offsets/scales equals
+* predictor modes (adaptive, paper, fixed, poly, learned): the observation decoded with the documented offsets/scales equals
 what
   a fresh predictor of that method answers when fed the episode's seen frames (its spin at the hit plane and the
   estimate's sd, 600 rad/s where unknown);
