@@ -34,7 +34,7 @@ SD_UNKNOWN = 600.0  # rad/s, the sd entry of an unrevealed or unmodelled spin co
 RAW_OFFSET = np.array([0.0, 0.0, 0.0, 0.15, 0.0])
 RAW_SCALE = np.array([0.25, 1.5, 0.76, 0.3, 1.0])
 SEEDS = range(6)
-PREDICTOR_MODES = ("adaptive", "fixed", "poly", "learned")
+PREDICTOR_MODES = ("adaptive", "paper", "fixed", "poly", "learned")
 
 
 def _f32_tol(obs, scale):
