@@ -5,8 +5,10 @@ episode budget (:func:`agents.training.train`) and evaluates it on the same seed
 (:func:`agents.evaluation.evaluate`). The env settings are dotted paths into the env's
 :class:`pingpong_env.task.TaskConfig` (``camera.noise_std``, ``camera.rate_hz``, ``camera.latency``,
 ``camera.dropout``, ``camera.outlier_prob``, ``decision_x``: the accuracy axes, :data:`ACCURACY_KEYS`; any other
-leaf of the config too), checked by building the config before any trial starts and handed to the env as its
-``config=`` keyword.
+leaf of the config too; ``randomize``, a value per trial: ``--grid randomize=null,default`` trains without and
+with the randomised physics of :data:`pingpong_env.task.DEFAULT_RANDOMIZATION`, ``--grid
+'randomize.world.aero.c_d=[[0.45, 0.49], [0.40, 0.50]]'`` sweeps one range), checked by building the config
+before any trial starts and handed to the env as its ``config=`` keyword.
 
 The trials run on Ray Tune (``tune.Tuner`` with one ``tune.grid_search`` per axis, one CPU per trial): on a
 local Ray started for the sweep with ``jobs`` CPUs, or on an existing cluster (``address``; the results folder
@@ -317,6 +319,10 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
 
 
 def _value_text(value: Any) -> str:
+    """A swept value as text for run names and plot ticks: a list as ``a,b``, a mapping (a ``randomize`` axis's
+    ranges) as ``key:a,b+key:a,b``."""
+    if isinstance(value, dict):
+        return "+".join(f"{k}:{_value_text(v)}" for k, v in value.items())
     if isinstance(value, (list, tuple)):
         return ",".join(_value_text(v) for v in value)
     return f"{value:g}" if isinstance(value, float) else str(value)

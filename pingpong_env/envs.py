@@ -82,7 +82,10 @@ class PingPongEnv(gym.Env):
     (:class:`pingpong_env.world.flight.Serve`) plays that exact serve instead, ``options={"target": (x, y)}`` aims at
     that target [m]; ValueError, before anything is simulated, if the serve is not legal, if ``serve`` is not a Serve
     (or None), if the target is not 2 finite numbers on the opponent's half (-1.37 < x < 0, |y| <= 0.7625), or for any
-    other option key. ``info["target"]`` holds the episode's target.
+    other option key. ``info["target"]`` holds the episode's target. With ``TaskConfig.randomize`` (off by default)
+    the episode's physics and camera are drawn from the reset's seed and played in (the predictor and the
+    observation keep the nominal model); ``info["randomized"]`` holds the draws ({dotted key: value}) at reset and
+    at every step, and is absent when randomisation is off.
 
     ## Episode end
     Always after the one step (``terminated=True``) with ``info["outcome"]`` in return / net / out / miss /
@@ -184,6 +187,8 @@ class PingPongEnv(gym.Env):
             "serve": ep.serve.to_dict(),
             "target": list(ep.target),
         }
+        if ep.randomized:
+            info["randomized"] = dict(ep.randomized)
         if self.render_mode is not None:
             self._render_episode(until=ep.t_d)
         return self._obs.copy(), info
@@ -235,6 +240,8 @@ class PingPongEnv(gym.Env):
             "prediction_error_m": hit_err,
             "prediction_bounce_error_m": bounce_err,
         }
+        if ep.randomized:
+            info["randomized"] = dict(ep.randomized)
         return info
 
     def render(self):

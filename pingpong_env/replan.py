@@ -222,6 +222,8 @@ class PingPongReplanEnv(PingPongEnv):
                 "stroke_clipped": plan.clipped,
                 "stroke_clip_reasons": list(plan.reasons),
             }
+            if ep.randomized:
+                info["randomized"] = dict(ep.randomized)
             return self._obs.copy(), 0.0, False, False, info
         return self._finish(ep, plan, a_clipped)
 

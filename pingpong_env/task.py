@@ -39,6 +39,7 @@ reward lies in [-0.3, 1.7].
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -57,7 +58,7 @@ from pingpong_env.robot.paddle import (
 )
 from pingpong_env.robot.stroke import PaddleCommand, StrokeConfig, StrokePlan, plan_stroke
 from pingpong_env.world.camera import Camera, CameraConfig, Frames
-from pingpong_env.world.checks import check_bool, check_real, check_reals
+from pingpong_env.world.checks import check_bool, check_real, check_reals, is_real
 from pingpong_env.world.flight import (
     MAX_CLEAR_DT,
     MAX_FREE_DT,
@@ -65,6 +66,7 @@ from pingpong_env.world.flight import (
     BallState,
     BallWorld,
     ContactEvent,
+    FlightIntegrator,
     Trajectory,
     WorldConfig,
     check_clear_steps,
@@ -163,8 +165,11 @@ class TaskConfig:
     1e-7 m of 1 kHz flights (tested) and cuts an episode's RK4 steps by a third (732 -> 498 with random
     strokes); 1 turns it off. The stroke window itself always runs at the world's 1 kHz step,
     on the same grid as a 1 ms incoming flight. reward, arm, stroke, paddle, camera, world: the nested configs
-    (instances of their classes). Every number must be finite; anything else raises ValueError naming the field
-    and its accepted range.
+    (instances of their classes). randomize: the world's physics and the camera drawn per episode (off by
+    default): ``"default"`` (:data:`DEFAULT_RANDOMIZATION`) or a mapping of :data:`RANDOMIZABLE_KEYS` to [low, high]
+    ranges, each drawn uniformly per episode; the fields above stay the robot's nominal model (see
+    :func:`check_randomize`; stored as a sorted tuple of (key, low, high), :attr:`randomize_ranges` as a dict).
+    Every number must be finite; anything else raises ValueError naming the field and its accepted range.
     """
 
     serve: str = "paper"
@@ -187,6 +192,7 @@ class TaskConfig:
     paddle: PaddleConfig = field(default_factory=PaddleConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
+    randomize: tuple[tuple[str, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         """ValueError naming the field and the accepted values for anything outside the ranges above (NaN, a
@@ -222,6 +228,12 @@ class TaskConfig:
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"TaskConfig.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+        object.__setattr__(self, "randomize", check_randomize(self.randomize, self))
+
+    @property
+    def randomize_ranges(self) -> dict[str, tuple[float, float]]:
+        """The randomised settings as {dotted key: (low, high)} (empty when off)."""
+        return {k: (lo, hi) for k, lo, hi in self.randomize}
 
 
 @dataclass
@@ -236,6 +248,11 @@ class Episode:
     truth: HitEstimate  # the true bounce ahead and hit-plane state (oracle)
     serve_draws: int
     target: tuple[float, float] = (-0.8, 0.0)  # the episode's landing target (x, y) [m]
+    #: the settings of the world the episode is played in: the task's config with the episode's draws applied
+    #: (None: the task's config itself)
+    config: TaskConfig | None = None
+    #: the episode's draws of :attr:`TaskConfig.randomize` ({dotted key: value}; empty when off)
+    randomized: dict[str, float] = field(default_factory=dict)
 
     @property
     def seen_t(self) -> np.ndarray:
@@ -313,17 +330,46 @@ class HittingTask:
         self.kin = self.arm.kin
         self.sampler = ServeSampler(config.serve, np.random.default_rng(0), config.world)
         self.h_slab = BALL_RADIUS + config.paddle.half_thickness
+        # randomised episodes: the nominal config without its ranges (the base the draws are applied to) and the
+        # nominal flight, put back for an episode whose world is the nominal one
+        self._bare = dataclasses.replace(config, randomize=()) if config.randomize else config
+        self._nominal_flight = self.world.flight
+        self._mass = config.world.aero.mass
+
+    def use_world(self, world: WorldConfig) -> None:
+        """Play on in the physics of ``world`` (an episode's drawn :class:`WorldConfig`): the ball world's flight
+        integrator, the serve sampler's (a launcher aims with the real physics) and the PyBullet ball's mass. The
+        PyBullet client is kept; nothing is done when ``world`` is already in use."""
+        w = self.world
+        if world == w.config:
+            return
+        flight = self._nominal_flight if world == self.config.world else FlightIntegrator(world)
+        w.config, w.flight = world, flight
+        self.sampler.flight = flight
+        if world.aero.mass != self._mass:  # the body plays no part in the contacts; kept true for inspection
+            w.client.changeDynamics(w.ball_id, -1, mass=world.aero.mass)
+            self._mass = world.aero.mass
+
+    def episode_config(self, rng: np.random.Generator) -> tuple[TaskConfig, dict[str, float]]:
+        """The settings of one episode's world and its draws: the task's config with the draws of its
+        ``randomize`` from ``rng`` applied (:func:`draw_randomization`), or the config itself (nothing drawn)
+        when randomisation is off."""
+        draws = draw_randomization(self.config, rng)
+        if not draws:
+            return self.config, {}
+        return with_draws(self._bare, draws), draws
 
     def close(self) -> None:
         self.world.close()
 
     # -- 1-2: serve, frames, decision -------------------------------------------------------------------
-    def _incoming(self, serve: Serve, precheck: bool = True) -> Trajectory | None:
+    def _incoming(self, serve: Serve, precheck: bool = True, cfg: TaskConfig | None = None) -> Trajectory | None:
         """The serve's flight up to beyond the hit plane, or None if the serve is not legal (``precheck=False``:
-        without the cheap pre-check, the exact flight alone decides)."""
+        without the cheap pre-check, the exact flight alone decides), in the world in use (:meth:`use_world`) with
+        the settings of ``cfg`` (default the task's)."""
         if precheck and surely_illegal(serve, self.world.flight):
             return None
-        cfg = self.config
+        cfg = cfg or self.config
 
         def fly(state: BallState, t0: float, t1: float) -> tuple[Trajectory, BallState]:
             return self.world.fly(
@@ -356,9 +402,13 @@ class HittingTask:
     ) -> Episode:
         """Draw a legal serve (or use ``serve``), observe it, find the decision time and set the landing target:
         ``target`` (checked), else the config's fixed one, else one drawn from its region (after the serve and
-        the camera noise, so a seed's serves do not depend on the targets)."""
+        the camera noise, so a seed's serves do not depend on the targets). With ``TaskConfig.randomize`` the
+        episode's physics and camera are drawn from ``rng`` first (:meth:`episode_config`) and the whole episode is
+        played in them: the serve's flight, its legality, the frames and, in :meth:`execute`, the stroke."""
         if target is not None:
             target = check_target(target, "target")
+        cfg, draws_r = self.episode_config(rng)
+        self.use_world(cfg.world)
         self.sampler.rng = rng
         draws = 0
         traj = None
@@ -368,7 +418,7 @@ class HittingTask:
             else:
                 s = serve
             draws += 1
-            traj = self._incoming(s)
+            traj = self._incoming(s, cfg=cfg)
             if traj is None and serve is not None:
                 raise ValueError(
                     "the given serve is not legal: its first contact must be a bounce on the robot's half "
@@ -379,8 +429,8 @@ class HittingTask:
                 )
             if draws > 1000:
                 raise RuntimeError(f"no legal serve of preset {self.config.serve!r} in 1000 draws")
-        frames = Camera(self.config.camera, rng).observe(traj)
-        cross = np.nonzero(frames.pos[:, 0] >= self.config.decision_x)[0]
+        frames = Camera(cfg.camera, rng).observe(traj)
+        cross = np.nonzero(frames.pos[:, 0] >= cfg.decision_x)[0]
         if len(cross) == 0:  # cannot happen for a legal serve; keep the episode well defined
             t_d = float(frames.arrival[-1])
         else:
@@ -392,7 +442,7 @@ class HittingTask:
         if target is None:
             x0, x1, y0, y1 = self.config.target_region
             target = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
-        return Episode(s, traj, frames, n_seen, t_d, truth, draws, target)
+        return Episode(s, traj, frames, n_seen, t_d, truth, draws, target, cfg, draws_r)
 
     def _truth(self, traj: Trajectory, t_d: float) -> HitEstimate:
         bounce = next((e for e in traj.events if e.kind == "table" and e.t > t_d), None)
@@ -416,8 +466,10 @@ class HittingTask:
     def execute(self, ep: Episode, plan: StrokePlan) -> StrokeResult:
         """Execute a planned stroke (the arm follows ``plan`` from its start ``plan.t0``; a re-planned stroke's
         last plan starts from where the earlier ones left the arm), fly the ball to its end and classify the
-        outcome. The stroke window (module docstring, step 3) starts no sooner than ``plan.t0``."""
-        cfg = self.config
+        outcome. The stroke window (module docstring, step 3) starts no sooner than ``plan.t0``. The ball flies in
+        the episode's world (:attr:`Episode.config`: its drawn physics and rubber with ``TaskConfig.randomize``)."""
+        cfg = ep.config or self.config
+        self.use_world(cfg.world)
         dt = cfg.world.dt
         t_x = ep.truth.hit_t if ep.truth.hit_t is not None else plan.t_c
         traj = ep.traj_in
@@ -644,7 +696,7 @@ def parse_task_settings(items: list[str] | None) -> dict[str, Any]:
             )
         key, text = item.split("=", 1)
         settings[key.strip()] = parse_setting_value(text)
-    unknown = sorted(set(settings) - set(task_config_keys()))
+    unknown = sorted(k for k in set(settings) - set(task_config_keys()) if not k.startswith("randomize."))
     if unknown:
         raise ValueError(
             f"--set: unknown task setting(s) {', '.join(unknown)}; accepted: {', '.join(task_config_keys())}"
@@ -659,18 +711,24 @@ def task_config_with(settings: dict[str, Any], base: TaskConfig | None = None) -
     0.002}}``, as a YAML file's ``env_kwargs: {config: ...}`` gives it). Every changed config is rebuilt with
     ``dataclasses.replace``, so its own ``__post_init__`` checks the value. ValueError naming the path and the
     accepted names for an unknown key (or a key that names a group such as ``camera``), and the dataclass's own
-    message (field and range) for a value of the wrong type or out of range."""
-    import dataclasses
-
+    message (field and range) for a value of the wrong type or out of range. ``randomize`` (a value: a mapping
+    of ranges, ``"default"`` or null) replaces the randomisation; ``randomize.KEY`` (``randomize.world.aero.c_d:
+    [0.40, 0.50]``) adds or replaces one range of it; both are applied after the other settings, whose values
+    their ranges are checked against (:func:`check_randomize`)."""
     if not isinstance(settings, dict):
         raise ValueError(f"task settings must be a mapping of dotted TaskConfig paths to values, got {settings!r}")
     flat: dict[str, Any] = {}
+    rand_entries: dict[str, Any] = {}  # randomize.KEY=[low, high]: one entry of the randomisation, added or replaced
 
     def flatten(d: dict[str, Any], prefix: str) -> None:
         for k, v in d.items():
             if not isinstance(k, str) or not k:
                 raise ValueError(f"task setting keys must be non-empty strings, got {k!r}")
-            if isinstance(v, dict):
+            if prefix + k == "randomize":  # a value (a mapping of ranges, "default", null), not a group
+                flat["randomize"] = v
+            elif (prefix + k).startswith("randomize.") and not isinstance(v, dict):
+                rand_entries[(prefix + k)[len("randomize.") :]] = v
+            elif isinstance(v, dict):
                 flatten(v, f"{prefix}{k}.")
             else:
                 flat[prefix + k] = v
@@ -702,9 +760,184 @@ def task_config_with(settings: dict[str, Any], base: TaskConfig | None = None) -
         return dataclasses.replace(obj, **{head: apply(cur, path[1:], value, f"{done}{head}.")})
 
     cfg = base or TaskConfig()
+    set_rand = "randomize" in flat or bool(rand_entries)
+    rand = flat.pop("randomize", cfg.randomize)
     for key, value in flat.items():
         try:
             cfg = apply(cfg, key.split("."), value, "")
         except TypeError as exc:  # a comparison inside a check on a value of the wrong type
             raise ValueError(f"TaskConfig setting {key!r}: bad value {value!r} ({exc})") from None
+    if set_rand:  # after the fields: its ranges are checked against them
+        if rand_entries:
+            ranges = {k: (lo, hi) for k, lo, hi in check_randomize(rand, cfg)}
+            ranges.update(rand_entries)
+            rand = ranges
+        cfg = dataclasses.replace(cfg, randomize=rand)
     return cfg
+
+
+# ------------------------------------------------------------------------------- randomised physics and sensing
+
+#: The settings a :attr:`TaskConfig.randomize` may draw per episode (dotted paths, as ``--set`` takes them): the
+#: ball's aerodynamics and mass, the table's and the rubber's rebound, the camera. Each is applied to the world the
+#: episode is played in, never to the robot's model (the predictor, the observation's scaling, the scripted
+#: controller's planning read the nominal fields). ``camera.noise_std`` draws one value for all three axes.
+RANDOMIZABLE_KEYS: tuple[str, ...] = (
+    "world.aero.c_d",
+    "world.aero.c_l",
+    "world.aero.rho",
+    "world.aero.mass",
+    "world.aero.spin_decay",
+    "world.table_rebound.restitution",
+    "world.table_rebound.friction",
+    "world.table_rebound.tangential_restitution",
+    "paddle.restitution_slow",
+    "paddle.restitution_fast",
+    "paddle.friction",
+    "camera.noise_std",
+    "camera.rate_hz",
+    "camera.latency",
+    "camera.dropout",
+    "camera.jitter_std",
+    "camera.outlier_prob",
+)
+
+#: ``randomize: default``: ranges [low, high] around the identified values (physics.md; nominal in brackets).
+DEFAULT_RANDOMIZATION: dict[str, tuple[float, float]] = {
+    # [0.47] the drag coefficients identified across the field: 0.4378 (PACE sim), 0.445 (French 2006), 0.47
+    # (MPI-IS; DeepMind's MuJoCo ball ~0.47), ~0.50 (Koc, MPI)
+    "world.aero.c_d": (0.40, 0.50),
+    # [1.47] MPI-IS's lift coefficient +-30 %: measured C_L is not monotonic in the spin ratio (Miyazaki 2017's
+    # lift crisis near SP 0.5) and the published values spread widely (DeepMind's ball ~2.7)
+    "world.aero.c_l": (1.03, 1.91),
+    # [2.7 g] the ITTF's tolerance on the ball's mass (Technical Leaflet T3: 2.67-2.77 g)
+    "world.aero.mass": (0.00267, 0.00277),
+    # [0.946] the table's restitution calibrated on the MPI-IS bounces +-0.03 (the ITTF's 0.89-0.92 on steel,
+    # Nakashima's 0.93, Koc's 0.88: the spread between tables and balls)
+    "world.table_rebound.restitution": (0.916, 0.976),
+    # [0.26] the calibrated table friction +-20 % (Nakashima 2010: 0.25)
+    "world.table_rebound.friction": (0.21, 0.31),
+    # [0.25] the calibrated tangential restitution +-0.1
+    "world.table_rebound.tangential_restitution": (0.15, 0.35),
+    # [0.90, 0.75] the rubber's restitution at slow and fast impacts +-0.05 (physics.md: 0.7-0.9 by speed)
+    "paddle.restitution_slow": (0.85, 0.95),
+    "paddle.restitution_fast": (0.70, 0.80),
+    # [0.8] the rubber's friction (physics.md: 0.4-1.0 and more for worn to fresh rubbers)
+    "paddle.friction": (0.6, 1.0),
+    # [3 mm] per-axis position noise: 2-4 mm (the paper's static error is at most 9 mm, 3 sigma)
+    "camera.noise_std": (0.002, 0.004),
+    # [120 Hz] the frame rate +-10 %
+    "camera.rate_hz": (108.0, 132.0),
+    # [0 s] a vision pipeline's delay from capture to the consumer: up to 20 ms
+    "camera.latency": (0.0, 0.02),
+    # [0] up to 10 % of the frames lost
+    "camera.dropout": (0.0, 0.1),
+    # [0 s] up to 1 ms of capture-time jitter (an eighth of the 8.3 ms frame period)
+    "camera.jitter_std": (0.0, 0.001),
+}
+
+RANDOMIZE_RULE = (
+    '"default" (DEFAULT_RANDOMIZATION), null or {} (off), or a mapping of randomisable keys to [low, high] '
+    "(finite numbers, low <= high, both accepted by the field itself)"
+)
+
+
+def _range_pair(key: str, value: Any) -> tuple[float, float]:
+    """(low, high) as floats (a string that is a float, as YAML 1.1 reads 1e-3, taken as the number); ValueError
+    naming ``key`` unless it is 2 finite numbers with low <= high."""
+    items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if items is not None:
+        items = [float(v) if isinstance(v, str) and _is_float_text(v) else v for v in items]
+    ok = items is not None and len(items) == 2 and all(is_real(v) and math.isfinite(float(v)) for v in items)
+    if not ok or float(items[0]) > float(items[1]):
+        raise ValueError(
+            f"TaskConfig.randomize[{key!r}] must be [low, high]: 2 finite numbers with low <= high, got {value!r}"
+        )
+    return float(items[0]), float(items[1])
+
+
+def _is_float_text(s: str) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def check_randomize(value: Any, config: TaskConfig) -> tuple[tuple[str, float, float], ...]:
+    """``value`` as the sorted tuple of (key, low, high) that :attr:`TaskConfig.randomize` keeps: ``None``, ``()``,
+    ``{}`` (off), ``"default"`` (:data:`DEFAULT_RANDOMIZATION`), a mapping {key: [low, high]} (nested mappings are
+    read as dotted keys) or a sequence of (key, low, high). ValueError naming the key and the accepted keys for a
+    key not in :data:`RANDOMIZABLE_KEYS`, naming the key for a range that is not 2 finite numbers with low <= high
+    (low = high: that value in every episode, a world shifted from the robot's model), and naming the key with the
+    field's own message (field and range) when either end is outside what the field accepts in ``config``."""
+    if value is None or (isinstance(value, (tuple, list, dict)) and len(value) == 0):
+        return ()
+    if isinstance(value, str):
+        if value != "default":
+            raise ValueError(f"TaskConfig.randomize must be {RANDOMIZE_RULE}, got {value!r}")
+        value = DEFAULT_RANDOMIZATION
+    pairs: dict[str, Any] = {}
+    if isinstance(value, dict):
+
+        def flatten(d: dict[Any, Any], prefix: str) -> None:
+            for k, v in d.items():
+                if isinstance(v, dict):
+                    flatten(v, f"{prefix}{k}.")
+                else:
+                    pairs[f"{prefix}{k}"] = v
+
+        flatten(value, "")
+    elif isinstance(value, (tuple, list)) and all(isinstance(e, (tuple, list)) and len(e) == 3 for e in value):
+        pairs = {e[0]: (e[1], e[2]) for e in value}
+    else:
+        raise ValueError(f"TaskConfig.randomize must be {RANDOMIZE_RULE}, got {value!r}")
+    bare = dataclasses.replace(config, randomize=())
+    out = []
+    for key in sorted(pairs, key=str):
+        if key not in RANDOMIZABLE_KEYS:
+            near = [k for k in RANDOMIZABLE_KEYS if isinstance(key, str) and k.endswith("." + key)]
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise ValueError(
+                f"TaskConfig.randomize: {key!r} cannot be randomised{hint}; randomisable keys: "
+                f"{', '.join(RANDOMIZABLE_KEYS)}"
+            )
+        lo, hi = _range_pair(key, pairs[key])
+        for end in dict.fromkeys((lo, hi)):
+            try:
+                task_config_with({key: end}, bare)
+            except ValueError as exc:
+                raise ValueError(f"TaskConfig.randomize[{key!r}] = [{lo:g}, {hi:g}]: {exc}") from None
+        out.append((key, lo, hi))
+    return tuple(out)
+
+
+def draw_randomization(config: TaskConfig, rng: np.random.Generator) -> dict[str, float]:
+    """One episode's draws of ``config.randomize``: {key: value}, each uniform in its [low, high], from ``rng`` (one
+    call of ``rng.uniform`` for all keys in sorted order; nothing is drawn when randomisation is off)."""
+    if not config.randomize:
+        return {}
+    lo = np.array([r[1] for r in config.randomize])
+    hi = np.array([r[2] for r in config.randomize])
+    u = rng.uniform(lo, hi)
+    return {k: float(v) for (k, _, _), v in zip(config.randomize, u)}
+
+
+def with_draws(config: TaskConfig, draws: dict[str, float]) -> TaskConfig:
+    """``config`` with ``draws`` ({dotted key: value}, keys of :data:`RANDOMIZABLE_KEYS`) set: each nested config
+    rebuilt once with all of its draws (the per-episode path; :func:`task_config_with` gives the same config and
+    checks each key on its own)."""
+    tree: dict[str, Any] = {}
+    for key, value in draws.items():
+        *groups, leaf = key.split(".")
+        node = tree
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = value
+
+    def rebuild(obj: Any, sub: dict[str, Any]) -> Any:
+        return dataclasses.replace(
+            obj, **{k: rebuild(getattr(obj, k), v) if isinstance(v, dict) else v for k, v in sub.items()}
+        )
+
+    return rebuild(config, tree)
