@@ -333,3 +333,19 @@ def test_the_transfer_training_config_is_sac_with_the_default_randomisation():
         assert set(info["randomized"]) == set(DEFAULT_RANDOMIZATION)
     finally:
         env.close()
+
+
+def test_a_drawn_dropout_loses_frames():
+    """Point ranges of the dropout (the same draws' worth of the stream: the same serve): 40 % lost frames leave
+    about 60 % of the lossless camera's frames, each at a capture instant of the lossless ones."""
+    frames = {}
+    for p in (0.0, 0.4):
+        env = _env({"randomize": {"camera.dropout": [p, p]}})
+        try:
+            env.reset(seed=6)
+            frames[p] = env.episode.frames.t
+        finally:
+            env.close()
+    kept = len(frames[0.4]) / len(frames[0.0])
+    assert 0.4 < kept < 0.8
+    assert np.isin(frames[0.4], frames[0.0]).all()
