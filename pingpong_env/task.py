@@ -352,11 +352,14 @@ class HittingTask:
 
     def episode_config(self, rng: np.random.Generator) -> tuple[TaskConfig, dict[str, float]]:
         """The settings of one episode's world and its draws: the task's config with the draws of its
-        ``randomize`` from ``rng`` applied (:func:`draw_randomization`), or the config itself (nothing drawn)
-        when randomisation is off."""
-        draws = draw_randomization(self.config, rng)
-        if not draws:
+        ``randomize`` applied (:func:`draw_randomization`), or the config itself when randomisation is off. The
+        draws come from a child of ``rng`` (``rng.spawn(1)[0]``), which leaves ``rng``'s own stream as it was: a
+        seed draws the same serves in every world (a serve legal in one world and not in another is drawn again
+        there; the camera's noise and the target, drawn after it, follow the number of frames, which the flight
+        sets)."""
+        if not self.config.randomize:
             return self.config, {}
+        draws = draw_randomization(self.config, rng.spawn(1)[0])
         return with_draws(self._bare, draws), draws
 
     def close(self) -> None:
@@ -403,8 +406,9 @@ class HittingTask:
         """Draw a legal serve (or use ``serve``), observe it, find the decision time and set the landing target:
         ``target`` (checked), else the config's fixed one, else one drawn from its region (after the serve and
         the camera noise, so a seed's serves do not depend on the targets). With ``TaskConfig.randomize`` the
-        episode's physics and camera are drawn from ``rng`` first (:meth:`episode_config`) and the whole episode is
-        played in them: the serve's flight, its legality, the frames and, in :meth:`execute`, the stroke."""
+        episode's physics and camera are drawn first, from a child stream of ``rng`` (:meth:`episode_config`), and
+        the whole episode is played in them: the serve's flight, its legality, the frames and, in
+        :meth:`execute`, the stroke."""
         if target is not None:
             target = check_target(target, "target")
         cfg, draws_r = self.episode_config(rng)

@@ -64,8 +64,8 @@ def test_off_by_default_draws_nothing_and_plays_the_default_episodes():
 
 
 def test_draws_at_the_nominal_values_are_the_nominal_world():
-    """Point ranges [v, v] at the nominal values: the episode is the nominal task's episode of the same stream
-    (the draws come first from the episode's Generator, one uniform per key)."""
+    """Point ranges [v, v] at the nominal values: the episode is the nominal task's episode of the same seed (the
+    draws come from a child stream, the episode's own stream is left as it is)."""
     nominal = TaskConfig()
     a = nominal.world.aero
     ranges = {"world.aero.c_d": [a.c_d, a.c_d], "world.aero.c_l": [a.c_l, a.c_l], "camera.latency": [0.0, 0.0]}
@@ -74,9 +74,7 @@ def test_draws_at_the_nominal_values_are_the_nominal_world():
     try:
         rng = np.random.default_rng(7)
         ep = rand.new_episode(rng)
-        rng2 = np.random.default_rng(7)
-        rng2.uniform(np.zeros(3), np.ones(3))  # the same draws' worth of the stream
-        ref = plain.new_episode(rng2)
+        ref = plain.new_episode(np.random.default_rng(7))
         assert ep.randomized == {"camera.latency": 0.0, "world.aero.c_d": a.c_d, "world.aero.c_l": a.c_l}
         np.testing.assert_array_equal(ep.traj_in.pos, ref.traj_in.pos)
         np.testing.assert_array_equal(ep.frames.pos, ref.frames.pos)
@@ -84,6 +82,21 @@ def test_draws_at_the_nominal_values_are_the_nominal_world():
     finally:
         rand.close()
         plain.close()
+
+
+def test_a_seed_draws_the_same_serve_in_a_shifted_world():
+    """Paired worlds: a seed's serve is the default env's (a narrow C_D range keeps each first serve legal in
+    both); the flight differs."""
+    plain, shifted = _env(), _env({"randomize": {"world.aero.c_d": [0.46, 0.48]}})
+    try:
+        for seed in (0, 1):
+            _, a = plain.reset(seed=seed)
+            _, b = shifted.reset(seed=seed)
+            assert a["serve"] == b["serve"] and a["serve_draws"] == b["serve_draws"]
+            assert np.abs(plain.episode.traj_in.pos[-1] - shifted.episode.traj_in.pos[-1]).max() > 1e-4
+    finally:
+        plain.close()
+        shifted.close()
 
 
 # ------------------------------------------------------------------------------------------------ the draws
@@ -196,8 +209,8 @@ def test_a_drawn_drag_coefficient_flies_the_ball_as_that_drag_does():
 
 
 def test_a_drawn_rubber_restitution_returns_the_ball_faster():
-    """Point ranges of the rubber's restitution (the same draws' worth of the stream, so the same serve and
-    frames): the livelier rubber sends the ball off faster, as the rebound's (1 + e) says."""
+    """Point ranges of the rubber's restitution (the same serve and frames): the livelier rubber sends the ball
+    off faster, as the rebound's (1 + e) says."""
     speeds = {}
     for e in (0.6, 0.95):
         env = _env({"randomize": {"paddle.restitution_slow": [e, e], "paddle.restitution_fast": [e, e]}})
@@ -336,7 +349,7 @@ def test_the_transfer_training_config_is_sac_with_the_default_randomisation():
 
 
 def test_a_drawn_dropout_loses_frames():
-    """Point ranges of the dropout (the same draws' worth of the stream: the same serve): 40 % lost frames leave
+    """Point ranges of the dropout (the same serve): 40 % lost frames leave
     about 60 % of the lossless camera's frames, each at a capture instant of the lossless ones."""
     frames = {}
     for p in (0.0, 0.4):
