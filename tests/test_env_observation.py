@@ -1,8 +1,8 @@
 """Observation layouts against their sources, per mode (the table in ``pingpong_env.observations``).
 
 * predictor modes (adaptive, paper, fixed, poly, learned): the observation decoded with the documented
-  offsets/scales equals what a fresh predictor of that method answers when fed the episode's seen frames (its spin at the hit plane and the
-  estimate's sd, 600 rad/s where unknown);
+  offsets/scales equals what a fresh predictor of that method answers when fed the episode's seen frames (its
+  spin at the hit plane and the estimate's sd, 600 rad/s where unknown);
 * oracle: equals the true flight: the first table contact after the decision time and the hit-plane crossing
   found here by bisection on the trajectory, with the true spin there and sd 0;
 * raw: the last K seen frames, oldest first, zero-padded in front;
