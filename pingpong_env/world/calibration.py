@@ -301,3 +301,113 @@ def compare(bounces: Sequence[RecordedBounce], config: WorldConfig) -> dict:
             "model_vx_ratio": float(np.median(a[:, 3])),
         }
     return out
+
+
+# ------------------------------------------------------------------------------------------------------
+# The lift and drag laws (:mod:`pingpong_env.world.aero`) against the recorded flights
+
+#: Horizons [s] after the first frame at which :func:`flight_errors` measures a fitted flight.
+HORIZONS = (0.1, 0.2, 0.3)
+#: The bounds L of ``sp_valley``'s lift coefficient :func:`fit_lift_max` tries.
+LIFT_MAX_GRID = (0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0)
+
+
+def flight_errors(balls: Sequence, config: WorldConfig, fit_s: float = 0.2, fit_spin_all: bool = False) -> list[dict]:
+    """Per ball (:class:`~pingpong_env.world.realdata.RealBall`, pre-bounce frames, at least 10): the launch state
+    fitted to the frames of the first ``fit_s`` [s] through ``config``'s flight (:func:`fit_state`; the spin for the
+    topspin/backspin sets, or for all with ``fit_spin_all``), flown on, and |sim - real| [m] at the recorded frame
+    nearest each of :data:`HORIZONS` (keys ``err_100ms`` ...; a horizon past the ball's last pre-bounce frame is
+    left out)."""
+    flight = FlightIntegrator(config)
+    per = []
+    for b in balls:
+        t, pos = b.pre_bounce()
+        if len(t) < 10:
+            continue
+        fit_spin = fit_spin_all or b.spin in ("topspin", "backspin")
+        m = t <= fit_s + 1e-9
+        x = fit_state(t[m], pos[m], flight, fit_spin)
+        err = np.linalg.norm(fly_at(flight, x, t) - pos, axis=1)
+        row = {
+            "name": b.name,
+            "set": b.set,
+            "spin": b.spin,
+            "fitted_spin": x[6:9].tolist(),
+            "n_frames": int(len(t)),
+            "pre_bounce_s": float(t[-1]),
+        }
+        for h in HORIZONS:
+            if t[-1] >= h - 0.003:
+                row[f"err_{int(h * 1000)}ms"] = float(err[int(np.argmin(np.abs(t - h)))])
+        per.append(row)
+    return per
+
+
+def mean_errors(rows: Sequence[dict]) -> dict[str, float]:
+    """Mean of each horizon's error over ``rows`` (:func:`flight_errors`) [m], keys ``err_100ms`` ...; NaN if none."""
+    out = {}
+    for h in HORIZONS:
+        key = f"err_{int(h * 1000)}ms"
+        vals = [r[key] for r in rows if key in r]
+        out[key] = float(np.mean(vals)) if vals else float("nan")
+    return out
+
+
+def drag_vs_spin(balls: Sequence, config: WorldConfig | None = None) -> list[dict]:
+    """Per ball: its drag coefficient and spin fitted together (a factor on ``config``'s c_d, :func:`_fit` with
+    drag and spin, all its pre-bounce frames, at least 20) and the spin parameter SP = r |w x v| / |v|^2 of the
+    fitted launch state: keys name, set, spin, c_d, sp, speed [m/s]."""
+    from pingpong_env.world.aero import spin_parameter
+
+    config = config or WorldConfig()
+    flight = FlightIntegrator(config)
+    out = []
+    for b in balls:
+        t, pos = b.pre_bounce()
+        if len(t) < 20:
+            continue
+        x, _, fitted = _fit(t, pos, flight, True, None, drag=True)
+        out.append(
+            {
+                "name": b.name,
+                "set": b.set,
+                "spin": b.spin,
+                "c_d": float(fitted.config.aero.c_d),
+                "sp": float(spin_parameter(x[3:6], x[6:9], config.aero.radius)),
+                "speed": float(np.linalg.norm(x[3:6])),
+            }
+        )
+    return out
+
+
+def fit_drag_law(rows: Sequence[dict], c_d: float) -> tuple[float, float]:
+    """``sp_valley``'s drag factors (f0, f1) (:func:`~pingpong_env.world.aero.drag_factor`, its scale DRAG_SP fixed):
+    linear least squares of the per-ball C_D / c_d (:func:`drag_vs_spin`) on f0 + (f1 - f0)(1 - exp(-SP / DRAG_SP)),
+    each ball weighted alike."""
+    from pingpong_env.world.aero import DRAG_SP
+
+    sp = np.array([r["sp"] for r in rows])
+    g = 1.0 - np.exp(-sp / DRAG_SP)
+    (f0, f1), *_ = np.linalg.lstsq(np.stack([1.0 - g, g], axis=1), np.array([r["c_d"] / c_d for r in rows]), rcond=None)
+    return float(f0), float(f1)
+
+
+def fit_lift_max(
+    balls: Sequence,
+    config: WorldConfig,
+    grid: Sequence[float] = LIFT_MAX_GRID,
+    fit_s: float = 0.2,
+    tol: float = 2.5e-4,
+) -> tuple[float, dict[float, float]]:
+    """``sp_valley``'s bound L of C_L on ``balls``: each value of ``grid`` flown (``config`` with ``model='sp_valley'``
+    and that ``lift_max``) and judged by the mean error at the last horizon (300 ms: a 100 ms extrapolation with the
+    default ``fit_s``; :func:`flight_errors`); L is the smallest value within ``tol`` [m] of the best. The launcher's
+    flights (SP <= 0.22) bound L from below only (a lift that stays linear over their range fits them best), so the
+    rule takes the most saturating law they allow. Returns L and the mean error [m] at each grid value."""
+    key = f"err_{int(HORIZONS[-1] * 1000)}ms"
+    table = {}
+    for L in grid:
+        cfg = replace(config, aero=replace(config.aero, model="sp_valley", lift_max=float(L)))
+        table[float(L)] = mean_errors(flight_errors(balls, cfg, fit_s))[key]
+    best = min(table.values())
+    return min(L for L, e in table.items() if e <= best + tol), table

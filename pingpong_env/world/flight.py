@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from pingpong_env.world.aero import AeroParams
+from pingpong_env.world.aero import DRAG_SP, VALLEY_RE, VALLEY_SP, VALLEY_WIDTH, AeroParams
 from pingpong_env.world.bounce import FLOOR_REBOUND, NET_REBOUND, TABLE_REBOUND, ReboundParams, rebound_scalar
 from pingpong_env.world.checks import check_real, is_real
 from pingpong_env.world.scene import (
@@ -350,6 +350,116 @@ def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[..
     return rk4
 
 
+def make_rk4_valley(kd: float, km: float, g: float, c: float, dt: float, aero: AeroParams) -> Callable[..., tuple]:
+    """:func:`make_rk4` for the laws that are not linear in the spin (``aero.model`` 'sp_valley'): the Magnus term
+    k_m (w x v) times :func:`~pingpong_env.world.aero.lift_factor` of (v, w) and the drag k_d |v| v times
+    :func:`~pingpong_env.world.aero.drag_factor` of its SP, both factors evaluated once per step at the step's
+    start and held over its four stages (they move by ~1e-4 over a 1 ms step; the flight stays within ~1e-5 m of
+    one with the factors taken at every instant, tested; one evaluation keeps the step's cost near the linear
+    law's)."""
+    sqrt, exp = math.sqrt, math.exp
+    nkd = -kd
+    decay_half = exp(-c * dt / 2)
+    decay_full = decay_half * decay_half
+    r = aero.radius
+    ks = (aero.c_l * r / aero.lift_max) ** 2  # (c_l SP / L)^2 = ks |w x v|^2 / |v|^4; the factor's 1 / (1 + ()^2)^(1/4)
+    re2 = (aero.re_per_speed / VALLEY_RE) ** 2  # (Re / Re_v)^2 = re2 |v|^2
+    sp0, inv_w = VALLEY_SP, 1.0 / VALLEY_WIDTH
+    f0, df1, inv_dsp = aero.drag_f0, aero.drag_f1 - aero.drag_f0, 1.0 / DRAG_SP
+
+    def rk4(s: tuple, h: float, n: int = 1, path: list | None = None) -> tuple:
+        x, y, z, vx, vy, vz, wx, wy, wz = s
+        if h == dt:
+            dh, df = decay_half, decay_full
+        else:
+            dh = exp(-c * h / 2)
+            df = dh * dh
+        hh = 0.5 * h
+        h6 = h / 6.0
+        for _ in range(n):
+            mx, my, mz = wx * dh, wy * dh, wz * dh
+            ex, ey, ez = wx * df, wy * df, wz * df
+            # the factors at the step's midpoint (second order): first at the start, which gives stage 1's
+            # estimate of the midpoint velocity, then there (with the midpoint spin m)
+            cx = wy * vz - wz * vy
+            cy = wz * vx - wx * vz
+            cz = wx * vy - wy * vx
+            v2 = vx * vx + vy * vy + vz * vz
+            c2 = cx * cx + cy * cy + cz * cz
+            sv = sqrt(v2)
+            if v2 > 0.0:
+                sp = r * sqrt(c2) / v2
+                q = (sp - sp0) * inv_w
+                k = km * (1.0 - (1.0 - exp(-re2 * v2)) * exp(-q * q)) / sqrt(sqrt(1.0 + (ks * c2 / (v2 * v2)) ** 2))
+                d = nkd * (f0 + df1 * (1.0 - exp(-sp * inv_dsp)))
+            else:
+                k = km
+                d = nkd * f0
+            ux = vx + hh * (d * sv * vx + k * cx)
+            uy = vy + hh * (d * sv * vy + k * cy)
+            uz = vz + hh * (d * sv * vz + k * cz - g)
+            u2 = ux * ux + uy * uy + uz * uz
+            if u2 > 0.0:
+                bx = my * uz - mz * uy
+                by = mz * ux - mx * uz
+                bz = mx * uy - my * ux
+                b2 = bx * bx + by * by + bz * bz
+                sp = r * sqrt(b2) / u2
+                q = (sp - sp0) * inv_w
+                k = km * (1.0 - (1.0 - exp(-re2 * u2)) * exp(-q * q)) / sqrt(sqrt(1.0 + (ks * b2 / (u2 * u2)) ** 2))
+                d = nkd * (f0 + df1 * (1.0 - exp(-sp * inv_dsp)))
+            # stage 1
+            ks1 = d * sv
+            a1x = ks1 * vx + k * cx
+            a1y = ks1 * vy + k * cy
+            a1z = ks1 * vz + k * cz - g
+            # stage 2
+            v2x = vx + hh * a1x
+            v2y = vy + hh * a1y
+            v2z = vz + hh * a1z
+            kv = d * sqrt(v2x * v2x + v2y * v2y + v2z * v2z)
+            a2x = kv * v2x + k * (my * v2z - mz * v2y)
+            a2y = kv * v2y + k * (mz * v2x - mx * v2z)
+            a2z = kv * v2z + k * (mx * v2y - my * v2x) - g
+            # stage 3
+            v3x = vx + hh * a2x
+            v3y = vy + hh * a2y
+            v3z = vz + hh * a2z
+            kv = d * sqrt(v3x * v3x + v3y * v3y + v3z * v3z)
+            a3x = kv * v3x + k * (my * v3z - mz * v3y)
+            a3y = kv * v3y + k * (mz * v3x - mx * v3z)
+            a3z = kv * v3z + k * (mx * v3y - my * v3x) - g
+            # stage 4
+            v4x = vx + h * a3x
+            v4y = vy + h * a3y
+            v4z = vz + h * a3z
+            kv = d * sqrt(v4x * v4x + v4y * v4y + v4z * v4z)
+            a4x = kv * v4x + k * (ey * v4z - ez * v4y)
+            a4y = kv * v4y + k * (ez * v4x - ex * v4z)
+            a4z = kv * v4z + k * (ex * v4y - ey * v4x) - g
+            x = x + h6 * (vx + 2.0 * (v2x + v3x) + v4x)
+            y = y + h6 * (vy + 2.0 * (v2y + v3y) + v4y)
+            z = z + h6 * (vz + 2.0 * (v2z + v3z) + v4z)
+            vx, vy, vz = (
+                vx + h6 * (a1x + 2.0 * (a2x + a3x) + a4x),
+                vy + h6 * (a1y + 2.0 * (a2y + a3y) + a4y),
+                vz + h6 * (a1z + 2.0 * (a2z + a3z) + a4z),
+            )
+            wx, wy, wz = ex, ey, ez
+            if path is not None:
+                path.append((x, y, z))
+        return x, y, z, vx, vy, vz, wx, wy, wz
+
+    return rk4
+
+
+def make_flight_rk4(aero: AeroParams, dt: float) -> Callable[..., tuple]:
+    """The RK4 stepper of ``aero``'s law (:func:`make_rk4` for the linear laws, :func:`make_rk4_valley` else)."""
+    if aero.model == "sp_valley":
+        return make_rk4_valley(aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay, dt, aero)
+    return make_rk4(aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay, dt)
+
+
 # Largest step for a free flight (no arm): the contact pre-check looks at each step's end, and the thinnest
 # obstacle, the net plate widened by the ball radius, is 4.2 cm across: at 2 ms a ball must exceed 21 m/s to
 # step over it (the arm's returns stay below ~12 m/s). RK4's error at 2 ms is ~1e-9 m over a flight (tested).
@@ -375,8 +485,9 @@ def check_clear_steps(clear_steps: int, dt: float, dt_name: str = "dt") -> None:
 
 
 class FlightIntegrator:
-    """Fixed-step RK4 of dv/dt = -k_d |v| v + k_m (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), with
-    contacts against the table block, the net plate and the floor located to ~1e-12 s inside each step."""
+    """Fixed-step RK4 of dv/dt = -k_d f_d |v| v + k_m f_l (w x v) - g_eff z_hat, w(t) = w0 e^{-c t} (exact), f_d and
+    f_l the law's drag and lift factors (1 for the linear laws; :func:`make_flight_rk4`), with contacts against the
+    table block, the net plate and the floor located to ~1e-12 s inside each step."""
 
     def __init__(self, config: WorldConfig = WorldConfig()) -> None:
         self.config = config
@@ -387,7 +498,7 @@ class FlightIntegrator:
         self.c = a.spin_decay
         self.r = a.radius
         self.dt = config.dt
-        self._rk4 = make_rk4(self.kd, self.km, self.g, self.c, self.dt)
+        self._rk4 = make_flight_rk4(a, self.dt)
         self.params = {"table": config.table_rebound, "net": config.net_rebound, "floor": config.floor_rebound}
         r = self.r
         # Pre-check bounds (ball centre): cheap rejection before exact distance tests.
