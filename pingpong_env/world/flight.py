@@ -353,10 +353,10 @@ def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[..
 def make_rk4_valley(kd: float, km: float, g: float, c: float, dt: float, aero: AeroParams) -> Callable[..., tuple]:
     """:func:`make_rk4` for the laws that are not linear in the spin (``aero.model`` 'sp_valley'): the Magnus term
     k_m (w x v) times :func:`~pingpong_env.world.aero.lift_factor` of (v, w) and the drag k_d |v| v times
-    :func:`~pingpong_env.world.aero.drag_factor` of its SP, both factors evaluated once per step at the step's
-    start and held over its four stages (they move by ~1e-4 over a 1 ms step; the flight stays within ~1e-5 m of
-    one with the factors taken at every instant, tested; one evaluation keeps the step's cost near the linear
-    law's)."""
+    :func:`~pingpong_env.world.aero.drag_factor` of its SP. Both factors are taken at the step's midpoint (its
+    velocity estimated with the factors at the step's start) and held over the four stages: second order in the
+    step, ~1e-6 m from the exact law over 0.5 s of a 30 m/s ball at 1 ms (tested against an independent
+    integration), at two factor evaluations a step instead of four."""
     sqrt, exp = math.sqrt, math.exp
     nkd = -kd
     decay_half = exp(-c * dt / 2)
