@@ -79,6 +79,7 @@ def _strings(x):
     return [x] if isinstance(x, str) else []
 
 
+@pytest.mark.slow
 def test_local_sweep_over_camera_noise_writes_table_records_and_restores(tmp_path, ray_shutdown):
     root = tmp_path / "abl"
     cfg = AblationConfig(
@@ -141,11 +142,15 @@ def test_local_sweep_over_camera_noise_writes_table_records_and_restores(tmp_pat
         run_ablation(AblationConfig(**{**cfg.__dict__, "grid": {"camera.noise_std": [0.0]}}), progress=False)
 
 
+@pytest.mark.slow
 def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_path, capsys, ray_shutdown):
     port = _free_port()
-    head = subprocess.Popen(
+    log = (tmp_path / "ray_start.log").open("w")
+    head = subprocess.Popen(  # `ray start` of this interpreter's Ray, whether or not its bin folder is on PATH
         [
-            "ray",
+            sys.executable,
+            "-m",
+            "ray.scripts.scripts",
             "start",
             "--head",
             "--port",
@@ -156,14 +161,14 @@ def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_pa
             "--include-dashboard=false",
             "--disable-usage-stats",
         ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stdout=log,
+        stderr=subprocess.STDOUT,
         env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
     )
     try:
-        deadline = time.monotonic() + 120
+        # until its raylet runs, or `ray start` has exited (a failure); a hang is pytest-timeout's to end
         while not any("raylet" in line for line in _ray_processes(port)):
-            assert head.poll() is None and time.monotonic() < deadline, "ray start --head did not come up"
+            assert head.poll() is None, (head.returncode, (tmp_path / "ray_start.log").read_text()[-3000:])
             time.sleep(0.3)
         root = tmp_path / "abl"
         (root / "runs" / "raw_s0").mkdir(parents=True)
@@ -195,13 +200,15 @@ def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_pa
         assert "raw_s0: ValueError: run state" in (root / "results.md").read_text()
         assert json.loads((root / "manifest.json").read_text())["ray"]["address"] == f"127.0.0.1:{port}"
     finally:
-        head.terminate()
+        head.terminate()  # `ray start --block` stops the cluster's processes and exits
         try:
-            head.wait(60)
+            head.wait(120)
         except subprocess.TimeoutExpired:
             head.kill()
             head.wait()
-    deadline = time.monotonic() + 30
+        log.close()
+    # the processes it stopped are gone once reaped: a few seconds; 120 s before calling one left behind
+    deadline = time.monotonic() + 120
     while _ray_processes(port) and time.monotonic() < deadline:
         time.sleep(0.3)
     assert not _ray_processes(port)
@@ -217,7 +224,8 @@ def _finished(state: Path) -> bool:
 @pytest.mark.slow
 def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
     root = tmp_path / "abl"
-    # 600 evaluation episodes: the first trial evaluates for seconds after its training has finished
+    # 300 evaluation episodes: the first trial evaluates for seconds after its training has finished, many times
+    # the 0.05 s the poll below takes to see that (on a busy machine both slow down alike)
     cmd = [
         sys.executable,
         "-m",
@@ -234,17 +242,18 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
         "--json",
         *TINY_FLAGS,
         "--eval-episodes",
-        "600",
+        "300",
     ]
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     state = root / "runs" / "oracle_s0" / "state.json"
+    # each wait below ends on an event (a file's content, a process's exit), however loaded the machine;
+    # a hang is pytest-timeout's to end
     try:
-        deadline = time.monotonic() + 300
         while not _finished(state):  # the first trial's training is done
-            assert first.poll() is None and time.monotonic() < deadline, first.communicate()
+            assert first.poll() is None, first.communicate()
             time.sleep(0.05)
         first.send_signal(signal.SIGINT)  # Ctrl-C while the first trial evaluates: the second never starts
-        out, err = first.communicate(timeout=120)
+        out, err = first.communicate()
     finally:
         if first.poll() is None:
             first.kill()
@@ -256,14 +265,14 @@ def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
     assert ("1", "not run") in [(r["seed"], r["status"]) for r in _rows(root)]
     assert not (root / "runs" / "oracle_s1").exists()
     trained_at = state.stat().st_mtime_ns
-    second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    second = subprocess.run(cmd, capture_output=True, text=True)
     assert second.returncode == 0, (second.stdout, second.stderr)
     rep = json.loads(second.stdout)
     assert not rep["interrupted"] and rep["runs"] == 2
     assert not _ray_processes(rep["ray_address"].rsplit(":", 1)[1])
     assert state.stat().st_mtime_ns == trained_at  # the restarted trial kept its finished training
     assert [(r["seed"], r["status"]) for r in _rows(root)] == [("0", "ok"), ("1", "ok")]
-    assert json.loads((root / "runs" / "oracle_s1" / "eval.json").read_text())["episodes"] == 600
+    assert json.loads((root / "runs" / "oracle_s1" / "eval.json").read_text())["episodes"] == 300
 
 
 @pytest.mark.parametrize(

@@ -282,8 +282,10 @@ def _end_group(proc: subprocess.Popen) -> None:
 @pytest.mark.slow
 def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     run = tmp_path / "int"
-    cmd = [
-        str(ROOT / ".venv" / "bin" / "pingpong") if (ROOT / ".venv/bin/pingpong").exists() else "pingpong",
+    cmd = [  # the `pingpong` command of this interpreter, whether or not its bin folder is on PATH
+        sys.executable,
+        "-m",
+        "agents.cli",
         "train",
         "--env",
         "Pendulum-v1",
@@ -304,19 +306,18 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     )
     try:
         # Interrupt once training steps are running: both workers have finished an episode (200 steps each,
-        # past learning_starts = 100, so gradient updates are happening too).
-        deadline = time.monotonic() + 180
-        while proc.poll() is None and time.monotonic() < deadline:
+        # past learning_starts = 100, so gradient updates are happening too). Each wait ends on an event (the
+        # monitor files' rows, the process's exit), however loaded the machine; a hang is pytest-timeout's to end.
+        while proc.poll() is None:
             rows = _monitor_rows(run) if (run / "monitor").is_dir() else []
             if len(rows) == 2 and min(rows) >= 1:
                 break
             time.sleep(0.1)
         else:
-            _end_group(proc)
-            _, err = proc.communicate(timeout=30)
-            pytest.fail(f"training never got going (exit status {proc.returncode}):\n{err[-3000:]}")
+            _, err = proc.communicate()
+            pytest.fail(f"training ended before it was interrupted (exit status {proc.returncode}):\n{err[-3000:]}")
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate()
     finally:
         _end_group(proc)
     assert proc.returncode == 130, err[-2000:]
@@ -329,7 +330,7 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     assert (run / "checkpoints" / f"ckpt_{n0}_replay.pkl").is_file()
     assert sorted(p.name for p in (run / "monitor").iterdir()) == ["env0.monitor.csv", "env1.monitor.csv"]
     resume = subprocess.Popen(
-        cmd[:2] + ["--resume", str(run), "--timesteps", "100", "--no-progress"],
+        cmd[:4] + ["--resume", str(run), "--timesteps", "100", "--no-progress"],  # pingpong train --resume ...
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -337,7 +338,7 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
         start_new_session=True,
     )
     try:
-        _, err = resume.communicate(timeout=120)
+        _, err = resume.communicate()
     finally:
         _end_group(resume)
     assert resume.returncode == 0, err[-2000:]
@@ -462,6 +463,7 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
         assert rc == 2 and msg in capsys.readouterr().out, bad
 
 
+@pytest.mark.slow
 def test_evaluate_over_worker_processes_gives_the_records_of_one_process(tmp_path, capsys):
     """``evaluate(jobs=N)`` / ``pingpong evaluate --jobs N``: each worker runs a contiguous block of the seeds, and
     the merged records (a trained SAC policy, the scripted controller) equal one process's episode by episode;

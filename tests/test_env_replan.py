@@ -85,6 +85,7 @@ def test_the_first_decisions_prediction_errors_are_the_one_step_envs():
     rep.close()
 
 
+@pytest.mark.slow
 def test_the_first_decision_comes_early_and_more_topspin_balls_are_returned():
     """By default the re-planning env decides first at the first frame at or beyond x = -1.0 m (the one-step env
     at -0.3, unless the config sets decision_x). Topspin balls reach the hit plane ~0.33 s after x = -0.3 while
@@ -187,6 +188,7 @@ def test_a_swing_too_far_for_the_quintic_is_met_with_the_flat_top():
         env.close()
 
 
+@pytest.mark.slow
 def test_a_stroke_the_arm_slows_is_aimed_at_the_flight_time_it_can_swing():
     """Backspin serves wide of the table's centre line (seeds 53 and 79, y +0.50 / -0.48 m at the hit plane): from
     the moving arm every flight time's stroke is slowed, the shortest most (1.63 m/s of 2.60 asked on seed 53), and

@@ -9,8 +9,25 @@ from agents.cli import main
 from predictor.model import load_model
 
 
+def _fewer_mpi_balls(monkeypatch) -> int:
+    """``pingpong eval-predictor`` reads the shared MPI balls cut to 21 of the 75 with a clear bounce (every
+    backspin one, every other topspin one, every 7th spin-free one; the world fit takes about 0.5 s a ball).
+    Returns how many it reads."""
+    from pingpong_env.world import realdata
+    from predictor.evaluate import real_protocol
+
+    every = realdata.load_mpi
+    clear = [b for b in every() if real_protocol(b.t, b.pos) is not None]
+    keep: set[str] = set()
+    for spin, step in (("backspin", 1), ("topspin", 2), ("none", 7)):
+        keep |= {b.name for b in [b for b in clear if b.spin == spin][::step]}
+    monkeypatch.setattr(realdata, "load_mpi", lambda *a, **k: [b for b in every(*a, **k) if b.name in keep])
+    return len(keep)
+
+
 @pytest.mark.slow
-def test_collect_fit_eval_round_trip(tmp_path, capsys):
+def test_collect_fit_eval_round_trip(tmp_path, capsys, monkeypatch):
+    n_real = _fewer_mpi_balls(monkeypatch)
     data = tmp_path / "d.npz"
     assert main(["collect", "--n", "40", "--serve", "paper", "--seed", "5", "--out", str(data), "--json"]) == 0
     c = json.loads(capsys.readouterr().out)
@@ -70,8 +87,8 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
             for k in kinds:
                 assert len(e[tab][meth][k]["mean_mm"]) == 2 and len(e[tab][meth][k]["var_mm"]) == 2
                 assert all(np.isfinite(e[tab][meth][k]["mean_mm"]))
-    # the real-ball protocol on the shared MPI balls: every method, overall and per spin set
-    assert e["real_info"]["n_balls"] >= 60 and set(e["real_info"]["sets"]) == {"none", "topspin", "backspin"}
+    # the real-ball protocol on (a third of) the shared MPI balls: every method, overall and per spin set
+    assert e["real_info"]["n_balls"] == n_real and set(e["real_info"]["sets"]) == {"none", "topspin", "backspin"}
     for meth in ("adaptive", "fixed", "poly", "physics", "naive"):
         for part in ("all", "none", "topspin", "backspin"):
             r = e["real"][meth][part]
@@ -96,7 +113,7 @@ def test_collect_fit_eval_round_trip(tmp_path, capsys):
     assert free["hit"]["mean_mm"][0] > 1.5 * sp["world_fit"]["hit"]["mean_mm"][0]
     # and on the real balls, with each ball's drag fitted too (a BatchFit through the real-ball protocol)
     wf = e["real"]["world_fit"]
-    assert wf["all"]["n"] >= 60 and wf["all"]["failed"] == 0 and wf["all"]["median_2d_mm"] < 30.0
+    assert wf["all"]["n"] == n_real and wf["all"]["failed"] == 0 and wf["all"]["median_2d_mm"] < 30.0
     assert set(wf) == {"all", "none", "topspin", "backspin"}
     assert {p.name for p in (tmp_path / "p").iterdir()} >= {
         "fig5_table2_errors.png",

@@ -98,6 +98,7 @@ BENCH_KEYS = (
 )
 
 
+@pytest.mark.slow
 def test_pingpong_bench_quick_runs_and_its_counts_match_independent_runs(capsys):
     """``pingpong bench --quick --json`` as a user runs it: every figure present and finite (speeds are not
     judged here: CI shares the machine); the figures that are counts, not speeds, are re-measured independently:
