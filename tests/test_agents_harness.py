@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -206,27 +207,33 @@ def test_training_learns_the_bandit(tmp_path):
     assert res.last_eval["return_rate"] > 0.5
 
 
-def test_corrupt_checkpoint_gives_clear_error(tmp_path):
-    res = train(_cfg(tmp_path, eval_episodes=0))
-    ck = Path(res.run_dir) / "checkpoints" / "ckpt_300.zip"
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """One finished 300-step SAC run on the bandit without evaluations, trained once for the tests that read it (a
+    test that corrupts its files works on a copy)."""
+    return Path(train(_cfg(tmp_path_factory.mktemp("tiny"), eval_episodes=0)).run_dir)
+
+
+def test_corrupt_checkpoint_gives_clear_error(tmp_path, tiny_run):
+    run = Path(shutil.copytree(tiny_run, tmp_path / "run"))  # this test corrupts its files
+    ck = run / "checkpoints" / "ckpt_300.zip"
     data = ck.read_bytes()
     ck.write_bytes(data[: len(data) // 2])  # truncated
     with pytest.raises(ValueError, match=r"checkpoint .*ckpt_300.zip is corrupt"):
-        train(resume=res.run_dir, extra_timesteps=10)
+        train(resume=run, extra_timesteps=10)
     ck.write_bytes(b"not a zip at all")
     with pytest.raises(ValueError, match=r"checkpoint .*ckpt_300.zip is corrupt"):
-        train(resume=res.run_dir, extra_timesteps=10)
+        train(resume=run, extra_timesteps=10)
     # a zip whose parameters are garbage
-    with zipfile.ZipFile(Path(res.run_dir) / "model.zip") as src, zipfile.ZipFile(ck, "w") as dst:
+    with zipfile.ZipFile(run / "model.zip") as src, zipfile.ZipFile(ck, "w") as dst:
         for item in src.infolist():
             dst.writestr(item, b"garbage" if item.filename.endswith(".pth") else src.read(item))
     with pytest.raises(ValueError, match=r"corrupt or unreadable"):
         load_model(ck)
 
 
-def test_evaluation_is_seeded_and_scores_independently(tmp_path):
-    res = train(_cfg(tmp_path, eval_episodes=0))
-    pol = ModelPolicy(load_model(Path(res.run_dir) / "model.zip"))
+def test_evaluation_is_seeded_and_scores_independently(tiny_run):
+    pol = ModelPolicy(load_model(tiny_run / "model.zip"))
     a = run_episodes(pol, ENV_ID, 40, seed=7).records
     b = run_episodes(pol, ENV_ID, 40, seed=7).records
     c = run_episodes(pol, ENV_ID, 40, seed=8).records
@@ -251,9 +258,8 @@ def test_wilson_interval_matches_newcombe_1998(k, n, lo, hi):
     assert got == pytest.approx((lo, hi), abs=6e-5)
 
 
-def test_cli_evaluate_json_keys(tmp_path, capsys):
-    res = train(_cfg(tmp_path, eval_episodes=0))
-    rc = cli_main(["evaluate", str(res.run_dir), "--episodes", "25", "--seed", "5", "--json"])
+def test_cli_evaluate_json_keys(tmp_path, capsys, tiny_run):
+    rc = cli_main(["evaluate", str(tiny_run), "--episodes", "25", "--seed", "5", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0
     for key in ("episodes", "return_rate", "return_rate_ci95", "hit_rate", "landing_error_mean_m", "outcomes"):
