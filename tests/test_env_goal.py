@@ -96,6 +96,7 @@ def test_her_replay_buffer_trains_on_it_unchanged():
         env,
         replay_buffer_class=HerReplayBuffer,
         replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+        buffer_size=1000,  # SB3's default 1e6 transitions take seconds to allocate
         learning_starts=40,
         batch_size=32,
         policy_kwargs=dict(net_arch=[32, 32]),
