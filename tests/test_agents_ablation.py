@@ -20,7 +20,8 @@ from agents.ablation import AblationConfig, load_sweep, parse_grid, run_ablation
 from agents.cli import build_parser, main
 
 # Ray's start-up slows down on a loaded machine far more than the rest does (about 20 times against 4 or 5): the
-# Ray tests get twice the suite's 600 s per test (pyproject.toml) before a hang is called
+# tests that start Ray get twice the suite's 600 s per test (pyproject.toml) before a hang is called, and run one
+# after another on one worker (xdist_group "ray", under scripts/test.sh's `--dist loadgroup`), not two Rays at once
 RAY_TIMEOUT_S = 1200
 
 #: A few training episodes, a tiny net: each trial trains and evaluates in seconds.
@@ -85,6 +86,7 @@ def _strings(x):
 
 @pytest.mark.slow
 @pytest.mark.timeout(RAY_TIMEOUT_S)
+@pytest.mark.xdist_group("ray")
 def test_local_sweep_over_camera_noise_writes_table_records_and_restores(tmp_path, ray_shutdown):
     root = tmp_path / "abl"
     cfg = AblationConfig(
@@ -149,6 +151,7 @@ def test_local_sweep_over_camera_noise_writes_table_records_and_restores(tmp_pat
 
 @pytest.mark.slow
 @pytest.mark.timeout(RAY_TIMEOUT_S)
+@pytest.mark.xdist_group("ray")
 def test_sweep_on_an_existing_cluster_reports_a_crashed_trial_and_goes_on(tmp_path, capsys, ray_shutdown):
     port = _free_port()
     log = (tmp_path / "ray_start.log").open("w")
@@ -229,6 +232,7 @@ def _finished(state: Path) -> bool:
 
 @pytest.mark.slow
 @pytest.mark.timeout(RAY_TIMEOUT_S)
+@pytest.mark.xdist_group("ray")
 def test_interrupted_sweep_resumes_through_tune_restore(tmp_path):
     root = tmp_path / "abl"
     # 300 evaluation episodes: the first trial evaluates for seconds after its training has finished, many times
