@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -206,27 +207,33 @@ def test_training_learns_the_bandit(tmp_path):
     assert res.last_eval["return_rate"] > 0.5
 
 
-def test_corrupt_checkpoint_gives_clear_error(tmp_path):
-    res = train(_cfg(tmp_path, eval_episodes=0))
-    ck = Path(res.run_dir) / "checkpoints" / "ckpt_300.zip"
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """One finished 300-step SAC run on the bandit without evaluations, trained once for the tests that read it (a
+    test that corrupts its files works on a copy)."""
+    return Path(train(_cfg(tmp_path_factory.mktemp("tiny"), eval_episodes=0)).run_dir)
+
+
+def test_corrupt_checkpoint_gives_clear_error(tmp_path, tiny_run):
+    run = Path(shutil.copytree(tiny_run, tmp_path / "run"))  # this test corrupts its files
+    ck = run / "checkpoints" / "ckpt_300.zip"
     data = ck.read_bytes()
     ck.write_bytes(data[: len(data) // 2])  # truncated
     with pytest.raises(ValueError, match=r"checkpoint .*ckpt_300.zip is corrupt"):
-        train(resume=res.run_dir, extra_timesteps=10)
+        train(resume=run, extra_timesteps=10)
     ck.write_bytes(b"not a zip at all")
     with pytest.raises(ValueError, match=r"checkpoint .*ckpt_300.zip is corrupt"):
-        train(resume=res.run_dir, extra_timesteps=10)
+        train(resume=run, extra_timesteps=10)
     # a zip whose parameters are garbage
-    with zipfile.ZipFile(Path(res.run_dir) / "model.zip") as src, zipfile.ZipFile(ck, "w") as dst:
+    with zipfile.ZipFile(run / "model.zip") as src, zipfile.ZipFile(ck, "w") as dst:
         for item in src.infolist():
             dst.writestr(item, b"garbage" if item.filename.endswith(".pth") else src.read(item))
     with pytest.raises(ValueError, match=r"corrupt or unreadable"):
         load_model(ck)
 
 
-def test_evaluation_is_seeded_and_scores_independently(tmp_path):
-    res = train(_cfg(tmp_path, eval_episodes=0))
-    pol = ModelPolicy(load_model(Path(res.run_dir) / "model.zip"))
+def test_evaluation_is_seeded_and_scores_independently(tiny_run):
+    pol = ModelPolicy(load_model(tiny_run / "model.zip"))
     a = run_episodes(pol, ENV_ID, 40, seed=7).records
     b = run_episodes(pol, ENV_ID, 40, seed=7).records
     c = run_episodes(pol, ENV_ID, 40, seed=8).records
@@ -251,9 +258,8 @@ def test_wilson_interval_matches_newcombe_1998(k, n, lo, hi):
     assert got == pytest.approx((lo, hi), abs=6e-5)
 
 
-def test_cli_evaluate_json_keys(tmp_path, capsys):
-    res = train(_cfg(tmp_path, eval_episodes=0))
-    rc = cli_main(["evaluate", str(res.run_dir), "--episodes", "25", "--seed", "5", "--json"])
+def test_cli_evaluate_json_keys(tmp_path, capsys, tiny_run):
+    rc = cli_main(["evaluate", str(tiny_run), "--episodes", "25", "--seed", "5", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0
     for key in ("episodes", "return_rate", "return_rate_ci95", "hit_rate", "landing_error_mean_m", "outcomes"):
@@ -282,8 +288,10 @@ def _end_group(proc: subprocess.Popen) -> None:
 @pytest.mark.slow
 def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     run = tmp_path / "int"
-    cmd = [
-        str(ROOT / ".venv" / "bin" / "pingpong") if (ROOT / ".venv/bin/pingpong").exists() else "pingpong",
+    cmd = [  # the `pingpong` command of this interpreter, whether or not its bin folder is on PATH
+        sys.executable,
+        "-m",
+        "agents.cli",
         "train",
         "--env",
         "Pendulum-v1",
@@ -304,19 +312,18 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     )
     try:
         # Interrupt once training steps are running: both workers have finished an episode (200 steps each,
-        # past learning_starts = 100, so gradient updates are happening too).
-        deadline = time.monotonic() + 180
-        while proc.poll() is None and time.monotonic() < deadline:
+        # past learning_starts = 100, so gradient updates are happening too). Each wait ends on an event (the
+        # monitor files' rows, the process's exit), however loaded the machine; a hang is pytest-timeout's to end.
+        while proc.poll() is None:
             rows = _monitor_rows(run) if (run / "monitor").is_dir() else []
             if len(rows) == 2 and min(rows) >= 1:
                 break
             time.sleep(0.1)
         else:
-            _end_group(proc)
-            _, err = proc.communicate(timeout=30)
-            pytest.fail(f"training never got going (exit status {proc.returncode}):\n{err[-3000:]}")
+            _, err = proc.communicate()
+            pytest.fail(f"training ended before it was interrupted (exit status {proc.returncode}):\n{err[-3000:]}")
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate()
     finally:
         _end_group(proc)
     assert proc.returncode == 130, err[-2000:]
@@ -329,7 +336,7 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
     assert (run / "checkpoints" / f"ckpt_{n0}_replay.pkl").is_file()
     assert sorted(p.name for p in (run / "monitor").iterdir()) == ["env0.monitor.csv", "env1.monitor.csv"]
     resume = subprocess.Popen(
-        cmd[:2] + ["--resume", str(run), "--timesteps", "100", "--no-progress"],
+        cmd[:4] + ["--resume", str(run), "--timesteps", "100", "--no-progress"],  # pingpong train --resume ...
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -337,7 +344,7 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path):
         start_new_session=True,
     )
     try:
-        _, err = resume.communicate(timeout=120)
+        _, err = resume.communicate()
     finally:
         _end_group(resume)
     assert resume.returncode == 0, err[-2000:]
@@ -464,6 +471,7 @@ def test_cli_evaluate_set_runs_the_episodes_under_that_task_setting(tmp_path, ca
         assert rc == 2 and msg in capsys.readouterr().out, bad
 
 
+@pytest.mark.slow
 def test_evaluate_over_worker_processes_gives_the_records_of_one_process(tmp_path, capsys):
     """``evaluate(jobs=N)`` / ``pingpong evaluate --jobs N``: each worker runs a contiguous block of the seeds, and
     the merged records (a trained SAC policy, the scripted controller) equal one process's episode by episode;
