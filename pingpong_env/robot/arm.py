@@ -297,9 +297,13 @@ class Kinematics:
     """Numpy forward/inverse kinematics of the rail + 6-axis arm, paddle centre as the tool point.
 
     Joint vector q = (rail [m], A1..A6 [rad]). The tool frame's z axis is the paddle's face normal.
+    ``compiled`` (a bool): :meth:`ik`, :meth:`fastest_pose` and :meth:`joint_velocity` run as the compiled kernels
+    of :mod:`pingpong_env.robot.kernels` (the same arithmetic, equal to rounding); False, or the environment
+    variable ``PINGPONG_COMPILED=0``: the plain numpy path, the reference.
     """
 
     config: ArmConfig = field(default_factory=ArmConfig)
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         chain = read_chain(self.config.urdf_path)
@@ -316,6 +320,15 @@ class Kinematics:
         self.base_pos = np.asarray(self.config.base_pos, dtype=float)
         self._base = (tuple(float(v) for v in self.base_pos), tuple(float(v) for v in self.base_rot.ravel()))
         self._steps = [_compile(j) for j in chain]
+        from pingpong_env.robot.kernels import chain_array
+
+        # the chain as the compiled kernels take it (pingpong_env.robot.kernels)
+        self._kargs = (
+            chain_array(self._steps),
+            np.array(self._base[0]),
+            np.array(self._base[1]),
+            np.array(self._prismatic),
+        )
         # the ready pose: IK from a folded posture to the configured paddle pose
         self.home = np.clip(np.array([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0]), self.lower, self.upper)
         pitch = self.config.ready_pitch
@@ -334,6 +347,12 @@ class Kinematics:
         The rotation about the normal is left free; among the solutions the one with the smallest
         velocity-limit-weighted norm sum (qd_i / qd_max_i)^2 is taken (weighted pseudo-inverse).
         """
+        if self._use_kernels():
+            from pingpong_env.robot import kernels
+
+            return kernels.joint_velocity(
+                *self._kargs, self.vel_limit, np.asarray(q, dtype=float), np.asarray(v_lin, dtype=float)
+            )
         J, _, R = self._jac_fk(np.asarray(q, dtype=float))
         n = R[:, 2]
         P = np.eye(3) - np.outer(n, n)
@@ -343,6 +362,12 @@ class Kinematics:
     @property
     def n(self) -> int:
         return len(self.joints)
+
+    def _use_kernels(self) -> bool:
+        """True when the compiled kernels run (``compiled`` and not ``PINGPONG_COMPILED=0``)."""
+        from pingpong_env.robot.kernels import use_compiled
+
+        return use_compiled(self.compiled)
 
     def frames(self, q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray, np.ndarray]:
         """Joint axes and origins in the world for ``q``, and the tool position and rotation."""
@@ -388,6 +413,14 @@ class Kinematics:
         """
         pos = np.asarray(pos, dtype=float)
         n_t = np.asarray(normal, dtype=float)
+        if self._use_kernels():
+            from pingpong_env.robot import kernels
+
+            seed = self.home if q_seed is None else np.asarray(q_seed, dtype=float)
+            q, ep, en = kernels.ik(
+                *self._kargs, self.lower, self.upper, self.vel_limit, pos, n_t, seed, int(max_iter), float(tol)
+            )
+            return IKResult(q=q, pos_error=float(ep), normal_error=float(en), iterations=0)
         n_t = n_t / np.linalg.norm(n_t)
         q = (self.home if q_seed is None else np.asarray(q_seed, dtype=float)).copy()
         q_ref = q.copy()
@@ -461,6 +494,24 @@ class Kinematics:
         n_t = np.asarray(normal, dtype=float)
         n_t = n_t / np.linalg.norm(n_t)
         q_from = np.asarray(q_from, dtype=float)
+        if self._use_kernels():
+            from pingpong_env.robot import kernels
+
+            bq, bep, ben, br = kernels.fastest_pose(
+                *self._kargs,
+                self.lower,
+                self.upper,
+                self.vel_limit,
+                pos,
+                n_t,
+                np.asarray(q, dtype=float),
+                q_from,
+                int(rounds),
+                int(power),
+                float(max_step),
+                float(goal),
+            )
+            return IKResult(q=bq, pos_error=float(bep), normal_error=float(ben), iterations=int(br))
         vmax = self.vel_limit
         p, R = self.fk(q)
         best = IKResult(

@@ -32,6 +32,7 @@ from typing import Literal, overload
 import numpy as np
 
 from pingpong_env.robot.arm import Kinematics
+from pingpong_env.robot.kernels import use_compiled
 from pingpong_env.world.checks import check_bool, check_int, check_real, is_real
 from predictor.constants import BALL_RADIUS
 
@@ -113,6 +114,10 @@ class StrokeConfig:
     asks no joint for more acceleration than ``accel_limit`` (one finite number > 0 per joint, rail first
     [m/s^2], then A1-A6 [rad/s^2]; default :data:`ACCEL_LIMIT`, what the motors give); False: the quintic always
     (the planner before this option).
+    compiled (a bool): :func:`plan_stroke`'s numeric body (the inverse kinematics, the contact-posture search, the
+    time law and its checks) runs as one compiled kernel (:func:`pingpong_env.robot.kernels.plan`; the same
+    arithmetic, equal to rounding); False, or the environment variable ``PINGPONG_COMPILED=0``: the plain Python
+    path, the reference.
     """
 
     follow_through: float = 0.15
@@ -123,6 +128,7 @@ class StrokeConfig:
     fastest_posture: bool = True
     flat_top: bool = True
     accel_limit: tuple[float, ...] = ACCEL_LIMIT
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         """ValueError naming the field and its range for a value out of range, NaN, or of a wrong type."""
@@ -133,6 +139,7 @@ class StrokeConfig:
         check_int(self.samples, "StrokeConfig.samples", 2)
         check_bool(self.fastest_posture, "StrokeConfig.fastest_posture")
         check_bool(self.flat_top, "StrokeConfig.flat_top")
+        check_bool(self.compiled, "StrokeConfig.compiled")
         object.__setattr__(self, "accel_limit", check_accel_limit(self.accel_limit, "StrokeConfig.accel_limit"))
 
 
@@ -366,6 +373,11 @@ def plan_stroke(
     n = cmd.normal
     offset = ball_radius + cfg.blade_half_thickness
     target = cmd.pos - offset * n
+    if use_compiled(cfg.compiled):
+        return _plan_compiled(
+            kin, cmd, cfg, t_start, t_c, q0, qd0, qdd0, q0 if q_seed is None else q_seed, target, offset, reasons,
+            qd_start is None, qdd_start is None, stretch,
+        )  # fmt: skip
     ik = kin.ik(target, n, q_seed=q0 if q_seed is None else q_seed)
     if not ik.ok:
         reasons.append("ik")
@@ -483,3 +495,80 @@ def plan_stroke(
     if over:
         reasons.append("joint_limit")
     return plan(t_c, qd_c, q_f, k, reasons)
+
+
+_REASON_NAMES = {1: "ik", 2: "speed", 3: "late", 4: "joint_limit"}
+
+
+def _plan_compiled(
+    kin: Kinematics,
+    cmd: PaddleCommand,
+    cfg: StrokeConfig,
+    t_start: float,
+    t_c: float,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    qdd0: np.ndarray,
+    q_seed: np.ndarray,
+    target: np.ndarray,
+    offset: float,
+    reasons: list[str],
+    rest_v: bool,
+    rest_a: bool,
+    stretch: bool,
+) -> StrokePlan | None:
+    """:func:`plan_stroke` after its contact-time check, its numeric body in one call of
+    :func:`pingpong_env.robot.kernels.plan` (``reasons`` holds what the check appended)."""
+    from pingpong_env.robot import kernels
+
+    status, t_c, q_c, qd_c, q_f, k, contact_pos, ik_err, flat, codes, nc = kernels.plan(
+        *kin._kargs,
+        kin.lower,
+        kin.upper,
+        kin.vel_limit,
+        q0,
+        qd0,
+        qdd0,
+        np.asarray(q_seed, dtype=float),
+        target,
+        cmd.normal,
+        max(float(cmd.speed), 0.0),
+        float(t_start),
+        float(t_c),
+        float(cfg.follow_through),
+        float(offset),
+        float(cfg.limit_margin),
+        int(cfg.samples),
+        bool(cfg.fastest_posture),
+        bool(cfg.flat_top),
+        FLAT_TOP,
+        QUINTIC_PEAK,
+        np.asarray(cfg.accel_limit, dtype=float),
+        bool(stretch),
+    )
+    if status == 2:
+        raise ValueError(
+            f"StrokeConfig.accel_limit needs one limit per joint of the arm ({kin.n}: "
+            f"{', '.join(kin.names)}), got {len(cfg.accel_limit)}"
+        )
+    if status == 1:
+        return None
+    return StrokePlan(
+        t0=float(t_start),
+        t_c=float(t_c),
+        t_f=float(t_c + cfg.follow_through),
+        q0=q0,
+        q_c=q_c,
+        qd_c=qd_c,
+        q_f=q_f,
+        lower=kin.lower,
+        upper=kin.upper,
+        command=cmd,
+        speed=max(float(cmd.speed), 0.0) * float(k),
+        contact_pos=contact_pos,
+        ik_error_m=float(ik_err),
+        reasons=reasons + [_REASON_NAMES[int(c)] for c in codes[:nc]],
+        qd0=None if rest_v else qd0,
+        qdd0=None if rest_a else qdd0,
+        flat=float(flat),
+    )
