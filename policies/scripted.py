@@ -49,6 +49,7 @@ from pingpong_env.observations import (
     normal_angles,
     observation_space,
 )
+from pingpong_env.robot.kernels import use_compiled
 from pingpong_env.robot.stroke import PaddleCommand, plan_stroke
 from pingpong_env.world.bounce import SHELL_INERTIA, rebound_scalar
 from pingpong_env.world.flight import make_rk4
@@ -65,7 +66,10 @@ class ScriptedConfig:
     prefer the shortest flight time whose stroke the arm can swing at the asked paddle speed (the robot's own
     stroke planner, :func:`pingpong_env.robot.stroke.plan_stroke`, from the ready pose): a stroke the planner
     slows down sends the ball short of the target; where every flight time's is slowed, the stroke is aimed at
-    the speed the planner gives (step 4 of the module docstring)."""
+    the speed the planner gives (step 4 of the module docstring). compiled (a bool): the rubber inversion and the
+    Newton solves on the stroke run as compiled kernels (:mod:`policies.scripted_kernels`; the same arithmetic, equal
+    to rounding), and the stroke planner it consults as its own compiled kernel (``StrokeConfig.compiled``); False,
+    or the environment variable ``PINGPONG_COMPILED=0``: the plain Python path, the reference."""
 
     flight_time: float = 0.50
     max_flight_time: float = 1.2
@@ -74,6 +78,7 @@ class ScriptedConfig:
     drag: str = "lob"
     spin_aware: bool = True
     within_limits: bool = True
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         if self.drag not in ("lob", "always", "never"):
@@ -83,7 +88,7 @@ class ScriptedConfig:
                 "ScriptedConfig needs 0.1 <= flight_time <= max_flight_time <= 3 s, got "
                 f"{self.flight_time}, {self.max_flight_time}"
             )
-        for name in ("spin_aware", "within_limits"):
+        for name in ("spin_aware", "within_limits", "compiled"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"ScriptedConfig.{name} must be a bool, got {getattr(self, name)!r}")
 
@@ -121,6 +126,11 @@ def _newton(
     return z, f
 
 
+def _f64(a) -> np.ndarray:
+    """``a`` as a float64 array (what the compiled kernels take)."""
+    return np.asarray(a, dtype=np.float64)
+
+
 class ScriptedController:
     """``ScriptedController(env).act(obs)``: a deterministic paddle command (an action of ``env``) from an
     observation of ``env``, a ``PingPong-v0`` or ``PingPongReplan-v0`` environment (wrapped or not) in any
@@ -144,6 +154,22 @@ class ScriptedController:
         self._rk4_drag = make_rk4(aero.k_d, 0.0, aero.g_eff, 0.0, 0.0)
         self._rk4_free = make_rk4(0.0, 0.0, aero.g_eff, 0.0, 0.0)
         self._rk4_spin = make_rk4(aero.k_d, aero.k_m, aero.g_eff, aero.spin_decay, 0.0)
+        self._kernels = None
+        if use_compiled(self.config.compiled):
+            from policies import scripted_kernels
+
+            self._kernels = scripted_kernels
+            pad = self.paddle
+            self._pad = (
+                float(pad.restitution_slow),
+                float(pad.restitution_fast),
+                float(pad.speed_slow),
+                float(pad.speed_fast),
+                float(pad.friction),
+                float(SHELL_INERTIA),
+                float(BALL_RADIUS),
+            )
+            self._aero = (float(aero.k_d), float(aero.k_m), float(aero.g_eff), float(aero.spin_decay))
         # without an estimate: the nominal stroke in a one-step env (its only chance); in a re-planning env, which
         # decides again when the estimate comes, hold the arm near its ready pose instead of swinging at a guess
         self._no_estimate = self._hold_action() if hasattr(base, "replan") else np.zeros(6, dtype=np.float32)
@@ -283,6 +309,8 @@ class ScriptedController:
     def _invert_rubber(self, v_in: np.ndarray, w_in: np.ndarray, v_out: np.ndarray, x: np.ndarray) -> np.ndarray:
         """(pitch, yaw, speed) whose rebound sends the ball off at v_out: Newton's method from x with a forward-
         difference Jacobian (the rebound is smooth within its slip and its grip regime)."""
+        if self._kernels is not None:
+            return self._kernels.invert_rubber(_f64(v_in), _f64(w_in), _f64(v_out), _f64(x), self._pad)
         eps = np.array([1e-5, 1e-5, 1e-4])
         lim = np.array([1.45, 1.45, 20.0])
         for _ in range(8):
@@ -463,6 +491,12 @@ class ScriptedController:
         """Newton's method on (pitch [rad], yaw [rad], flight time [s]) with the paddle speed held at ``speed``
         [m/s]: the face and flight time whose rebound and flight put the ball at ``goal``, to ``tol`` [m]. Returns
         ((pitch, yaw, speed), flight time, the remaining miss [m])."""
+        if self._kernels is not None:
+            y, T_new, err = self._kernels.polish_at_speed(
+                _f64(pos), _f64(v_in), _f64(w_in), _f64(goal), float(T), _f64(x), float(speed), float(tol),
+                self._pad, self._aero, self.FLIGHT_STEPS,
+            )  # fmt: skip
+            return y, float(T_new), float(err)
         eps = np.array([1e-5, 1e-5, 1e-4])
         lo, hi = np.array([-1.45, -1.45, 0.2]), np.array([1.45, 1.45, 3.0])
 
@@ -488,6 +522,11 @@ class ScriptedController:
     ) -> np.ndarray:
         """Newton's method on the stroke itself: (pitch, yaw, speed) whose rebound and flight put the ball at
         ``goal`` after T, to ``tol`` [m] (the rounds before leave the spin after the stroke a step behind)."""
+        if self._kernels is not None:
+            return self._kernels.polish(
+                _f64(pos), _f64(v_in), _f64(w_in), _f64(goal), float(T), _f64(x), float(tol),
+                self._pad, self._aero, self.FLIGHT_STEPS,
+            )  # fmt: skip
         eps = np.array([1e-5, 1e-5, 1e-4])
 
         def miss(xx: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ round-trip per step to apply aerodynamic forces costs ~7x the bare stepping rate
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -282,12 +283,22 @@ class WorldConfig:
 _State = tuple  # (x, y, z, vx, vy, vz, wx, wy, wz)
 
 
-def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[..., tuple]:
+def compiled_flight() -> bool:
+    """True unless the environment variable ``PINGPONG_COMPILED`` is ``0`` (``false``, ``no``, ``off``): the flights'
+    RK4 (:func:`make_rk4`) then runs as a compiled kernel (numba), the same floats bit for bit."""
+    return os.environ.get("PINGPONG_COMPILED", "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def make_rk4(kd: float, km: float, g: float, c: float, dt: float, compiled: bool | None = None) -> Callable[..., tuple]:
     """``rk4(s, h, n=1, path=None)``: n RK4 steps of size h [s] of dv/dt = -k_d |v| v + k_m (w x v) - g z_hat with
     w(t) = w0 e^{-c t} (exact), for a state tuple (x, y, z, vx, vy, vz, wx, wy, wz); with a list ``path``, each
     step's (x, y, z) is appended to it. The constants live in the closure and the n steps run in one call on local
     floats (the hot path of every flight and of the scripted controller's aiming: no attribute look-ups, no
-    state tuple per step); n steps give exactly the floats of n calls of one step."""
+    state tuple per step); n steps give exactly the floats of n calls of one step. ``compiled`` (default
+    :func:`compiled_flight`): the steps run in a numba kernel (:func:`_rk4_kernel`, compiled on first use and cached
+    on disk) doing the same operations in the same order, so the floats are the plain path's bit for bit."""
+    if compiled_flight() if compiled is None else compiled:
+        return _compiled_rk4(float(kd), float(km), float(g), float(c))
     sqrt, exp = math.sqrt, math.exp
     nkd = -kd  # -kd * sp * v is (-kd * sp) * v: the same floats with the product taken once per stage
     decay_half = exp(-c * dt / 2)
@@ -346,6 +357,20 @@ def make_rk4(kd: float, km: float, g: float, c: float, dt: float) -> Callable[..
             if path is not None:
                 path.append((x, y, z))
         return x, y, z, vx, vy, vz, wx, wy, wz
+
+    return rk4
+
+
+def _compiled_rk4(kd: float, km: float, g: float, c: float) -> Callable[..., tuple]:
+    """:func:`make_rk4`'s ``rk4`` through the compiled kernels."""
+    from pingpong_env.world._flight_kernels import rk4_path, rk4_steps
+
+    def rk4(s: tuple, h: float, n: int = 1, path: list | None = None) -> tuple:
+        if path is None:
+            return rk4_steps(tuple(s), h, n, kd, km, g, c)
+        out, pts = rk4_path(tuple(s), h, n, kd, km, g, c)
+        path.extend(map(tuple, pts.tolist()))
+        return out
 
     return rk4
 
