@@ -11,16 +11,29 @@
 - the vector-env figures of :func:`pingpong_env.cli.bench_env.vec_speedup` (30 paired chunks of 40 steps; 4 of 15
   with ``quick``), its control env costing what one ``PingPong-v0`` episode above cost;
 - ``scripted_return_rate_{paper,mixed}`` (adaptive predictor) and ``scripted_return_rate_{paper,mixed}_oracle``
-  (the true state): the scripted controller's return rate over 200 seeded episodes (40 with ``quick``).
+  (the true state): the scripted controller's return rate over 200 seeded episodes (40 with ``quick``);
+- the compiled kernels (:mod:`pingpong_env.robot.kernels`, :mod:`policies.scripted_kernels`, the flight's RK4):
+  ``scripted_act_ms_plain`` (``scripted_replan_act_ms_plain``): the same decisions on the plain Python path
+  (``PINGPONG_COMPILED=0``), measured in the same run beside the compiled figure, and ``scripted_act_speedup``
+  (``scripted_replan_act_speedup``) the ratio; ``kernels_compile_s``: a fresh process's first compile of every
+  kernel (:func:`compile_seconds`, ``NUMBA_CACHE_DIR`` a new empty folder), ``kernels_cached_load_s`` the next
+  process's load of them from that cache.
+
+The timed runs start after one untimed episode (a process's first call of a compiled kernel loads it from numba's
+cache, or compiles it: ``kernels_*_s``).
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import time
 import warnings
 from typing import Any
 
-from pingpong_env.cli.bench_env import env_factory, vec_speedup
+from pingpong_env.cli.bench_env import env_factory, plain, vec_speedup
 
 
 def scripted_return_rate(
@@ -34,6 +47,10 @@ def scripted_return_rate(
 
     env = env_factory(env_id, serve, **env_kwargs)()
     ctl = ScriptedController(env)
+    obs, _ = env.reset(seed=seed + 1_000_000)  # untimed: the compiled kernels' first calls load them
+    done = False
+    while not done:
+        obs, _, done, _, _ = env.step(ctl.act(obs))
     returns = decisions = 0
     dt = dc = act = 0.0
     for i in range(episodes):
@@ -56,6 +73,35 @@ def scripted_return_rate(
     return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / decisions
 
 
+_PROBE = (
+    "import time\n"
+    "t0 = time.perf_counter()\n"
+    "from pingpong_env.robot.arm import Kinematics\n"
+    "kin = Kinematics(compiled=False)\n"
+    "t1 = time.perf_counter()\n"
+    "from pingpong_env.robot import kernels\n"
+    "from policies import scripted_kernels\n"
+    "kernels.warm_up(kin)\n"
+    "scripted_kernels.warm_up()\n"
+    "print(time.perf_counter() - t1)\n"
+)
+
+
+def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0) -> float:
+    """Seconds a new Python process takes to compile (or load from ``cache_dir``'s numba cache) every compiled kernel
+    of the stroke planner, the flight and the scripted controller (:func:`pingpong_env.robot.kernels.warm_up`,
+    :func:`policies.scripted_kernels.warm_up`), the imports of numba and the kernels' modules included; the process
+    runs with ``NUMBA_CACHE_DIR=cache_dir`` (default a new empty folder: the first start's compile)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir or tmp, PINGPONG_COMPILED="1")
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH", "")) if p)
+        out = subprocess.run(
+            [sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=timeout, check=True
+        )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def bench(quick: bool = False) -> dict[str, float]:
     """Measure; the keys are the module docstring's."""
     with warnings.catch_warnings():
@@ -66,10 +112,18 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["stroke_episodes_per_s"] = eps
         out["stroke_episodes_per_cpu_s"] = eps_cpu
         out["scripted_act_ms"] = act_ms
-        # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)
-        out["scripted_replan_act_ms"] = scripted_return_rate(
-            "PingPongReplan-v0", "mixed", 3 if quick else 20, seed=10_000, replan={"every": 3}
+        out["scripted_act_ms_plain"] = plain(
+            scripted_return_rate, "PingPong-v0", "paper", 10 if quick else 50, seed=10_000
         )[3]
+        out["scripted_act_speedup"] = out["scripted_act_ms_plain"] / act_ms
+        # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)
+        replan = ("PingPongReplan-v0", "mixed", 3 if quick else 20)
+        out["scripted_replan_act_ms"] = scripted_return_rate(*replan, seed=10_000, replan={"every": 3})[3]
+        out["scripted_replan_act_ms_plain"] = plain(scripted_return_rate, *replan, seed=10_000, replan={"every": 3})[3]
+        out["scripted_replan_act_speedup"] = out["scripted_replan_act_ms_plain"] / out["scripted_replan_act_ms"]
+        with tempfile.TemporaryDirectory() as cache:
+            out["kernels_compile_s"] = compile_seconds(cache)
+            out["kernels_cached_load_s"] = compile_seconds(cache)
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):

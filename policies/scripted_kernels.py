@@ -5,8 +5,9 @@
 stroke (each a loop over the rubber model and the flight after it) run here in one call each. The rubber model is
 :func:`pingpong_env.world.bounce.rebound_scalar` with the paddle's speed-dependent restitution
 (:meth:`pingpong_env.robot.paddle.PaddleConfig.restitution`), the flight the world's RK4
-(:mod:`pingpong_env.world._flight_kernels`), the same operations in the same order; the 3 x 3 solves run through
-LAPACK, so answers agree with the plain path's to rounding.
+(:mod:`pingpong_env.world._flight_kernels`), the same operations in the same order; the 3 x 3 solves by Gaussian
+elimination (:func:`pingpong_env.robot.kernels.solve_small`; numpy's run through LAPACK), so answers agree with the
+plain path's to rounding.
 
 ``pad``: (restitution_slow, restitution_fast, speed_slow [m/s], speed_fast [m/s], friction, shell inertia factor,
 ball radius [m]); ``aero``: (k_d, k_m, g_eff, spin_decay) of the flight with spin; ``steps``: RK4 steps of a flight.
@@ -19,6 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
+from pingpong_env.robot.kernels import solve_small
 from pingpong_env.world._flight_kernels import rk4_steps
 
 
@@ -94,9 +96,8 @@ def invert_rubber(v_in, w_in, v_out, x, pad):
             xk = x.copy()
             xk[k] += eps[k]
             J[:, k] = (rebound(v_in, w_in, xk[0], xk[1], xk[2], pad)[0] - v_out - f) / eps[k]
-        try:
-            dx = np.linalg.solve(J, -f)
-        except Exception:  # noqa: BLE001  (numba raises LinAlgError as an Exception)
+        dx, ok = solve_small(J, -f)
+        if not ok:  # singular (numpy's solve raises LinAlgError)
             break
         step = max(1.0, max(abs(dx[0]), abs(dx[1])) / 0.3)
         x = np.minimum(np.maximum(x + dx / step, -lim), lim)
@@ -117,9 +118,8 @@ def polish(pos, v_in, w_in, goal, T, x, tol, pad, aero, steps):
             zk = z.copy()
             zk[k] += eps[k]
             J[:, k] = (_stroke_miss(pos, v_in, w_in, goal, zk[0], zk[1], zk[2], T, pad, aero, steps) - f) / eps[k]
-        try:
-            dz = np.linalg.solve(J, -f)
-        except Exception:  # noqa: BLE001
+        dz, ok = solve_small(J, -f)
+        if not ok:
             break
         z = z + dz
         f = _stroke_miss(pos, v_in, w_in, goal, z[0], z[1], z[2], T, pad, aero, steps)
@@ -143,11 +143,23 @@ def polish_at_speed(pos, v_in, w_in, goal, T, x, speed, tol, pad, aero, steps):
             zk = z.copy()
             zk[k] += eps[k]
             J[:, k] = (_stroke_miss(pos, v_in, w_in, goal, zk[0], zk[1], speed, zk[2], pad, aero, steps) - f) / eps[k]
-        try:
-            dz = np.linalg.solve(J, -f)
-        except Exception:  # noqa: BLE001
+        dz, ok = solve_small(J, -f)
+        if not ok:
             break
         step = max(1.0, max(abs(dz[0]), abs(dz[1])) / 0.3, abs(dz[2]) / 0.2)
         z = np.minimum(np.maximum(z + dz / step, lo), hi)
         f = _stroke_miss(pos, v_in, w_in, goal, z[0], z[1], speed, z[2], pad, aero, steps)
     return np.array([z[0], z[1], speed]), z[2], math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel of this module by one call of each."""
+    pad = (0.9, 0.75, 2.0, 20.0, 0.8, 2.0 / 3.0, 0.02)
+    aero = (0.1, 0.001, 9.8, 0.0)
+    v, w, x = np.array([5.0, 0.0, 1.0]), np.zeros(3), np.array([0.2, 0.0, 2.0])
+    pos, goal = np.array([1.6, 0.0, 0.3]), np.array([-0.8, 0.0, 0.02])
+    rebound(v, w, 0.2, 0.0, 2.0, pad)
+    land(pos, v, w, 0.5, 25, aero)
+    invert_rubber(v, w, np.array([-5.0, 0.0, 2.0]), x, pad)
+    polish(pos, v, w, goal, 0.5, x, 0.002, pad, aero, 25)
+    polish_at_speed(pos, v, w, goal, 0.5, x, 2.0, 0.002, pad, aero, 25)

@@ -2,7 +2,12 @@
 
 ``bench(quick) -> dict``: ``replan_episodes_per_s`` (``_cpu_s``): ``PingPongReplan-v0`` episodes per second on one
 core with random actions at every camera frame, ``replan_decisions_per_episode`` their mean number of decisions;
-``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs').
+``replan_every3_episodes_per_s`` (``_decisions_per_episode``): the same at every 3rd frame (the training configs');
+each beside the same on the plain Python path measured in the same run (``*_plain``: ``PINGPONG_COMPILED=0``, the
+stroke planner and the flight's RK4 uncompiled) and their ratio (``*_speedup``); ``onestep_episodes_per_s``
+(``_plain``, ``_speedup``): ``PingPong-v0`` episodes with random actions; ``env_kf10_us``: the predictor's yardstick
+(:func:`predictor.bench.kf10_us`) measured in this run, and ``replan_every3_episode_per_kf10``: an episode's time in
+its units. The timed runs start after one untimed episode (the compiled kernels' first calls load them).
 
 :func:`vec_speedup` (run by :func:`policies.bench.bench`, whose control env costs what a scripted episode costs):
 
@@ -27,6 +32,7 @@ core with random actions at every camera frame, ``replan_decisions_per_episode``
 
 from __future__ import annotations
 
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -122,6 +128,10 @@ def replan_episodes(episodes: int, seed: int = 0, every: int = 1) -> tuple[float
         warnings.simplefilter("ignore", RuntimeWarning)
         env = gym.make("PingPongReplan-v0", serve="paper", replan={"every": every})
     rng = np.random.default_rng(seed)
+    env.reset(seed=seed + 1_000_000)  # untimed: the compiled kernels' first calls load them
+    done = False
+    while not done:
+        done = env.step(rng.uniform(-1.0, 1.0, 6).astype(np.float32))[2]
     decisions = 0
     c0, t0 = time.process_time(), time.perf_counter()
     for i in range(episodes):
@@ -133,6 +143,37 @@ def replan_episodes(episodes: int, seed: int = 0, every: int = 1) -> tuple[float
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
     env.close()
     return episodes / dt, episodes / dc, decisions / episodes
+
+
+def onestep_episodes(episodes: int, seed: int = 0) -> float:
+    """Episodes per wall second of ``PingPong-v0`` on ``paper`` serves with seeded random actions (after one
+    untimed episode)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        env = gym.make("PingPong-v0", serve="paper")
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed + 1_000_000)
+    env.step(rng.uniform(-1.0, 1.0, 6).astype(np.float32))
+    t0 = time.perf_counter()
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        env.step(rng.uniform(-1.0, 1.0, 6).astype(np.float32))
+    dt = time.perf_counter() - t0
+    env.close()
+    return episodes / dt
+
+
+def plain(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)`` on the plain Python path (``PINGPONG_COMPILED=0`` while it runs)."""
+    old = os.environ.get("PINGPONG_COMPILED")
+    os.environ["PINGPONG_COMPILED"] = "0"
+    try:
+        return fn(*args, **kwargs)
+    finally:
+        if old is None:
+            del os.environ["PINGPONG_COMPILED"]
+        else:
+            os.environ["PINGPONG_COMPILED"] = old
 
 
 def vec_speedup(pairs: int, steps: int, env_id: str = "PingPong-v0", control_s: float = 0.0) -> dict[str, float]:
@@ -261,12 +302,25 @@ def bench(quick: bool = False) -> dict[str, float]:
     :func:`policies.bench.bench`'s."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
+        from predictor.bench import kf10_us
+
         out: dict[str, float] = {}
-        r_eps, r_eps_cpu, r_dec = replan_episodes(5 if quick else 30)
+        n = 5 if quick else 30
+        k0 = kf10_us(2, 500)
+        r_eps, r_eps_cpu, r_dec = replan_episodes(n)
         out["replan_episodes_per_s"], out["replan_episodes_per_cpu_s"] = r_eps, r_eps_cpu
         out["replan_decisions_per_episode"] = r_dec
+        out["replan_episodes_per_s_plain"] = plain(replan_episodes, max(3, n // 3))[0]
+        out["replan_speedup"] = r_eps / out["replan_episodes_per_s_plain"]
         # the training configs' setting (agents/configs: replan every 3rd frame)
-        out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = replan_episodes(
-            5 if quick else 30, every=3
-        )
+        out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = replan_episodes(n, every=3)
+        out["replan_every3_episodes_per_s_plain"] = plain(replan_episodes, max(3, n // 3), every=3)[0]
+        out["replan_every3_speedup"] = out["replan_every3_episodes_per_s"] / out["replan_every3_episodes_per_s_plain"]
+        m = 30 if quick else 150
+        out["onestep_episodes_per_s"] = onestep_episodes(m)
+        out["onestep_episodes_per_s_plain"] = plain(onestep_episodes, m)
+        out["onestep_speedup"] = out["onestep_episodes_per_s"] / out["onestep_episodes_per_s_plain"]
+        k = min(k0, kf10_us(2, 500))  # on both sides of the runs
+        out["env_kf10_us"] = k
+        out["replan_every3_episode_per_kf10"] = 1e6 / out["replan_every3_episodes_per_s"] / k
     return out

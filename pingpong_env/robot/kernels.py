@@ -4,8 +4,8 @@ The Python functions of :mod:`pingpong_env.robot.arm` and :mod:`pingpong_env.rob
 the reference; these kernels do the same arithmetic (forward kinematics, the Jacobian, the damped-least-squares
 inverse kinematics, the contact-posture search, the joint velocity, the quintic time law and its limit checks) on
 numpy arrays in one call per plan, so the planner pays Python's call overhead a few times per plan instead of
-thousands. Their answers agree with the plain path's to rounding (the linear algebra runs through LAPACK in a
-different order; tests/test_arm_compiled.py bounds the difference).
+thousands. Their answers agree with the plain path's to rounding (the small linear solves and eigen-decompositions are
+loops of their own, numpy's run through LAPACK; tests/test_arm_compiled.py bounds the difference).
 
 Which path runs: :func:`use_compiled` (``StrokeConfig.compiled``, ``Kinematics.compiled``, and the environment
 variable ``PINGPONG_COMPILED=0``, which turns every compiled path of the project off). Nothing compiles at import:
@@ -48,6 +48,131 @@ def chain_array(steps: list) -> np.ndarray:
         S[i, 16] = sign
         S[i, 17:20] = axis
     return S
+
+
+# -- small dense linear algebra (loops: numba compiles these in a fraction of the time np.linalg's take) -----------
+
+
+@njit(cache=True)
+def solve_small(A, b):
+    """(x, ok): the solution of A x = b (n x n, Gaussian elimination with partial pivoting); ok False (and x
+    meaningless) when a pivot is exactly 0, where numpy's ``solve`` raises LinAlgError."""
+    n = b.shape[0]
+    M = A.copy()
+    x = b.copy()
+    for c in range(n):
+        piv = c
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > abs(M[piv, c]):
+                piv = r
+        if M[piv, c] == 0.0:
+            return x, False
+        if piv != c:
+            for k in range(n):
+                M[c, k], M[piv, k] = M[piv, k], M[c, k]
+            x[c], x[piv] = x[piv], x[c]
+        for r in range(c + 1, n):
+            f = M[r, c] / M[c, c]
+            if f != 0.0:
+                for k in range(c, n):
+                    M[r, k] -= f * M[c, k]
+                x[r] -= f * x[c]
+    for c in range(n - 1, -1, -1):
+        acc = x[c]
+        for k in range(c + 1, n):
+            acc -= M[c, k] * x[k]
+        x[c] = acc / M[c, c]
+    return x, True
+
+
+@njit(cache=True)
+def chol_solve(G, b):
+    """x with G x = b for a symmetric positive-definite G (Cholesky)."""
+    n = b.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        acc = G[j, j]
+        for k in range(j):
+            acc -= L[j, k] * L[j, k]
+        L[j, j] = math.sqrt(acc)
+        for i in range(j + 1, n):
+            acc = G[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = acc / L[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= L[i, k] * y[k]
+        y[i] = acc / L[i, i]
+    x = np.empty(n)
+    for i in range(n - 1, -1, -1):
+        acc = y[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]
+    return x
+
+
+@njit(cache=True)
+def sym_eig(S):
+    """(eigenvalues (n,), eigenvectors (n, n) as columns) of the symmetric S: cyclic Jacobi rotations until the
+    off-diagonal part is below 1e-15 of the whole (in norm; rounding keeps it near 1e-16)."""
+    n = S.shape[0]
+    A = S.copy()
+    V = np.eye(n)
+    for _sweep in range(30):
+        off = 0.0
+        tot = 0.0
+        for p in range(n):
+            for q in range(n):
+                tot += A[p, q] * A[p, q]
+                if p != q:
+                    off += A[p, q] * A[p, q]
+        if off <= 1e-30 * tot:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = A[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):
+                    akp, akq = A[k, p], A[k, q]
+                    A[k, p] = c * akp - s * akq
+                    A[k, q] = s * akp + c * akq
+                for k in range(n):
+                    apk, aqk = A[p, k], A[q, k]
+                    A[p, k] = c * apk - s * aqk
+                    A[q, k] = s * apk + c * aqk
+                for k in range(n):
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p] = c * vkp - s * vkq
+                    V[k, q] = s * vkp + c * vkq
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = A[i, i]
+    return w, V
+
+
+@njit(cache=True)
+def _constraint_rows(J, nx, ny, nz):
+    """(6, n): the rows of J's linear part and of its angular part projected off the unit normal (nx, ny, nz)."""
+    nj = J.shape[1]
+    A = np.empty((6, nj))
+    for c in range(nj):
+        A[0, c], A[1, c], A[2, c] = J[0, c], J[1, c], J[2, c]
+        d = nx * J[3, c] + ny * J[4, c] + nz * J[5, c]
+        A[3, c] = J[3, c] - nx * d
+        A[4, c] = J[4, c] - ny * d
+        A[5, c] = J[5, c] - nz * d
+    return A
 
 
 # -- kinematics ---------------------------------------------------------------------------------------------------
@@ -162,14 +287,17 @@ def ik(S, base_p, base_R, prismatic, lower, upper, vel_limit, pos, normal, seed,
     nn = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
     tx, ty, tz = normal[0] / nn, normal[1] / nn, normal[2] / nn
     q = seed.copy()
-    q_ref = q.copy()
+    q_ref = seed.copy()
     nj = q.shape[0]
     ep, en = np.inf, np.inf
-    vl2 = vel_limit**2
-    W = vl2 / np.max(vl2)
+    W = np.empty(nj)
+    vmax2 = 0.0
+    for c in range(nj):
+        vmax2 = max(vmax2, vel_limit[c] ** 2)
+    for c in range(nj):
+        W[c] = vel_limit[c] ** 2 / vmax2
     hist = np.empty(max_iter + 1)
     nh = 0
-    A = np.empty((6, nj))
     e = np.empty(6)
     for _it in range(1, max_iter + 1):
         J, p, R = jac_fk(S, base_p, base_R, prismatic, q)
@@ -180,12 +308,7 @@ def ik(S, base_p, base_R, prismatic, lower, upper, vel_limit, pos, normal, seed,
         en = math.acos(min(max(nx * tx + ny * ty + nz * tz, -1.0), 1.0))
         if ep < tol and en < tol:
             break
-        for c in range(nj):
-            A[0, c], A[1, c], A[2, c] = J[0, c], J[1, c], J[2, c]
-            d = nx * J[3, c] + ny * J[4, c] + nz * J[5, c]
-            A[3, c] = J[3, c] - nx * d
-            A[4, c] = J[4, c] - ny * d
-            A[5, c] = J[5, c] - nz * d
+        A = _constraint_rows(J, nx, ny, nz)
         s = math.sqrt(ewx**2 + ewy**2 + ewz**2)
         f = en / s if s > 1e-12 else 0.0
         e[0], e[1], e[2], e[3], e[4], e[5] = epx, epy, epz, ewx * f, ewy * f, ewz * f
@@ -195,19 +318,40 @@ def ik(S, base_p, base_R, prismatic, lower, upper, vel_limit, pos, normal, seed,
         if nh > 8 and err > 0.95 * hist[nh - 9]:
             break
         lam2 = min(1e-2, (0.5 * err) ** 2) + 1e-8
-        AW = A * W
-        G = AW @ A.T
+        # weighted DLS: dq = (A W)^T (A W A^T + lam2 I)^-1 e
+        G = np.empty((6, 6))
         for i in range(6):
+            for k in range(6):
+                acc = 0.0
+                for c in range(nj):
+                    acc += A[i, c] * W[c] * A[k, c]
+                G[i, k] = acc
             G[i, i] += lam2
-        Ginv = np.linalg.inv(G)
-        dq = AW.T @ (Ginv @ e)
+        y = chol_solve(G, e)
+        dq = np.zeros(nj)
+        for c in range(nj):
+            acc = 0.0
+            for i in range(6):
+                acc += A[i, c] * y[i]
+            dq[c] = W[c] * acc
         if err > 1e-3:
-            r = q_ref - q
-            dq += (r - AW.T @ (Ginv @ (A @ r))) * 0.2
-        step = np.max(np.abs(dq))
-        if step > 0.5:
-            dq *= 0.5 / step
-        q = np.minimum(np.maximum(q + dq, lower), upper)
+            r = _axpy(q_ref, -1.0, q)
+            Ar = np.zeros(6)
+            for i in range(6):
+                for c in range(nj):
+                    Ar[i] += A[i, c] * r[c]
+            y2 = chol_solve(G, Ar)
+            for c in range(nj):
+                acc = 0.0
+                for i in range(6):
+                    acc += A[i, c] * y2[i]
+                dq[c] += (r[c] - W[c] * acc) * 0.2
+        step = 0.0
+        for c in range(nj):
+            step = max(step, abs(dq[c]))
+        scale = 0.5 / step if step > 0.5 else 1.0
+        for c in range(nj):
+            q[c] = min(max(q[c] + dq[c] * scale, lower[c]), upper[c])
     return q, ep, en
 
 
@@ -219,7 +363,10 @@ def _ik_ok(ep, en):
 @njit(cache=True)
 def swing_cost(q, q_from, vel_limit):
     """max_i |q_i - q_from_i| / qd_max_i [s] (:meth:`Kinematics.swing_cost`)."""
-    return np.max(np.abs(q - q_from) / vel_limit)
+    out = 0.0
+    for i in range(q.shape[0]):
+        out = max(out, abs(q[i] - q_from[i]) / vel_limit[i])
+    return out
 
 
 @njit(cache=True)
@@ -228,44 +375,88 @@ def fastest_pose(
 ):
     """(q, position error, normal error, round of the best pose (0: q's own)): :meth:`Kinematics.fastest_pose`."""
     nn = math.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
-    n_t = normal / nn
+    n_t = np.empty(3)
+    for i in range(3):
+        n_t[i] = normal[i] / nn
     nj = q.shape[0]
     _, _, p, R = chain_fk(S, base_p, base_R, q)
-    d0 = pos - p
+    d0 = _axpy(pos, -1.0, p)
     best_q = q.copy()
     best_ep = math.sqrt(d0[0] ** 2 + d0[1] ** 2 + d0[2] ** 2)
     best_en = math.acos(min(max(R[2] * n_t[0] + R[5] * n_t[1] + R[8] * n_t[2], -1.0), 1.0))
     best_r = 0
     best_cost = swing_cost(best_q, q_from, vel_limit)
     cur = best_q
-    proj = np.eye(3) - np.outer(n_t, n_t)
-    A6 = np.empty((6, nj))
     for r in range(1, rounds + 1):
         if best_cost <= goal:
             break
         J, _, _ = jac_fk(S, base_p, base_R, prismatic, cur)
-        A6[0:3] = J[0:3]
-        A6[3:6] = proj @ np.ascontiguousarray(J[3:6])
-        Vt = np.linalg.svd(A6)[2]
-        N = np.ascontiguousarray(Vt[5:].T)  # (n, 2)
-        M = N / vel_limit.reshape(-1, 1)
-        d = (cur - q_from) / vel_limit
+        A6 = _constraint_rows(J, n_t[0], n_t[1], n_t[2])
+        # the constraints' null space (2 of the 7 joint motions): the eigenvectors of A^T A of its 2 least
+        # eigenvalues (the right singular vectors of A's 2 least singular values)
+        ATA = np.empty((nj, nj))
+        for i in range(nj):
+            for k in range(nj):
+                acc = 0.0
+                for m in range(6):
+                    acc += A6[m, i] * A6[m, k]
+                ATA[i, k] = acc
+        w, V = sym_eig(ATA)
+        i0 = 0
+        for i in range(nj):
+            if w[i] < w[i0]:
+                i0 = i
+        i1 = 1 if i0 == 0 else 0
+        for i in range(nj):
+            if i != i0 and w[i] < w[i1]:
+                i1 = i
+        N = np.empty((nj, 2))
+        for i in range(nj):
+            N[i, 0], N[i, 1] = V[i, i0], V[i, i1]
+        M = np.empty((nj, 2))
+        d = np.empty(nj)
+        for i in range(nj):
+            M[i, 0], M[i, 1] = N[i, 0] / vel_limit[i], N[i, 1] / vel_limit[i]
+            d[i] = (cur[i] - q_from[i]) / vel_limit[i]
         z = np.zeros(2)
-        for _ in range(4):
-            e = d + M @ z
-            s = np.max(np.abs(e))
+        e = np.empty(nj)
+        for _ in range(4):  # Newton on the p-norm, scaled by the current max so nothing overflows
+            s = 0.0
+            for i in range(nj):
+                e[i] = d[i] + M[i, 0] * z[0] + M[i, 1] * z[1]
+                s = max(s, abs(e[i]))
             if s <= 0.0:
                 break
-            u = e / s
-            g = M.T @ u ** (power - 1)
-            H = (M * ((power - 1) * u ** (power - 2)).reshape(-1, 1)).T @ M + 1e-9 * np.eye(2)
-            z = z - np.linalg.solve(H, g) * s
-            step = np.max(np.abs(N @ z))
+            g = np.zeros(2)
+            H = np.zeros((2, 2))
+            for i in range(nj):
+                u = e[i] / s
+                gu = u ** (power - 1)
+                hu = (power - 1) * u ** (power - 2)
+                g[0] += M[i, 0] * gu
+                g[1] += M[i, 1] * gu
+                H[0, 0] += M[i, 0] * hu * M[i, 0]
+                H[0, 1] += M[i, 0] * hu * M[i, 1]
+                H[1, 1] += M[i, 1] * hu * M[i, 1]
+            H[1, 0] = H[0, 1]
+            H[0, 0] += 1e-9
+            H[1, 1] += 1e-9
+            dz, ok_ = solve_small(H, g)
+            if not ok_:
+                break
+            z[0] -= dz[0] * s
+            z[1] -= dz[1] * s
+            step = 0.0
+            for i in range(nj):
+                step = max(step, abs(N[i, 0] * z[0] + N[i, 1] * z[1]))
             if step > max_step:
-                z *= max_step / step
-        if not np.any(z):
+                z[0] *= max_step / step
+                z[1] *= max_step / step
+        if z[0] == 0.0 and z[1] == 0.0:
             break
-        seed = np.minimum(np.maximum(cur + N @ z, lower), upper)
+        seed = np.empty(nj)
+        for i in range(nj):
+            seed[i] = min(max(cur[i] + N[i, 0] * z[0] + N[i, 1] * z[1], lower[i]), upper[i])
         qi, ep, en = ik(S, base_p, base_R, prismatic, lower, upper, vel_limit, pos, n_t, seed, 40, 1e-5)
         cost = swing_cost(qi, q_from, vel_limit)
         if not _ik_ok(ep, en) or cost >= best_cost - 1e-6:
@@ -280,15 +471,34 @@ def joint_velocity(S, base_p, base_R, prismatic, vel_limit, q, v_lin):
     (:meth:`Kinematics.joint_velocity`)."""
     J, _, R = jac_fk(S, base_p, base_R, prismatic, q)
     nj = q.shape[0]
-    n = np.array([R[2], R[5], R[8]])
-    P = np.eye(3) - np.outer(n, n)
-    A = np.empty((6, nj))
-    A[0:3] = J[0:3]
-    A[3:6] = P @ np.ascontiguousarray(J[3:6])
-    A = A * vel_limit
-    rhs = np.zeros(6)
-    rhs[0:3] = v_lin
-    return vel_limit * (np.linalg.pinv(A, 1e-6) @ rhs)
+    A = _constraint_rows(J, R[2], R[5], R[8])
+    for i in range(6):
+        for c in range(nj):
+            A[i, c] *= vel_limit[c]
+    # pinv(A, rcond=1e-6) @ (v_lin, 0): A^T (A A^T)^+ rhs, the pseudo-inverse of A A^T over its eigenvalues above
+    # 1e-12 of the largest (A's singular values above 1e-6 of the largest)
+    G = np.empty((6, 6))
+    for i in range(6):
+        for k in range(6):
+            acc = 0.0
+            for c in range(nj):
+                acc += A[i, c] * A[k, c]
+            G[i, k] = acc
+    w, V = sym_eig(G)
+    cut = 1e-12 * np.max(w)
+    y = np.zeros(6)
+    for m in range(6):
+        if w[m] > cut:
+            proj = (V[0, m] * v_lin[0] + V[1, m] * v_lin[1] + V[2, m] * v_lin[2]) / w[m]
+            for i in range(6):
+                y[i] += V[i, m] * proj
+    out = np.empty(nj)
+    for c in range(nj):
+        acc = 0.0
+        for i in range(6):
+            acc += A[i, c] * y[i]
+        out[c] = vel_limit[c] * acc
+    return out
 
 
 # -- the time law ---------------------------------------------------------------------------------------------------
@@ -299,27 +509,56 @@ _FLAT_W = np.array([1.0 / 14.0, -5.0 / 14.0, 9.0 / 14.0, -0.5, 1.0 / 7.0])
 @njit(cache=True)
 def quintic_coeffs(p0, v0, a0, p1, v1, a1, T, flat):
     """Coefficients (6 or, with flat != 0, 8 rows; one column per joint) of :func:`stroke.quintic_coeffs` for
-    joint arrays (each (n,))."""
+    joint arrays (each (n,)): the same expressions, joint by joint."""
     T2, T3, T4, T5 = T * T, T**3, T**4, T**5
-    c0, c1, c2 = p0, v0, 0.5 * a0
-    d = p1 - (c0 + c1 * T + c2 * T2)
-    dv = v1 - (c1 + 2 * c2 * T)
-    da = a1 - 2 * c2
+    T6, T7 = T**6, T**7
     nj = p1.shape[0]
     rows = 6 if flat == 0.0 else 8
     c = np.zeros((rows, nj))
-    c[0], c[1], c[2] = c0, c1, c2
-    c[3] = (10 * d - 4 * dv * T + 0.5 * da * T2) / T3
-    c[4] = (-15 * d + 7 * dv * T - da * T2) / T4
-    c[5] = (6 * d - 3 * dv * T + 0.5 * da * T2) / T5
-    if flat != 0.0:
-        f = flat * d
-        c[3] = c[3] + f * _FLAT_W[0] / T3
-        c[4] = c[4] + f * _FLAT_W[1] / T4
-        c[5] = c[5] + f * _FLAT_W[2] / T5
-        c[6] = f * _FLAT_W[3] / T**6
-        c[7] = f * _FLAT_W[4] / T**7
+    w3, w4, w5, w6, w7 = _FLAT_W[0], _FLAT_W[1], _FLAT_W[2], _FLAT_W[3], _FLAT_W[4]
+    for j in range(nj):
+        c0, c1, c2 = p0[j], v0[j], 0.5 * a0[j]
+        d = p1[j] - (c0 + c1 * T + c2 * T2)
+        dv = v1[j] - (c1 + 2 * c2 * T)
+        da = a1[j] - 2 * c2
+        c3 = (10 * d - 4 * dv * T + 0.5 * da * T2) / T3
+        c4 = (-15 * d + 7 * dv * T - da * T2) / T4
+        c5 = (6 * d - 3 * dv * T + 0.5 * da * T2) / T5
+        c[0, j], c[1, j], c[2, j] = c0, c1, c2
+        if flat == 0.0:
+            c[3, j], c[4, j], c[5, j] = c3, c4, c5
+        else:
+            f = flat * d
+            c[3, j], c[4, j], c[5, j] = c3 + f * w3 / T3, c4 + f * w4 / T4, c5 + f * w5 / T5
+            c[6, j], c[7, j] = f * w6 / T6, f * w7 / T7
     return c
+
+
+@njit(cache=True)
+def _axpy(y, a, x):
+    """y + a x for arrays y, x (n,) and a float a (a new array)."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = y[i] + a * x[i]
+    return out
+
+
+@njit(cache=True)
+def _scale(x, a):
+    """a x (a new array)."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = x[i] * a
+    return out
+
+
+@njit(cache=True)
+def _clip(x, lo, hi):
+    """x clipped to [lo, hi] elementwise (a new array)."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = min(max(x[i], lo[i]), hi[i])
+    return out
 
 
 @njit(cache=True)
@@ -375,7 +614,7 @@ def segments(q0, qd0, qdd0, q_c, qd_full, T, Tf, samples, flat):
     s2 = np.linspace(0.0, Tf, samples)
     P_move, A = quintic_eval(quintic_coeffs(q0, qd0, qdd0, q_c, zero, zero, T, flat), s1)
     P_unit, B = quintic_eval(quintic_coeffs(zero, zero, zero, zero, qd_full, zero, T, 0.0), s1)
-    PF, F = quintic_eval(quintic_coeffs(zero, qd_full, zero, 0.5 * Tf * qd_full, zero, zero, Tf, 0.0), s2)
+    PF, F = quintic_eval(quintic_coeffs(zero, qd_full, zero, _scale(qd_full, 0.5 * Tf), zero, zero, Tf, 0.0), s2)
     return P_move, A, P_unit, B, PF, F
 
 
@@ -430,8 +669,8 @@ def _contact(S, base_p, base_R, prismatic, vel_limit, q, offset, q0, qd0, qdd0, 
     _, _, p_c, R_c = chain_fk(S, base_p, base_R, q)
     nrm = np.array([R_c[2], R_c[5], R_c[8]])
     unit = joint_velocity(S, base_p, base_R, prismatic, vel_limit, q, nrm)
-    seg = segments(q0, qd0, qdd0, q, unit * speed, T1, Tf, samples, 0.0)
-    return p_c + offset * nrm, unit, seg
+    seg = segments(q0, qd0, qdd0, q, _scale(unit, speed), T1, Tf, samples, 0.0)
+    return _axpy(p_c, offset, nrm), unit, seg
 
 
 @njit(cache=True)
@@ -474,7 +713,7 @@ def plan(
     if not ok:
         codes[nc] = R_IK
         nc += 1
-    vmax = vel_limit * limit_margin
+    vmax = _scale(vel_limit, limit_margin)
     T1 = t_c - t_start
     q_c = qi
     ik_err = ep
@@ -495,19 +734,19 @@ def plan(
                 if seg_check(a_seg, fq, 0.0, vmax, lower, upper)[0] < move_ratio:
                     q_c, contact_pos, qd_unit, seg, ik_err = fq, a_pos, a_unit, a_seg, fep
     k = 1.0
-    qd_c = qd_unit * speed * k
-    q_f = q_c + 0.5 * Tf * qd_c
+    qd_c = _scale(_scale(qd_unit, speed), k)
+    q_f = _axpy(q_c, 0.5 * Tf, qd_c)
     ratio, over = seg_check(seg, q_c, 1.0, vmax, lower, upper)
     if ratio > 1.0 and speed > 0.0:
         k = seg_max_fraction(seg, vmax)
         codes[nc] = R_SPEED
         nc += 1
-        qd_c = qd_unit * speed * k
-        q_f = q_c + 0.5 * Tf * qd_c
+        qd_c = _scale(_scale(qd_unit, speed), k)
+        q_f = _axpy(q_c, 0.5 * Tf, qd_c)
         ratio, over = seg_check(seg, q_c, k, vmax, lower, upper)
     if ratio > 1.0 and flat_top:
-        fseg = segments(q0, qd0, qdd0, q_c, qd_unit * speed, T1, Tf, samples, flat_factor)
-        fvmax = vmax * (1.0 - 1e-3)
+        fseg = segments(q0, qd0, qdd0, q_c, _scale(qd_unit, speed), T1, Tf, samples, flat_factor)
+        fvmax = _scale(vmax, 1.0 - 1e-3)
         fk = 1.0
         f_ratio, f_over = seg_check(fseg, q_c, 1.0, fvmax, lower, upper)
         if f_ratio > 1.0 and speed > 0.0:
@@ -516,8 +755,8 @@ def plan(
         if f_ratio <= 1.0:
             if accel_limit.shape[0] != q_c.shape[0]:
                 return 2, t_c, q_c, qd_c, q_f, k, contact_pos, ik_err, 0.0, codes, nc
-            f_qd_c = qd_unit * speed * fk
-            f_q_f = np.minimum(np.maximum(q_c + 0.5 * Tf * f_qd_c, lower), upper)
+            f_qd_c = _scale(_scale(qd_unit, speed), fk)
+            f_q_f = _clip(_axpy(q_c, 0.5 * Tf, f_qd_c), lower, upper)
             fcodes = np.zeros(4, np.int64)
             fn = 0
             for i in range(nc):
@@ -536,8 +775,13 @@ def plan(
             zero = np.zeros(q_c.shape[0])
             c1 = quintic_coeffs(q0, qd0, qdd0, q_c, f_qd_c, zero, t_c - t0, flat_factor)
             c2 = quintic_coeffs(q_c, f_qd_c, zero, f_q_f, zero, zero, t_f - t_c, 0.0)
-            acc = np.maximum(quintic_peak_accel(c1, t_c - t0, 21), quintic_peak_accel(c2, t_f - t_c, 21))
-            if np.all(acc <= accel_limit):
+            a1 = quintic_peak_accel(c1, t_c - t0, 21)
+            a2 = quintic_peak_accel(c2, t_f - t_c, 21)
+            within = True
+            for j in range(a1.shape[0]):
+                if max(a1[j], a2[j]) > accel_limit[j]:
+                    within = False
+            if within:
                 return 0, t_c, q_c, f_qd_c, f_q_f, fk, contact_pos, ik_err, flat_factor, fcodes, fn
     if ratio > 1.0 and not stretch:
         return 1, t_c, q_c, qd_c, q_f, k, contact_pos, ik_err, 0.0, codes, nc
@@ -548,7 +792,7 @@ def plan(
         b_qd_c, b_q_f, b_over = qd_c, q_f, over
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            tseg = segments(q0, qd0, qdd0, q_c, qd_unit * speed, T_base * 1.1**mid, Tf, samples, 0.0)
+            tseg = segments(q0, qd0, qdd0, q_c, _scale(qd_unit, speed), T_base * 1.1**mid, Tf, samples, 0.0)
             r_, o_ = seg_check(tseg, q_c, k, vmax, lower, upper)
             if r_ <= 1.0:
                 hi = mid
@@ -557,7 +801,7 @@ def plan(
             else:
                 lo = mid
         if not found:
-            tseg = segments(q0, qd0, qdd0, q_c, qd_unit * speed, T_base * 1.1**hi, Tf, samples, 0.0)
+            tseg = segments(q0, qd0, qdd0, q_c, _scale(qd_unit, speed), T_base * 1.1**hi, Tf, samples, 0.0)
             b_over = seg_check(tseg, q_c, k, vmax, lower, upper)[1]
         # qd_c and q_f depend on k only, not on the swing's duration
         qd_c, q_f, over = b_qd_c, b_q_f, b_over
@@ -568,4 +812,22 @@ def plan(
     if over:
         codes[nc] = R_JOINT
         nc += 1
-    return 0, t_c, q_c, qd_c, np.minimum(np.maximum(q_f, lower), upper), k, contact_pos, ik_err, 0.0, codes, nc
+    return 0, t_c, q_c, qd_c, _clip(q_f, lower, upper), k, contact_pos, ik_err, 0.0, codes, nc
+
+
+def warm_up(kin=None) -> None:
+    """Compile (or load from the cache) every kernel of this module and the flight's RK4 by one call of each on a
+    reachable stroke; ``kin``: a :class:`~pingpong_env.robot.arm.Kinematics` (default the packaged arm's)."""
+    from pingpong_env.robot.arm import Kinematics
+    from pingpong_env.robot.stroke import PaddleCommand, StrokeConfig, plan_stroke
+    from pingpong_env.world._flight_kernels import rk4_path, rk4_steps
+
+    kin = kin if kin is not None else Kinematics()
+    pos, normal = np.array([1.6, 0.3, 0.35]), np.array([-1.0, 0.0, 0.2])
+    res = kin.ik(pos, normal)
+    kin.fastest_pose(pos, normal, res.q, kin.home)
+    kin.joint_velocity(res.q, normal / np.linalg.norm(normal))
+    plan_stroke(kin, PaddleCommand(0.2, pos, normal, 3.0), 0.0, kin.home, StrokeConfig(compiled=True))
+    s = (0.0, 0.0, 0.3, 5.0, 0.0, 1.0, 0.0, 50.0, 0.0)
+    rk4_steps(s, 0.001, 1, 0.1, 0.001, 9.8, 0.0)
+    rk4_path(s, 0.001, 2, 0.1, 0.001, 9.8, 0.0)

@@ -25,6 +25,7 @@ face normal ``normal`` moving along that normal at ``speed``. :func:`plan_stroke
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Literal, overload
@@ -218,11 +219,17 @@ class StrokePlan:
     qdd0: np.ndarray | None = None
     flat: float = 0.0  # the swing's flat-top factor (0: a quintic; FLAT_TOP: the flat-top swing, quintic_coeffs)
 
-    def __post_init__(self) -> None:
+    @functools.cached_property
+    def _c1(self) -> np.ndarray:
+        """The swing's coefficients (computed on first use: a plan only asked for its speed needs none)."""
         qd0 = 0 if self.qd0 is None else self.qd0
         qdd0 = 0 if self.qdd0 is None else self.qdd0
-        self._c1 = quintic_coeffs(self.q0, qd0, qdd0, self.q_c, self.qd_c, 0, self.t_c - self.t0, self.flat)
-        self._c2 = quintic_coeffs(self.q_c, self.qd_c, 0, self.q_f, 0, 0, self.t_f - self.t_c)
+        return quintic_coeffs(self.q0, qd0, qdd0, self.q_c, self.qd_c, 0, self.t_c - self.t0, self.flat)
+
+    @functools.cached_property
+    def _c2(self) -> np.ndarray:
+        """The follow-through's coefficients."""
+        return quintic_coeffs(self.q_c, self.qd_c, 0, self.q_f, 0, 0, self.t_f - self.t_c)
 
     @property
     def clipped(self) -> bool:
