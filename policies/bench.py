@@ -17,7 +17,8 @@
   (``PINGPONG_COMPILED=0``), measured in the same run beside the compiled figure, and ``scripted_act_speedup``
   (``scripted_replan_act_speedup``) the ratio; ``kernels_compile_s``: a fresh process's first compile of every
   kernel (:func:`compile_seconds`, ``NUMBA_CACHE_DIR`` a new empty folder), ``kernels_cached_load_s`` the next
-  process's load of them from that cache.
+  process's load of them from that cache (both without ``quick``); ``scripted_replan_episodes_per_s``: whole
+  re-planning episodes per wall second with the scripted controller deciding at every 3rd frame (its time counted).
 
 The timed runs start after one untimed episode (a process's first call of a compiled kernel loads it from numba's
 cache, or compiles it: ``kernels_*_s``).
@@ -73,6 +74,26 @@ def scripted_return_rate(
     return returns / episodes, episodes / dt, episodes / dc, 1e3 * act / decisions
 
 
+def scripted_episodes_per_s(env_id: str, serve: str, episodes: int, seed: int = 0, **env_kwargs: Any) -> float:
+    """Whole episodes per wall second of the scripted controller on ``env_id`` (reset, its decisions and the env's
+    steps all counted), after one untimed episode."""
+    from policies.scripted import ScriptedController
+
+    env = env_factory(env_id, serve, **env_kwargs)()
+    ctl = ScriptedController(env)
+    t0 = 0.0
+    for i in range(-1, episodes):
+        if i == 0:
+            t0 = time.perf_counter()
+        obs, _ = env.reset(seed=seed + (i if i >= 0 else 1_000_000))
+        done = False
+        while not done:
+            obs, _, done, _, _ = env.step(ctl.act(obs))
+    dt = time.perf_counter() - t0
+    env.close()
+    return episodes / dt
+
+
 _PROBE = (
     "import time\n"
     "t0 = time.perf_counter()\n"
@@ -121,9 +142,11 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["scripted_replan_act_ms"] = scripted_return_rate(*replan, seed=10_000, replan={"every": 3})[3]
         out["scripted_replan_act_ms_plain"] = plain(scripted_return_rate, *replan, seed=10_000, replan={"every": 3})[3]
         out["scripted_replan_act_speedup"] = out["scripted_replan_act_ms_plain"] / out["scripted_replan_act_ms"]
-        with tempfile.TemporaryDirectory() as cache:
-            out["kernels_compile_s"] = compile_seconds(cache)
-            out["kernels_cached_load_s"] = compile_seconds(cache)
+        out["scripted_replan_episodes_per_s"] = scripted_episodes_per_s(*replan, seed=10_000, replan={"every": 3})
+        if not quick:  # a fresh compile takes tens of seconds
+            with tempfile.TemporaryDirectory() as cache:
+                out["kernels_compile_s"] = compile_seconds(cache)
+                out["kernels_cached_load_s"] = compile_seconds(cache)
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):

@@ -78,50 +78,87 @@ def land(p0, v0, w0, T, steps, aero):
 @njit(cache=True)
 def _stroke_miss(pos, v_in, w_in, goal, pitch, yaw, speed, T, pad, aero, steps):
     v, w = rebound(v_in, w_in, pitch, yaw, speed, pad)
-    return land(pos, v, w, T, steps, aero) - goal
+    p = land(pos, v, w, T, steps, aero)
+    for i in range(3):
+        p[i] -= goal[i]
+    return p
+
+
+@njit(cache=True)
+def _vout_miss(v_in, w_in, v_out, x0, x1, x2, pad):
+    v = rebound(v_in, w_in, x0, x1, x2, pad)[0]
+    for i in range(3):
+        v[i] -= v_out[i]
+    return v
+
+
+@njit(cache=True)
+def _newton_step(z, J, f, scale_face, scale_third, clip, lo, hi):
+    """(z + dz / step, True) with J dz = -f, step = max(1, max(|dz_0|, |dz_1|) / scale_face, |dz_2| / scale_third)
+    (a scale <= 0 leaves its term out), clipped to [lo, hi] with ``clip``; (z, False) where J is singular."""
+    dz, ok = solve_small(J, -f)
+    if not ok:
+        return z, False
+    step = 1.0
+    if scale_face > 0.0:
+        step = max(step, max(abs(dz[0]), abs(dz[1])) / scale_face)
+    if scale_third > 0.0:
+        step = max(step, abs(dz[2]) / scale_third)
+    out = np.empty(3)
+    for i in range(3):
+        v = z[i] + dz[i] / step
+        out[i] = min(max(v, lo[i]), hi[i]) if clip else v
+    return out, True
+
+
+@njit(cache=True)
+def _max_abs(f):
+    return max(abs(f[0]), abs(f[1]), abs(f[2]))
 
 
 @njit(cache=True)
 def invert_rubber(v_in, w_in, v_out, x, pad):
     """(pitch, yaw, speed) whose rebound sends the ball off at v_out (:meth:`ScriptedController._invert_rubber`)."""
-    eps = np.array([1e-5, 1e-5, 1e-4])
-    lim = np.array([1.45, 1.45, 20.0])
+    eps = (1e-5, 1e-5, 1e-4)
+    lo = np.array([-1.45, -1.45, -20.0])
+    hi = np.array([1.45, 1.45, 20.0])
     x = x.copy()
     J = np.empty((3, 3))
     for _ in range(8):
-        f = rebound(v_in, w_in, x[0], x[1], x[2], pad)[0] - v_out
+        f = _vout_miss(v_in, w_in, v_out, x[0], x[1], x[2], pad)
         if f[0] * f[0] + f[1] * f[1] + f[2] * f[2] < 1e-8:
             break
         for k in range(3):
             xk = x.copy()
             xk[k] += eps[k]
-            J[:, k] = (rebound(v_in, w_in, xk[0], xk[1], xk[2], pad)[0] - v_out - f) / eps[k]
-        dx, ok = solve_small(J, -f)
-        if not ok:  # singular (numpy's solve raises LinAlgError)
+            fk = _vout_miss(v_in, w_in, v_out, xk[0], xk[1], xk[2], pad)
+            for i in range(3):
+                J[i, k] = (fk[i] - f[i]) / eps[k]
+        x, ok = _newton_step(x, J, f, 0.3, 0.0, True, lo, hi)
+        if not ok:
             break
-        step = max(1.0, max(abs(dx[0]), abs(dx[1])) / 0.3)
-        x = np.minimum(np.maximum(x + dx / step, -lim), lim)
     return x
 
 
 @njit(cache=True)
 def polish(pos, v_in, w_in, goal, T, x, tol, pad, aero, steps):
     """Newton's method on (pitch, yaw, speed) (:meth:`ScriptedController._polish`, 4 steps)."""
-    eps = np.array([1e-5, 1e-5, 1e-4])
+    eps = (1e-5, 1e-5, 1e-4)
     z = x.copy()
     J = np.empty((3, 3))
     f = _stroke_miss(pos, v_in, w_in, goal, z[0], z[1], z[2], T, pad, aero, steps)
     for _ in range(4):
-        if np.max(np.abs(f)) < tol:
+        if _max_abs(f) < tol:
             break
         for k in range(3):
             zk = z.copy()
             zk[k] += eps[k]
-            J[:, k] = (_stroke_miss(pos, v_in, w_in, goal, zk[0], zk[1], zk[2], T, pad, aero, steps) - f) / eps[k]
-        dz, ok = solve_small(J, -f)
+            fk = _stroke_miss(pos, v_in, w_in, goal, zk[0], zk[1], zk[2], T, pad, aero, steps)
+            for i in range(3):
+                J[i, k] = (fk[i] - f[i]) / eps[k]
+        z, ok = _newton_step(z, J, f, 0.0, 0.0, False, z, z)
         if not ok:
             break
-        z = z + dz
         f = _stroke_miss(pos, v_in, w_in, goal, z[0], z[1], z[2], T, pad, aero, steps)
     return z
 
@@ -130,24 +167,24 @@ def polish(pos, v_in, w_in, goal, T, x, tol, pad, aero, steps):
 def polish_at_speed(pos, v_in, w_in, goal, T, x, speed, tol, pad, aero, steps):
     """Newton's method on (pitch, yaw, flight time) at the paddle speed ``speed`` (6 steps): ((pitch, yaw, speed),
     flight time [s], remaining miss [m]) (:meth:`ScriptedController._polish_at_speed`)."""
-    eps = np.array([1e-5, 1e-5, 1e-4])
+    eps = (1e-5, 1e-5, 1e-4)
     lo = np.array([-1.45, -1.45, 0.2])
     hi = np.array([1.45, 1.45, 3.0])
     z = np.array([x[0], x[1], T])
     J = np.empty((3, 3))
     f = _stroke_miss(pos, v_in, w_in, goal, z[0], z[1], speed, z[2], pad, aero, steps)
     for _ in range(6):
-        if np.max(np.abs(f)) < tol:
+        if _max_abs(f) < tol:
             break
         for k in range(3):
             zk = z.copy()
             zk[k] += eps[k]
-            J[:, k] = (_stroke_miss(pos, v_in, w_in, goal, zk[0], zk[1], speed, zk[2], pad, aero, steps) - f) / eps[k]
-        dz, ok = solve_small(J, -f)
+            fk = _stroke_miss(pos, v_in, w_in, goal, zk[0], zk[1], speed, zk[2], pad, aero, steps)
+            for i in range(3):
+                J[i, k] = (fk[i] - f[i]) / eps[k]
+        z, ok = _newton_step(z, J, f, 0.3, 0.2, True, lo, hi)
         if not ok:
             break
-        step = max(1.0, max(abs(dz[0]), abs(dz[1])) / 0.3, abs(dz[2]) / 0.2)
-        z = np.minimum(np.maximum(z + dz / step, lo), hi)
         f = _stroke_miss(pos, v_in, w_in, goal, z[0], z[1], speed, z[2], pad, aero, steps)
     return np.array([z[0], z[1], speed]), z[2], math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
 
