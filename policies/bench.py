@@ -100,9 +100,9 @@ _PROBE = (
     "from pingpong_env.robot.arm import Kinematics\n"
     "kin = Kinematics(compiled=False)\n"
     "t1 = time.perf_counter()\n"
-    "from pingpong_env.robot import kernels\n"
+    "from pingpong_env.robot.stroke import warm_up_kernels\n"
     "from policies import scripted_kernels\n"
-    "kernels.warm_up(kin)\n"
+    "warm_up_kernels(kin)\n"
     "scripted_kernels.warm_up()\n"
     "print(time.perf_counter() - t1)\n"
 )
@@ -110,9 +110,10 @@ _PROBE = (
 
 def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0) -> float:
     """Seconds a new Python process takes to compile (or load from ``cache_dir``'s numba cache) every compiled kernel
-    of the stroke planner, the flight and the scripted controller (:func:`pingpong_env.robot.kernels.warm_up`,
-    :func:`policies.scripted_kernels.warm_up`), the imports of numba and the kernels' modules included; the process
-    runs with ``NUMBA_CACHE_DIR=cache_dir`` (default a new empty folder: the first start's compile)."""
+    of the stroke planner, the flight and the scripted controller
+    (:func:`pingpong_env.robot.stroke.warm_up_kernels`, :func:`policies.scripted_kernels.warm_up`), the imports of
+    numba and the kernels' modules included; the process runs with ``NUMBA_CACHE_DIR=cache_dir`` (default a new empty
+    folder: the first start's compile)."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir or tmp, PINGPONG_COMPILED="1")
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
