@@ -15,10 +15,11 @@
 - the compiled kernels (:mod:`pingpong_env.robot.kernels`, :mod:`policies.scripted_kernels`, the flight's RK4):
   ``scripted_act_ms_plain`` (``scripted_replan_act_ms_plain``): the same decisions on the plain Python path
   (``PINGPONG_COMPILED=0``), measured in the same run beside the compiled figure, and ``scripted_act_speedup``
-  (``scripted_replan_act_speedup``) the ratio; ``kernels_compile_s``: a fresh process's first compile of every
-  kernel (:func:`compile_seconds`, ``NUMBA_CACHE_DIR`` a new empty folder), ``kernels_cached_load_s`` the next
-  process's load of them from that cache (both without ``quick``); ``scripted_replan_episodes_per_s``: whole
-  re-planning episodes per wall second with the scripted controller deciding at every 3rd frame (its time counted).
+  (``scripted_replan_act_speedup``) the ratio; ``kernels_compile_s`` (``_cpu_s``: its CPU time): a fresh
+  process's first compile of every kernel (:func:`compile_seconds`, ``NUMBA_CACHE_DIR`` a new empty folder),
+  ``kernels_cached_load_s`` the next process's load of them from that cache (both without ``quick``);
+  ``scripted_replan_episodes_per_s``: whole re-planning episodes per wall second with the scripted controller
+  deciding at every 3rd frame (its time counted).
 
 The timed runs start after one untimed episode (a process's first call of a compiled kernel loads it from numba's
 cache, or compiles it: ``kernels_*_s``).
@@ -99,18 +100,18 @@ _PROBE = (
     "t0 = time.perf_counter()\n"
     "from pingpong_env.robot.arm import Kinematics\n"
     "kin = Kinematics(compiled=False)\n"
-    "t1 = time.perf_counter()\n"
+    "t1, c1 = time.perf_counter(), time.process_time()\n"
     "from pingpong_env.robot.stroke import warm_up_kernels\n"
     "from policies import scripted_kernels\n"
     "warm_up_kernels(kin)\n"
     "scripted_kernels.warm_up()\n"
-    "print(time.perf_counter() - t1)\n"
+    "print(time.perf_counter() - t1, time.process_time() - c1)\n"
 )
 
 
-def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0) -> float:
-    """Seconds a new Python process takes to compile (or load from ``cache_dir``'s numba cache) every compiled kernel
-    of the stroke planner, the flight and the scripted controller
+def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0) -> tuple[float, float]:
+    """(wall, CPU) seconds a new Python process takes to compile (or load from ``cache_dir``'s numba cache) every
+    compiled kernel of the stroke planner, the flight and the scripted controller
     (:func:`pingpong_env.robot.stroke.warm_up_kernels`, :func:`policies.scripted_kernels.warm_up`), the imports of
     numba and the kernels' modules included; the process runs with ``NUMBA_CACHE_DIR=cache_dir`` (default a new empty
     folder: the first start's compile)."""
@@ -121,7 +122,8 @@ def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0) -> flo
         out = subprocess.run(
             [sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=timeout, check=True
         )
-    return float(out.stdout.strip().splitlines()[-1])
+    wall, cpu = out.stdout.strip().splitlines()[-1].split()
+    return float(wall), float(cpu)
 
 
 def bench(quick: bool = False) -> dict[str, float]:
@@ -146,8 +148,8 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["scripted_replan_episodes_per_s"] = scripted_episodes_per_s(*replan, seed=10_000, replan={"every": 3})
         if not quick:  # a fresh compile takes tens of seconds
             with tempfile.TemporaryDirectory() as cache:
-                out["kernels_compile_s"] = compile_seconds(cache)
-                out["kernels_cached_load_s"] = compile_seconds(cache)
+                out["kernels_compile_s"], out["kernels_compile_cpu_s"] = compile_seconds(cache)
+                out["kernels_cached_load_s"] = compile_seconds(cache)[0]
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):
