@@ -16,8 +16,9 @@
   ``scripted_act_ms_plain`` (``scripted_replan_act_ms_plain``): the same decisions on the plain Python path
   (``PINGPONG_COMPILED=0``), measured in the same run beside the compiled figure, and ``scripted_act_speedup``
   (``scripted_replan_act_speedup``) the ratio; ``kernels_compile_s`` (``_cpu_s``: its CPU time): a fresh
-  process's first compile of every kernel (:func:`compile_seconds`, ``NUMBA_CACHE_DIR`` a new empty folder),
-  ``kernels_cached_load_s`` the next process's load of them from that cache (both without ``quick``);
+  process's first compile of the kernels an environment uses (:func:`compile_seconds`, ``NUMBA_CACHE_DIR`` a new
+  empty folder), ``kernels_cached_load_s`` the next process's load of them from that cache,
+  ``kernels_compile_all_s`` (``_cpu_s``) with the arm's own entry points too (all without ``quick``);
   ``scripted_replan_episodes_per_s``: whole re-planning episodes per wall second with the scripted controller
   deciding at every 3rd frame (its time counted).
 
@@ -96,31 +97,37 @@ def scripted_episodes_per_s(env_id: str, serve: str, episodes: int, seed: int = 
 
 
 _PROBE = (
-    "import time\n"
-    "t0 = time.perf_counter()\n"
+    "import sys, time\n"
     "from pingpong_env.robot.arm import Kinematics\n"
-    "kin = Kinematics(compiled=False)\n"
+    "kin = Kinematics()\n"
     "t1, c1 = time.perf_counter(), time.process_time()\n"
     "from pingpong_env.robot.stroke import warm_up_kernels\n"
     "from policies import scripted_kernels\n"
-    "warm_up_kernels(kin)\n"
+    "warm_up_kernels(kin, entries=sys.argv[1] == 'all')\n"
     "scripted_kernels.warm_up()\n"
     "print(time.perf_counter() - t1, time.process_time() - c1)\n"
 )
 
 
-def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0) -> tuple[float, float]:
+def compile_seconds(cache_dir: str | None = None, timeout: float = 600.0, entries: bool = False) -> tuple[float, float]:
     """(wall, CPU) seconds a new Python process takes to compile (or load from ``cache_dir``'s numba cache) every
     compiled kernel of the stroke planner, the flight and the scripted controller
     (:func:`pingpong_env.robot.stroke.warm_up_kernels`, :func:`policies.scripted_kernels.warm_up`), the imports of
     numba and the kernels' modules included; the process runs with ``NUMBA_CACHE_DIR=cache_dir`` (default a new empty
-    folder: the first start's compile)."""
+    folder: the first start's compile). What an environment's process compiles: the stroke planner's kernel, the
+    flight's RK4 and the scripted controller's; ``entries``: also the arm's own entry points (``Kinematics.ik``,
+    ``fastest_pose``, ``joint_velocity``), which the environments do not call."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir or tmp, PINGPONG_COMPILED="1")
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH", "")) if p)
         out = subprocess.run(
-            [sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=timeout, check=True
+            [sys.executable, "-c", _PROBE, "all" if entries else "env"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=True,
         )
     wall, cpu = out.stdout.strip().splitlines()[-1].split()
     return float(wall), float(cpu)
@@ -150,6 +157,8 @@ def bench(quick: bool = False) -> dict[str, float]:
             with tempfile.TemporaryDirectory() as cache:
                 out["kernels_compile_s"], out["kernels_compile_cpu_s"] = compile_seconds(cache)
                 out["kernels_cached_load_s"] = compile_seconds(cache)[0]
+            with tempfile.TemporaryDirectory() as cache:
+                out["kernels_compile_all_s"], out["kernels_compile_all_cpu_s"] = compile_seconds(cache, entries=True)
         # the control env costs what one episode of PingPong-v0 costs on one core (measured just above)
         out.update(vec_speedup(*((4, 15) if quick else (30, 40)), control_s=1.0 / eps))
         for serve in ("paper", "mixed"):

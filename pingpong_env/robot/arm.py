@@ -332,8 +332,12 @@ class Kinematics:
         # the ready pose: IK from a folded posture to the configured paddle pose
         self.home = np.clip(np.array([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0]), self.lower, self.upper)
         pitch = self.config.ready_pitch
+        # (on the plain path: once per arm, and a process that only plans compiles no inverse-kinematics entry)
         ready = self.ik(
-            np.asarray(self.config.ready_pos, float), np.array([-np.cos(pitch), 0.0, np.sin(pitch)]), max_iter=80
+            np.asarray(self.config.ready_pos, float),
+            np.array([-np.cos(pitch), 0.0, np.sin(pitch)]),
+            max_iter=80,
+            _plain=True,
         )
         if not ready.ok:
             raise ValueError(
@@ -402,6 +406,7 @@ class Kinematics:
         q_seed: np.ndarray | None = None,
         max_iter: int = 40,
         tol: float = 1e-5,
+        _plain: bool = False,
     ) -> IKResult:
         """Joints that put the paddle centre at ``pos`` [m] with face normal ``normal`` (5 constraints).
 
@@ -413,7 +418,7 @@ class Kinematics:
         """
         pos = np.asarray(pos, dtype=float)
         n_t = np.asarray(normal, dtype=float)
-        if self._use_kernels():
+        if not _plain and self._use_kernels():
             from pingpong_env.robot import kernels
 
             seed = self.home if q_seed is None else np.asarray(q_seed, dtype=float)

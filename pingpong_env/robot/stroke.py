@@ -581,17 +581,19 @@ def _plan_compiled(
     )
 
 
-def warm_up_kernels(kin: Kinematics | None = None) -> None:
-    """Compile (or load from the cache) every kernel of :mod:`pingpong_env.robot.kernels` and the flight's RK4 by one
-    call of each on a reachable stroke; ``kin``: a :class:`~pingpong_env.robot.arm.Kinematics` (default the packaged
-    arm's)."""
+def warm_up_kernels(kin: Kinematics | None = None, entries: bool = False) -> None:
+    """Compile (or load from the cache) the stroke planner's kernel (:func:`pingpong_env.robot.kernels.plan`) and
+    the flight's RK4 by one call of each on a reachable stroke; ``entries``: also the arm's own compiled entry points
+    (:meth:`Kinematics.ik`, ``fastest_pose``, ``joint_velocity``). ``kin``: a :class:`Kinematics` (default the
+    packaged arm's)."""
     from pingpong_env.world._flight_kernels import rk4_path, rk4_steps
 
     kin = kin if kin is not None else Kinematics()
     pos, normal = np.array([1.6, 0.3, 0.35]), np.array([-1.0, 0.0, 0.2])
-    res = kin.ik(pos, normal)
-    kin.fastest_pose(pos, normal, res.q, kin.home)
-    kin.joint_velocity(res.q, normal / np.linalg.norm(normal))
+    if entries:
+        res = kin.ik(pos, normal)
+        kin.fastest_pose(pos, normal, res.q, kin.home)
+        kin.joint_velocity(res.q, normal / np.linalg.norm(normal))
     plan_stroke(kin, PaddleCommand(0.2, pos, normal, 3.0), 0.0, kin.home, StrokeConfig(compiled=True))
     s = (0.0, 0.0, 0.3, 5.0, 0.0, 1.0, 0.0, 50.0, 0.0)
     rk4_steps(s, 0.001, 1, 0.1, 0.001, 9.8, 0.0)
