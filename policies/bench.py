@@ -144,7 +144,7 @@ def bench(quick: bool = False) -> dict[str, float]:
         out["stroke_episodes_per_cpu_s"] = eps_cpu
         out["scripted_act_ms"] = act_ms
         out["scripted_act_ms_plain"] = plain(
-            scripted_return_rate, "PingPong-v0", "paper", 10 if quick else 50, seed=10_000
+            scripted_return_rate, "PingPong-v0", "paper", 30 if quick else 150, seed=10_000
         )[3]
         out["scripted_act_speedup"] = out["scripted_act_ms_plain"] / act_ms
         # the spin task's residual base (agents/configs/sac_residual_spin.yaml: mixed serves, every 3rd frame)

@@ -310,11 +310,11 @@ def bench(quick: bool = False) -> dict[str, float]:
         r_eps, r_eps_cpu, r_dec = replan_episodes(n)
         out["replan_episodes_per_s"], out["replan_episodes_per_cpu_s"] = r_eps, r_eps_cpu
         out["replan_decisions_per_episode"] = r_dec
-        out["replan_episodes_per_s_plain"] = plain(replan_episodes, max(3, n // 3))[0]
+        out["replan_episodes_per_s_plain"] = plain(replan_episodes, n)[0]
         out["replan_speedup"] = r_eps / out["replan_episodes_per_s_plain"]
         # the training configs' setting (agents/configs: replan every 3rd frame)
         out["replan_every3_episodes_per_s"], _, out["replan_every3_decisions_per_episode"] = replan_episodes(n, every=3)
-        out["replan_every3_episodes_per_s_plain"] = plain(replan_episodes, max(3, n // 3), every=3)[0]
+        out["replan_every3_episodes_per_s_plain"] = plain(replan_episodes, n, every=3)[0]
         out["replan_every3_speedup"] = out["replan_every3_episodes_per_s"] / out["replan_every3_episodes_per_s_plain"]
         m = 30 if quick else 150
         out["onestep_episodes_per_s"] = onestep_episodes(m)
