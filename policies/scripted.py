@@ -269,6 +269,9 @@ class ScriptedController:
         self, pos: np.ndarray, v_out: np.ndarray, goal: np.ndarray, T: float, drag: bool, spin: np.ndarray | None
     ) -> np.ndarray:
         """v_out corrected by three fixed-point steps so that the flight (:meth:`fly`) is at ``goal`` after T."""
+        if self._kernels is not None and spin is not None:
+            steps = self.FLIGHT_STEPS
+            return self._kernels.shoot(_f64(pos), _f64(v_out), _f64(goal), float(T), _f64(spin), self._aero, steps)
         for _ in range(3):
             v_out = v_out + (goal - self._land(pos, v_out, T, drag, spin)) / T
         return v_out
@@ -293,6 +296,8 @@ class ScriptedController:
     def rebound(self, v_in: np.ndarray, w_in: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(v_out, w_out) of the ball after a paddle with face (pitch, yaw) = x[:2] [rad] moving at x[2] [m/s]
         along its normal (the world's rubber model)."""
+        if self._kernels is not None:
+            return self._kernels.rebound(_f64(v_in), _f64(w_in), float(x[0]), float(x[1]), float(x[2]), self._pad)
         pitch, yaw, speed = float(x[0]), float(x[1]), float(x[2])
         cp = math.cos(pitch)
         nx, ny, nz = -cp * math.cos(yaw), cp * math.sin(yaw), math.sin(pitch)  # observations.face_normal

@@ -76,6 +76,18 @@ def land(p0, v0, w0, T, steps, aero):
 
 
 @njit(cache=True)
+def shoot(pos, v_out, goal, T, w, aero, steps):
+    """v_out corrected by three fixed-point steps so that the flight with spin w is at ``goal`` after T
+    (:meth:`ScriptedController._shoot` with a spin)."""
+    v = v_out.copy()
+    for _ in range(3):
+        p = land(pos, v, w, T, steps, aero)
+        for i in range(3):
+            v[i] = v[i] + (goal[i] - p[i]) / T
+    return v
+
+
+@njit(cache=True)
 def _stroke_miss(pos, v_in, w_in, goal, pitch, yaw, speed, T, pad, aero, steps):
     v, w = rebound(v_in, w_in, pitch, yaw, speed, pad)
     p = land(pos, v, w, T, steps, aero)
@@ -200,3 +212,4 @@ def warm_up() -> None:
     invert_rubber(v, w, np.array([-5.0, 0.0, 2.0]), x, pad)
     polish(pos, v, w, goal, 0.5, x, 0.002, pad, aero, 25)
     polish_at_speed(pos, v, w, goal, 0.5, x, 2.0, 0.002, pad, aero, 25)
+    shoot(pos, v, goal, 0.5, w, aero, 25)
