@@ -11,6 +11,8 @@ Plans with the posture search off agree to 1e-8; with it on, their reasons and t
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -139,6 +141,23 @@ def test_compiled_rk4_is_bit_identical():
         pp: list = []
         assert rc(s, h, n, pc) == rp(s, h, n, pp)
         assert pc == pp and len(pc) == n
+
+
+def test_world_flights_are_bit_identical(monkeypatch):
+    from pingpong_env.world.flight import FlightIntegrator, WorldConfig
+    from pingpong_env.world.serves import ServeSampler
+
+    compiled = FlightIntegrator(WorldConfig())
+    monkeypatch.setenv("PINGPONG_COMPILED", "0")
+    ref = FlightIntegrator(WorldConfig())
+    assert isinstance(compiled.rk4, functools.partial) and not isinstance(ref.rk4, functools.partial)
+    for serve in ServeSampler("mixed", np.random.default_rng(0)).sample_many(5):
+        s = (*serve.pos.tolist(), *serve.vel.tolist(), *serve.spin.tolist())
+        a = compiled.run(s, 0.0, 2.0, ("second_bounce",))
+        b = ref.run(s, 0.0, 2.0, ("second_bounce",))
+        assert a[0] == b[0] and a[1] == b[1] and a[3] == b[3]
+        assert [e.to_dict() for e in a[2]] == [e.to_dict() for e in b[2]]
+        assert compiled.rk4(s, 0.001) == ref.rk4(s, 0.001)
 
 
 def test_scripted_controller_matches_the_plain_path():

@@ -586,7 +586,7 @@ def warm_up_kernels(kin: Kinematics | None = None, entries: bool = False) -> Non
     the flight's RK4 by one call of each on a reachable stroke; ``entries``: also the arm's own compiled entry points
     (:meth:`Kinematics.ik`, ``fastest_pose``, ``joint_velocity``). ``kin``: a :class:`Kinematics` (default the
     packaged arm's)."""
-    from pingpong_env.world._flight_kernels import rk4_path, rk4_steps
+    from pingpong_env.world._flight_kernels import rk4_one, rk4_path, rk4_steps
 
     kin = kin if kin is not None else Kinematics()
     pos, normal = np.array([1.6, 0.3, 0.35]), np.array([-1.0, 0.0, 0.2])
@@ -598,3 +598,4 @@ def warm_up_kernels(kin: Kinematics | None = None, entries: bool = False) -> Non
     s = (0.0, 0.0, 0.3, 5.0, 0.0, 1.0, 0.0, 50.0, 0.0)
     rk4_steps(s, 0.001, 1, 0.1, 0.001, 9.8, 0.0)
     rk4_path(s, 0.001, 2, 0.1, 0.001, 9.8, 0.0)
+    rk4_one(0.1, 0.001, 9.8, 0.0, s, 0.001)

@@ -79,3 +79,9 @@ def rk4_path(s, h, n, kd, km, g, c):
     """:func:`rk4_steps` and the (n, 3) positions after each step."""
     pts = np.empty((n, 3))
     return _steps(s, h, n, kd, km, g, c, pts), pts
+
+
+@njit(cache=True)
+def rk4_one(kd, km, g, c, s, h):
+    """One RK4 step (:func:`rk4_steps` with n = 1), the constants first (for a bound partial)."""
+    return _steps(s, h, 1, kd, km, g, c, np.zeros((0, 3)))

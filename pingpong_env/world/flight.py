@@ -413,6 +413,12 @@ class FlightIntegrator:
         self.r = a.radius
         self.dt = config.dt
         self._rk4 = make_rk4(self.kd, self.km, self.g, self.c, self.dt)
+        if compiled_flight():  # one step straight into the compiled kernel (the hot path of a flight's loop)
+            import functools
+
+            from pingpong_env.world._flight_kernels import rk4_one
+
+            self.rk4 = functools.partial(rk4_one, float(self.kd), float(self.km), float(self.g), float(self.c))
         self.params = {"table": config.table_rebound, "net": config.net_rebound, "floor": config.floor_rebound}
         r = self.r
         # Pre-check bounds (ball centre): cheap rejection before exact distance tests.
