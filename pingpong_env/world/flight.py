@@ -461,6 +461,8 @@ def make_rk4_valley(kd: float, km: float, g: float, c: float, dt: float, aero: A
                 path.append((x, y, z))
         return x, y, z, vx, vy, vz, wx, wy, wz
 
+    return rk4
+
 
 def _compiled_rk4(kd: float, km: float, g: float, c: float) -> Callable[..., tuple]:
     """:func:`make_rk4`'s ``rk4`` through the compiled kernels."""
