@@ -18,6 +18,7 @@ learned    a neural network from the last frames (LearnedPredictor)          :cl
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -56,16 +57,22 @@ class AdaptiveSettings:
     filter: the spin filter's settings, a :class:`predictor.filters.spin.SpinFilterConfig`, a dict of its fields
     (over the model's own settings), or None / "default" (the model's own); branch: carry the corkscrew decision
     not taken at the bounce on as a second filter (False: the filter's decision alone); min_frames: frames before
-    the first prediction (>= 3).
+    the first prediction (>= 3); compiled: run the per-frame work compiled with numba
+    (:class:`predictor.methods.compiled.CompiledSpinPredictor`, the same predictions to rounding), False: the
+    plain-Python reference (:class:`predictor.methods.adaptive.SpinPredictor`); the environment variable
+    ``PINGPONG_COMPILED=0`` turns it off for every predictor built.
     """
 
     filter: SpinFilterConfig | dict[str, Any] | str | None = None
     branch: bool = True
     min_frames: int = 5
+    compiled: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.branch, bool):
-            raise ValueError(f"the adaptive predictor's setting branch must be True or False, got {self.branch!r}")
+        for name in ("branch", "compiled"):
+            v = getattr(self, name)
+            if not isinstance(v, bool):
+                raise ValueError(f"the adaptive predictor's setting {name} must be True or False, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -207,6 +214,12 @@ def _no_maps_warning(stacklevel: int) -> None:
     )
 
 
+def compiled_allowed() -> bool:
+    """False when the environment variable ``PINGPONG_COMPILED`` is "0" (every predictor then runs its
+    plain-Python reference, whatever its ``compiled`` setting)."""
+    return os.environ.get("PINGPONG_COMPILED", "1").strip() != "0"
+
+
 # -- the methods ------------------------------------------------------------------------------------------------
 def _model_predictor(hit_plane_x: float, model: Any, s: PaperSettings, adaptive: bool) -> TrajectoryPredictor:
     from .methods.paper import AdaptConfig, ModelPredictor
@@ -226,6 +239,7 @@ def build_adaptive(hit_plane_x: float, model: Any, s: AdaptiveSettings) -> Traje
     and the packaged model without maps the fixed parameters, each with a RuntimeWarning."""
     from .methods.adaptive import SpinPredictor
     from .methods.paper import AdaptConfig, ModelPredictor
+    from .model import stack_maps
 
     m = load_predictor_model(model)
     adaptive = True
@@ -233,9 +247,10 @@ def build_adaptive(hit_plane_x: float, model: Any, s: AdaptiveSettings) -> Traje
         _no_maps_warning(3)
         adaptive = False
     if adaptive and m.has_spin_model:
-        return SpinPredictor(
-            m, True, hit_plane_x, spin_filter_config(s.filter, m), min_frames=s.min_frames, branch=s.branch
-        )
+        cls = SpinPredictor
+        if s.compiled and compiled_allowed() and m.maps is not None and stack_maps(m.maps) is not None:
+            from .methods.compiled import CompiledSpinPredictor as cls
+        return cls(m, True, hit_plane_x, spin_filter_config(s.filter, m), min_frames=s.min_frames, branch=s.branch)
     if adaptive:
         warnings.warn(
             f"the predictor model (file version {m.file_version}) records no spin model (meta 'spin', "
