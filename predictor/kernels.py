@@ -82,6 +82,54 @@ _R = BALL_RADIUS
 _HL, _HW = TABLE_HALF_LENGTH, TABLE_HALF_WIDTH
 
 
+# Written for a short first compile: scalars, flat arrays (a 10 x 10 covariance is 100 entries, row-major) and
+# loops; no array expressions, slices assigned, reshapes or LAPACK calls.
+
+
+# ---- small helpers ------------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _copy(a, start, n):
+    """a[start:start + n] as a new array."""
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = a[start + i]
+    return out
+
+
+@njit(cache=True)
+def _put(dst, start, src, n):
+    """dst[start:start + n] = src[0:n]."""
+    for i in range(n):
+        dst[start + i] = src[i]
+
+
+@njit(cache=True)
+def _mm(A, B, n, k, m):
+    """(n x k) @ (k x m), flat row-major."""
+    out = np.empty(n * m)
+    for i in range(n):
+        for j in range(m):
+            acc = 0.0
+            for q in range(k):
+                acc += A[i * k + q] * B[q * m + j]
+            out[i * m + j] = acc
+    return out
+
+
+@njit(cache=True)
+def _fpft(Fm, P):
+    """F P F^T of 10 x 10 flat matrices, as (F P) F^T."""
+    T = _mm(Fm, P, 10, 10, 10)
+    out = np.empty(100)
+    for i in range(10):
+        for j in range(10):
+            acc = 0.0
+            for q in range(10):
+                acc += T[i * 10 + q] * Fm[j * 10 + q]
+            out[i * 10 + j] = acc
+    return out
+
+
 # ---- closed forms (predictor.flight) ------------------------------------------------------------------------------
 @njit(cache=True)
 def collision_time_scalar(s_z0, v_z0, p, q, r):
@@ -148,8 +196,8 @@ def crossing_time_x_scalar(s0, v0, p, x_plane):
 
 
 @njit(cache=True)
-def propagate_scalar(pos, vel, px, pz, qz, t, out_s, out_v):
-    """:func:`predictor.flight.propagate_scalar` into out_s, out_v (3,)."""
+def propagate_scalar(s0, s1, s2, v0, v1, v2, px, pz, qz, t):
+    """:func:`predictor.flight.propagate_scalar`: (position, velocity) as 6 floats."""
     if abs(px) < 1e-9:
         ex, phx = 1.0, t
     else:
@@ -161,14 +209,14 @@ def propagate_scalar(pos, vel, px, pz, qz, t, out_s, out_v):
         ez = math.exp(pz * t)
         phz = (ez - 1.0) / pz
         psz = (phz - t) / pz
-    s0 = pos[0] + vel[0] * phx
-    s1 = pos[1] + vel[1] * phx
-    s2 = pos[2] + vel[2] * phz + qz * psz
-    v0 = vel[0] * ex
-    v1 = vel[1] * ex
-    v2 = vel[2] * ez + qz * phz
-    out_s[0], out_s[1], out_s[2] = s0, s1, s2
-    out_v[0], out_v[1], out_v[2] = v0, v1, v2
+    return (
+        s0 + v0 * phx,
+        s1 + v1 * phx,
+        s2 + v2 * phz + qz * psz,
+        v0 * ex,
+        v1 * ex,
+        v2 * ez + qz * phz,
+    )
 
 
 # ---- the Magnus closed form (predictor.spin) ---------------------------------------------------------------------
@@ -183,10 +231,9 @@ def _rpsi(p, t):
 
 
 @njit(cache=True)
-def magnus_terms(v0, p, q_z, m, mt):
-    """:class:`predictor.spin.MagnusTerms` into the complex array mt (10,): [active, p, lam, u (3), g (3), 0],
-    with vp, gp (the real parts' companions) in mt[10:16] as complex numbers with 0 imaginary parts."""
-    m0, m1, m2 = m[0], m[1], m[2]
+def magnus_terms(a0, a1, a2, p, q_z, m0, m1, m2, mt):
+    """:class:`predictor.spin.MagnusTerms` into the complex array mt (16,): [active, p, lam, u (3), g (3), -,
+    vp (3), gp (3)] (vp, gp real)."""
     w = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
     active = w > 1e-9
     mt[0] = 1.0 if active else 0.0
@@ -194,7 +241,6 @@ def magnus_terms(v0, p, q_z, m, mt):
     if not active:
         return
     n0, n1, n2 = m0 / w, m1 / w, m2 / w
-    a0, a1, a2 = v0[0], v0[1], v0[2]
     gz = q_z
     vpar = a0 * n0 + a1 * n1 + a2 * n2
     gpar = gz * n2
@@ -238,28 +284,28 @@ def mt_both(mt, t, axis):
 
 
 @njit(cache=True)
-def propagate_spin_scalar(pos, vel, px, pz, qz, mt, t, out_s, out_v):
-    """:func:`predictor.spin.propagate_spin_scalar` with the launch's terms mt (:func:`magnus_terms`)."""
+def propagate_spin_scalar(s0, s1, s2, v0, v1, v2, px, pz, qz, mt, t):
+    """:func:`predictor.spin.propagate_spin_scalar` with the launch's terms mt: 6 floats."""
     ex, ez = math.exp(px * t), math.exp(pz * t)
     fx, fz = _rphi(px, t), _rphi(pz, t)
-    s0 = pos[0] + vel[0] * fx
-    s1 = pos[1] + vel[1] * fx
-    s2 = pos[2] + vel[2] * fz + qz * _rpsi(pz, t)
-    v0 = vel[0] * ex
-    v1 = vel[1] * ex
-    v2 = vel[2] * ez + qz * fz
+    r0 = s0 + v0 * fx
+    r1 = s1 + v1 * fx
+    r2 = s2 + v2 * fz + qz * _rpsi(pz, t)
+    w0 = v0 * ex
+    w1 = v1 * ex
+    w2 = v2 * ez + qz * fz
     if mt[0].real != 0.0:
         e, cphi, cpsi, ep, rphi, rpsi = _mt_scalars(mt, t)
-        ds = np.empty(3)
-        dv = np.empty(3)
-        for k in range(3):
-            u, g, vp, gp = mt[3 + k], mt[6 + k], mt[10 + k].real, mt[13 + k].real
-            ds[k] = (cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp
-            dv[k] = (e * u).real - ep * vp + (cphi * g).real - rphi * gp
-        s0, s1, s2 = s0 + ds[0], s1 + ds[1], s2 + ds[2]
-        v0, v1, v2 = v0 + dv[0], v1 + dv[1], v2 + dv[2]
-    out_s[0], out_s[1], out_s[2] = s0, s1, s2
-    out_v[0], out_v[1], out_v[2] = v0, v1, v2
+        u, g, vp, gp = mt[3], mt[6], mt[10].real, mt[13].real
+        r0 = r0 + ((cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp)
+        w0 = w0 + ((e * u).real - ep * vp + (cphi * g).real - rphi * gp)
+        u, g, vp, gp = mt[4], mt[7], mt[11].real, mt[14].real
+        r1 = r1 + ((cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp)
+        w1 = w1 + ((e * u).real - ep * vp + (cphi * g).real - rphi * gp)
+        u, g, vp, gp = mt[5], mt[8], mt[12].real, mt[15].real
+        r2 = r2 + ((cphi * u).real - rphi * vp + (cpsi * g).real - rpsi * gp)
+        w2 = w2 + ((e * u).real - ep * vp + (cphi * g).real - rphi * gp)
+    return r0, r1, r2, w0, w1, w2
 
 
 @njit(cache=True)
@@ -335,20 +381,8 @@ def _root(kind, mt, s0, v0, pp, qz, target, t0, t_max, f0):
 
 
 @njit(cache=True)
-def collision_time_spin(pos, vel, px, pz, qz, mt, r, t_max, guess):
-    """:func:`predictor.spin.collision_time_spin` with the launch's terms mt."""
-    return _root(0, mt, pos[2], vel[2], pz, qz, r, guess, t_max, pos[2] - r)
-
-
-@njit(cache=True)
-def crossing_time_spin(pos, vel, px, qz, mt, x_plane, t_max, guess):
-    """:func:`predictor.spin.crossing_time_spin` with the launch's terms mt."""
-    return _root(1, mt, pos[0], vel[0], px, qz, x_plane, guess, t_max, x_plane - pos[0])
-
-
-@njit(cache=True)
-def table_rebound(vx, vy, vz, wx, wy, wz, eta_z, mu, e_t, out):
-    """:func:`predictor.spin.table_rebound` into out (6,): velocity [m/s], spin [rad/s]."""
+def table_rebound(vx, vy, vz, wx, wy, wz, eta_z, mu, e_t):
+    """:func:`predictor.spin.table_rebound`: velocity [m/s] and spin [rad/s] after the bounce, 6 floats."""
     r = _R
     alpha = SHELL_INERTIA
     sx, sy = vx - r * wy, vy + r * wx
@@ -358,77 +392,43 @@ def table_rebound(vx, vy, vz, wx, wy, wz, eta_z, mu, e_t, out):
     if s > 0.0:
         k = min(mu * jn, (1.0 + e_t) * alpha / (1.0 + alpha) * s) / s
         px, py = -k * sx, -k * sy
-    out[0], out[1], out[2] = vx + px, vy + py, eta_z * vz
-    out[3], out[4], out[5] = wx + py / (alpha * r), wy - px / (alpha * r), wz
-
-
-# ---- small linear algebra ------------------------------------------------------------------------------------------
-@njit(cache=True)
-def _matmul(A, B):
-    n, k = A.shape
-    m = B.shape[1]
-    C = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            acc = 0.0
-            for q in range(k):
-                acc += A[i, q] * B[q, j]
-            C[i, j] = acc
-    return C
-
-
-@njit(cache=True)
-def _fpft(F, P):
-    """F P F^T."""
-    return _matmul(_matmul(F, P), F.T.copy())
-
-
-@njit(cache=True)
-def _adj3(M):
-    a, b, c = M[0, 0], M[0, 1], M[0, 2]
-    d, e, f = M[1, 0], M[1, 1], M[1, 2]
-    g, h, i = M[2, 0], M[2, 1], M[2, 2]
-    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
-    adj = np.empty((3, 3))
-    adj[0, 0], adj[0, 1], adj[0, 2] = A, c * h - b * i, b * f - c * e
-    adj[1, 0], adj[1, 1], adj[1, 2] = B, a * i - c * g, c * d - a * f
-    adj[2, 0], adj[2, 1], adj[2, 2] = C, b * g - a * h, a * e - b * d
-    return adj, a * A + b * B + c * C
-
-
-@njit(cache=True)
-def _innovation(x, P, z0, z1, z2, r):
-    """(nu (3,), S^-1 (3, 3), det S, nis): :func:`predictor.filters.spin._innovation`."""
-    M = P[0:3, 0:3].copy()
-    M[0, 0] += r
-    M[1, 1] += r
-    M[2, 2] += r
-    adj, det = _adj3(M)
-    rr = 1.0 / det
-    Si = adj * rr
-    n0, n1, n2 = z0 - x[0], z1 - x[1], z2 - x[2]
-    nis = (
-        n0 * (Si[0, 0] * n0 + Si[0, 1] * n1 + Si[0, 2] * n2)
-        + n1 * (Si[1, 0] * n0 + Si[1, 1] * n1 + Si[1, 2] * n2)
-        + n2 * (Si[2, 0] * n0 + Si[2, 1] * n1 + Si[2, 2] * n2)
-    )
-    nu = np.empty(3)
-    nu[0], nu[1], nu[2] = n0, n1, n2
-    return nu, Si, det, nis
+    return vx + px, vy + py, eta_z * vz, wx + py / (alpha * r), wy - px / (alpha * r), wz
 
 
 # ---- the spin filter (predictor.filters.spin.SpinFilter) ---------------------------------------------------------
 @njit(cache=True)
+def _innovation(x, P, z0, z1, z2, r):
+    """(nu0, nu1, nu2, S^-1 (9, flat), det S, nis): :func:`predictor.filters.spin._innovation`."""
+    a, b, c = P[0] + r, P[1], P[2]
+    d, e, f = P[10], P[11] + r, P[12]
+    g, h, i = P[20], P[21], P[22] + r
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    rr = 1.0 / det
+    Si = np.empty(9)
+    Si[0], Si[1], Si[2] = A * rr, (c * h - b * i) * rr, (b * f - c * e) * rr
+    Si[3], Si[4], Si[5] = B * rr, (a * i - c * g) * rr, (c * d - a * f) * rr
+    Si[6], Si[7], Si[8] = C * rr, (b * g - a * h) * rr, (a * e - b * d) * rr
+    n0, n1, n2 = z0 - x[0], z1 - x[1], z2 - x[2]
+    nis = (
+        n0 * (Si[0] * n0 + Si[1] * n1 + Si[2] * n2)
+        + n1 * (Si[3] * n0 + Si[4] * n1 + Si[5] * n2)
+        + n2 * (Si[6] * n0 + Si[7] * n1 + Si[8] * n2)
+    )
+    return n0, n1, n2, Si, det, nis
+
+
+@njit(cache=True)
 def spin_propagate(F, C, x, P, dt, after, qa):
-    """SpinFilter._propagate (with _accel, the maps' linear model): (x, P) over dt."""
-    if after:
+    """SpinFilter._propagate (with _accel, the maps' linear model): (x, P) over dt; after 1.0 / 0.0."""
+    if after != 0.0:
         px, pz, qz = F[F_AFTER], F[F_AFTER + 1], F[F_AFTER + 2]
     else:
         px, pz, qz = F[F_BEFORE], F[F_BEFORE + 1], F[F_BEFORE + 2]
     vx, vy, vz, mx, my, mz, d = x[3], x[4], x[5], x[6], x[7], x[8], x[9]
     jac_sc = 0.0
     inv_vref = F[F_INV_VREF]
-    if not after and inv_vref != 0.0:
+    if after == 0.0 and inv_vref != 0.0:
         sp = math.sqrt(vx * vx + vy * vy + vz * vz)
         r = sp * inv_vref
         sc = 0.5 if r < 0.5 else (2.0 if r > 2.0 else r)
@@ -439,51 +439,49 @@ def spin_propagate(F, C, x, P, dt, after, qa):
     a0 = ax * vx + my * vz - mz * vy
     a1 = ay * vy + mz * vx - mx * vz
     a2 = az * vz + mx * vy - my * vx + qz
-    A = np.empty((3, 3))
     if jac_sc != 0.0:
         p0, p1, p2 = px * vx, px * vy, pz * vz
-        A[0, 0], A[0, 1], A[0, 2] = ax + p0 * vx * jac_sc, -mz + p0 * vy * jac_sc, my + p0 * vz * jac_sc
-        A[1, 0], A[1, 1], A[1, 2] = mz + p1 * vx * jac_sc, ay + p1 * vy * jac_sc, -mx + p1 * vz * jac_sc
-        A[2, 0], A[2, 1], A[2, 2] = -my + p2 * vx * jac_sc, mx + p2 * vy * jac_sc, az + p2 * vz * jac_sc
+        A00, A01, A02 = ax + p0 * vx * jac_sc, -mz + p0 * vy * jac_sc, my + p0 * vz * jac_sc
+        A10, A11, A12 = mz + p1 * vx * jac_sc, ay + p1 * vy * jac_sc, -mx + p1 * vz * jac_sc
+        A20, A21, A22 = -my + p2 * vx * jac_sc, mx + p2 * vy * jac_sc, az + p2 * vz * jac_sc
     else:
-        A[0, 0], A[0, 1], A[0, 2] = ax, -mz, my
-        A[1, 0], A[1, 1], A[1, 2] = mz, ay, -mx
-        A[2, 0], A[2, 1], A[2, 2] = -my, mx, az
-    j0 = A[0, 0] * a0 + A[0, 1] * a1 + A[0, 2] * a2
-    j1 = A[1, 0] * a0 + A[1, 1] * a1 + A[1, 2] * a2
-    j2 = A[2, 0] * a0 + A[2, 1] * a1 + A[2, 2] * a2
+        A00, A01, A02 = ax, -mz, my
+        A10, A11, A12 = mz, ay, -mx
+        A20, A21, A22 = -my, mx, az
+    j0 = A00 * a0 + A01 * a1 + A02 * a2
+    j1 = A10 * a0 + A11 * a1 + A12 * a2
+    j2 = A20 * a0 + A21 * a1 + A22 * a2
     dt2 = dt * dt
     h2, h3 = 0.5 * dt2, dt2 * dt / 6.0
-    xn = x.copy()
+    xn = _copy(x, 0, 10)
     xn[0] = x[0] + vx * dt + a0 * h2 + j0 * h3
     xn[1] = x[1] + vy * dt + a1 * h2 + j1 * h3
     xn[2] = x[2] + vz * dt + a2 * h2 + j2 * h3
     xn[3] = vx + a0 * dt + j0 * h2
     xn[4] = vy + a1 * dt + j1 * h2
     xn[5] = vz + a2 * dt + j2 * h2
-    J = np.zeros((10, 10))
-    for i in range(3):
-        J[i, i + 3] = 1.0
-        for k in range(3):
-            J[3 + i, 3 + k] = A[i, k]
-    J[3, 6], J[3, 7], J[3, 8], J[3, 9] = 0.0, vz, -vy, vx
-    J[4, 6], J[4, 7], J[4, 8], J[4, 9] = -vz, 0.0, vx, vy
-    J[5, 6], J[5, 7], J[5, 8], J[5, 9] = vy, -vx, 0.0, vz
-    M = J * h2
+    J = np.zeros(100)
+    J[3], J[14], J[25] = 1.0, 1.0, 1.0
+    J[33], J[34], J[35], J[36], J[37], J[38], J[39] = A00, A01, A02, 0.0, vz, -vy, vx
+    J[43], J[44], J[45], J[46], J[47], J[48], J[49] = A10, A11, A12, -vz, 0.0, vx, vy
+    J[53], J[54], J[55], J[56], J[57], J[58], J[59] = A20, A21, A22, vy, -vx, 0.0, vz
+    M = np.empty(100)
+    for k in range(100):
+        M[k] = J[k] * h2
     for i in range(10):
-        M[i, i] += dt
-    Fm = _matmul(J, M)
+        M[11 * i] += dt
+    Fm = _mm(J, M, 10, 10, 10)
     for i in range(10):
-        Fm[i, i] += 1.0
+        Fm[11 * i] += 1.0
     Pn = _fpft(Fm, P)
     c0, c1, c2 = qa * dt2 * dt / 3.0, qa * dt2 / 2.0, qa * dt
     for i in range(3):
-        Pn[i, i] += c0
-        Pn[i, i + 3] += c1
-        Pn[i + 3, i] += c1
-        Pn[i + 3, i + 3] += c2
-        Pn[i + 6, i + 6] += dt * C[C_SPIN_Q]
-    Pn[9, 9] += dt * C[C_DRAG_Q]
+        Pn[11 * i] += c0
+        Pn[10 * i + i + 3] += c1
+        Pn[10 * (i + 3) + i] += c1
+        Pn[11 * (i + 3)] += c2
+        Pn[11 * (i + 6)] += dt * C[C_SPIN_Q]
+    Pn[99] += dt * C[C_DRAG_Q]
     return xn, Pn
 
 
@@ -492,43 +490,47 @@ def spin_bounce(F, C, x, P):
     """SpinFilter._bounce: the state and covariance just after the rebound (finite-difference Jacobian)."""
     km = C[C_KM]
     eta_z, mu, e_t = F[F_ETA_Z], C[C_MU], C[C_ET]
-    y0 = x[3:9].copy()
+    y0 = _copy(x, 3, 6)
     f0 = np.empty(6)
-    table_rebound(y0[0], y0[1], y0[2], y0[3] / km, y0[4] / km, y0[5] / km, eta_z, mu, e_t, f0)
-    for k in range(3, 6):
-        f0[k] = f0[k] * km
-    G = np.zeros((6, 6))
-    fd = np.empty(6)
+    r = table_rebound(y0[0], y0[1], y0[2], y0[3] / km, y0[4] / km, y0[5] / km, eta_z, mu, e_t)
+    f0[0], f0[1], f0[2], f0[3], f0[4], f0[5] = r[0], r[1], r[2], r[3] * km, r[4] * km, r[5] * km
+    T = np.zeros(100)
+    for i in range(10):
+        T[11 * i] = 1.0
     for i in range(6):
         h = 1e-6 * max(1.0, abs(y0[i]))
-        dy = y0.copy()
+        dy = _copy(y0, 0, 6)
         dy[i] += h
-        table_rebound(dy[0], dy[1], dy[2], dy[3] / km, dy[4] / km, dy[5] / km, eta_z, mu, e_t, fd)
-        for k in range(3, 6):
-            fd[k] = fd[k] * km
-        for k in range(6):
-            G[k, i] = (fd[k] - f0[k]) / h
-    T = np.eye(10)
-    T[3:9, 3:9] = G
-    xb = x.copy()
-    xb[3:9] = f0
+        r = table_rebound(dy[0], dy[1], dy[2], dy[3] / km, dy[4] / km, dy[5] / km, eta_z, mu, e_t)
+        fd0, fd1, fd2, fd3, fd4, fd5 = r[0], r[1], r[2], r[3] * km, r[4] * km, r[5] * km
+        T[10 * 3 + 3 + i] = (fd0 - f0[0]) / h
+        T[10 * 4 + 3 + i] = (fd1 - f0[1]) / h
+        T[10 * 5 + 3 + i] = (fd2 - f0[2]) / h
+        T[10 * 6 + 3 + i] = (fd3 - f0[3]) / h
+        T[10 * 7 + 3 + i] = (fd4 - f0[4]) / h
+        T[10 * 8 + 3 + i] = (fd5 - f0[5]) / h
+    xb = _copy(x, 0, 10)
+    _put(xb, 3, f0, 6)
     return xb, _fpft(T, P)
 
 
 @njit(cache=True)
-def _prior_terms(F, C):
-    """(log det prior_m, s_w) of SpinFilter._prior_terms, cached in F."""
+def _prior_terms(F):
+    """(log det prior_m, s_w) of SpinFilter._prior_terms (the determinant by cofactors), cached in F."""
     if F[F_PLD_OK] == 0.0:
-        pm = F[F_PRIOR_M : F_PRIOR_M + 9].copy().reshape(3, 3)
-        F[F_PLD_M] = np.linalg.slogdet(pm)[1]
+        o = F_PRIOR_M
+        a, b, c = F[o], F[o + 1], F[o + 2]
+        d, e, f = F[o + 3], F[o + 4], F[o + 5]
+        g, h, i = F[o + 6], F[o + 7], F[o + 8]
+        det = a * (e * i - f * h) + b * (f * g - d * i) + c * (d * h - e * g)
+        F[F_PLD_M] = math.log(abs(det)) if det != 0.0 else -math.inf
         if F[F_ALONG_SET] != 0.0:
-            u = F[F_AX : F_AX + 3]
             acc = 0.0
             for j in range(3):  # (u @ prior_m) @ u
                 col = 0.0
-                for i in range(3):
-                    col += u[i] * pm[i, j]
-                acc += col * u[j]
+                for k in range(3):
+                    col += F[F_AX + k] * F[o + 3 * k + j]
+                acc += col * F[F_AX + j]
             F[F_PLD_SW] = acc
         else:
             F[F_PLD_SW] = _NAN
@@ -539,49 +541,46 @@ def _prior_terms(F, C):
 @njit(cache=True)
 def spin_nested(F, C, lbf, cs, okc):
     """SpinFilter.nested: for the blocks (spin, drag, both, along, along_drag) the log Bayes factors into lbf (5,),
-    the c vectors into cs (5, 4), okc (5,) 1 where c exists."""
-    x = F[F_X : F_X + 10]
-    P = F[F_P : F_P + 100].reshape(10, 10)
-    b00, b01, b02, b03 = P[6, 6], P[6, 7], P[6, 8], P[6, 9]
-    b10, b11, b12, b13 = P[7, 6], P[7, 7], P[7, 8], P[7, 9]
-    b20, b21, b22, b23 = P[8, 6], P[8, 7], P[8, 8], P[8, 9]
-    b30, b31, b32, c = P[9, 6], P[9, 7], P[9, 8], P[9, 9]
-    m0, m1, m2, d = x[6], x[7], x[8], x[9]
+    the c vectors into cs (20, flat 5 x 4), okc (5,) 1 where c exists."""
+    o = F_P
+    b00, b01, b02 = F[o + 66], F[o + 67], F[o + 68]
+    b10, b11, b12 = F[o + 76], F[o + 77], F[o + 78]
+    b20, b21, b22 = F[o + 86], F[o + 87], F[o + 88]
+    b30, b31, b32, c = F[o + 96], F[o + 97], F[o + 98], F[o + 99]
+    m0, m1, m2, d = F[F_X + 6], F[F_X + 7], F[F_X + 8], F[F_X + 9]
     ld_d = C[C_LD_D]
     for k in range(5):
         lbf[k] = -math.inf
         okc[k] = 0.0
-        for j in range(4):
-            cs[k, j] = 0.0
+    for k in range(20):
+        cs[k] = 0.0
     if c > 0.0:
         lbf[1] = -0.5 * d * d / c - 0.5 * (math.log(c) - ld_d)
-        cs[1, 3] = d / c
+        cs[7] = d / c
         okc[1] = 1.0
-    M = np.empty((3, 3))
-    M[0, 0], M[0, 1], M[0, 2] = b00, b01, b02
-    M[1, 0], M[1, 1], M[1, 2] = b10, b11, b12
-    M[2, 0], M[2, 1], M[2, 2] = b20, b21, b22
-    adj, det = _adj3(M)
+    A, B, Cc = b11 * b22 - b12 * b21, b12 * b20 - b10 * b22, b10 * b21 - b11 * b20
+    det = b00 * A + b01 * B + b02 * Cc
     if det > 0.0:
-        Ai = adj / det
-        y0 = Ai[0, 0] * m0 + Ai[0, 1] * m1 + Ai[0, 2] * m2
-        y1 = Ai[1, 0] * m0 + Ai[1, 1] * m1 + Ai[1, 2] * m2
-        y2 = Ai[2, 0] * m0 + Ai[2, 1] * m1 + Ai[2, 2] * m2
+        i00, i01, i02 = A / det, (b02 * b21 - b01 * b22) / det, (b01 * b12 - b02 * b11) / det
+        i10, i11, i12 = B / det, (b00 * b22 - b02 * b20) / det, (b02 * b10 - b00 * b12) / det
+        i20, i21, i22 = Cc / det, (b01 * b20 - b00 * b21) / det, (b00 * b11 - b01 * b10) / det
+        y0 = i00 * m0 + i01 * m1 + i02 * m2
+        y1 = i10 * m0 + i11 * m1 + i12 * m2
+        y2 = i20 * m0 + i21 * m1 + i22 * m2
         q = m0 * y0 + m1 * y1 + m2 * y2
         ld = math.log(det)
-        ld_m, _ = _prior_terms(F, C)
+        ld_m, _ = _prior_terms(F)
         lbf[0] = -0.5 * q - 0.5 * (ld - ld_m)
-        cs[0, 0], cs[0, 1], cs[0, 2] = y0, y1, y2
+        cs[0], cs[1], cs[2] = y0, y1, y2
         okc[0] = 1.0
-        bv0, bv1, bv2 = b30, b31, b32
-        A0 = Ai[0, 0] * bv0 + Ai[0, 1] * bv1 + Ai[0, 2] * bv2
-        A1 = Ai[1, 0] * bv0 + Ai[1, 1] * bv1 + Ai[1, 2] * bv2
-        A2 = Ai[2, 0] * bv0 + Ai[2, 1] * bv1 + Ai[2, 2] * bv2
-        sc = c - (bv0 * A0 + bv1 * A1 + bv2 * A2)
+        A0 = i00 * b30 + i01 * b31 + i02 * b32
+        A1 = i10 * b30 + i11 * b31 + i12 * b32
+        A2 = i20 * b30 + i21 * b31 + i22 * b32
+        sc = c - (b30 * A0 + b31 * A1 + b32 * A2)
         if sc > 0.0:
-            rr = (d - (bv0 * y0 + bv1 * y1 + bv2 * y2)) / sc
+            rr = (d - (b30 * y0 + b31 * y1 + b32 * y2)) / sc
             lbf[2] = -0.5 * (q + rr * rr * sc) - 0.5 * (ld + math.log(sc) - (ld_m + ld_d))
-            cs[2, 0], cs[2, 1], cs[2, 2], cs[2, 3] = y0 - A0 * rr, y1 - A1 * rr, y2 - A2 * rr, rr
+            cs[8], cs[9], cs[10], cs[11] = y0 - A0 * rr, y1 - A1 * rr, y2 - A2 * rr, rr
             okc[2] = 1.0
     if F[F_ALONG_SET] != 0.0:
         u0, u1, u2 = F[F_AX], F[F_AX + 1], F[F_AX + 2]
@@ -591,7 +590,7 @@ def spin_nested(F, C, lbf, cs, okc):
         Bu3 = b30 * u0 + b31 * u1 + b32 * u2
         S = u0 * Bu0 + u1 * Bu1 + u2 * Bu2
         mu = u0 * m0 + u1 * m1 + u2 * m2
-        _, s_w = _prior_terms(F, C)
+        _, s_w = _prior_terms(F)
         s_n = (C[C_SPIN_ALONG] * C[C_KM]) ** 2
         if S > 0.0 and s_w > s_n:
             lam = 1.0 / s_n - 1.0 / s_w
@@ -600,7 +599,7 @@ def spin_nested(F, C, lbf, cs, okc):
             lb = half_log_ratio - 0.5 * math.log(gg) - 0.5 * lam * mu * mu / gg
             kk = lam / gg
             lbf[3] = lb
-            cs[3, 0], cs[3, 1], cs[3, 2] = u0 * kk * mu, u1 * kk * mu, u2 * kk * mu
+            cs[12], cs[13], cs[14] = u0 * kk * mu, u1 * kk * mu, u2 * kk * mu
             okc[3] = 1.0
             c2 = c - kk * Bu3 * Bu3
             if c2 > 0.0:
@@ -608,17 +607,8 @@ def spin_nested(F, C, lbf, cs, okc):
                 e2 = d2 / c2
                 s = kk * (mu - Bu3 * e2)
                 lbf[4] = lb - 0.5 * d2 * d2 / c2 - 0.5 * (math.log(c2) - ld_d)
-                cs[4, 0], cs[4, 1], cs[4, 2], cs[4, 3] = u0 * s, u1 * s, u2 * s, e2
+                cs[16], cs[17], cs[18], cs[19] = u0 * s, u1 * s, u2 * s, e2
                 okc[4] = 1.0
-
-
-@njit(cache=True)
-def _apply_c(x, P, cv):
-    """x - P[:, 6:10] @ cv."""
-    out = np.empty(10)
-    for i in range(10):
-        out[i] = x[i] - (P[i, 6] * cv[0] + P[i, 7] * cv[1] + P[i, 8] * cv[2] + P[i, 9] * cv[3])
-    return out
 
 
 @njit(cache=True)
@@ -627,7 +617,7 @@ def cork_log_odds(F, C):
     if C[C_SHAPE] != 0.0 or F[F_ALONG_SET] == 0.0:
         return -math.inf
     lbf = np.empty(5)
-    cs = np.empty((5, 4))
+    cs = np.empty(20)
     okc = np.empty(5)
     spin_nested(F, C, lbf, cs, okc)
     return lbf[3] + C[C_ALONG_LP]
@@ -636,8 +626,8 @@ def cork_log_odds(F, C):
 @njit(cache=True)
 def _cork_decided(F, C):
     """SpinFilter._corkscrew_decided: the state and covariance a bounce starts from."""
-    x = F[F_X : F_X + 10].copy()
-    P = F[F_P : F_P + 100].copy().reshape(10, 10)
+    x = _copy(F, F_X, 10)
+    P = _copy(F, F_P, 100)
     if C[C_SHAPE] != 0.0 or F[F_ALONG_SET] == 0.0:
         return x, P
     code = F[F_CORK]
@@ -645,46 +635,53 @@ def _cork_decided(F, C):
     if not narrow:
         return x, P
     lbf = np.empty(5)
-    cs = np.empty((5, 4))
+    cs = np.empty(20)
     okc = np.empty(5)
     spin_nested(F, C, lbf, cs, okc)
-    xs = _apply_c(x, P, cs[3]) if okc[3] != 0.0 else x.copy()
+    xs = _copy(x, 0, 10)
+    if okc[3] != 0.0:
+        for i in range(10):
+            xs[i] = x[i] - (P[10 * i + 6] * cs[12] + P[10 * i + 7] * cs[13] + P[10 * i + 8] * cs[14])
     u0, u1, u2 = F[F_AX], F[F_AX + 1], F[F_AX + 2]
     ph = np.empty(10)
     for i in range(10):
-        ph[i] = P[i, 6] * u0 + P[i, 7] * u1 + P[i, 8] * u2
+        ph[i] = P[10 * i + 6] * u0 + P[10 * i + 7] * u1 + P[10 * i + 8] * u2
     S = u0 * ph[6] + u1 * ph[7] + u2 * ph[8]
-    _, s_w = _prior_terms(F, C)
+    _, s_w = _prior_terms(F)
     s_n = (C[C_SPIN_ALONG] * C[C_KM]) ** 2
     if not (S > 0.0 and s_w > s_n):
         return xs, P  # (the reference fails here: the narrow prior does not narrow)
     lam = 1.0 / s_n - 1.0 / s_w
     gg = 1.0 + lam * S
-    k = ph * (lam / gg)
-    Ps = P.copy()
+    kf = lam / gg
+    Ps = np.empty(100)
+    for i in range(10):
+        ki = ph[i] * kf
+        for j in range(10):
+            Ps[10 * i + j] = P[10 * i + j] - ki * ph[j]
+    out = np.empty(100)
     for i in range(10):
         for j in range(10):
-            Ps[i, j] = P[i, j] - k[i] * ph[j]
-    return xs, 0.5 * (Ps + Ps.T)
+            out[10 * i + j] = 0.5 * (Ps[10 * i + j] + Ps[10 * j + i])
+    return xs, out
 
 
 @njit(cache=True)
 def _spin_init(F, C, t, z0, z1, z2):
     F[F_T] = t
-    x = F[F_X : F_X + 10]
-    x[:] = 0.0
-    x[0], x[1], x[2] = z0, z1, z2
-    P = F[F_P : F_P + 100]
-    P[:] = 0.0
+    for i in range(10):
+        F[F_X + i] = 0.0
+    F[F_X], F[F_X + 1], F[F_X + 2] = z0, z1, z2
+    for i in range(100):
+        F[F_P + i] = 0.0
     for i in range(3):
-        P[11 * i] = C[C_R]
-        P[11 * (i + 3)] = C[C_VV0]
-        P[11 * (i + 6)] = C[C_M0]
-    P[99] = C[C_DD0]
-    pm = F[F_PRIOR_M : F_PRIOR_M + 9]
+        F[F_P + 11 * i] = C[C_R]
+        F[F_P + 11 * (i + 3)] = C[C_VV0]
+        F[F_P + 11 * (i + 6)] = C[C_M0]
+    F[F_P + 99] = C[C_DD0]
     for i in range(3):
         for j in range(3):
-            pm[3 * i + j] = P[11 * (i + 6) + (j - i)]
+            F[F_PRIOR_M + 3 * i + j] = F[F_P + 10 * (i + 6) + j + 6]
     F[F_PLD_OK] = 0.0
 
 
@@ -698,15 +695,14 @@ def spin_update(F, C, t, z0, z1, z2):
     R = C[C_R]
     told = F[F_T]
     dt = t - told
-    bounced = F[F_BOUNCED] != 0.0
-    x0 = F[F_X : F_X + 10].copy()
-    P0 = F[F_P : F_P + 100].copy().reshape(10, 10)
+    bounced = F[F_BOUNCED]
+    x0 = _copy(F, F_X, 10)
+    P0 = _copy(F, F_P, 100)
     x, P = spin_propagate(F, C, x0, P0, dt, bounced, C[C_QA])
     alt = False
     t_alt = 0.0
-    xb = x
-    Pb = P
-    if not bounced and x[2] < _R + 0.05:
+    xb, Pb = x, P
+    if bounced == 0.0 and x[2] < _R + 0.05:
         # linear_params(self.x, False)
         px, pz, qz = F[F_BEFORE], F[F_BEFORE + 1], F[F_BEFORE + 2]
         sc = 1.0
@@ -717,32 +713,32 @@ def spin_update(F, C, t, z0, z1, z2):
         tc = collision_time_scalar(x0[2], x0[5], l1, l2, _R)
         if x0[6] != 0.0 or x0[7] != 0.0 or x0[8] != 0.0:
             mt = np.zeros(16, dtype=np.complex128)
-            magnus_terms(x0[3:6], l0, l2, x0[6:9], mt)
-            tc = collision_time_spin(x0[0:3], x0[3:6], l0, l1, l2, mt, _R, dt + 0.02, tc)
+            magnus_terms(x0[3], x0[4], x0[5], l0, l2, x0[6], x0[7], x0[8], mt)
+            tc = _root(0, mt, x0[2], x0[5], l1, l2, _R, tc, dt + 0.02, x0[2] - _R)
         if math.isnan(tc) and contact_now(x0[2], x0[5], _R):
             tc = 0.0
         if not math.isnan(tc) and tc <= dt:
             xs, Ps = _cork_decided(F, C)
-            xc, Pc = spin_propagate(F, C, xs, Ps, tc, False, C[C_QA])
+            xc, Pc = spin_propagate(F, C, xs, Ps, tc, 0.0, C[C_QA])
             if abs(xc[0]) <= _HL and abs(xc[1]) <= _HW:
                 xb, Pb = spin_bounce(F, C, xc, Pc)
-                xb, Pb = spin_propagate(F, C, xb, Pb, dt - tc, True, C[C_QA] + C[C_QBOUNCE])
+                xb, Pb = spin_propagate(F, C, xb, Pb, dt - tc, 1.0, C[C_QA] + C[C_QBOUNCE])
                 alt = True
                 t_alt = told + tc
-    nu, Si, det, nis = _innovation(x, P, z0, z1, z2, R)
+    n0, n1, n2, Si, det, nis = _innovation(x, P, z0, z1, z2, R)
     bounced_now = False
     if alt:
-        nu_b, Si_b, det_b, nis_b = _innovation(xb, Pb, z0, z1, z2, R)
-        if nis_b < nis or x[2] < _R - 3.0 * math.sqrt(P[2, 2] + R):
-            x, P, nu, Si, det, nis, bounced_now = xb, Pb, nu_b, Si_b, det_b, nis_b, True
+        m0, m1, m2, Si_b, det_b, nis_b = _innovation(xb, Pb, z0, z1, z2, R)
+        if nis_b < nis or x[2] < _R - 3.0 * math.sqrt(P[22] + R):
+            x, P, n0, n1, n2, Si, det, nis, bounced_now = xb, Pb, m0, m1, m2, Si_b, det_b, nis_b, True
     if F[F_NFRAMES] >= 3.0 and nis > C[C_GATE]:
         F[F_LOGLIK_G] += -0.5 * (nis + math.log(det) + _LOG2PI3)
         F[F_NOUT] += 1.0
         F[F_CONSEC] += 1.0
         if F[F_CONSEC] >= C[C_MAXOUT]:
-            keep_v = x[3:6].copy()
+            k3, k4, k5 = x[3], x[4], x[5]
             _spin_init(F, C, t, z0, z1, z2)
-            F[F_X + 3 : F_X + 6] = keep_v
+            F[F_X + 3], F[F_X + 4], F[F_X + 5] = k3, k4, k5
             F[F_CONSEC] = 0.0
             if bounced_now:
                 F[F_BOUNCED], F[F_BOUNCE_T] = 1.0, t_alt
@@ -750,18 +746,22 @@ def spin_update(F, C, t, z0, z1, z2):
     F[F_CONSEC] = 0.0
     if F[F_NFRAMES] >= 3.0:
         F[F_LOGLIK] += -0.5 * (nis + math.log(det) + _LOG2PI3)
-    K = _matmul(P[:, 0:3].copy(), Si)
-    xn = F[F_X : F_X + 10]
+    K = np.empty(30)  # P[:, 0:3] @ S^-1
     for i in range(10):
-        xn[i] = x[i] + (K[i, 0] * nu[0] + K[i, 1] * nu[1] + K[i, 2] * nu[2])
-    KP = _matmul(K, P[0:3, :].copy())
-    Pn = P - KP
-    Pn = Pn + Pn.T
-    Pn *= 0.5
-    F[F_P : F_P + 100] = Pn.reshape(100)
+        for j in range(3):
+            K[3 * i + j] = P[10 * i] * Si[j] + P[10 * i + 1] * Si[3 + j] + P[10 * i + 2] * Si[6 + j]
+    for i in range(10):
+        F[F_X + i] = x[i] + (K[3 * i] * n0 + K[3 * i + 1] * n1 + K[3 * i + 2] * n2)
+    Pn = np.empty(100)  # P - K @ P[0:3, :]
+    for i in range(10):
+        for j in range(10):
+            Pn[10 * i + j] = P[10 * i + j] - (K[3 * i] * P[j] + K[3 * i + 1] * P[10 + j] + K[3 * i + 2] * P[20 + j])
+    for i in range(10):
+        for j in range(10):
+            F[F_P + 10 * i + j] = (Pn[10 * i + j] + Pn[10 * j + i]) * 0.5
     F[F_T] = t
     F[F_NFRAMES] += 1.0
-    if F[F_NFRAMES] == 3.0 and not (F[F_BOUNCED] != 0.0):
+    if F[F_NFRAMES] == 3.0 and F[F_BOUNCED] == 0.0:
         _shape_spin_prior(F, C)
     if bounced_now:
         F[F_BOUNCED], F[F_BOUNCE_T] = 1.0, t_alt
@@ -785,16 +785,16 @@ def _shape_spin_prior(F, C):
     km = C[C_KM]
     a = (C[C_SPIN_SIGMA] * km) ** 2
     bcoef = (C[C_SPIN_ALONG] * km) ** 2 - a
-    u = (u0, u1, 0.0)
-    P = F[F_P : F_P + 100].reshape(10, 10)
     for i in range(6, 9):
         for j in range(10):
-            P[i, j] = 0.0
-            P[j, i] = 0.0
+            F[F_P + 10 * i + j] = 0.0
+            F[F_P + 10 * j + i] = 0.0
     for i in range(3):
+        ui = u0 if i == 0 else (u1 if i == 1 else 0.0)
         for j in range(3):
-            v = (a if i == j else 0.0) + bcoef * (u[i] * u[j])
-            P[6 + i, 6 + j] = v
+            uj = u0 if j == 0 else (u1 if j == 1 else 0.0)
+            v = (a if i == j else 0.0) + bcoef * (ui * uj)
+            F[F_P + 10 * (6 + i) + 6 + j] = v
             F[F_PRIOR_M + 3 * i + j] = v
 
 
@@ -810,18 +810,18 @@ def _transition(p, dt):
 
 @njit(cache=True)
 def ball_propagate(B, C, x, P, dt, after, qa):
-    """BallFilter._propagate: x (7,), P (12,) = x (3), y (3), z (6) over dt."""
-    if after:
+    """BallFilter._propagate: x (7,), P (12,) = x (3), y (3), z (6) over dt; after 1.0 / 0.0."""
+    if after != 0.0:
         px, pz, qz = B[B_PA], B[B_PA + 1], B[B_PA + 2]
     else:
         px, pz, qz = B[B_PB], B[B_PB + 1], B[B_PB + 2]
-    if not after and B[B_INV_VREF] != 0.0:
+    if after == 0.0 and B[B_INV_VREF] != 0.0:
         sc = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]) * B[B_INV_VREF]
         if sc > 0.0:
             sc = 0.5 if sc < 0.5 else (2.0 if sc > 2.0 else sc)
             px, pz = px * sc, pz * sc
-    xs = x.copy()
-    Ps = P.copy()
+    xs = _copy(x, 0, 7)
+    Ps = _copy(P, 0, 12)
     dt2 = dt * dt
     e, phi, psi = _transition(px, dt)
     for k in range(2):
@@ -855,35 +855,35 @@ def ball_propagate(B, C, x, P, dt, after, qa):
 
 
 @njit(cache=True)
-def _ball_fresh_P(C, P):
+def _ball_fresh_P(C, B):
     r2, vv = C[CB_R2], C[CB_VV]
-    P[0], P[1], P[2] = r2, 0.0, vv
-    P[3], P[4], P[5] = r2, 0.0, vv
-    P[6], P[7], P[8], P[9], P[10], P[11] = r2, 0.0, 0.0, vv, 0.0, C[CB_ZA2]
+    o = B_P
+    B[o], B[o + 1], B[o + 2] = r2, 0.0, vv
+    B[o + 3], B[o + 4], B[o + 5] = r2, 0.0, vv
+    B[o + 6], B[o + 7], B[o + 8], B[o + 9], B[o + 10], B[o + 11] = r2, 0.0, 0.0, vv, 0.0, C[CB_ZA2]
 
 
 @njit(cache=True)
 def ball_update(B, C, t, z0, z1, z2):
     """BallFilter.update on the state B; False if gated as an outlier."""
-    xv = B[B_X : B_X + 7]
-    Pv = B[B_P : B_P + 12]
     if math.isnan(B[B_T]):
         B[B_T] = t
-        xv[:] = 0.0
-        xv[0], xv[1], xv[2] = z0, z1, z2
-        _ball_fresh_P(C, Pv)
+        for i in range(7):
+            B[B_X + i] = 0.0
+        B[B_X], B[B_X + 1], B[B_X + 2] = z0, z1, z2
+        _ball_fresh_P(C, B)
         B[B_NFRAMES] = 1.0
         return True
     r2 = C[CB_R2]
     told = B[B_T]
-    bounced = B[B_BOUNCED] != 0.0
-    x0 = xv.copy()
-    P0 = Pv.copy()
+    bounced = B[B_BOUNCED]
+    x0 = _copy(B, B_X, 7)
+    P0 = _copy(B, B_P, 12)
     x, P = ball_propagate(B, C, x0, P0, t - told, bounced, C[CB_QA])
     can_bounce = False
     tcol = 0.0
     xb, Pb = x, P
-    if not bounced:
+    if bounced == 0.0:
         qz, pz = B[B_PB + 2], B[B_PB + 1]
         dt = t - told
         if not (x0[2] - _R > max(-x0[5], 0.0) * dt + 0.5 * (abs(qz) + 5.0) * dt * dt + 0.01):
@@ -891,41 +891,46 @@ def ball_update(B, C, t, z0, z1, z2):
             if math.isnan(tc) and contact_now(x0[2], x0[5], _R):
                 tc = 0.0
             if not (math.isnan(tc) or told + tc > t):
-                xc, Pc = ball_propagate(B, C, x0, P0, (told + tc) - told, False, C[CB_QA])
+                xc, Pc = ball_propagate(B, C, x0, P0, (told + tc) - told, 0.0, C[CB_QA])
                 if not (abs(xc[0]) > _HL or abs(xc[1]) > _HW):
                     ex, ez = B[B_ETA], B[B_ETA + 1]
                     xc[3] *= ex
                     xc[4] *= ex
                     xc[5] *= ez
                     xc[6] = 0.0
-                    Pz = Pc.copy()
-                    Pc[1], Pc[2] = Pz[1] * ex, Pz[2] * ex * ex
-                    Pc[4], Pc[5] = Pz[4] * ex, Pz[5] * ex * ex
-                    Pc[7], Pc[8], Pc[9], Pc[10], Pc[11] = Pz[7] * ez, 0.0, Pz[9] * ez * ez, 0.0, C[CB_ZA2]
-                    xb, Pb = ball_propagate(B, C, xc, Pc, t - (told + tc), True, C[CB_QA] + C[CB_QBOUNCE])
+                    Pc[1], Pc[2] = Pc[1] * ex, Pc[2] * ex * ex
+                    Pc[4], Pc[5] = Pc[4] * ex, Pc[5] * ex * ex
+                    Pc[7], Pc[8], Pc[9], Pc[10], Pc[11] = Pc[7] * ez, 0.0, Pc[9] * ez * ez, 0.0, C[CB_ZA2]
+                    xb, Pb = ball_propagate(B, C, xc, Pc, t - (told + tc), 1.0, C[CB_QA] + C[CB_QBOUNCE])
                     can_bounce = True
                     tcol = told + tc
     nis = 0.0
-    for k in range(3):
-        nu = (z0, z1, z2)[k] - x[k]
-        nis += nu * nu / (P[(0, 3, 6)[k]] + r2)
+    nu = z0 - x[0]
+    nis += nu * nu / (P[0] + r2)
+    nu = z1 - x[1]
+    nis += nu * nu / (P[3] + r2)
+    nu = z2 - x[2]
+    nis += nu * nu / (P[6] + r2)
     bounced_now = False
     if can_bounce:
         nis_b = 0.0
-        for k in range(3):
-            nu = (z0, z1, z2)[k] - xb[k]
-            nis_b += nu * nu / (Pb[(0, 3, 6)[k]] + r2)
+        nu = z0 - xb[0]
+        nis_b += nu * nu / (Pb[0] + r2)
+        nu = z1 - xb[1]
+        nis_b += nu * nu / (Pb[3] + r2)
+        nu = z2 - xb[2]
+        nis_b += nu * nu / (Pb[6] + r2)
         if nis_b < nis or x[2] < _R - 3.0 * math.sqrt(P[6] + r2):
             x, P, nis, bounced_now = xb, Pb, nis_b, True
     if B[B_NFRAMES] >= 3.0 and nis > C[CB_GATE]:
         B[B_NOUT] += 1.0
         B[B_CONSEC] += 1.0
         if B[B_CONSEC] >= C[CB_MAXOUT]:
-            xv[:] = x
+            _put(B, B_X, x, 7)
             B[B_T] = t
-            _ball_fresh_P(C, Pv)
-            xv[0], xv[1], xv[2] = z0, z1, z2
-            xv[6] = 0.0
+            _ball_fresh_P(C, B)
+            B[B_X], B[B_X + 1], B[B_X + 2] = z0, z1, z2
+            B[B_X + 6] = 0.0
             B[B_CONSEC] = 0.0
             if bounced_now:
                 B[B_BOUNCED], B[B_BOUNCE_T] = 1.0, tcol
@@ -933,12 +938,11 @@ def ball_update(B, C, t, z0, z1, z2):
     B[B_CONSEC] = 0.0
     if B[B_NFRAMES] >= 3.0:
         B[B_LOGLIK] += -0.5 * (nis + math.log((P[0] + r2) * (P[3] + r2) * (P[6] + r2)) + _LOG2PI3)
-    zz = (z0, z1, z2)
     for k in range(2):
         P00, P01, P11 = P[3 * k], P[3 * k + 1], P[3 * k + 2]
         S = P00 + r2
         k0, k1 = P00 / S, P01 / S
-        nu = zz[k] - x[k]
+        nu = (z0 if k == 0 else z1) - x[k]
         x[k] += k0 * nu
         x[k + 3] += k1 * nu
         P[3 * k], P[3 * k + 1], P[3 * k + 2] = (1.0 - k0) * P00, (1.0 - k0) * P01, P11 - k1 * P01
@@ -951,8 +955,8 @@ def ball_update(B, C, t, z0, z1, z2):
     x[6] += k2 * nu
     P[6], P[7], P[8] = a - k0 * a, c01 - k0 * c01, c02 - k0 * c02
     P[9], P[10], P[11] = d - k1 * c01, f - k1 * c02, g - k2 * c02
-    xv[:] = x
-    Pv[:] = P
+    _put(B, B_X, x, 7)
+    _put(B, B_P, P, 12)
     B[B_T] = t
     if bounced_now:
         B[B_BOUNCED], B[B_BOUNCE_T] = 1.0, tcol
@@ -962,39 +966,22 @@ def ball_update(B, C, t, z0, z1, z2):
 
 # ---- the predictor (predictor.methods.adaptive.SpinPredictor) ----------------------------------------------------
 @njit(cache=True)
-def _branch_weights(S):
-    """SpinPredictor._branch_weights into S[P_BW:P_BW+2]; False without a branch."""
-    Q = S[OFF_P:]
-    if Q[P_HAS_BRANCH] == 0.0:
-        return False
-    F, G = S[OFF_F:OFF_G], S[OFF_G:OFF_B]
-    base = Q[P_BASE]
-    a = Q[P_LP_F] + F[F_LOGLIK] + F[F_LOGLIK_G] - base
-    b = Q[P_LP_G] + G[F_LOGLIK] + G[F_LOGLIK_G] - base
-    top = max(a, b)
-    wa, wb = math.exp(a - top), math.exp(b - top)
-    Q[P_BW], Q[P_BW + 1] = wa / (wa + wb), wb / (wa + wb)
-    return True
-
-
-@njit(cache=True)
 def adaptive_state(S, C):
-    """SpinPredictor.model_weights and _state into S (the weights, the mixture's t and state)."""
-    Q = S[OFF_P:]
-    F, G, B = S[OFF_F:OFF_G], S[OFF_G:OFF_B], S[OFF_B:OFF_P]
-    w = Q[P_W : P_W + 7]
-    x = F[F_X : F_X + 10]
-    P = F[F_P : F_P + 100].reshape(10, 10)
-    bounced = F[F_BOUNCED] != 0.0
+    """SpinPredictor.model_weights and _state into S (the weights, the branch weights, the mixture's t and
+    state)."""
+    Q, F, G, B = OFF_P, OFF_F, OFF_G, OFF_B
+    w = P_W + Q
+    bounced = S[F + F_BOUNCED] != 0.0
     lbf = np.empty(5)
-    cs = np.zeros((5, 4))
+    cs = np.zeros(20)
     okc = np.zeros(5)
     if bounced:
-        w[:] = 0.0
-        w[0] = 1.0
+        for k in range(7):
+            S[w + k] = 0.0
+        S[w] = 1.0
     else:
-        spin_nested(F, C, lbf, cs, okc)
-        base = F[F_LOGLIK]
+        spin_nested(S[F:G], C, lbf, cs, okc)
+        base = S[F + F_LOGLIK]
         la = C[C_ALONG_LP]
         logp = np.empty(7)
         logp[0] = base
@@ -1003,80 +990,99 @@ def adaptive_state(S, C):
         logp[3] = base + lbf[2]
         logp[4] = base + lbf[3] + la
         logp[5] = base + lbf[4] + la
-        logp[6] = B[B_LOGLIK] + C[C_PAPER_LP]
+        logp[6] = S[B + B_LOGLIK] + C[C_PAPER_LP]
         top = logp[0]
         for k in range(1, 7):
             top = max(top, logp[k])
         tot = 0.0
         for k in range(7):
-            w[k] = math.exp(logp[k] - top)
-            tot += w[k]
+            S[w + k] = math.exp(logp[k] - top)
+            tot += S[w + k]
         for k in range(7):
-            w[k] = w[k] / tot
-    Q[P_BW_OK] = 0.0
-    xm = Q[P_XMIX : P_XMIX + 10]
-    if bounced and _branch_weights(S):
-        Q[P_BW_OK] = 1.0
-        if G[F_BOUNCED] != 0.0:
-            bw0, bw1 = Q[P_BW], Q[P_BW + 1]
-            if G[F_T] == F[F_T]:
-                Q[P_T0] = F[F_T]
-                gx = G[F_X : F_X + 10]
+            S[w + k] = S[w + k] / tot
+    S[Q + P_BW_OK] = 0.0
+    xm = Q + P_XMIX
+    fx, gx = F + F_X, G + F_X
+    if bounced and S[Q + P_HAS_BRANCH] != 0.0:
+        base = S[Q + P_BASE]
+        a = S[Q + P_LP_F] + S[F + F_LOGLIK] + S[F + F_LOGLIK_G] - base
+        b = S[Q + P_LP_G] + S[G + F_LOGLIK] + S[G + F_LOGLIK_G] - base
+        top = max(a, b)
+        wa, wb = math.exp(a - top), math.exp(b - top)
+        bw0, bw1 = wa / (wa + wb), wb / (wa + wb)
+        S[Q + P_BW], S[Q + P_BW + 1] = bw0, bw1
+        S[Q + P_BW_OK] = 1.0
+        if S[G + F_BOUNCED] != 0.0:
+            if S[G + F_T] == S[F + F_T]:
+                S[Q + P_T0] = S[F + F_T]
                 for i in range(10):
-                    xm[i] = bw0 * x[i] + bw1 * gx[i]
+                    S[xm + i] = bw0 * S[fx + i] + bw1 * S[gx + i]
             elif bw0 >= bw1:
-                Q[P_T0] = F[F_T]
-                xm[:] = x
+                S[Q + P_T0] = S[F + F_T]
+                for i in range(10):
+                    S[xm + i] = S[fx + i]
             else:
-                Q[P_T0] = G[F_T]
-                xm[:] = G[F_X : F_X + 10]
+                S[Q + P_T0] = S[G + F_T]
+                for i in range(10):
+                    S[xm + i] = S[gx + i]
             return
-    wf = w[0]
-    cv = np.zeros(4)
+    wf = S[w]
+    c0 = c1 = c2 = c3 = 0.0
     for k in range(5):
-        wk = w[1 + k]
+        wk = S[w + 1 + k]
         if wk > 1e-9:
             wf += wk
-            for j in range(4):
-                cv[j] = cv[j] + wk * cs[k, j]
+            c0 = c0 + wk * cs[4 * k]
+            c1 = c1 + wk * cs[4 * k + 1]
+            c2 = c2 + wk * cs[4 * k + 2]
+            c3 = c3 + wk * cs[4 * k + 3]
+    fp = F + F_P
     for i in range(10):
-        xm[i] = wf * x[i] - (P[i, 6] * cv[0] + P[i, 7] * cv[1] + P[i, 8] * cv[2] + P[i, 9] * cv[3])
-    wp = w[6]
+        r = fp + 10 * i
+        S[xm + i] = wf * S[fx + i] - (S[r + 6] * c0 + S[r + 7] * c1 + S[r + 8] * c2 + S[r + 9] * c3)
+    wp = S[w + 6]
     if wp > 1e-9:
-        bx = B[B_X : B_X + 7]
         for i in range(6):
-            xm[i] += wp * bx[i]
-    Q[P_T0] = F[F_T]
+            S[xm + i] += wp * S[B + B_X + i]
+    S[Q + P_T0] = S[F + F_T]
+
+
+@njit(cache=True)
+def _apply_params(S):
+    """SpinPredictor._apply: the parameters to the spin filter and the per-axis filter."""
+    pl = OFF_P + P_PL
+    for k in range(3):
+        S[OFF_F + F_BEFORE + k] = S[pl + k]
+        S[OFF_F + F_AFTER + k] = S[pl + 3 + k]
+        S[OFF_B + B_PB + k] = S[pl + k]
+        S[OFF_B + B_PA + k] = S[pl + 3 + k]
+    S[OFF_F + F_ETA_Z] = S[pl + 7]
+    S[OFF_B + B_ETA], S[OFF_B + B_ETA + 1] = S[pl + 6], S[pl + 7]
 
 
 @njit(cache=True)
 def _adapt(S, C, W0, b0, W1, b1):
     """SpinPredictor._adapt (stacked maps): one Jacobi step from the mixture's estimate."""
-    Q = S[OFF_P:]
-    F, B = S[OFF_F:OFF_G], S[OFF_B:OFF_P]
-    xm = Q[P_XMIX : P_XMIX + 10]
-    pos, vel = xm[0:3], xm[3:6]
-    cur = Q[P_PL : P_PL + 8]
-    tv = crossing_time_x_scalar(pos[0], vel[0], cur[0], C[C_VPLANE])
+    xm = OFF_P + P_XMIX
+    pl = OFF_P + P_PL
+    p0, p1, p2, v0, v1, v2 = S[xm], S[xm + 1], S[xm + 2], S[xm + 3], S[xm + 4], S[xm + 5]
+    c0, c1, c2 = S[pl], S[pl + 1], S[pl + 2]
+    tv = crossing_time_x_scalar(p0, v0, c0, C[C_VPLANE])
     if math.isnan(tv):
         return
-    sv = np.empty(3)
-    vv = np.empty(3)
-    propagate_scalar(pos, vel, cur[0], cur[1], cur[2], tv, sv, vv)
-    vref = math.sqrt(vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2])
-    F[F_INV_VREF] = 1.0 / vref if vref > 0.0 else 0.0
-    B[B_INV_VREF] = 1.0 / vref if (C[CB_SPEED_DRAG] != 0.0 and vref > 0.0) else 0.0
+    sv0, sv1, sv2, vv0, vv1, vv2 = propagate_scalar(p0, p1, p2, v0, v1, v2, c0, c1, c2, tv)
+    vref = math.sqrt(vv0 * vv0 + vv1 * vv1 + vv2 * vv2)
+    S[OFF_F + F_INV_VREF] = 1.0 / vref if vref > 0.0 else 0.0
+    S[OFF_B + B_INV_VREF] = 1.0 / vref if (C[CB_SPEED_DRAG] != 0.0 and vref > 0.0) else 0.0
     # stacked_map_step
-    tc = collision_time_scalar(sv[2], vv[2], cur[1], cur[2], _R)
+    tc = collision_time_scalar(sv2, vv2, c1, c2, _R)
     if math.isnan(tc):
         return
-    s2 = np.empty(3)
-    vin = np.empty(3)
-    propagate_scalar(sv, vv, cur[0], cur[1], cur[2], tc, s2, vin)
+    _, _, _, vi0, vi1, vi2 = propagate_scalar(sv0, sv1, sv2, vv0, vv1, vv2, c0, c1, c2, tc)
     xin = np.empty(11)
-    xin[0], xin[1], xin[2], xin[3], xin[4] = sv[1], sv[2], vv[0], vv[1], vv[2]
-    xin[5], xin[6], xin[7] = vin[0], vin[1], vin[2]
-    xin[8], xin[9], xin[10] = vin[0] * cur[6], vin[1] * cur[6], vin[2] * cur[7]
+    xin[0], xin[1], xin[2], xin[3], xin[4] = sv1, sv2, vv0, vv1, vv2
+    xin[5], xin[6], xin[7] = vi0, vi1, vi2
+    xin[8], xin[9], xin[10] = vi0 * S[pl + 6], vi1 * S[pl + 6], vi2 * S[pl + 7]
     H = W0.shape[1]
     hid = np.empty(H)
     for j in range(H):
@@ -1088,23 +1094,8 @@ def _adapt(S, C, W0, b0, W1, b1):
         acc = 0.0
         for j in range(H):
             acc += hid[j] * W1[j, k]
-        v = acc + b1[k]
-        cur[k] = min(max(v, C[C_LO + k]), C[C_HI + k])
+        S[pl + k] = min(max(acc + b1[k], C[C_LO + k]), C[C_HI + k])
     _apply_params(S)
-
-
-@njit(cache=True)
-def _apply_params(S):
-    """SpinPredictor._apply: the parameters to the spin filter and the per-axis filter."""
-    Q = S[OFF_P:]
-    F, B = S[OFF_F:OFF_G], S[OFF_B:OFF_P]
-    pl = Q[P_PL : P_PL + 8]
-    F[F_BEFORE : F_BEFORE + 3] = pl[0:3]
-    F[F_AFTER : F_AFTER + 3] = pl[3:6]
-    F[F_ETA_Z] = pl[7]
-    B[B_PB : B_PB + 3] = pl[0:3]
-    B[B_PA : B_PA + 3] = pl[3:6]
-    B[B_ETA], B[B_ETA + 1] = pl[6], pl[7]
 
 
 @njit(cache=True)
@@ -1112,54 +1103,54 @@ def adaptive_update(S, C, W0, b0, W1, b1, t, z0, z1, z2):
     """SpinPredictor.update on the state S for an accepted frame (t [s], z [m]): the per-axis filter, the spin
     filter (and its corkscrew branch, split here at the bounce), the model weights and the mixture's state, and
     the adaptation through the stacked maps. Returns the spin filter's verdict (False: gated)."""
-    Q = S[OFF_P:]
-    F, G, B = S[OFF_F:OFF_G], S[OFF_G:OFF_B], S[OFF_B:OFF_P]
-    ball_update(B, C, t, z0, z1, z2)
+    Q, F, G, B = OFF_P, OFF_F, OFF_G, OFF_B
+    ball_update(S[B:Q], C, t, z0, z1, z2)
     snap = False
-    if C[C_BRANCH] != 0.0 and F[F_BOUNCED] == 0.0 and F[F_ALONG_SET] != 0.0 and C[C_SHAPE] == 0.0:
-        dt = t - F[F_T]
-        if F[F_X + 2] + F[F_X + 5] * dt - 10.0 * dt * dt < _R + 0.1:
+    snapF = np.empty(FS)
+    if C[C_BRANCH] != 0.0 and S[F + F_BOUNCED] == 0.0 and S[F + F_ALONG_SET] != 0.0 and C[C_SHAPE] == 0.0:
+        dt = t - S[F + F_T]
+        if S[F + F_X + 2] + S[F + F_X + 5] * dt - 10.0 * dt * dt < _R + 0.1:
             snap = True
-            snapF = F.copy()
-    ok = spin_update(F, C, t, z0, z1, z2)
-    if Q[P_HAS_BRANCH] != 0.0:
-        spin_update(G, C, t, z0, z1, z2)
-    elif snap and F[F_BOUNCED] != 0.0:
-        G[:] = snapF
-        lo = cork_log_odds(G, C)
+            for i in range(FS):
+                snapF[i] = S[F + i]
+    ok = spin_update(S[F:G], C, t, z0, z1, z2)
+    if S[Q + P_HAS_BRANCH] != 0.0:
+        spin_update(S[G:B], C, t, z0, z1, z2)
+    elif snap and S[F + F_BOUNCED] != 0.0:
+        _put(S, G, snapF, FS)
+        lo = cork_log_odds(S[G:B], C)
         narrow = lo > 0.0
-        G[F_CORK] = 2.0 if narrow else 1.0
-        base = G[F_LOGLIK] + G[F_LOGLIK_G]
-        spin_update(G, C, t, z0, z1, z2)
-        Q[P_HAS_BRANCH] = 1.0
-        Q[P_LP_F] = lo if narrow else 0.0
-        Q[P_LP_G] = 0.0 if narrow else lo
-        Q[P_BASE] = base
+        S[G + F_CORK] = 2.0 if narrow else 1.0
+        base = S[G + F_LOGLIK] + S[G + F_LOGLIK_G]
+        spin_update(S[G:B], C, t, z0, z1, z2)
+        S[Q + P_HAS_BRANCH] = 1.0
+        S[Q + P_LP_F] = lo if narrow else 0.0
+        S[Q + P_LP_G] = 0.0 if narrow else lo
+        S[Q + P_BASE] = base
     adaptive_state(S, C)
-    if ok and C[C_ADAPTIVE] != 0.0 and F[F_NFRAMES] >= C[C_MIN_FRAMES] and F[F_BOUNCED] == 0.0:
+    if ok and C[C_ADAPTIVE] != 0.0 and S[F + F_NFRAMES] >= C[C_MIN_FRAMES] and S[F + F_BOUNCED] == 0.0:
         _adapt(S, C, W0, b0, W1, b1)
     return ok
 
 
 @njit(cache=True)
-def spin_reported(F, C, out):
-    """SpinFilter.spin_reported's sd into out (3,)."""
+def spin_reported(F, C, out, o):
+    """SpinFilter.spin_reported's sd into out[o:o + 3]."""
     km = C[C_KM]
-    P = F[F_P : F_P + 100].reshape(10, 10)
-    pm = F[F_PRIOR_M : F_PRIOR_M + 9].reshape(3, 3)
     for k in range(3):
-        s = math.sqrt(max(P[6 + k, 6 + k], 0.0)) / km
-        out[k] = s if s < 0.5 * (math.sqrt(max(pm[k, k], 0.0)) / km) else _NAN
+        s = math.sqrt(max(F[F_P + 11 * (6 + k)], 0.0)) / km
+        out[o + k] = s if s < 0.5 * (math.sqrt(max(F[F_PRIOR_M + 4 * k], 0.0)) / km) else _NAN
     vx, vy = F[F_X + 3], F[F_X + 4]
     sp = math.hypot(vx, vy)
     if sp >= 0.5:
         u0, u1 = vx / sp, vy / sp
-        qp = u0 * u0 * P[6, 6] + u0 * u1 * (P[6, 7] + P[7, 6]) + u1 * u1 * P[7, 7]
-        qm = u0 * u0 * pm[0, 0] + u0 * u1 * (pm[0, 1] + pm[1, 0]) + u1 * u1 * pm[1, 1]
+        pp, pm = F_P, F_PRIOR_M
+        qp = u0 * u0 * F[pp + 66] + u0 * u1 * (F[pp + 67] + F[pp + 76]) + u1 * u1 * F[pp + 77]
+        qm = u0 * u0 * F[pm] + u0 * u1 * (F[pm + 1] + F[pm + 3]) + u1 * u1 * F[pm + 4]
         post = math.sqrt(max(qp, 0.0)) / km
         prior = math.sqrt(max(qm, 0.0)) / km
         if post > min(0.5 * prior, C[C_SPIN_ALONG]):
-            out[0 if abs(u0) >= abs(u1) else 1] = _NAN
+            out[o + (0 if abs(u0) >= abs(u1) else 1)] = _NAN
 
 
 # the codes of adaptive_predict's outcome (out[0])
@@ -1168,91 +1159,78 @@ R_OK, R_NO_BOUNCE, R_OFF_TABLE, R_PAST, R_NO_REACH, R_FLOOR = 0, 1, 2, 3, 4, 5
 
 @njit(cache=True)
 def adaptive_predict(S, C, hit_plane_x, floor_z, out):
-    """SpinPredictor.predict's numbers (the estimate ready) into out (40,): [code, has_bounce, drag offset,
-    p_spinning, spin w (3), spin sd (3), bounce t, pc (3), vin (3), vout (3), hit t, ph (3), vh (3), ms (3)]
-    (the codes R_*); updates the root searches' guesses in S."""
-    Q = S[OFF_P:]
-    F = S[OFF_F:OFF_G]
+    """SpinPredictor.predict's numbers (the estimate ready) into out (30,): [code (R_*), has_bounce, drag offset,
+    p_spinning, spin w (3), spin sd (3), bounce t, pc (3), vin (3), vout (3), hit t, ph (3), vh (3), hit spin (3)];
+    updates the root searches' guesses in S."""
+    Q = OFF_P
     km = C[C_KM]
-    xm = Q[P_XMIX : P_XMIX + 10]
-    w = Q[P_W : P_W + 7]
-    t0 = Q[P_T0]
-    pos, vel, m = xm[0:3].copy(), xm[3:6].copy(), xm[6:9].copy()
-    d = xm[9]
-    out[:] = _NAN
+    xm = Q + P_XMIX
+    w = Q + P_W
+    pl = Q + P_PL
+    t0 = S[Q + P_T0]
+    p0, p1, p2, v0, v1, v2 = S[xm], S[xm + 1], S[xm + 2], S[xm + 3], S[xm + 4], S[xm + 5]
+    m0, m1, m2, d = S[xm + 6], S[xm + 7], S[xm + 8], S[xm + 9]
+    for k in range(30):
+        out[k] = _NAN
     out[1] = 0.0
     out[2] = d
-    out[3] = w[0] + w[2] + w[4] + w[5]
-    for k in range(3):
-        out[4 + k] = m[k] / km
-    sd = out[7:10]
-    spin_reported(F, C, sd)
-    pl = Q[P_PL : P_PL + 8]
+    out[3] = S[w] + S[w + 2] + S[w + 4] + S[w + 5]
+    out[4], out[5], out[6] = m0 / km, m1 / km, m2 / km
+    spin_reported(S[OFF_F:OFF_G], C, out, 7)
     mt = np.zeros(16, dtype=np.complex128)
-    ps = np.empty(3)
-    vs = np.empty(3)
-    ms = np.empty(3)
-    if F[F_BOUNCED] == 0.0:
-        b0, b1, b2 = pl[0] + d, pl[1] + d, pl[2]
-        if not math.isnan(Q[P_GUESS_TC]):
-            guess = Q[P_GUESS_TC] - (t0 - Q[P_GUESS_FROM])
+    if S[OFF_F + F_BOUNCED] == 0.0:
+        b0, b1, b2 = S[pl] + d, S[pl + 1] + d, S[pl + 2]
+        if not math.isnan(S[Q + P_GUESS_TC]):
+            guess = S[Q + P_GUESS_TC] - (t0 - S[Q + P_GUESS_FROM])
         else:
-            guess = collision_time_scalar(pos[2], vel[2], b1, b2, _R)
-        magnus_terms(vel, b0, b2, m, mt)
-        tc = collision_time_spin(pos, vel, b0, b1, b2, mt, _R, 1.5, guess)
-        if math.isnan(tc) and contact_now(pos[2], vel[2], _R):
+            guess = collision_time_scalar(p2, v2, b1, b2, _R)
+        magnus_terms(v0, v1, v2, b0, b2, m0, m1, m2, mt)
+        tc = _root(0, mt, p2, v2, b1, b2, _R, guess, 1.5, p2 - _R)
+        if math.isnan(tc) and contact_now(p2, v2, _R):
             tc = 0.0
         if math.isnan(tc):
-            Q[P_GUESS_TC] = _NAN
+            S[Q + P_GUESS_TC] = _NAN
             out[0] = R_NO_BOUNCE
             return
-        Q[P_GUESS_TC], Q[P_GUESS_FROM] = tc, t0
-        pc = np.empty(3)
-        vin = np.empty(3)
-        propagate_spin_scalar(pos, vel, b0, b1, b2, mt, tc, pc, vin)
-        out[11:14] = pc
-        if not ((abs(pc[0]) <= _HL + _R) and (abs(pc[1]) <= _HW + _R)):
+        S[Q + P_GUESS_TC], S[Q + P_GUESS_FROM] = tc, t0
+        c0, c1, c2, i0, i1, i2 = propagate_spin_scalar(p0, p1, p2, v0, v1, v2, b0, b1, b2, mt, tc)
+        out[11], out[12], out[13] = c0, c1, c2
+        if not ((abs(c0) <= _HL + _R) and (abs(c1) <= _HW + _R)):
             out[0] = R_OFF_TABLE
             return
-        reb = np.empty(6)
-        table_rebound(vin[0], vin[1], vin[2], m[0] / km, m[1] / km, m[2] / km, pl[7], C[C_MU], C[C_ET], reb)
+        r = table_rebound(i0, i1, i2, m0 / km, m1 / km, m2 / km, S[pl + 7], C[C_MU], C[C_ET])
         out[1] = 1.0
         out[10] = t0 + tc
-        out[14:17] = vin
-        out[17:20] = reb[0:3]
+        out[14], out[15], out[16] = i0, i1, i2
+        out[17], out[18], out[19] = r[0], r[1], r[2]
         ts = t0 + tc
-        ps[:] = pc
-        vs[:] = reb[0:3]
-        for k in range(3):
-            ms[k] = reb[3 + k] * km
+        s0, s1, s2, u0, u1, u2 = c0, c1, c2, r[0], r[1], r[2]
+        n0, n1, n2 = r[3] * km, r[4] * km, r[5] * km
     else:
         ts = t0
-        ps[:] = pos
-        vs[:] = vel
-        ms[:] = m
-    a0, a1, a2 = pl[3] + d, pl[4] + d, pl[5]
-    guess = crossing_time_x_scalar(ps[0], vs[0], a0, hit_plane_x)
+        s0, s1, s2, u0, u1, u2 = p0, p1, p2, v0, v1, v2
+        n0, n1, n2 = m0, m1, m2
+    a0, a1, a2 = S[pl + 3] + d, S[pl + 4] + d, S[pl + 5]
+    guess = crossing_time_x_scalar(s0, u0, a0, hit_plane_x)
     if not math.isnan(guess) and guess < 0.0:
         out[0] = R_PAST
         return
-    if not math.isnan(Q[P_GUESS_HIT]) and Q[P_GUESS_HIT] > ts:
-        guess = Q[P_GUESS_HIT] - ts
-    mt[:] = 0.0
-    magnus_terms(vs, a0, a2, ms, mt)
-    th = crossing_time_spin(ps, vs, a0, a2, mt, hit_plane_x, 1.5, guess)
-    Q[P_GUESS_HIT] = ts + th
+    if not math.isnan(S[Q + P_GUESS_HIT]) and S[Q + P_GUESS_HIT] > ts:
+        guess = S[Q + P_GUESS_HIT] - ts
+    for k in range(16):
+        mt[k] = 0.0
+    magnus_terms(u0, u1, u2, a0, a2, n0, n1, n2, mt)
+    th = _root(1, mt, s0, u0, a0, a2, hit_plane_x, guess, 1.5, hit_plane_x - s0)
+    S[Q + P_GUESS_HIT] = ts + th
     if math.isnan(th):
         out[0] = R_NO_REACH
         return
-    ph = np.empty(3)
-    vh = np.empty(3)
-    propagate_spin_scalar(ps, vs, a0, a1, a2, mt, th, ph, vh)
-    if ph[2] < floor_z + _R:
+    h0, h1, h2, g0, g1, g2 = propagate_spin_scalar(s0, s1, s2, u0, u1, u2, a0, a1, a2, mt, th)
+    if h2 < floor_z + _R:
         out[0] = R_FLOOR
         return
     out[0] = R_OK
     out[20] = ts + th
-    out[21:24] = ph
-    out[24:27] = vh
-    for k in range(3):
-        out[27 + k] = ms[k] / km
+    out[21], out[22], out[23] = h0, h1, h2
+    out[24], out[25], out[26] = g0, g1, g2
+    out[27], out[28], out[29] = n0 / km, n1 / km, n2 / km

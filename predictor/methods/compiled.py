@@ -223,7 +223,7 @@ class CompiledSpinPredictor(SpinPredictor):
             self._maps = tuple(np.ascontiguousarray(a, dtype=float) for a in self._stack)
         else:
             self._maps = (np.zeros((11, 1)), np.zeros(1), np.zeros((1, 8)), np.zeros(8))
-        self._out = np.zeros(40)
+        self._out = np.zeros(30)
         self.reset()
 
     def _fill_consts(self, c: SpinFilterConfig, b: FilterConfig) -> None:
