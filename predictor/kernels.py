@@ -74,7 +74,12 @@ S_SIZE = OFF_P + PS
 ) = range(23)
 (CB_R2, CB_VV, CB_ZA2, CB_QA, CB_QBOUNCE, CB_GATE, CB_MAXOUT, CB_QB, CB_SPEED_DRAG) = range(23, 32)
 C_LO, C_HI = 32, 40  # the parameter bounds (8 each; +-inf without bounds)
-C_SIZE = 48
+C_MAXITER, C_TOL = 48, 49  # the paper's adaptation (predictor.methods.paper.AdaptConfig)
+C_H = 50  # the stacked maps' hidden units H (their weights: one flat array, :func:`pack_maps`)
+C_SIZE = 52
+# ---- the paper's predictor (predictor.methods.paper.ModelPredictor): the per-axis filter, then these ---------------
+M_PL, M_NITER = BS, BS + 8  # the 8 parameters, the adaptation's iterations so far
+M_SIZE = BS + 9
 
 _LOG2PI3 = 3.0 * math.log(2.0 * math.pi)
 _NAN = math.nan
@@ -1061,7 +1066,7 @@ def _apply_params(S):
 
 
 @njit(cache=True)
-def _adapt(S, C, W0, b0, W1, b1):
+def _adapt(S, C, W):
     """SpinPredictor._adapt (stacked maps): one Jacobi step from the mixture's estimate."""
     xm = OFF_P + P_XMIX
     pl = OFF_P + P_PL
@@ -1083,23 +1088,15 @@ def _adapt(S, C, W0, b0, W1, b1):
     xin[0], xin[1], xin[2], xin[3], xin[4] = sv1, sv2, vv0, vv1, vv2
     xin[5], xin[6], xin[7] = vi0, vi1, vi2
     xin[8], xin[9], xin[10] = vi0 * S[pl + 6], vi1 * S[pl + 6], vi2 * S[pl + 7]
-    H = W0.shape[1]
-    hid = np.empty(H)
-    for j in range(H):
-        acc = 0.0
-        for i in range(11):
-            acc += xin[i] * W0[i, j]
-        hid[j] = math.tanh(acc + b0[j])
+    y = np.empty(8)
+    _stacked(xin, W, int(C[C_H]), y)
     for k in range(8):
-        acc = 0.0
-        for j in range(H):
-            acc += hid[j] * W1[j, k]
-        S[pl + k] = min(max(acc + b1[k], C[C_LO + k]), C[C_HI + k])
+        S[pl + k] = min(max(y[k], C[C_LO + k]), C[C_HI + k])
     _apply_params(S)
 
 
 @njit(cache=True)
-def adaptive_update(S, C, W0, b0, W1, b1, t, z0, z1, z2):
+def adaptive_update(S, C, W, t, z0, z1, z2):
     """SpinPredictor.update on the state S for an accepted frame (t [s], z [m]): the per-axis filter, the spin
     filter (and its corkscrew branch, split here at the bounce), the model weights and the mixture's state, and
     the adaptation through the stacked maps. Returns the spin filter's verdict (False: gated)."""
@@ -1129,7 +1126,7 @@ def adaptive_update(S, C, W0, b0, W1, b1, t, z0, z1, z2):
         S[Q + P_BASE] = base
     adaptive_state(S, C)
     if ok and C[C_ADAPTIVE] != 0.0 and S[F + F_NFRAMES] >= C[C_MIN_FRAMES] and S[F + F_BOUNCED] == 0.0:
-        _adapt(S, C, W0, b0, W1, b1)
+        _adapt(S, C, W)
     return ok
 
 
@@ -1234,3 +1231,159 @@ def adaptive_predict(S, C, hit_plane_x, floor_z, out):
     out[21], out[22], out[23] = h0, h1, h2
     out[24], out[25], out[26] = g0, g1, g2
     out[27], out[28], out[29] = n0 / km, n1 / km, n2 / km
+
+
+# ---- the paper's predictor (predictor.methods.paper.ModelPredictor) ----------------------------------------------
+def pack_maps(W0: np.ndarray, b0: np.ndarray, W1: np.ndarray, b1: np.ndarray) -> np.ndarray:
+    """The stacked maps (:func:`predictor.model.stack_maps`: W0 (11, H), b0 (H,), W1 (H, 8), b1 (8,)) as one flat
+    float64 array [W0 row-major, b0, W1 row-major, b1], what the kernels take (H in the constants' C_H)."""
+    return np.concatenate([np.ravel(W0), np.ravel(b0), np.ravel(W1), np.ravel(b1)]).astype(float)
+
+
+@njit(cache=True)
+def _stacked(xin, W, H, out):
+    """The stacked maps (flat, :func:`pack_maps`) at xin (11,) into out (8,): tanh(x W0 + b0) W1 + b1."""
+    hid = np.empty(H)
+    for j in range(H):
+        acc = 0.0
+        for i in range(11):
+            acc += xin[i] * W[i * H + j]
+        hid[j] = math.tanh(acc + W[11 * H + j])
+    o = 12 * H
+    for k in range(8):
+        acc = 0.0
+        for j in range(H):
+            acc += hid[j] * W[o + j * 8 + k]
+        out[k] = acc + W[20 * H + k]
+
+
+@njit(cache=True)
+def paper_adapt(M, C, W):
+    """ModelPredictor._adapt with stacked maps: up to max_iter fixed-point steps from the filter's estimate."""
+    x = M[B_X : B_X + 7]
+    p0, p1, p2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    bounced = M[B_BOUNCED] != 0.0
+    cur = np.empty(8)
+    new = np.empty(8)
+    y = np.empty(8)
+    xin = np.zeros(11)
+    for k in range(8):
+        cur[k] = M[M_PL + k]
+    vref = 0.0
+    H = int(C[C_H])
+    for _ in range(int(C[C_MAXITER])):
+        for k in range(8):
+            new[k] = cur[k]
+        if not bounced:
+            tv = crossing_time_x_scalar(p0, v0, cur[0], C[C_VPLANE])
+            if math.isnan(tv):
+                break
+            sv0, sv1, sv2, vv0, vv1, vv2 = propagate_scalar(p0, p1, p2, v0, v1, v2, cur[0], cur[1], cur[2], tv)
+            vref = math.sqrt(vv0 * vv0 + vv1 * vv1 + vv2 * vv2)
+            tc = collision_time_scalar(sv2, vv2, cur[1], cur[2], _R)
+            xin[0], xin[1], xin[2], xin[3], xin[4] = sv1, sv2, vv0, vv1, vv2
+            if not math.isnan(tc):  # stacked_map_step
+                _, _, _, vi0, vi1, vi2 = propagate_scalar(sv0, sv1, sv2, vv0, vv1, vv2, cur[0], cur[1], cur[2], tc)
+                xin[5], xin[6], xin[7] = vi0, vi1, vi2
+                xin[8], xin[9], xin[10] = vi0 * cur[6], vi1 * cur[6], vi2 * cur[7]
+                _stacked(xin, W, H, y)
+                for k in range(8):
+                    new[k] = y[k]
+            else:  # the flight map alone (its block of the stacked maps)
+                for k in range(5, 11):
+                    xin[k] = 0.0
+                _stacked(xin, W, H, y)
+                new[0], new[1], new[2] = y[0], y[1], y[2]
+        else:
+            back = M[B_BOUNCE_T] - M[B_T]
+            _, _, _, o0, o1, o2 = propagate_scalar(p0, p1, p2, v0, v1, v2, cur[3], cur[4], cur[5], back)
+            for k in range(8):
+                xin[k] = 0.0
+            xin[8], xin[9], xin[10] = o0, o1, o2
+            _stacked(xin, W, H, y)  # the after-bounce map alone
+            new[3], new[4], new[5] = y[3], y[4], y[5]
+        for k in range(8):
+            new[k] = min(max(new[k], C[C_LO + k]), C[C_HI + k])
+        M[M_NITER] += 1.0
+        done = True
+        for k in range(8):
+            if not (abs(new[k] - cur[k]) <= C[C_TOL] * (abs(cur[k]) + 1e-3)):
+                done = False
+        for k in range(8):
+            cur[k] = new[k]
+        if done:
+            break
+    for k in range(8):
+        M[M_PL + k] = cur[k]
+    M[B_PB], M[B_PB + 1], M[B_PB + 2] = cur[0], cur[1], cur[2]
+    M[B_PA], M[B_PA + 1], M[B_PA + 2] = cur[3], cur[4], cur[5]
+    M[B_ETA], M[B_ETA + 1] = cur[6], cur[7]
+    if vref > 0.0:
+        M[B_INV_VREF] = 1.0 / vref if C[CB_SPEED_DRAG] != 0.0 else 0.0
+
+
+@njit(cache=True)
+def paper_update(M, C, W, t, z0, z1, z2):
+    """ModelPredictor.update for an accepted frame: the per-axis filter, then (adaptive, enough frames) the
+    adaptation."""
+    ok = ball_update(M, C, t, z0, z1, z2)
+    if ok and C[C_ADAPTIVE] != 0.0 and M[B_NFRAMES] >= C[C_MIN_FRAMES]:
+        paper_adapt(M, C, W)
+    return ok
+
+
+@njit(cache=True)
+def paper_predict(M, hit_plane_x, floor_z, out):
+    """predict_from_state's numbers into out (21,): [code (R_*; R_PAST for a hit time < 0, R_NO_REACH for none),
+    has_bounce, bounce t, pc (3), vin (3), vout (3), hit t, ph (3), vh (3), -, -]."""
+    for k in range(21):
+        out[k] = _NAN
+    out[1] = 0.0
+    x = M[B_X : B_X + 7]
+    bounced = M[B_BOUNCED] != 0.0
+    t = M[B_T]
+    pl = np.empty(8)
+    for k in range(8):
+        pl[k] = M[M_PL + k]
+    b = x[6]
+    if b != 0.0:
+        pl[5 if bounced else 2] += b
+    p0, p1, p2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    if not bounced:
+        tc = collision_time_scalar(p2, v2, pl[1], pl[2], _R)
+        if math.isnan(tc) and contact_now(p2, v2, _R):
+            tc = 0.0
+        if math.isnan(tc):
+            out[0] = R_NO_BOUNCE
+            return
+        c0, c1, c2, i0, i1, i2 = propagate_scalar(p0, p1, p2, v0, v1, v2, pl[0], pl[1], pl[2], tc)
+        out[3], out[4], out[5] = c0, c1, c2
+        if not ((abs(c0) <= _HL + _R) and (abs(c1) <= _HW + _R)):
+            out[0] = R_OFF_TABLE
+            return
+        ex, ez = pl[6], pl[7]
+        o0, o1, o2 = i0 * ex, i1 * ex, i2 * ez
+        out[1] = 1.0
+        out[2] = t + tc
+        out[6], out[7], out[8] = i0, i1, i2
+        out[9], out[10], out[11] = o0, o1, o2
+        t0 = t + tc
+        s0, s1, s2, u0, u1, u2 = c0, c1, c2, o0, o1, o2
+    else:
+        t0 = t
+        s0, s1, s2, u0, u1, u2 = p0, p1, p2, v0, v1, v2
+    th = crossing_time_x_scalar(s0, u0, pl[3], hit_plane_x)
+    if math.isnan(th):
+        out[0] = R_NO_REACH
+        return
+    if th < 0.0:
+        out[0] = R_PAST
+        return
+    h0, h1, h2, g0, g1, g2 = propagate_scalar(s0, s1, s2, u0, u1, u2, pl[3], pl[4], pl[5], th)
+    if h2 < floor_z + _R:
+        out[0] = R_FLOOR
+        return
+    out[0] = R_OK
+    out[12] = t0 + th
+    out[13], out[14], out[15] = h0, h1, h2
+    out[16], out[17], out[18] = g0, g1, g2

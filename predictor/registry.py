@@ -42,12 +42,19 @@ class PaperSettings:
     filter: the per-axis filter's settings, a :class:`predictor.filters.kalman.FilterConfig`, a dict of its
     fields, a name of :data:`predictor.filters.kalman.FILTER_PRESETS`, or None (``FilterConfig()``); adapt: the
     adaptation's iterations, an :class:`predictor.methods.paper.AdaptConfig` or a dict of its fields, None for
-    the defaults; min_frames: frames before the first prediction (>= 3).
+    the defaults; min_frames: frames before the first prediction (>= 3); compiled: run the frame compiled with
+    numba (:class:`predictor.methods.compiled.CompiledModelPredictor`, the same predictions to rounding), False:
+    the plain-Python reference (``PINGPONG_COMPILED=0`` turns it off for every predictor built).
     """
 
     filter: FilterConfig | dict[str, Any] | str | None = None
     adapt: AdaptConfig | dict[str, Any] | None = None
     min_frames: int = 5
+    compiled: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.compiled, bool):
+            raise ValueError(f"the paper predictor's setting compiled must be True or False, got {self.compiled!r}")
 
 
 @dataclass(frozen=True)
@@ -223,12 +230,16 @@ def compiled_allowed() -> bool:
 # -- the methods ------------------------------------------------------------------------------------------------
 def _model_predictor(hit_plane_x: float, model: Any, s: PaperSettings, adaptive: bool) -> TrajectoryPredictor:
     from .methods.paper import AdaptConfig, ModelPredictor
+    from .model import stack_maps
 
     m = load_predictor_model(model)
     if adaptive and not m.adaptive and model is None:
         _no_maps_warning(4)
         adaptive = False
-    return ModelPredictor(
+    cls = ModelPredictor
+    if s.compiled and compiled_allowed() and (not adaptive or (m.maps is not None and stack_maps(m.maps) is not None)):
+        from .methods.compiled import CompiledModelPredictor as cls
+    return cls(
         m, adaptive, hit_plane_x, filter_config(s.filter), _config(s.adapt, AdaptConfig), min_frames=s.min_frames
     )
 

@@ -147,3 +147,34 @@ def test_observe_spin_and_filter_views_follow_the_reference():
     c = b.filter.copy()
     c.x = np.zeros(10)
     assert b.filter.x[0] != 0.0  # a copy owns its state
+
+
+@pytest.mark.parametrize(
+    "method, settings",
+    [("paper", {}), ("fixed", {}), ("paper", {"filter": "spin"}), ("paper", {"adapt": {"max_iter": 4}})],
+)
+def test_compiled_paper_filter_matches_reference(method, settings):
+    from predictor.methods.compiled import CompiledModelPredictor
+    from predictor.methods.paper import ModelPredictor
+
+    flights = _reference_flights(4, 41) + [(b.t, b.pos) for b in load_mpi()[::40]]
+    n_bounce = 0
+    for t, pos in flights:
+        a = make_predictor(method, compiled=False, **settings)
+        b = make_predictor(method, **settings)
+        assert type(a) is ModelPredictor and isinstance(b, CompiledModelPredictor)
+        for tt, xx in zip(t.tolist(), pos.tolist()):
+            a.update(tt, xx)
+            b.update(tt, xx)
+            pa, pb = a.predict(), b.predict()
+            assert (pa.ready, pa.reason) == (pb.ready, pb.reason)
+            assert pa.params == pytest.approx(pb.params, abs=POS_TOL)
+            for x, y in ((pa.bounce, pb.bounce), (pa.hit, pb.hit)):
+                assert (x is None) == (y is None)
+                if x is not None:
+                    assert abs(x.t - y.t) < POS_TOL
+                    np.testing.assert_allclose(y.pos, x.pos, rtol=0, atol=POS_TOL)
+        assert a.filter.bounced == b.filter.bounced and a.n_outliers == b.n_outliers
+        assert a.n_adapt_iters == b.n_adapt_iters
+        n_bounce += a.filter.bounced
+    assert n_bounce >= 3

@@ -21,9 +21,19 @@ from ..interface import DEFAULT_HIT_PLANE_X, BouncePrediction, HitPrediction, Pr
 from ..model import PredictorModel
 from .adaptive import SpinPredictor
 from .base import NO_BOUNCE_REASON, off_table_reason
+from .paper import AdaptConfig, ModelPredictor
 
 _CORK = {0.0: None, 1.0: "narrow", 2.0: "wide"}
 _CORK_CODE = {None: 0.0, "narrow": 1.0, "wide": 2.0}
+
+
+def _packed(stack: tuple | None, consts: np.ndarray) -> np.ndarray:
+    """The stacked maps as the kernels' flat array (:func:`predictor.kernels.pack_maps`), their hidden units into
+    ``consts``; one zero hidden unit without maps."""
+    if stack is None:
+        stack = (np.zeros((11, 1)), np.zeros(1), np.zeros((1, 8)), np.zeros(8))
+    consts[K.C_H] = stack[0].shape[1]
+    return K.pack_maps(*stack)
 
 
 def _scalar(i: int, kind: type = float, none_nan: bool = False):
@@ -219,10 +229,7 @@ class CompiledSpinPredictor(SpinPredictor):
         self.ball = BallView(bcfg, S[K.OFF_B : K.OFF_P])
         self._Q = S[K.OFF_P :]
         self._fill_consts(cfg, bcfg)
-        if self._stack is not None:
-            self._maps = tuple(np.ascontiguousarray(a, dtype=float) for a in self._stack)
-        else:
-            self._maps = (np.zeros((11, 1)), np.zeros(1), np.zeros((1, 8)), np.zeros(8))
+        self._W = _packed(self._stack, self._C)
         self._out = np.zeros(30)
         self.reset()
 
@@ -314,7 +321,7 @@ class CompiledSpinPredictor(SpinPredictor):
         t, z = self._accept(t, xyz)
         if z is None:
             return
-        K.adaptive_update(self._S, self._C, *self._maps, t, z[0], z[1], z[2])
+        K.adaptive_update(self._S, self._C, self._W, t, z[0], z[1], z[2])
         f, g = self.filter, self._gview
         f._bf_cache, f._prior_ld, g._bf_cache, g._prior_ld = {}, {}, {}, {}
 
@@ -340,10 +347,11 @@ class CompiledSpinPredictor(SpinPredictor):
             return Prediction(False, None, None, pd, f"not ready: {n} of {self.min_frames} frames")
         out = self._out
         K.adaptive_predict(self._S, self._C, self.hit_plane_x, FLOOR_Z, out)
+        a = out.copy()  # the result's arrays are views of this copy (one allocation)
         v = out.tolist()
         pd["drag_offset"] = v[2]
         pd["p_spinning"] = v[3]
-        w, sd = np.array(v[4:7]), np.array(v[7:10])
+        w, sd = a[4:7], a[7:10]
         code = int(v[0])
         if code == K.R_NO_BOUNCE:
             return Prediction(True, None, None, pd, NO_BOUNCE_REASON, spin=w, spin_sd=sd)
@@ -352,9 +360,9 @@ class CompiledSpinPredictor(SpinPredictor):
             return Prediction(True, None, None, pd, reason, spin=w, spin_sd=sd)
         bounce = None
         if v[1]:
-            bounce = BouncePrediction(v[10], np.array(v[11:14]), np.array(v[14:17]), np.array(v[17:20]))
+            bounce = BouncePrediction(v[10], a[11:14], a[14:17], a[17:20])
         if code == K.R_OK:
-            hit = HitPrediction(v[20], np.array(v[21:24]), np.array(v[24:27]), spin=np.array(v[27:30]))
+            hit = HitPrediction(v[20], a[21:24], a[24:27], spin=a[27:30])
             return Prediction(True, bounce, hit, pd, "", spin=w, spin_sd=sd)
         x = self.hit_plane_x
         reason = {
@@ -365,4 +373,126 @@ class CompiledSpinPredictor(SpinPredictor):
         return Prediction(True, bounce, None, pd, reason, spin=w, spin_sd=sd)
 
 
-__all__ = ["ArraySpinFilter", "BallView", "CompiledSpinPredictor"]
+class CompiledModelPredictor(ModelPredictor):
+    """:class:`predictor.methods.paper.ModelPredictor` (methods ``paper`` and ``fixed``; same arguments, same
+    predictions to rounding) with the filter's frame, the adaptation and the prediction's numbers compiled
+    (:func:`predictor.kernels.paper_update`, :func:`predictor.kernels.paper_predict`); ``filter`` is a read-only
+    :class:`BallView` of its state. Needs maps that stack when adaptive (ValueError otherwise)."""
+
+    def __init__(
+        self,
+        model: PredictorModel,
+        adaptive: bool = True,
+        hit_plane_x: float = DEFAULT_HIT_PLANE_X,
+        filter_config: FilterConfig | None = None,
+        adapt_config: AdaptConfig | None = None,
+        min_frames: int = 5,
+    ) -> None:
+        self._init_model(model, adaptive, hit_plane_x, min_frames)
+        if self.adaptive and self._stack is None:
+            raise ValueError("the compiled paper predictor needs maps that stack (one hidden layer each)")
+        self.adapt_config = adapt_config or AdaptConfig()
+        cfg = filter_config or FilterConfig()
+        self._M = np.zeros(K.M_SIZE)
+        self.filter = BallView(cfg, self._M)
+        C = np.zeros(K.C_SIZE)
+        C[K.CB_R2] = cfg.meas_sigma**2
+        C[K.CB_VV] = cfg.init_vel_sigma**2
+        C[K.CB_ZA2] = cfg.z_accel_sigma**2
+        C[K.CB_QA] = cfg.accel_psd
+        C[K.CB_QBOUNCE] = cfg.bounce_accel_psd
+        C[K.CB_GATE] = cfg.gate_chi2
+        C[K.CB_MAXOUT] = cfg.max_outliers
+        C[K.CB_QB] = cfg.z_accel_psd if cfg.z_accel_sigma > 0 else 0.0
+        C[K.CB_SPEED_DRAG] = 1.0 if cfg.speed_drag else 0.0
+        C[K.C_ADAPTIVE] = 1.0 if self.adaptive else 0.0
+        C[K.C_MIN_FRAMES] = self.min_frames
+        C[K.C_VPLANE] = self.virtual_plane_x
+        C[K.C_MAXITER] = int(self.adapt_config.max_iter)
+        C[K.C_TOL] = self.adapt_config.tol
+        C[K.C_LO : K.C_LO + 8] = self._lo if self._lo is not None else [-math.inf] * 8
+        C[K.C_HI : K.C_HI + 8] = self._hi if self._hi is not None else [math.inf] * 8
+        self._C = C
+        self._W = _packed(self._stack, self._C)
+        self._out = np.zeros(21)
+        self.reset()
+
+    @property
+    def _pl(self) -> list[float]:
+        return self._M[K.M_PL : K.M_PL + 8].tolist()
+
+    @_pl.setter
+    def _pl(self, v) -> None:
+        self._M[K.M_PL : K.M_PL + 8] = v
+
+    @property
+    def _pd(self) -> dict[str, float]:
+        return dict(zip(ModelParams.NAMES, self._pl))
+
+    @_pd.setter
+    def _pd(self, v) -> None:  # (kept with the parameters)
+        pass
+
+    @property
+    def n_adapt_iters(self) -> int:
+        return int(self._M[K.M_NITER])
+
+    @n_adapt_iters.setter
+    def n_adapt_iters(self, v: int) -> None:
+        self._M[K.M_NITER] = v
+
+    def reset(self) -> None:
+        M = self._M
+        M[:] = 0.0
+        M[K.B_T] = M[K.B_BOUNCE_T] = math.nan
+        pl = self.model.fixed.as_array().tolist()
+        self._pl = pl
+        M[K.B_PB : K.B_PB + 3] = pl[0:3]
+        M[K.B_PA : K.B_PA + 3] = pl[3:6]
+        M[K.B_ETA : K.B_ETA + 2] = pl[6:8]
+        r = self.model.ref_speed
+        M[K.B_INV_VREF] = 1.0 / r if (self.filter.config.speed_drag and r > 0.0) else 0.0
+        self._reset_frames()
+
+    def update(self, t: float, xyz) -> None:
+        """Feed one frame (t [s] strictly increasing, xyz [m]; NaN/inf -> dropped frame)."""
+        t, z = self._accept(t, xyz)
+        if z is None:
+            return
+        K.paper_update(self._M, self._C, self._W, t, z[0], z[1], z[2])
+
+    def predict(self) -> Prediction:
+        M = self._M
+        pd = dict(zip(ModelParams.NAMES, M[K.M_PL : K.M_PL + 8].tolist()))
+        n = int(M[K.B_NFRAMES])
+        if n < self.min_frames:
+            return Prediction(False, None, None, pd, f"not ready: {n} of {self.min_frames} frames")
+        out = self._out
+        K.paper_predict(M, self.hit_plane_x, FLOOR_Z, out)
+        v = out.tolist()
+        code = int(v[0])
+        if code == K.R_NO_BOUNCE:
+            return Prediction(True, None, None, pd, NO_BOUNCE_REASON)
+        a = out.copy()  # the result's arrays are views of this copy (one allocation)
+        if code == K.R_OFF_TABLE:
+            return Prediction(True, None, None, pd, off_table_reason(v[3], v[4], BOUNCE_EDGE_MARGIN))
+        bounce = None
+        if v[1]:
+            bounce = BouncePrediction(v[2], a[3:6], a[6:9], a[9:12])
+        if code == K.R_OK:
+            return Prediction(True, bounce, HitPrediction(v[12], a[13:16], a[16:19]), pd, "")
+        x = self.hit_plane_x
+        reason = {
+            K.R_PAST: f"no hit: the ball is past the hit plane x={x} m",
+            K.R_NO_REACH: f"no hit: the ball does not reach the hit plane x={x} m",
+            K.R_FLOOR: f"no hit: the ball reaches the floor before the hit plane x={x} m",
+        }[code]
+        return Prediction(True, bounce, None, pd, reason)
+
+    def state(self) -> tuple[float | None, np.ndarray, np.ndarray]:
+        """Current filtered (t [s], position [m], velocity [m/s])."""
+        t, p, v = self.filter.state()
+        return t, np.array(p), np.array(v)
+
+
+__all__ = ["ArraySpinFilter", "BallView", "CompiledModelPredictor", "CompiledSpinPredictor"]
