@@ -234,7 +234,9 @@ def test_a_model_without_the_spin_model_runs_the_papers_filter_with_a_warning(tm
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         p = make_predictor("adaptive")  # the packaged model has it: no warning
-    assert type(p).__name__ == "SpinPredictor"
+    from predictor.methods.adaptive import SpinPredictor
+
+    assert isinstance(p, SpinPredictor)  # (by default its compiled subclass, predictor.methods.compiled)
 
 
 def test_predict_json_carries_the_spin_estimate(tmp_path, capsys):
