@@ -178,3 +178,24 @@ def test_compiled_paper_filter_matches_reference(method, settings):
         assert a.n_adapt_iters == b.n_adapt_iters
         n_bounce += a.filter.bounced
     assert n_bounce >= 3
+
+
+def test_a_deep_copy_and_a_pickle_go_on_like_the_original():
+    import copy
+    import pickle
+
+    t, pos = _reference_flights(1, 51)[0]
+    p = make_predictor("adaptive")
+    half = len(t) // 2
+    for tt, xx in zip(t[:half].tolist(), pos[:half].tolist()):
+        p.update(tt, xx)
+    clones = [copy.deepcopy(p), pickle.loads(pickle.dumps(p))]
+    for tt, xx in zip(t[half:].tolist(), pos[half:].tolist()):
+        for q in (p, *clones):
+            q.update(tt, xx)
+        pr = p.predict()
+        for q in clones:
+            assert q.predict().reason == pr.reason
+            np.testing.assert_array_equal(q.filter.x, p.filter.x)
+            np.testing.assert_array_equal(q.filter.P, p.filter.P)
+    assert p.filter.bounced and all(q.filter.bounced for q in clones)

@@ -80,11 +80,8 @@ class ArraySpinFilter(SpinFilter):
     after = _triple(K.F_AFTER)
 
     def __init__(self, config: SpinFilterConfig | None, state: np.ndarray, consts: np.ndarray) -> None:
-        self._F = state
         self._C = consts
-        self._xv = state[K.F_X : K.F_X + N_STATE]
-        self._Pv = state[K.F_P : K.F_P + N_STATE * N_STATE].reshape(N_STATE, N_STATE)
-        self._pmv = state[K.F_PRIOR_M : K.F_PRIOR_M + 9].reshape(3, 3)
+        self._bind(state)
         super().__init__(config)
 
     @property
@@ -141,15 +138,18 @@ class ArraySpinFilter(SpinFilter):
         self._bf_cache, self._prior_ld = {}, {}
         return ok
 
+    def _bind(self, state: np.ndarray) -> None:
+        """Keep the state in ``state`` (the views of x, P and the spin prior into it)."""
+        self._F = state
+        self._xv = state[K.F_X : K.F_X + N_STATE]
+        self._Pv = state[K.F_P : K.F_P + N_STATE * N_STATE].reshape(N_STATE, N_STATE)
+        self._pmv = state[K.F_PRIOR_M : K.F_PRIOR_M + 9].reshape(3, 3)
+
     def copy(self) -> ArraySpinFilter:
         """An independent copy with its own state array."""
         g = object.__new__(type(self))
         g.__dict__.update(self.__dict__)
-        F = self._F.copy()
-        g._F = F
-        g._xv = F[K.F_X : K.F_X + N_STATE]
-        g._Pv = F[K.F_P : K.F_P + N_STATE * N_STATE].reshape(N_STATE, N_STATE)
-        g._pmv = F[K.F_PRIOR_M : K.F_PRIOR_M + 9].reshape(3, 3)
+        g._bind(self._F.copy())
         g._J = self._J.copy()
         g._bf_cache, g._prior_ld = dict(self._bf_cache), dict(self._prior_ld)
         return g
@@ -232,6 +232,20 @@ class CompiledSpinPredictor(SpinPredictor):
         self._W = _packed(self._stack, self._C)
         self._out = np.zeros(30)
         self.reset()
+
+    def _bind(self) -> None:
+        """Point the filters' and the predictor's views at their parts of the state array ``_S``."""
+        S = self._S
+        self.filter._bind(S[K.OFF_F : K.OFF_G])
+        self._gview._bind(S[K.OFF_G : K.OFF_B])
+        self.filter._C = self._gview._C = self._C
+        self.ball._B = S[K.OFF_B : K.OFF_P]
+        self._Q = S[K.OFF_P :]
+
+    def __setstate__(self, state: dict) -> None:
+        """(pickle, copy.deepcopy: the views are bound again to the copied state array)"""
+        self.__dict__.update(state)
+        self._bind()
 
     def _fill_consts(self, c: SpinFilterConfig, b: FilterConfig) -> None:
         C = self._C
