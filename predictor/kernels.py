@@ -92,7 +92,7 @@ _HL, _HW = TABLE_HALF_LENGTH, TABLE_HALF_WIDTH
 
 
 # ---- small helpers ------------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _copy(a, start, n):
     """a[start:start + n] as a new array."""
     out = np.empty(n)
@@ -101,14 +101,14 @@ def _copy(a, start, n):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _put(dst, start, src, n):
     """dst[start:start + n] = src[0:n]."""
     for i in range(n):
         dst[start + i] = src[i]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _mm(A, B, n, k, m):
     """(n x k) @ (k x m), flat row-major."""
     out = np.empty(n * m)
@@ -121,7 +121,7 @@ def _mm(A, B, n, k, m):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _fpft(Fm, P):
     """F P F^T of 10 x 10 flat matrices, as (F P) F^T."""
     T = _mm(Fm, P, 10, 10, 10)
@@ -136,7 +136,7 @@ def _fpft(Fm, P):
 
 
 # ---- closed forms (predictor.flight) ------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def collision_time_scalar(s_z0, v_z0, p, q, r):
     """:func:`predictor.flight.collision_time_scalar`."""
     if q >= 0.0:
@@ -180,13 +180,13 @@ def collision_time_scalar(s_z0, v_z0, p, q, r):
     return t if t > 0.0 else _NAN
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def contact_now(z, v_z, r):
     """:func:`predictor.flight.contact_now` (UNDER_CONTACT_TOL 0.02 m)."""
     return r - 0.02 < z < r and v_z < 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def crossing_time_x_scalar(s0, v0, p, x_plane):
     """:func:`predictor.flight.crossing_time_x_scalar`."""
     if v0 == 0.0:
@@ -200,7 +200,7 @@ def crossing_time_x_scalar(s0, v0, p, x_plane):
     return math.log1p(arg) / p
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def propagate_scalar(s0, s1, s2, v0, v1, v2, px, pz, qz, t):
     """:func:`predictor.flight.propagate_scalar`: (position, velocity) as 6 floats."""
     if abs(px) < 1e-9:
@@ -225,17 +225,17 @@ def propagate_scalar(s0, s1, s2, v0, v1, v2, px, pz, qz, t):
 
 
 # ---- the Magnus closed form (predictor.spin) ---------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _rphi(p, t):
     return t if abs(p) < 1e-12 else math.expm1(p * t) / p
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _rpsi(p, t):
     return 0.5 * t * t if abs(p) < 1e-6 else (math.expm1(p * t) - p * t) / (p * p)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def magnus_terms(a0, a1, a2, p, q_z, m0, m1, m2, mt):
     """:class:`predictor.spin.MagnusTerms` into the complex array mt (16,): [active, p, lam, u (3), g (3), -,
     vp (3), gp (3)] (vp, gp real)."""
@@ -262,7 +262,7 @@ def magnus_terms(a0, a1, a2, p, q_z, m0, m1, m2, mt):
     mt[13], mt[14], mt[15] = gp0, gp1, gp2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _mt_scalars(mt, t):
     lam = mt[2]
     p = mt[1].real
@@ -275,7 +275,7 @@ def _mt_scalars(mt, t):
     return e, cphi, (cphi - t) / lam, ep, rphi, (rphi - t) / p
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def mt_both(mt, t, axis):
     """:meth:`predictor.spin.MagnusTerms.both`."""
     if mt[0].real == 0.0:
@@ -288,7 +288,7 @@ def mt_both(mt, t, axis):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def propagate_spin_scalar(s0, s1, s2, v0, v1, v2, px, pz, qz, mt, t):
     """:func:`predictor.spin.propagate_spin_scalar` with the launch's terms mt: 6 floats."""
     ex, ez = math.exp(px * t), math.exp(pz * t)
@@ -313,7 +313,7 @@ def propagate_spin_scalar(s0, s1, s2, v0, v1, v2, px, pz, qz, mt, t):
     return r0, r1, r2, w0, w1, w2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _fdf(kind, mt, s0, v0, pp, qz, target, t):
     """The root searches' f and df/dt: kind 0 the height above the contact (collision_time_spin's), 1 the distance
     still to go to the plane x = target (crossing_time_spin's)."""
@@ -325,7 +325,7 @@ def _fdf(kind, mt, s0, v0, pp, qz, target, t):
     return target - (s0 + v0 * _rphi(pp, t) + ds), -(v0 * math.exp(pp * t) + dv)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _root(kind, mt, s0, v0, pp, qz, target, t0, t_max, f0):
     """:func:`predictor.spin._root` (step 0.02 s, Newton tolerance 1e-8 s) for the f of :func:`_fdf`."""
     step = 0.02
@@ -385,7 +385,7 @@ def _root(kind, mt, s0, v0, pp, qz, target, t0, t_max, f0):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def table_rebound(vx, vy, vz, wx, wy, wz, eta_z, mu, e_t):
     """:func:`predictor.spin.table_rebound`: velocity [m/s] and spin [rad/s] after the bounce, 6 floats."""
     r = _R
@@ -401,7 +401,7 @@ def table_rebound(vx, vy, vz, wx, wy, wz, eta_z, mu, e_t):
 
 
 # ---- the spin filter (predictor.filters.spin.SpinFilter) ---------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _innovation(x, P, z0, z1, z2, r):
     """(nu0, nu1, nu2, S^-1 (9, flat), det S, nis): :func:`predictor.filters.spin._innovation`."""
     a, b, c = P[0] + r, P[1], P[2]
@@ -423,7 +423,7 @@ def _innovation(x, P, z0, z1, z2, r):
     return n0, n1, n2, Si, det, nis
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def spin_propagate(F, C, x, P, dt, after, qa):
     """SpinFilter._propagate (with _accel, the maps' linear model): (x, P) over dt; after 1.0 / 0.0."""
     if after != 0.0:
@@ -490,7 +490,7 @@ def spin_propagate(F, C, x, P, dt, after, qa):
     return xn, Pn
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def spin_bounce(F, C, x, P):
     """SpinFilter._bounce: the state and covariance just after the rebound (finite-difference Jacobian)."""
     km = C[C_KM]
@@ -519,7 +519,7 @@ def spin_bounce(F, C, x, P):
     return xb, _fpft(T, P)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _prior_terms(F):
     """(log det prior_m, s_w) of SpinFilter._prior_terms (the determinant by cofactors), cached in F."""
     if F[F_PLD_OK] == 0.0:
@@ -543,7 +543,7 @@ def _prior_terms(F):
     return F[F_PLD_M], F[F_PLD_SW]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def spin_nested(F, C, lbf, cs, okc):
     """SpinFilter.nested: for the blocks (spin, drag, both, along, along_drag) the log Bayes factors into lbf (5,),
     the c vectors into cs (20, flat 5 x 4), okc (5,) 1 where c exists."""
@@ -616,7 +616,7 @@ def spin_nested(F, C, lbf, cs, okc):
                 okc[4] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def cork_log_odds(F, C):
     """SpinFilter.corkscrew_log_odds."""
     if C[C_SHAPE] != 0.0 or F[F_ALONG_SET] == 0.0:
@@ -628,7 +628,7 @@ def cork_log_odds(F, C):
     return lbf[3] + C[C_ALONG_LP]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _cork_decided(F, C):
     """SpinFilter._corkscrew_decided: the state and covariance a bounce starts from."""
     x = _copy(F, F_X, 10)
@@ -671,7 +671,7 @@ def _cork_decided(F, C):
     return xs, out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _spin_init(F, C, t, z0, z1, z2):
     F[F_T] = t
     for i in range(10):
@@ -773,7 +773,7 @@ def spin_update(F, C, t, z0, z1, z2):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _shape_spin_prior(F, C):
     """SpinFilter._shape_spin_prior."""
     vx, vy = F[F_X + 3], F[F_X + 4]
@@ -804,7 +804,7 @@ def _shape_spin_prior(F, C):
 
 
 # ---- the per-axis filter (predictor.filters.kalman.BallFilter) ---------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _transition(p, dt):
     if abs(p) < 1e-9:
         return 1.0, dt, 0.5 * dt * dt
@@ -813,7 +813,7 @@ def _transition(p, dt):
     return e, phi, (phi - dt) / p
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def ball_propagate(B, C, x, P, dt, after, qa):
     """BallFilter._propagate: x (7,), P (12,) = x (3), y (3), z (6) over dt; after 1.0 / 0.0."""
     if after != 0.0:
@@ -859,7 +859,7 @@ def ball_propagate(B, C, x, P, dt, after, qa):
     return xs, Ps
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _ball_fresh_P(C, B):
     r2, vv = C[CB_R2], C[CB_VV]
     o = B_P
@@ -868,7 +868,7 @@ def _ball_fresh_P(C, B):
     B[o + 6], B[o + 7], B[o + 8], B[o + 9], B[o + 10], B[o + 11] = r2, 0.0, 0.0, vv, 0.0, C[CB_ZA2]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def ball_update(B, C, t, z0, z1, z2):
     """BallFilter.update on the state B; False if gated as an outlier."""
     if math.isnan(B[B_T]):
@@ -1065,7 +1065,7 @@ def _apply_params(S):
     S[OFF_B + B_ETA], S[OFF_B + B_ETA + 1] = S[pl + 6], S[pl + 7]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _adapt(S, C, W):
     """SpinPredictor._adapt (stacked maps): one Jacobi step from the mixture's estimate."""
     xm = OFF_P + P_XMIX
@@ -1130,7 +1130,7 @@ def adaptive_update(S, C, W, t, z0, z1, z2):
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def spin_reported(F, C, out, o):
     """SpinFilter.spin_reported's sd into out[o:o + 3]."""
     km = C[C_KM]
@@ -1240,7 +1240,7 @@ def pack_maps(W0: np.ndarray, b0: np.ndarray, W1: np.ndarray, b1: np.ndarray) ->
     return np.concatenate([np.ravel(W0), np.ravel(b0), np.ravel(W1), np.ravel(b1)]).astype(float)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def _stacked(xin, W, H, out):
     """The stacked maps (flat, :func:`pack_maps`) at xin (11,) into out (8,): tanh(x W0 + b0) W1 + b1."""
     hid = np.empty(H)
@@ -1257,7 +1257,7 @@ def _stacked(xin, W, H, out):
         out[k] = acc + W[20 * H + k]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)
 def paper_adapt(M, C, W):
     """ModelPredictor._adapt with stacked maps: up to max_iter fixed-point steps from the filter's estimate."""
     x = M[B_X : B_X + 7]
