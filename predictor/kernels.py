@@ -93,15 +93,6 @@ _HL, _HW = TABLE_HALF_LENGTH, TABLE_HALF_WIDTH
 
 # ---- small helpers ------------------------------------------------------------------------------------------------
 @njit(cache=True, no_cpython_wrapper=True)
-def _copy(a, start, n):
-    """a[start:start + n] as a new array."""
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = a[start + i]
-    return out
-
-
-@njit(cache=True, no_cpython_wrapper=True)
 def _put(dst, start, src, n):
     """dst[start:start + n] = src[0:n]."""
     for i in range(n):
@@ -458,7 +449,7 @@ def spin_propagate(F, C, x, P, dt, after, qa):
     j2 = A20 * a0 + A21 * a1 + A22 * a2
     dt2 = dt * dt
     h2, h3 = 0.5 * dt2, dt2 * dt / 6.0
-    xn = _copy(x, 0, 10)
+    xn = x[0 : 0 + 10].copy()
     xn[0] = x[0] + vx * dt + a0 * h2 + j0 * h3
     xn[1] = x[1] + vy * dt + a1 * h2 + j1 * h3
     xn[2] = x[2] + vz * dt + a2 * h2 + j2 * h3
@@ -495,7 +486,7 @@ def spin_bounce(F, C, x, P):
     """SpinFilter._bounce: the state and covariance just after the rebound (finite-difference Jacobian)."""
     km = C[C_KM]
     eta_z, mu, e_t = F[F_ETA_Z], C[C_MU], C[C_ET]
-    y0 = _copy(x, 3, 6)
+    y0 = x[3 : 3 + 6].copy()
     f0 = np.empty(6)
     r = table_rebound(y0[0], y0[1], y0[2], y0[3] / km, y0[4] / km, y0[5] / km, eta_z, mu, e_t)
     f0[0], f0[1], f0[2], f0[3], f0[4], f0[5] = r[0], r[1], r[2], r[3] * km, r[4] * km, r[5] * km
@@ -504,7 +495,7 @@ def spin_bounce(F, C, x, P):
         T[11 * i] = 1.0
     for i in range(6):
         h = 1e-6 * max(1.0, abs(y0[i]))
-        dy = _copy(y0, 0, 6)
+        dy = y0[0 : 0 + 6].copy()
         dy[i] += h
         r = table_rebound(dy[0], dy[1], dy[2], dy[3] / km, dy[4] / km, dy[5] / km, eta_z, mu, e_t)
         fd0, fd1, fd2, fd3, fd4, fd5 = r[0], r[1], r[2], r[3] * km, r[4] * km, r[5] * km
@@ -514,7 +505,7 @@ def spin_bounce(F, C, x, P):
         T[10 * 6 + 3 + i] = (fd3 - f0[3]) / h
         T[10 * 7 + 3 + i] = (fd4 - f0[4]) / h
         T[10 * 8 + 3 + i] = (fd5 - f0[5]) / h
-    xb = _copy(x, 0, 10)
+    xb = x[0 : 0 + 10].copy()
     _put(xb, 3, f0, 6)
     return xb, _fpft(T, P)
 
@@ -631,8 +622,8 @@ def cork_log_odds(F, C):
 @njit(cache=True, no_cpython_wrapper=True)
 def _cork_decided(F, C):
     """SpinFilter._corkscrew_decided: the state and covariance a bounce starts from."""
-    x = _copy(F, F_X, 10)
-    P = _copy(F, F_P, 100)
+    x = F[F_X : F_X + 10].copy()
+    P = F[F_P : F_P + 100].copy()
     if C[C_SHAPE] != 0.0 or F[F_ALONG_SET] == 0.0:
         return x, P
     code = F[F_CORK]
@@ -643,7 +634,7 @@ def _cork_decided(F, C):
     cs = np.empty(20)
     okc = np.empty(5)
     spin_nested(F, C, lbf, cs, okc)
-    xs = _copy(x, 0, 10)
+    xs = x[0 : 0 + 10].copy()
     if okc[3] != 0.0:
         for i in range(10):
             xs[i] = x[i] - (P[10 * i + 6] * cs[12] + P[10 * i + 7] * cs[13] + P[10 * i + 8] * cs[14])
@@ -701,8 +692,8 @@ def spin_update(F, C, t, z0, z1, z2):
     told = F[F_T]
     dt = t - told
     bounced = F[F_BOUNCED]
-    x0 = _copy(F, F_X, 10)
-    P0 = _copy(F, F_P, 100)
+    x0 = F[F_X : F_X + 10].copy()
+    P0 = F[F_P : F_P + 100].copy()
     x, P = spin_propagate(F, C, x0, P0, dt, bounced, C[C_QA])
     alt = False
     t_alt = 0.0
@@ -825,8 +816,8 @@ def ball_propagate(B, C, x, P, dt, after, qa):
         if sc > 0.0:
             sc = 0.5 if sc < 0.5 else (2.0 if sc > 2.0 else sc)
             px, pz = px * sc, pz * sc
-    xs = _copy(x, 0, 7)
-    Ps = _copy(P, 0, 12)
+    xs = x[0 : 0 + 7].copy()
+    Ps = P[0 : 0 + 12].copy()
     dt2 = dt * dt
     e, phi, psi = _transition(px, dt)
     for k in range(2):
@@ -882,8 +873,8 @@ def ball_update(B, C, t, z0, z1, z2):
     r2 = C[CB_R2]
     told = B[B_T]
     bounced = B[B_BOUNCED]
-    x0 = _copy(B, B_X, 7)
-    P0 = _copy(B, B_P, 12)
+    x0 = B[B_X : B_X + 7].copy()
+    P0 = B[B_P : B_P + 12].copy()
     x, P = ball_propagate(B, C, x0, P0, t - told, bounced, C[CB_QA])
     can_bounce = False
     tcol = 0.0
