@@ -142,7 +142,7 @@ def bench(quick: bool = False) -> dict[str, float]:
     "predictor_update_per_kf10", "predictor_update_python_per_kf10", "predictor_paper_per_kf10": those frames in
     yardstick steps; "predictor_compile_s", "predictor_cached_start_s": :func:`start_s` (the first start with an
     empty numba cache, and the next one), "predictor_compile_cpu_s", "predictor_cached_start_cpu_s" their CPU
-    time (less moved by other load)."""
+    time (less moved by other load): these four in the full run only (not ``quick``)."""
     reps = 2 if quick else 8
     kf_runs = (2, 500) if quick else (5, 2000)
     k0 = kf10_us(*kf_runs)
@@ -151,8 +151,7 @@ def bench(quick: bool = False) -> dict[str, float]:
     py_us, _ = update_us("adaptive", reps, compiled=False)
     paper_us, _ = update_us("paper", reps)
     k = min(k0, kf10_us(*kf_runs))  # measured on both sides of the predictor's runs
-    cold, warm, cold_cpu, warm_cpu = start_s()
-    return {
+    out = {
         "predictor_update_us": round(wall_us, 2),
         "predictor_update_cpu_us": round(cpu_us, 2),
         "predictor_update_compiled_us": round(comp_us, 2),
@@ -164,8 +163,11 @@ def bench(quick: bool = False) -> dict[str, float]:
         "predictor_update_per_kf10": round(wall_us / k, 2),
         "predictor_update_python_per_kf10": round(py_us / k, 2),
         "predictor_paper_per_kf10": round(paper_us / k, 3),
-        "predictor_compile_s": round(cold, 2),
-        "predictor_cached_start_s": round(warm, 2),
-        "predictor_compile_cpu_s": round(cold_cpu, 2),
-        "predictor_cached_start_cpu_s": round(warm_cpu, 2),
     }
+    if not quick:  # two fresh processes, one compiling from scratch: ~20 s of CPU
+        cold, warm, cold_cpu, warm_cpu = start_s()
+        out["predictor_compile_s"] = round(cold, 2)
+        out["predictor_cached_start_s"] = round(warm, 2)
+        out["predictor_compile_cpu_s"] = round(cold_cpu, 2)
+        out["predictor_cached_start_cpu_s"] = round(warm_cpu, 2)
+    return out

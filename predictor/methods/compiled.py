@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from .. import kernels as K
+import predictor.kernels as K
+
 from ..constants import FLOOR_Z
 from ..filters.kalman import FilterConfig
 from ..filters.spin import N_STATE, SpinFilter, SpinFilterConfig
