@@ -137,9 +137,27 @@ def landing_term(d: Any, c: RewardConfig) -> Any:
     return c.w_landing * np.exp(-((np.asarray(d, float) / c.landing_scale) ** 2))
 
 
+def _check_serve_file(cfg: Any) -> None:
+    """TaskConfig.serve_file as a str path to a readable file of real ball states, else ValueError."""
+    import os
+
+    from pingpong_env.world.realplay import load_file
+
+    if not isinstance(cfg.serve_file, (str, os.PathLike)) or not str(cfg.serve_file):
+        raise ValueError(
+            f"TaskConfig.serve_file (serve.file) must be a path to a CSV file or None, got {cfg.serve_file!r}"
+        )
+    object.__setattr__(cfg, "serve_file", str(cfg.serve_file))
+    load_file(cfg.serve_file)
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     """Episode settings.
+
+    serve_file (``--set serve.file=PATH``): a CSV of real ball states (DeepMind's columns and frame,
+    :mod:`pingpong_env.world.realplay`) to draw the serves from instead of the ``serve`` preset, or None (default);
+    checked when set (ValueError naming the row and the column).
 
     serve: serve preset (pingpong_env.world.serves.PRESETS). hit_plane_x: x of the hit plane [m] (behind the end line,
     in [1.4, 2.0]). decision_x: x [m] of the plane whose crossing (first camera frame at or beyond it) is the
@@ -168,6 +186,7 @@ class TaskConfig:
     """
 
     serve: str = "paper"
+    serve_file: str | None = None
     hit_plane_x: float = DEFAULT_HIT_PLANE_X
     decision_x: float = DEFAULT_DECISION_X
     target: tuple[float, float] | None = None
@@ -193,6 +212,8 @@ class TaskConfig:
         wrong type, a wrong-length target or a nested config of the wrong class included)."""
         if not (isinstance(self.serve, str) and self.serve in PRESETS):
             raise ValueError(f"unknown serve preset {self.serve!r}; accepted: {', '.join(PRESETS)}")
+        if self.serve_file is not None:
+            _check_serve_file(self)
         check_real(self.hit_plane_x, "TaskConfig.hit_plane_x", 1.4, 2.0, unit="m")
         check_real(self.decision_x, "TaskConfig.decision_x", -1.2, 1.2, unit="m")
         if self.target is not None:  # a list or an array is kept as a plain (x, y) tuple
@@ -311,7 +332,7 @@ class HittingTask:
         self.world = BallWorld(config.world, gui=gui)
         self.arm = Arm(self.world.client, config.arm)
         self.kin = self.arm.kin
-        self.sampler = ServeSampler(config.serve, np.random.default_rng(0), config.world)
+        self.sampler = ServeSampler(config.serve, np.random.default_rng(0), config.world, file=config.serve_file)
         self.h_slab = BALL_RADIUS + config.paddle.half_thickness
 
     def close(self) -> None:
@@ -594,6 +615,12 @@ ACCURACY_KEYS: tuple[str, ...] = (
 )
 
 
+#: Dotted names accepted for a TaskConfig field whose own name differs (``--set serve.file=PATH``).
+SETTING_ALIASES: dict[str, str] = {"serve.file": "serve_file"}
+#: Settings taken as text as given (a path is not parsed as YAML).
+TEXT_SETTINGS: frozenset[str] = frozenset({"serve_file"})
+
+
 def _is_config(value: Any) -> bool:
     import dataclasses
 
@@ -643,7 +670,11 @@ def parse_task_settings(items: list[str] | None) -> dict[str, Any]:
                 f"--set {item!r}: expected KEY=VALUE with a task setting as KEY (e.g. stroke.fastest_posture=false)"
             )
         key, text = item.split("=", 1)
-        settings[key.strip()] = parse_setting_value(text)
+        key = SETTING_ALIASES.get(key.strip(), key.strip())
+        if key in TEXT_SETTINGS:  # a path as given; empty, null or none: unset
+            settings[key] = None if text.strip().lower() in ("", "null", "none", "~") else text.strip()
+        else:
+            settings[key] = parse_setting_value(text)
     unknown = sorted(set(settings) - set(task_config_keys()))
     if unknown:
         raise ValueError(
@@ -676,6 +707,7 @@ def task_config_with(settings: dict[str, Any], base: TaskConfig | None = None) -
                 flat[prefix + k] = v
 
     flatten(settings, "")
+    flat = {SETTING_ALIASES.get(k, k): v for k, v in flat.items()}
 
     def apply(obj: Any, path: list[str], value: Any, done: str) -> Any:
         names = [f.name for f in dataclasses.fields(obj)]

@@ -5,7 +5,7 @@ import pytest
 
 from pingpong_env.world.flight import BallWorld
 from pingpong_env.world.scene import HALF_WIDTH, NET_HEIGHT, ROBOT_END_X
-from pingpong_env.world.serves import PRESETS, Serve, ServeSampler
+from pingpong_env.world.serves import PRESET_TABLE, Serve, ServeSampler
 
 R = 0.02
 
@@ -16,7 +16,7 @@ def world():
         yield w
 
 
-@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("preset", tuple(PRESET_TABLE))  # the launcher's; real play: test_world_realplay.py
 def test_every_preset_legal(preset, world):
     sampler = ServeSampler(preset, np.random.default_rng(7))
     serves = sampler.sample_many(15)

@@ -278,7 +278,8 @@ def evaluate_spin_presets(
 
         res["adaptive"]["hit_after_bounce"] = hit_after_bounce(make)
         if world_fit:  # the preset's exact model: the corkscrew spin fitted too where its serves carry it
-            along = PRESET_TABLE[preset].spin_kind == "random" and PRESET_TABLE[preset].spin[1] > 0.0
+            spec = PRESET_TABLE.get(preset)  # None for the real-play presets: spin about any axis
+            along = spec is None or (spec.spin_kind == "random" and spec.spin[1] > 0.0)
             wf = world_fit_method(hit_plane_x, along=along)
             e = errors_at(wf, frames, tv, a["r_pos"], a["h_pos"])
             # the hit after the bounce too: the fit runs through the world's table contact

@@ -33,6 +33,16 @@ above the table, |y| <= 0.35.
   of SP. Its speeds are those of legal serves from behind the opponent's end line, not of drives (up to 30 m/s), so
   its spins are the lower part of the strokes' range.
 
+Real play (:mod:`pingpong_env.world.realplay`): the states of balls just after a hit in real games, Google
+DeepMind's (CC-BY 4.0; shipped in ``pingpong_env/data/deepmind_ball_states``), mapped to the world frame:
+
+- ``dm_serve``: real serves, flown through their own bounce on the server's half (the episode starts 20 ms
+  after it).
+- ``dm_rally``: real rally shots, as hit.
+
+Each draws a row uniformly (the held-out half of its file) and keeps it if it is legal, like the other
+presets; ``ServeSampler(..., file=PATH)`` draws from a user's file of such states instead.
+
 ``pingpong bench`` reports each preset's acceptance rate (the share of draws that are legal serves).
 """
 
@@ -43,10 +53,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pingpong_env.world import realplay
 from pingpong_env.world.bounce import rebound_scalar
 
 # Serve and its bounds live with the flight (the world simulates a Serve); re-exported here, where serves are drawn.
 from pingpong_env.world.flight import MAX_SPEED, MAX_SPIN, POS_RANGE, FlightIntegrator, Serve, WorldConfig  # noqa: F401
+from pingpong_env.world.realplay import REAL_PRESETS
 from pingpong_env.world.scene import (
     BALL_RADIUS,
     HALF_WIDTH,
@@ -85,7 +97,7 @@ PRESET_TABLE: dict[str, ServePreset] = {
     "mixed": ServePreset((3.5, 9.0), (-15.0, 40.0), (0.0, 600.0), "random", aim_elevation=True),
     "rally": ServePreset((4.5, 9.0), (-10.0, 35.0), (15.0, 110.0), "rally", aim_elevation=True),
 }
-PRESETS: tuple[str, ...] = tuple(PRESET_TABLE)
+PRESETS: tuple[str, ...] = (*PRESET_TABLE, *REAL_PRESETS)
 
 
 def is_legal(events: list) -> bool:
@@ -197,15 +209,23 @@ class ServeSampler:
     """Seeded legal serves of a preset: ``ServeSampler('paper', np.random.default_rng(0)).sample()``.
 
     Legality is checked by flying each draw with the world's flight integrator (``config``: a
-    :class:`~pingpong_env.world.flight.WorldConfig`, default physics). ``acceptance_rate`` = accepted / drawn."""
+    :class:`~pingpong_env.world.flight.WorldConfig`, default physics). ``acceptance_rate`` = accepted / drawn.
+    ``file``: a CSV of real ball states (:func:`pingpong_env.world.realplay.load_file`) to draw from instead of
+    the preset. ``real``: the :class:`~pingpong_env.world.realplay.RealServes` drawn from (None for the launcher
+    presets, whose parameters are ``spec``)."""
 
-    def __init__(self, preset: str, rng: np.random.Generator, config=None, max_tries: int = 1000) -> None:
-        if preset not in PRESET_TABLE:
+    def __init__(
+        self, preset: str, rng: np.random.Generator, config=None, max_tries: int = 1000, file: str | None = None
+    ) -> None:
+        if file is None and preset not in PRESETS:
             raise ValueError(f"unknown serve preset {preset!r}; accepted: {list(PRESETS)}")
         if not isinstance(rng, np.random.Generator):
             raise ValueError("rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed))")
         self.preset = preset
-        self.spec = PRESET_TABLE[preset]
+        self.spec = PRESET_TABLE.get(preset) if file is None else None
+        self.real = None
+        if file is not None or preset in REAL_PRESETS:
+            self.real = realplay.RealServes(realplay.load_file(file)) if file else realplay.RealServes.preset(preset)
         self.rng = rng
         self.flight = FlightIntegrator(config or WorldConfig())
         self.max_tries = max_tries
@@ -262,7 +282,9 @@ class ServeSampler:
         return mid
 
     def draw(self) -> Serve:
-        """One serve from the preset's distribution, not checked for legality."""
+        """One serve from the preset's distribution (or a real state: ``real``), not checked for legality."""
+        if self.real is not None:
+            return self.real.draw(self.rng, self.flight)
         p, rng = self.spec, self.rng
         x0 = rng.uniform(*p.launch_x)
         y0 = rng.uniform(*p.launch_y)
@@ -336,3 +358,31 @@ class ServeSampler:
     def sample_many(self, n: int) -> list[Serve]:
         """n legal serves."""
         return [self.sample() for _ in range(n)]
+
+
+def real_play_counts(source: str, part: str = "all", legal: bool = True) -> dict[str, int]:
+    """How real states fare as serves: ``source`` 'serves' or 'rallies' (a shipped file, its ``part``: 'eval',
+    'fit' or 'all') or a path (a user's file, :func:`pingpong_env.world.realplay.load_file`). Keys: rows (read),
+    mapped (flying towards the robot as given: rotated only), mirrored (turned by 180 degrees about z first),
+    dropped (not starting on the opponent's side of the net), kept; with ``legal``: own_bounce (flown through a
+    bounce on the opponent's half: :func:`~pingpong_env.world.realplay.own_bounce`) and legal (legal serves by
+    :meth:`ServeSampler.check`; each kept state flown once, about 1 ms each)."""
+    st = realplay.load_dm(source, part) if source in realplay.KINDS else realplay.load_file(source)
+    out = {
+        "rows": st.rows,
+        "mapped": st.rows - st.mirrored_rows,
+        "mirrored": st.mirrored_rows,
+        "dropped": st.dropped,
+        "kept": len(st),
+    }
+    if legal:
+        sampler = ServeSampler("paper", np.random.default_rng(0))
+        n_own = n_legal = 0
+        for i in range(len(st)):
+            s0 = st.serve(i)
+            s = realplay.own_bounce(s0, sampler.flight)
+            n_own += s is not s0
+            n_legal += sampler.check(s)
+        out["own_bounce"] = n_own
+        out["legal"] = n_legal
+    return out
