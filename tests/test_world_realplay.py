@@ -188,3 +188,18 @@ def test_shipped_readme_holds_the_licence_notice():
         assert s in text
     assert (rp.data_dir() / "serves.csv").stat().st_size < 2_000_000
     assert (rp.data_dir() / "rallies.csv").stat().st_size < 2_000_000
+
+
+def test_launch_stats_of_the_shipped_states_match_their_readme():
+    """The shared data's README measured the real states: serves 5.5 m/s (4.3-7.1), 23 rad/s (5-57), spin parameter
+    0.08 (0.02-0.20); rallies 5.5 (3.9-7.8), 54 (15-104), 0.20 (0.06-0.35). The mapping keeps the norms."""
+    from pingpong_env.world.serves import launch_stats
+
+    for kind, want in (
+        ("serves", {"speed": (5.5, 4.3, 7.1), "spin": (23, 5, 57), "spin_parameter": (0.08, 0.02, 0.20)}),
+        ("rallies", {"speed": (5.5, 3.9, 7.8), "spin": (54, 15, 104), "spin_parameter": (0.20, 0.06, 0.35)}),
+    ):
+        st = rp.load_dm(kind, "all")
+        got = launch_stats([st.serve(i) for i in range(len(st))])
+        for k, w in want.items():
+            assert np.allclose(got[k], w, rtol=0.06, atol=0.006), (kind, k, got[k])

@@ -17,7 +17,7 @@ does not start on the opponent's side of the net (x < 0) is dropped.
 **A serve's own bounce.** A real serve first bounces on the server's half. A state whose first contact (the
 world's flight, 1 ms steps) is a bounce on the opponent's half is replaced by its state :data:`OWN_BOUNCE_DT`
 (20 ms) after that bounce, so that, as for the launcher presets, the serve's first contact in the episode is its
-bounce on the robot's half. (Every DeepMind serve bounces there first; no rally state does.)
+bounce on the robot's half. (All but one of the DeepMind serves bounce there first, and 9 of the 9,162 rally states.)
 
 **Split** (:func:`held_out`): a state is held out for evaluation when the CRC-32 of its id (decimal text) is odd,
 half of each file (serves 1,352 of 2,704; rallies 4,566 of 9,162). The presets ``dm_serve`` and ``dm_rally`` of

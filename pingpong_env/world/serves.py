@@ -386,3 +386,15 @@ def real_play_counts(source: str, part: str = "all", legal: bool = True) -> dict
         out["own_bounce"] = n_own
         out["legal"] = n_legal
     return out
+
+
+def launch_stats(serves: list[Serve]) -> dict[str, tuple[float, float, float]]:
+    """Median and 5th-95th percentiles (median, p5, p95) of the serves' speed |v| [m/s], spin |w| [rad/s] and spin
+    parameter r|w|/|v| at t = 0 (e.g. of ``ServeSampler(preset, rng).sample_many(300)``)."""
+    v = np.array([np.linalg.norm(s.vel) for s in serves])
+    w = np.array([np.linalg.norm(s.spin) for s in serves])
+    out = {}
+    for name, x in (("speed", v), ("spin", w), ("spin_parameter", BALL_RADIUS * w / np.maximum(v, 1e-12))):
+        p5, p50, p95 = np.percentile(x, [5, 50, 95])
+        out[name] = (float(p50), float(p5), float(p95))
+    return out
