@@ -369,3 +369,13 @@ def make_predictor(
         )
     s = entry.settings(**{k: v for k, v in settings.items() if k in names and v is not None})
     return entry.build(hit_plane_x, model, s)
+
+
+def warm_up_compiled(methods: tuple[str, ...] = ("adaptive", "paper", "fixed")) -> None:
+    """Compile (or load from the numba cache) the kernels of the compiled ``methods``: each built with the
+    packaged model and fed 8 frames of a served ball."""
+    for method in methods:
+        p = make_predictor(method, compiled=True)
+        for i in range(8):
+            p.update(i / 120.0, (-1.5 + 0.05 * i, 0.1, 0.3 - 0.002 * i))
+            p.predict()

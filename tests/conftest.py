@@ -9,7 +9,7 @@ import sys
 
 # Each compiles (or loads from the numba cache) one layer's kernels; run once, in parallel, before the workers start.
 _WARM_UP = (
-    "from predictor.methods.compiled import warm_up; warm_up()",
+    "from predictor.registry import warm_up_compiled; warm_up_compiled()",
     "from pingpong_env.robot.stroke import warm_up_kernels; warm_up_kernels(entries=True); "
     "from policies.scripted_kernels import warm_up; warm_up()",
 )

@@ -510,16 +510,4 @@ class CompiledModelPredictor(ModelPredictor):
         return t, np.array(p), np.array(v)
 
 
-def warm_up(methods: tuple[str, ...] = ("adaptive", "paper", "fixed")) -> None:
-    """Compile (or load from the numba cache) the kernels of the compiled ``methods``: each built with the
-    packaged model and fed 8 frames of a served ball."""
-    from ..registry import make_predictor
-
-    for method in methods:
-        p = make_predictor(method, compiled=True)
-        for i in range(8):
-            p.update(i / 120.0, (-1.5 + 0.05 * i, 0.1, 0.3 - 0.002 * i))
-            p.predict()
-
-
-__all__ = ["ArraySpinFilter", "BallView", "CompiledModelPredictor", "CompiledSpinPredictor", "warm_up"]
+__all__ = ["ArraySpinFilter", "BallView", "CompiledModelPredictor", "CompiledSpinPredictor"]
