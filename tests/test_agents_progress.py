@@ -37,8 +37,9 @@ def test_plain_lines_count_the_work_with_elapsed_and_time_left():
         for _ in range(4):
             bar.update()
     lines = out.getvalue().splitlines()
-    assert lines[0].startswith("collect: 1/4 serves (25 %), 0:00 elapsed, ~0:00 left")
-    assert lines[-1].startswith("collect: 4/4 serves (100 %), 0:00 elapsed") and "left" not in lines[-1]
+    # the elapsed and left times follow the clock (their format is checked exactly by progress_line below)
+    assert re.match(r"collect: 1/4 serves \(25 %\), \d+:\d\d elapsed, ~\d+:\d\d left", lines[0])
+    assert re.match(r"collect: 4/4 serves \(100 %\), \d+:\d\d elapsed", lines[-1]) and "left" not in lines[-1]
     assert len(lines) == 4  # no repeated last line at close
     assert (
         progress_line("train", 1200, 5000, "episodes", 151.0)
@@ -176,9 +177,9 @@ def test_sweep_progress_goes_to_stderr_with_a_status_line_between_trials(monkeyp
     out, err = capsys.readouterr()
     assert out == ""
     lines = err.splitlines()
-    assert re.match(r"ablate: 1/4 trials \(25 %\), 0:00 elapsed, 2 running$", lines[0])
+    assert re.match(r"ablate: 1/4 trials \(25 %\), \d+:\d\d elapsed, 2 running$", lines[0])
     assert re.match(r"\[2/4\] oracle_s0: return rate 50.0 % \(\d+ s\)$", lines[1])
-    assert re.match(r"ablate: 2/4 trials \(50 %\), 0:00 elapsed, ~0:00 left, 1 running$", lines[2])
+    assert re.match(r"ablate: 2/4 trials \(50 %\), \d+:\d\d elapsed, ~\d+:\d\d left, 1 running$", lines[2])
     monkeypatch.setenv("PINGPONG_PROGRESS_INTERVAL", "3600")
     cb.on_step_end(3, running)
     assert capsys.readouterr().err == ""  # within the interval: no status line
